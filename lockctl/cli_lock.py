@@ -89,7 +89,7 @@ class _Summary:
         sim = self.engine.sim
         if sim is not None and self.ref_pose is not None:
             from lockctl.deviation import wrap_pi
-            from lockctl.engine_sim import truth_pose
+            from lockctl.engine.simbridge import truth_pose
 
             x, y, z, _, _, yaw = truth_pose(sim.truth())
             rx, ry, rz, _, _, ryaw = self.ref_pose
@@ -188,8 +188,8 @@ def run(args: argparse.Namespace) -> int:
             if target is None:
                 msg = "the simulator's target left the view before the lock"
                 raise LockctlError(msg)
-            if sim:
-                from lockctl.engine_sim import truth_pose
+            if engine.sim is not None:
+                from lockctl.engine.simbridge import truth_pose
 
                 summary.ref_pose = truth_pose(engine.sim.truth())
             engine.start_lock(target)

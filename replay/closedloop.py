@@ -107,7 +107,7 @@ class _VirtualClock:
 
 
 def _metadata(spec: RunSpec, core: Any, cfg: Any, gains: Gains, ctl: Controller) -> dict:
-    from lockctl.engine_rec import software
+    from lockctl.metadata import software
     from lockctl.video import JPEG_QUALITY
     from recorder.typestore import SCHEMA_VERSION
 

@@ -215,7 +215,7 @@ def test_bad_input_is_one_line_and_no_thrust(fake, camera, tmp_path) -> None:  #
         eng.start_lock(Box(*camera.box))
         with pytest.raises(LockctlError, match="only while not locked"):
             eng.set_tracker("csrt")
-        with pytest.raises(LockctlError, match="unknown tracker"):
+        with pytest.raises(LockctlError, match="simulator's oracle: it needs --vehicle sim"):
             eng.set_tracker("truth")  # the oracle needs the simulator
     finally:
         eng.close()
@@ -242,8 +242,11 @@ def test_no_lock_while_the_link_is_down_or_the_video_stalled(fake, camera, tmp_p
     eng = make_engine(fake, camera, tmp_path)
     try:
         camera.paused = True
-        wait_for(lambda: "VIDEO STALLED" in eng.snapshot().alerts or
-                 eng._mono() - eng._last_frame_mono > 600_000_000, 3, "stalled video")  # fmt: skip
+        def stalled() -> bool:
+            return eng._mono() - eng._mailbox.last_arrival_ns > 600_000_000
+
+        wait_for(lambda: "VIDEO STALLED" in eng.snapshot().alerts or stalled(), 3,
+                 "stalled video")  # fmt: skip
         with pytest.raises(LockctlError, match="video has stalled"):
             eng.start_lock(Box(*camera.box))
         camera.paused = False

@@ -1,0 +1,95 @@
+"""What the engine is asked to do (EngineConfig) and what it reports (EngineSnapshot)."""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+from pathlib import Path
+
+from lockctl.control import DEFAULT_GAINS, Gains, ManualControl
+from lockctl.deviation import Deviation
+from lockctl.errors import LockctlError
+from lockctl.geometry import Box
+from lockctl.link import parse_url
+from lockctl.trackers import ALL_TRACKERS
+from lockctl.video import open_source
+from recorder.naming import AcquisitionName
+
+
+@dataclass(frozen=True)
+class EngineConfig:
+    vehicle: str = "sim"  # "sim" or a pymavlink URL
+    video: str | None = None  # None: the simulator's stream / BlueOS default
+    out_dir: Path = Path("recordings")
+    tracker: str = "csrt"
+    object: str = "s"  # s | l | own code
+    disturbance: str = "no"  # no | bubble | with
+    gains: Gains = DEFAULT_GAINS
+    seed: int = 0
+    work_size: tuple[int, int] | None = None  # tracker working size, None = camera size
+    signing_key: Path | None = None
+
+
+@dataclass(frozen=True)
+class EngineSnapshot:
+    state: str  # idle | locked | lost | stopped
+    vehicle: str  # "built-in simulator" or the URL
+    link_ok: bool
+    armed: bool
+    mode: str
+    yaw: float
+    depth: float
+    heartbeat_age_s: float
+    tracker: str
+    processed_fps: float
+    latency_ms: float
+    frame_seq: int
+    frame_size: tuple[int, int]
+    ref_box: Box | None
+    box: Box | None
+    deviation: Deviation | None
+    command: ManualControl
+    recording: str | None  # acquisition file name being (or to be) written
+    rec_duration_s: float
+    rec_bytes: int
+    rec_frames: int
+    rec_drops: int
+    alerts: tuple[str, ...]  # the texts of lockctl.engine.alerts.Alert, oldest first
+    object: str
+    disturbance: str
+    gains: Gains
+
+
+def trackers_for(vehicle: str) -> tuple[str, ...]:
+    """The trackers a session with this vehicle can use (the oracle needs the simulator)."""
+    return ALL_TRACKERS if vehicle == "sim" else tuple(t for t in ALL_TRACKERS if t != "truth")
+
+
+def check_tracker(name: str, vehicle: str) -> None:
+    if name not in ALL_TRACKERS:
+        msg = f"unknown tracker {name!r}: one of {', '.join(trackers_for(vehicle))}"
+        raise LockctlError(msg)
+    if name == "truth" and vehicle != "sim":
+        msg = "tracker 'truth' is the simulator's oracle: it needs --vehicle sim"
+        raise LockctlError(msg)
+
+
+def check_experiment(disturbance: str, object: str, tracker: str) -> None:
+    try:
+        AcquisitionName(disturbance, object, tracker)
+    except Exception as exc:  # RecorderError: say it as ours
+        raise LockctlError(str(exc)) from None
+
+
+def validate_config(config: EngineConfig) -> None:
+    """One-line LockctlError for bad input, before anything is started."""
+    check_tracker(config.tracker, config.vehicle)
+    check_experiment(config.disturbance, config.object, config.tracker)
+    if config.vehicle != "sim":
+        parse_url(config.vehicle)
+    if config.video is not None:
+        open_source(config.video)  # parses only; nothing is opened
+    if config.work_size is not None and (
+        len(config.work_size) != 2 or min(int(v) for v in config.work_size) < 16
+    ):
+        msg = f"working size {config.work_size!r} must be (width, height), each >= 16"
+        raise LockctlError(msg)

@@ -1,0 +1,167 @@
+"""The engine's recording: one MCAP file per lock, from its start to its stop.
+
+:class:`LiveRecorder` holds the recording being written (at most one), the last one
+(for the snapshot's figures after a stop) and the frames since the last keyframe, so a
+recording that starts mid-stream still decodes from its first frame.  It owns the
+DISK ERROR alert: raised when the writer fails, cleared when a later recording opens.
+
+A recording starts with a lock (``Engine.start_lock``) and ends with its stop, an e-stop,
+a disk error or the engine's close.  Its metadata follows ``schema/session.schema.json``
+(built by :mod:`lockctl.metadata`).
+"""
+
+from __future__ import annotations
+
+import threading
+from collections.abc import Callable
+from pathlib import Path
+from typing import Any
+
+from lockctl.engine.alerts import Alert, Alerts
+from lockctl.errors import LockctlError
+from lockctl.session import StepOutput
+from lockctl.video import VideoFrame
+from recorder.errors import RecorderError
+from recorder.naming import next_free_path
+from recorder.records import FrameRecord, Record
+from recorder.writer import SessionWriter
+
+_SEC = 1_000_000_000
+GOP_LIMIT = 600  # frames kept since the last keyframe (20 s at 30 fps)
+
+
+class LiveRecording:
+    """A started SessionWriter and its path; ``finish`` returns an error text or ""."""
+
+    def __init__(self, writer: SessionWriter) -> None:
+        self.writer = writer
+        self.path: Path = writer.path
+        self.final: Path | None = None
+
+    def submit(self, record: Record) -> bool:
+        return self.writer.submit(record)
+
+    def finish(self, timeout_s: float = 30.0) -> str:
+        try:
+            self.final = self.writer.finish(timeout=timeout_s)
+        except RecorderError as exc:
+            return str(exc)
+        return ""
+
+
+def start_recording(
+    out_dir: Path, name: tuple[str, str, str], *, allow_truth: bool,
+    metadata: Callable[[Path], dict[str, Any]], config_text: str,
+) -> LiveRecording:  # fmt: skip
+    """Name the file by the scheme (next free repeat of ``name`` = disturbance, object,
+    tracker) and open its writer; ``metadata`` is built for the chosen path."""
+    try:
+        path = next_free_path(out_dir, *name, allow_truth=allow_truth)
+        writer = SessionWriter(path, metadata=metadata(path), config_text=config_text)
+        writer.open()
+    except RecorderError as exc:
+        raise LockctlError(str(exc)) from None
+    return LiveRecording(writer)
+
+
+def frame_record(vf: VideoFrame) -> FrameRecord:
+    return FrameRecord(vf.seq, vf.stamp_ns, vf.fmt, vf.data, vf.width, vf.height)
+
+
+class LiveRecorder:
+    """The recording being written, if any; every submit is a no-op without one."""
+
+    def __init__(self, alerts: Alerts) -> None:
+        self._alerts = alerts
+        self._lock = threading.Lock()
+        self._gop: list[VideoFrame] = []
+        self.current: LiveRecording | None = None
+        self.last: LiveRecording | None = None
+        #: the simulator's ground truth for a frame (None with a real vehicle)
+        self.truth: Callable[[VideoFrame], Record] | None = None
+
+    @property
+    def shown(self) -> LiveRecording | None:
+        """The recording being written, else the last one (the snapshot's figures)."""
+        return self.current or self.last
+
+    def frame(self, vf: VideoFrame) -> None:
+        """Every received frame: kept from the last keyframe on, recorded while recording."""
+        with self._lock:
+            if vf.keyframe:
+                self._gop = [vf]
+            elif self._gop and len(self._gop) < GOP_LIMIT:
+                self._gop.append(vf)
+            if self.current is not None:
+                self._frame(self.current, vf)
+
+    def _frame(self, rec: LiveRecording, vf: VideoFrame) -> None:
+        rec.submit(frame_record(vf))
+        if self.truth is not None:
+            rec.submit(self.truth(vf))
+
+    def begin(self, rec: LiveRecording, *first: Record) -> None:
+        """Write to ``rec`` from now on: ``first`` records, then the frames since the last
+        keyframe (so the file decodes), then every new frame."""
+        self._alerts.clear(Alert.DISK_ERROR)  # a recording that opens: the disk works again
+        with self._lock:
+            self.current = rec
+            for r in first:
+                rec.submit(r)
+            for vf in self._gop:
+                self._frame(rec, vf)
+
+    def submit(self, record: Record) -> None:
+        rec = self.current
+        if rec is not None:
+            rec.submit(record)
+
+    def emit(self, out: StepOutput) -> None:
+        """The records of a LockCore step (or unlock, fail, e-stop)."""
+        rec = self.current
+        if rec is not None:
+            for record in out.records:
+                rec.submit(record)
+
+    def error(self) -> BaseException | None:
+        """The writer's error, if the recording being written has one."""
+        rec = self.current
+        return rec.writer.error if rec is not None else None
+
+    def show_error(self, err: BaseException | None) -> None:
+        """Raise DISK ERROR for a writer error (the watchdog calls it after failing the
+        lock on it, so a snapshot that shows the alert already shows the state)."""
+        if err is not None:
+            self._alerts.raise_(Alert.DISK_ERROR, str(err))
+
+    def finish(self) -> None:
+        """Finish the recording being written (no-op without one); an error is shown."""
+        with self._lock:
+            rec, self.current = self.current, None
+        if rec is None:
+            return
+        self.last = rec
+        err = rec.finish()
+        if err:
+            self._alerts.raise_(Alert.DISK_ERROR, err)
+
+
+class NextName:
+    """The file the next lock would record to, for the snapshot: the folder is listed at
+    most once a second (snapshots come at UI rates and a dataset folder can be large)."""
+
+    def __init__(self, mono: Callable[[], int]) -> None:
+        self._mono = mono
+        self._cached: tuple[tuple[str, ...], int, str | None] | None = None
+
+    def get(self, out_dir: Path, disturbance: str, object: str, tracker: str) -> str | None:
+        now, key = self._mono(), (str(out_dir), disturbance, object, tracker)
+        cached = self._cached
+        if cached is not None and cached[0] == key and now - cached[1] < _SEC:
+            return cached[2]
+        try:
+            name: str | None = next_free_path(*key).name
+        except Exception:  # noqa: BLE001 - a missing folder shows as no name
+            name = None
+        self._cached = (key, now, name)
+        return name

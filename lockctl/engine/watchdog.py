@@ -1,0 +1,87 @@
+"""The failsafe watchdog: run by the control thread every 20 ms and between frames.
+
+While locked it fails the lock (neutral, state ``lost``, one event) on the first of: the
+link lost (no heartbeat for the link's ``lost_after``), the video stalled (no decoded
+frame for ``STALL_NS``), the writer failed.  It owns the LINK LOST, VIDEO STALLED and
+OTHER GCS alerts, which follow the condition: shown while it holds, cleared when it ends.
+"""
+
+from __future__ import annotations
+
+import threading
+from collections.abc import Callable
+from typing import Any
+
+from lockctl.engine.alerts import Alert, Alerts
+from lockctl.engine.plumbing import Mailbox, Thruster
+from lockctl.engine.recording import LiveRecorder
+from lockctl.errors import LockctlError
+from lockctl.session import LockCore
+from lockctl.video import VideoFrame
+
+_SEC = 1_000_000_000
+STALL_NS = _SEC // 2  # no decoded frame for this long: the video has stalled
+
+
+class Watchdog:
+    def __init__(self, *, core: LockCore, core_lock: threading.RLock, thruster: Thruster,
+                 mailbox: Mailbox, recorder: LiveRecorder, alerts: Alerts,
+                 clock: Callable[[], int], mono: Callable[[], int]) -> None:  # fmt: skip
+        self._core, self._core_lock = core, core_lock
+        self._thruster, self._mailbox, self._recorder = thruster, mailbox, recorder
+        self._alerts, self._clock, self._mono = alerts, clock, mono
+
+    def check(self) -> None:
+        link, now = self._thruster.link, self._mono()
+        link_ok = link is not None and link.link_ok()
+        last = self._mailbox.last_arrival_ns
+        stalled = last == 0 or now - last > STALL_NS
+        disk = self._recorder.error()
+        if self._core.state == "locked":
+            kind, detail = "", dict[str, Any]()
+            if not link_ok:
+                age = link.status().heartbeat_age_s if link is not None else -1.0
+                kind, detail = "link_lost", {"heartbeat_age_s": age}
+            elif stalled:
+                kind, detail = "video_stalled", {"age_s": (now - last) / 1e9}
+            elif disk is not None:
+                kind, detail = "disk_error", {"error": str(disk)}
+            if kind:
+                with self._core_lock:
+                    self._thruster.neutral()
+                    self._recorder.emit(self._core.fail(self._clock(), kind, **detail))
+                if kind == "disk_error":
+                    self._recorder.finish()
+        # alerts last: a snapshot that shows one already shows the neutral and the state
+        if link_ok:
+            self._alerts.clear(Alert.LINK_LOST)
+        else:
+            self._alerts.raise_(Alert.LINK_LOST)
+        if not stalled:
+            self._alerts.clear(Alert.VIDEO_STALLED)
+        elif last:
+            self._alerts.raise_(Alert.VIDEO_STALLED)
+        if Alert.OTHER_GCS in self._alerts and link is not None and not link.other_gcs():
+            self._alerts.clear(Alert.OTHER_GCS)  # quiet for 5 s
+        self._recorder.show_error(disk)
+
+    def lockable_frame(self) -> VideoFrame:
+        """The frame to lock on; LockctlError while a failsafe would fail the lock at once
+        (no frame yet, the link down, the video stalled)."""
+        frame = self._mailbox.latest
+        if frame is None or frame.frame_bgr is None:
+            msg = "no camera frame yet: cannot lock"
+            raise LockctlError(msg)
+        link = self._thruster.link
+        if link is None or not link.link_ok():
+            msg = "the vehicle link is down (no heartbeat): cannot lock"
+            raise LockctlError(msg)
+        if self._mono() - self._mailbox.last_arrival_ns > STALL_NS:
+            msg = "the video has stalled: cannot lock"
+            raise LockctlError(msg)
+        return frame
+
+    def link_event(self, kind: str, detail: dict[str, Any]) -> None:
+        """The link's events: another ground station sending MANUAL_CONTROL is shown."""
+        if kind == "info" and "MANUAL_CONTROL" in str(detail.get("warning", "")):
+            self._alerts.raise_(Alert.OTHER_GCS)
