@@ -13,10 +13,12 @@ inside that callable, not at module top.
 from __future__ import annotations
 
 import argparse
+import contextlib
 import importlib
 import os
+import signal
 import sys
-from collections.abc import Sequence
+from collections.abc import Iterator, Sequence
 
 from lockctl import __version__
 
@@ -35,6 +37,37 @@ COMMANDS: dict[str, str] = {
     "report": "replay.cli",
     "bench": "replay.cli_bench",
 }
+
+
+#: commands that write files and clean up after themselves on SIGINT (KeyboardInterrupt):
+#: SIGTERM and SIGHUP get the same clean-up (``lock`` and ``live`` handle signals themselves)
+CLEAN_STOP = frozenset({"export", "replay", "report", "dataset", "recover"})
+
+
+class Stopped(KeyboardInterrupt):
+    """SIGTERM or SIGHUP, raised like SIGINT's KeyboardInterrupt so that every clean-up
+    written for Ctrl-C (staging files removed, nothing half-written) runs for them too."""
+
+    def __init__(self, signum: int) -> None:
+        super().__init__(signal.Signals(signum).name)
+        self.signum = signum
+
+
+@contextlib.contextmanager
+def _stop_signals() -> Iterator[None]:
+    stops = (signal.SIGTERM, signal.SIGHUP)
+
+    def stop(signum: int, _frame: object) -> None:
+        for s in stops:  # the clean-up runs once, not interrupted by a second signal
+            signal.signal(s, signal.SIG_IGN)
+        raise Stopped(signum)
+
+    old = {s: signal.signal(s, stop) for s in stops}
+    try:
+        yield
+    finally:
+        for s, handler in old.items():
+            signal.signal(s, handler)
 
 
 def build_parser() -> argparse.ArgumentParser:
@@ -61,20 +94,72 @@ def _known_errors() -> tuple[type[BaseException], ...]:
     return (LockctlError, RecorderError, ReplayError)
 
 
+def _deepest(parser: argparse.ArgumentParser, args: argparse.Namespace) -> argparse.ArgumentParser:
+    """The (sub)parser that parsed the last command word (``rovlock dataset index``: index's)."""
+    while True:
+        sub = next((a for a in parser._actions if isinstance(a, argparse._SubParsersAction)), None)
+        chosen = getattr(args, sub.dest, None) if sub is not None else None
+        if sub is None or chosen not in sub.choices:
+            return parser
+        parser = sub.choices[chosen]
+
+
+def _parse(parser: argparse.ArgumentParser, argv: Sequence[str] | None) -> argparse.Namespace:
+    """Parse; an unknown option is reported with the usage of the subcommand it was given to
+    (argparse's own check would print the top-level usage)."""
+    args, extra = parser.parse_known_args(argv)
+    if extra:
+        _deepest(parser, args).error(f"unrecognized arguments: {' '.join(extra)}")
+    return args
+
+
+def _broken_pipe() -> int:
+    """The reader of our output went away (``rovlock info F | head -1``): stop quietly with
+    the status a Unix tool killed by SIGPIPE has, and keep Python from complaining again
+    when it flushes stdout at exit."""
+    try:
+        devnull = os.open(os.devnull, os.O_WRONLY)
+        os.dup2(devnull, sys.stdout.fileno())
+    except (OSError, ValueError):
+        pass
+    return 128 + signal.SIGPIPE
+
+
 def main(argv: Sequence[str] | None = None) -> int:
+    try:
+        try:
+            return _main(argv)
+        except SystemExit:  # --help, --version, a usage error: their output may hit a pipe too
+            sys.stdout.flush()
+            raise
+    except BrokenPipeError:
+        return _broken_pipe()
+
+
+def _main(argv: Sequence[str] | None) -> int:
     parser = build_parser()
-    args = parser.parse_args(argv)
+    args = _parse(parser, argv)
     if not getattr(args, "func", None):
         parser.print_help()
+        sys.stdout.flush()
         return 2
+    stops = _stop_signals() if args.command in CLEAN_STOP else contextlib.nullcontext()
     try:
-        return int(args.func(args) or 0)
+        with stops:
+            status = int(args.func(args) or 0)
+            sys.stdout.flush()  # a closed pipe shows here, not in Python's exit handler
+        return status
+    except BrokenPipeError:
+        raise
+    except Stopped as exc:
+        print(f"rovlock {args.command}: stopped by {exc}", file=sys.stderr)
+        return 128 + exc.signum
     except KeyboardInterrupt:
         print("rovlock: interrupted", file=sys.stderr)
         return 130
     except _known_errors() as exc:
         print(f"rovlock {args.command}: error: {exc}", file=sys.stderr)
-        return 2
+        return int(getattr(exc, "status", 2))
     except Exception as exc:  # noqa: BLE001 - last resort: one line, not a traceback
         if os.environ.get("ROVLOCK_DEBUG"):
             raise

@@ -120,6 +120,18 @@ def _status(engine: Any, t: float) -> str:
             f"rec={s.rec_frames}f/{s.rec_bytes / 1e6:.1f}MB alerts={alerts}")  # fmt: skip
 
 
+def check_seconds(option: str, value: float, *, zero_ok: bool = False) -> float:
+    """A duration option is a finite number of seconds > 0 (>= 0 with ``zero_ok``):
+    refused here, before anything connects, rather than blamed on the vehicle later."""
+    from lockctl.errors import LockctlError
+
+    if not math.isfinite(value) or value < 0 or (value == 0 and not zero_ok):
+        least = ">= 0" if zero_ok else "> 0"
+        msg = f"{option} {value:g} must be a number of seconds {least}"
+        raise LockctlError(msg)
+    return value
+
+
 def run(args: argparse.Namespace) -> int:
     from lockctl.control import DEFAULT_GAINS, Gains
     from lockctl.engine import Engine, EngineConfig
@@ -128,13 +140,15 @@ def run(args: argparse.Namespace) -> int:
     from lockctl.sim.config import parse_size
 
     sim = args.vehicle == "sim"
-    if not math.isfinite(args.duration) or args.duration <= 0:
-        msg = f"--duration {args.duration:g} must be a positive number of seconds"
-        raise LockctlError(msg)
-    if not sim:
-        from lockctl.link import parse_url
+    check_seconds("--duration", args.duration)
+    check_seconds("--link-timeout", args.link_timeout)
+    check_seconds("--status-every", args.status_every, zero_ok=True)
+    from lockctl.link import mode_number, parse_url
 
+    if not sim:
         parse_url(args.vehicle)  # a malformed URL is the first thing to say
+    if args.mode is not None:
+        mode_number(args.mode)  # refused before connecting, not after
     roi = args.roi or ("auto" if sim else None)
     if roi is None:
         msg = "--roi x,y,w,h is needed with a real vehicle (auto is for the simulator)"

@@ -53,12 +53,14 @@ def _names(status: Any) -> tuple[str, str]:
     return name("MAV_TYPE", status.vehicle_type), name("MAV_AUTOPILOT", status.autopilot)
 
 
-def _report(link: Any) -> dict[str, Any]:
+def _report(link: Any, asked: dict[str, float]) -> dict[str, Any]:
     st = link.status()
     vtype, autopilot = _names(st)
-    params = dict(st.params)
+    params = dict(asked)
     if link.pilot_gain is not None:
         params["JS_GAIN"] = link.pilot_gain
+    # ArduSub also broadcasts parameters nobody asked for (STAT_RUNTIME, MIS_TOTAL, ...)
+    others = {k: v for k, v in st.params.items() if k not in params}
 
     def num(v: float) -> float | None:
         return round(v, 4) if math.isfinite(v) else None
@@ -69,26 +71,42 @@ def _report(link: Any) -> dict[str, Any]:
         "yaw_deg": num(math.degrees(st.yaw)) if math.isfinite(st.yaw) else None,
         "depth_m": num(st.depth), "heartbeat_hz": round(st.heartbeat_hz, 2),
         "heartbeat_age_s": round(st.heartbeat_age_s, 3), "other_gcs": st.other_gcs,
-        "params": params,
+        "params": params, "other_params": others,
     }  # fmt: skip
 
 
 def run(args: argparse.Namespace) -> int:
+    from lockctl.errors import LockctlError
+
+    try:
+        return _run(args)
+    except LockctlError as exc:
+        if args.json:  # a script reading stdout gets an answer too (the line goes to stderr)
+            print(json.dumps({"url": args.vehicle, "ok": False, "error": str(exc)}))
+        raise
+
+
+def _run(args: argparse.Namespace) -> int:
     from pathlib import Path
 
+    from lockctl.cli_lock import check_seconds
     from lockctl.errors import LockctlError
-    from lockctl.link import VehicleLink
+    from lockctl.link import VehicleLink, mode_number
 
     if args.arm and args.disarm:
         msg = "--arm and --disarm together: choose one"
         raise LockctlError(msg)
+    if args.mode is not None:
+        mode_number(args.mode)  # a bad name is refused before connecting, not after
+    check_seconds("--timeout", args.timeout)
+    check_seconds("--watch", args.watch, zero_ok=True)
     key = Path(args.signing_key) if args.signing_key else None
     link = VehicleLink(args.vehicle, signing_key=key)
     actions: list[dict[str, Any]] = []
     try:
         link.open(timeout_s=args.timeout)
-        t_end = time.monotonic() + max(args.watch, 0.0)
-        link.read_params(timeout_s=2.0)
+        t_end = time.monotonic() + args.watch
+        asked = link.read_params(timeout_s=2.0)
         while time.monotonic() < t_end:
             time.sleep(0.05)
         for what, wanted in (("mode", args.mode), ("disarm", args.disarm), ("arm", args.arm)):
@@ -108,7 +126,7 @@ def run(args: argparse.Namespace) -> int:
         deadline = time.monotonic() + 2.0  # armed shows in the next heartbeat (1 Hz)
         while want is not None and link.status().armed != want and time.monotonic() < deadline:
             time.sleep(0.05)
-        report = _report(link)
+        report = _report(link, asked)
     finally:
         link.close()  # neutral first
     report["actions"] = actions
@@ -116,7 +134,8 @@ def run(args: argparse.Namespace) -> int:
         print(json.dumps(report, sort_keys=True))
     else:
         for k, v in report.items():
-            if k == "params":
+            if k in ("params", "other_params"):
+                print(f"{k}:" if v else f"{k}: -")
                 for pk, pv in sorted(v.items()):
                     print(f"  {pk} = {pv:g}")
             elif k == "actions":

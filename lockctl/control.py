@@ -105,6 +105,9 @@ class Gains:
         except json.JSONDecodeError as exc:
             msg = f"gains file {path} is not JSON: {exc.msg} at line {exc.lineno}"
             raise LockctlError(msg) from None
+        except UnicodeDecodeError as exc:
+            msg = f"gains file {path} is not UTF-8 text (byte {exc.start}): not a JSON file"
+            raise LockctlError(msg) from None
         return cls.from_dict(data)
 
     def save(self, path: str | Path) -> None:

@@ -74,6 +74,17 @@ def parse_url(url: str) -> tuple[str, int]:
     raise LockctlError(msg)
 
 
+def mode_number(mode: str | int) -> int:
+    """An ArduSub mode by name (any case) or number; LockctlError for anything else, so a
+    bad name is refused before connecting."""
+    if isinstance(mode, int) or mode.isdigit():
+        return int(mode)
+    if mode.upper() not in MODES:
+        msg = f"unknown mode {mode!r}: one of {', '.join(MODES)} or a number"
+        raise LockctlError(msg)
+    return MODES[mode.upper()]
+
+
 def load_signing_key(path: Path) -> bytes:
     """32 raw bytes, 64 hex digits, or a passphrase (SHA-256, as QGC/Mission Planner do)."""
     try:
@@ -264,13 +275,7 @@ class VehicleLink:
 
     def set_mode(self, mode: str | int, timeout_s: float = 3.0) -> None:
         """By ArduSub name or number; confirmed by COMMAND_ACK or by the heartbeat."""
-        if isinstance(mode, str) and not mode.isdigit():
-            if mode.upper() not in MODES:
-                msg = f"unknown mode {mode!r}: one of {', '.join(MODES)}"
-                raise LockctlError(msg)
-            num = MODES[mode.upper()]
-        else:
-            num = int(mode)
+        num = mode_number(mode)
         flag = mav.MAV_MODE_FLAG_CUSTOM_MODE_ENABLED
         res = self.command_long(mav.MAV_CMD_DO_SET_MODE, flag, num, timeout_s=timeout_s)
         if res is not None and res != mav.MAV_RESULT_ACCEPTED:

@@ -325,9 +325,9 @@ def open_source(url: str, **kw: Any) -> RtpH264Source | OpenCvSource:
         raise LockctlError(msg)
     if url.endswith(".sdp"):
         try:
-            text = Path(url).read_text()
-        except OSError as exc:
-            msg = f"cannot read SDP file {url}: {exc.strerror or exc}"
+            text = Path(url).read_text(encoding="utf-8")
+        except (OSError, UnicodeDecodeError) as exc:
+            msg = f"cannot read SDP file {url}: {getattr(exc, 'strerror', None) or exc}"
             raise LockctlError(msg) from None
         port, pt, sprop = parse_sdp(text)
         return RtpH264Source(port, payload_type=pt, sprop=sprop, **kw)

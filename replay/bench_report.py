@@ -108,6 +108,9 @@ def load_costs(path: Path) -> dict[str, Any]:
     except json.JSONDecodeError as exc:
         msg = f"costs file {path} is not JSON: {exc.msg} at line {exc.lineno}"
         raise ReplayError(msg) from None
+    except UnicodeDecodeError as exc:
+        msg = f"costs file {path} is not UTF-8 text (byte {exc.start}): not a JSON file"
+        raise ReplayError(msg) from None
     costs = doc.get("costs_ms") if isinstance(doc, dict) else None
     if not isinstance(costs, dict) or not all(
         isinstance(v, int | float) and not isinstance(v, bool) and math.isfinite(v) and v >= 0

@@ -23,7 +23,8 @@ def register(subparsers: Any) -> None:
             "  rovlock live\n"
             "  rovlock live --vehicle udpin:0.0.0.0:14550 --video rtp://0.0.0.0:5600 "
             "--out /data/pool --gains gains.json\n"
-            "  rovlock live --graphics halfblock   # plain cells even if the terminal has images"
+            "  rovlock live --graphics halfblock   # plain cells even if the terminal has images\n"
+            "  rovlock live --vehicle udpin:0.0.0.0:14550 --signing-key key.txt   # signed MAVLink"
         ),
         formatter_class=argparse.RawDescriptionHelpFormatter,
     )
@@ -40,6 +41,8 @@ def register(subparsers: Any) -> None:
     p.add_argument("--disturbance", default="no", choices=("no", "bubble", "with"),
                    help="disturbance named in the file (and run by the simulator)")
     p.add_argument("--seed", type=int, default=0, help="simulator and tracker seed")
+    p.add_argument("--signing-key", type=Path, default=None, metavar="FILE",
+                   help="MAVLink 2 signing key file (as for rovlock lock and vehicle)")
     p.add_argument("--graphics", default="auto", choices=("auto", "kitty", "sixel", "halfblock"),
                    help="camera picture: auto (ask the terminal; half-blocks in tmux or when "
                         "nothing is supported), kitty, sixel or halfblock (default auto)")
@@ -53,6 +56,11 @@ def build_config(args: argparse.Namespace) -> Any:
     from lockctl.errors import LockctlError
 
     gains = Gains.load(args.gains) if args.gains is not None else DEFAULT_GAINS
+    key = getattr(args, "signing_key", None)
+    if key is not None:
+        from lockctl.link import load_signing_key
+
+        load_signing_key(key)  # an unreadable key is one line here, before the UI opens
     out = Path(args.out)
     try:
         out.mkdir(parents=True, exist_ok=True)
@@ -62,6 +70,7 @@ def build_config(args: argparse.Namespace) -> Any:
     return EngineConfig(
         vehicle=args.vehicle, video=args.video, out_dir=out, tracker=args.tracker,
         object=args.object, disturbance=args.disturbance, gains=gains, seed=args.seed,
+        signing_key=key,
     )  # fmt: skip
 
 

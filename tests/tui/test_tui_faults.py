@@ -1,0 +1,87 @@
+"""`rovlock live` against faults found with a real ArduSub: the real app (Pilot), the real
+Engine, `rovlock sim` as the vehicle over loopback UDP."""
+
+from __future__ import annotations
+
+import os
+import socket
+import subprocess
+import sys
+from collections.abc import Iterator
+from pathlib import Path
+
+import pytest
+from tui_helpers import wait_for
+
+from lockctl.cli import build_parser
+from lockctl.tui.app import make_app
+from lockctl.tui.cli import build_config
+
+ENV = {**os.environ, "PYTHONUNBUFFERED": "1"}
+
+
+def free_udp_port() -> int:
+    with socket.socket(socket.AF_INET, socket.SOCK_DGRAM) as s:
+        s.bind(("127.0.0.1", 0))
+        return int(s.getsockname()[1])
+
+
+@pytest.fixture
+def signing_sim(tmp_path: Path) -> Iterator[tuple[str, Path]]:
+    """`rovlock sim` with MAVLink 2 signing on, sending to a free port: (url, key file)."""
+    key = tmp_path / "key.txt"
+    key.write_text("the pool's passphrase\n")
+    port = free_udp_port()
+    sim = subprocess.Popen([sys.executable, "-m", "lockctl", "sim", "--no-video", "--mavlink",
+                            f"udpout:127.0.0.1:{port}", "--signing-key", str(key)],
+                           stdout=subprocess.DEVNULL, stderr=subprocess.DEVNULL,
+                           env=ENV)  # fmt: skip
+    try:
+        yield f"udpin:127.0.0.1:{port}", key
+    finally:
+        sim.terminate()
+        sim.wait(timeout=20)
+
+
+def live_app(tmp_path: Path, *argv: str):  # noqa: ANN201
+    """The app exactly as `rovlock live ARGV` builds it."""
+    args = build_parser().parse_args(["live", "--out", str(tmp_path / "rec"), *argv])
+    return make_app(build_config(args), graphics="halfblock")
+
+
+async def test_live_with_the_vehicles_signing_key_connects(signing_sim, tmp_path: Path) -> None:  # noqa: ANN001
+    url, key = signing_sim
+    video = f"rtp://127.0.0.1:{free_udp_port()}"
+    app = live_app(tmp_path, "--vehicle", url, "--video", video, "--signing-key", str(key))
+    assert app.engine.config.signing_key == key
+    async with app.run_test(size=(80, 24)) as pilot:
+        await wait_for(pilot, lambda: app.started or app.main.local_alerts, timeout=40,
+                       what="engine started")  # fmt: skip
+        assert app.started, app.main.local_alerts
+        assert app.engine.link.vehicle_signs and app.engine.link.link_ok()
+        await pilot.press("q")
+        await wait_for(pilot, lambda: not app.is_running, timeout=20, what="exit")
+
+
+async def test_live_without_the_key_is_refused_as_lock_refuses(signing_sim, tmp_path: Path) -> None:  # noqa: ANN001
+    url, _ = signing_sim
+    video = f"rtp://127.0.0.1:{free_udp_port()}"
+    app = live_app(tmp_path, "--vehicle", url, "--video", video)
+    async with app.run_test(size=(80, 24)) as pilot:
+        await wait_for(pilot, lambda: app.main.local_alerts, timeout=40, what="the refusal")
+        alert = " ".join(app.main.local_alerts)
+        # the very words `rovlock lock` ends with for the same vehicle
+        assert f"the vehicle at {url} signs its MAVLink and ignores unsigned commands" in alert
+        assert not app.started
+        await pilot.press("q")
+        await wait_for(pilot, lambda: not app.is_running, timeout=20, what="exit")
+
+
+def test_live_with_an_unreadable_key_is_one_line_before_the_ui(tmp_path: Path) -> None:
+    res = subprocess.run([sys.executable, "-m", "lockctl", "live", "--signing-key",
+                          str(tmp_path / "missing.key"), "--out", str(tmp_path)],
+                         capture_output=True, text=True, timeout=60, env=ENV)  # fmt: skip
+    assert res.returncode == 2
+    assert res.stderr.strip().splitlines() == [
+        f"rovlock live: error: signing key {tmp_path / 'missing.key'}: No such file or directory"
+    ]
