@@ -191,30 +191,38 @@ class Engine:
         """Validate the box on the newest frame, start recording, lock.  No thrust on error."""
         self._need_running()
         with self._core_lock:
-            frame = self._watchdog.lockable_frame()
-            if self._core.state == "locked":
-                self._thruster.neutral()
-                out = self._core.unlock(self._clock(), reason="relock", frame_seq=frame.seq)
-                self._recorder.emit(out)
-            self._recorder.finish()
-            self._thruster.halted = False  # a new lock is the operator's word to thrust again
-            self._control.stepping = frame  # the oracle's picture
-            out = self._core.lock(frame, box, self._attitudes.for_frame(frame), self._clock())
-            if self._thruster.halted:  # e-stop pressed during the tracker's init (Boosting: ~1 s)
-                self._core.estop(self._clock())
-                self._thruster.neutral()
-                msg = "e-stop pressed while locking: not locked"
-                raise LockctlError(msg)
+            self._recorder.pin()  # before the frame is chosen: its GOP stays until begin
             try:
-                rec = self._start_recording(frame)
-            except LockctlError:
-                self._core.unlock(self._clock(), reason="recording failed")
-                self._thruster.neutral()
-                raise
-            first = (self._bridge.camera_info(frame),) if self._bridge is not None else ()
-            self._recorder.begin(rec, *first)
+                self._lock_on(box)
+            finally:
+                self._recorder.pin(False)
+
+    def _lock_on(self, box: Box) -> None:
+        """Under the core lock, with the GOP pinned."""
+        frame = self._watchdog.lockable_frame()
+        if self._core.state == "locked":
+            self._thruster.neutral()
+            out = self._core.unlock(self._clock(), reason="relock", frame_seq=frame.seq)
             self._recorder.emit(out)
-            self._control.on_lock()
+        self._recorder.finish()
+        self._thruster.halted = False  # a new lock is the operator's word to thrust again
+        self._control.stepping = frame  # the oracle's picture
+        out = self._core.lock(frame, box, self._attitudes.for_frame(frame), self._clock())
+        if self._thruster.halted:  # e-stop pressed during the tracker's init (Boosting: ~1 s)
+            self._core.estop(self._clock())
+            self._thruster.neutral()
+            msg = "e-stop pressed while locking: not locked"
+            raise LockctlError(msg)
+        try:
+            rec = self._start_recording(frame)
+        except LockctlError:
+            self._core.unlock(self._clock(), reason="recording failed")
+            self._thruster.neutral()
+            raise
+        first = (self._bridge.camera_info(frame),) if self._bridge is not None else ()
+        self._recorder.begin(rec, *first)
+        self._recorder.emit(out)
+        self._control.on_lock()
 
     def _start_recording(self, frame: VideoFrame) -> LiveRecording:
         cfg, source = self.config, self.source

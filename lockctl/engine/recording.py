@@ -75,6 +75,7 @@ class LiveRecorder:
         self._alerts = alerts
         self._lock = threading.Lock()
         self._gop: list[VideoFrame] = []
+        self._pinned = False  # a lock is starting: keep the GOP of its frame (see pin)
         self.current: LiveRecording | None = None
         self.last: LiveRecording | None = None
         #: the simulator's ground truth for a frame (None with a real vehicle)
@@ -88,9 +89,9 @@ class LiveRecorder:
     def frame(self, vf: VideoFrame) -> None:
         """Every received frame: kept from the last keyframe on, recorded while recording."""
         with self._lock:
-            if vf.keyframe:
+            if vf.keyframe and not self._pinned:
                 self._gop = [vf]
-            elif self._gop and len(self._gop) < GOP_LIMIT:
+            elif self._gop and len(self._gop) < GOP_LIMIT * (2 if self._pinned else 1):
                 self._gop.append(vf)
             if self.current is not None:
                 self._frame(self.current, vf)
@@ -99,6 +100,13 @@ class LiveRecorder:
         rec.submit(frame_record(vf))
         if self.truth is not None:
             rec.submit(self.truth(vf))
+
+    def pin(self, pinned: bool = True) -> None:
+        """Hold the frames from the current keyframe on until ``begin`` (or ``pin(False)``):
+        a lock takes time (the tracker's init, the file's creation) and a keyframe arriving
+        meanwhile must not drop the lock frame and its GOP from the recording."""
+        with self._lock:
+            self._pinned = pinned
 
     def begin(self, rec: LiveRecording, *first: Record) -> None:
         """Write to ``rec`` from now on: ``first`` records, then the frames since the last
@@ -110,6 +118,7 @@ class LiveRecorder:
                 rec.submit(r)
             for vf in self._gop:
                 self._frame(rec, vf)
+            self._pinned = False
 
     def submit(self, record: Record) -> None:
         rec = self.current
