@@ -68,6 +68,30 @@ class SimConfig:
     # The pool background is ray-cast at this fraction of the frame size and
     # upscaled: water blurs it anyway, and it keeps render() fast.
     background_scale: float = 0.5
+    # Natural water movement (docs/sim-world.md "Turbulence"): the rms of the water's
+    # turbulent velocity on each axis and the eddies' integral length scale; the yaw
+    # part follows from them and the vehicle's length.  0 m/s: none.
+    turbulence_mps: float = 0.01
+    turbulence_scale_m: float = 0.5
+    # The tether: wetted length between the surface and the vehicle (0: no tether) and
+    # its diameter (Blue Robotics Fathom ROV tether).
+    tether_length_m: float = 5.0
+    tether_diameter_m: float = 0.0076
+    # The IMU heading as ArduSub's EKF reports it (ATTITUDE): white noise and a slowly
+    # wandering bias (1 sigma, Gauss-Markov time constant) on yaw and on yaw rate.
+    imu_yaw_noise_deg: float = 0.1
+    imu_yaw_bias_deg: float = 1.0
+    imu_rate_noise_dps: float = 0.022
+    imu_rate_bias_dps: float = 0.01
+    imu_bias_tau_s: float = 60.0
+    # The camera: exposure time (motion blur from the vehicle's motion during it; 0:
+    # no blur) and the slow drift of its auto exposure / gain (1 sigma, time constant).
+    exposure_ms: float = 16.0
+    gain_drift: float = 0.05
+    gain_drift_tau_s: float = 10.0
+    # Severity of the bubble, pole and push disturbances in (0, 1]: 1.0 is the paper's
+    # protocol; lower means fewer bubbles, a narrower and slower pole sweep, smaller pushes.
+    severity: float = 1.0
 
     def __post_init__(self) -> None:
         if self.object not in OBJECTS:
@@ -107,6 +131,23 @@ class SimConfig:
         self._check_range("noise_sigma", 0.0, 30.0)
         self._check_range("caustics", 0.0, 2.0)
         self._check_range("background_scale", 0.2, 1.0)
+        self._check_range("turbulence_mps", 0.0, 0.2)
+        self._check_range("turbulence_scale_m", 0.05, 5.0)
+        self._check_range("tether_length_m", 0.0, 100.0)
+        self._check_range("tether_diameter_m", 0.001, 0.05)
+        for name in ("imu_yaw_noise_deg", "imu_yaw_bias_deg"):
+            self._check_range(name, 0.0, 20.0)
+        for name in ("imu_rate_noise_dps", "imu_rate_bias_dps"):
+            self._check_range(name, 0.0, 5.0)
+        self._check_range("imu_bias_tau_s", 1.0, 3600.0)
+        self._check_range("exposure_ms", 0.0, 100.0)
+        self._check_range("gain_drift", 0.0, 0.5)
+        self._check_range("gain_drift_tau_s", 0.5, 600.0)
+        if isinstance(self.severity, bool) or not isinstance(self.severity, int | float) or not (
+            0.0 < self.severity <= 1.0
+        ):
+            msg = f"severity must be a number in (0, 1], not {self.severity!r}"
+            raise LockctlError(msg)
         if self.physics_hz < self.fps:
             msg = f"physics_hz ({self.physics_hz:g}) must be at least fps ({self.fps:g})"
             raise LockctlError(msg)

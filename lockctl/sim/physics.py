@@ -1,11 +1,33 @@
 """Rigid-body motion of a BlueROV2 in surge, sway, heave and yaw.
 
-Model (Fossen's equations, decoupled per axis, body frame, as in the BlueROV2
-identification studies cited below)::
+Model (Fossen's equations, body frame, with the BlueROV2 identification studies'
+diagonal hydrodynamics cited below)::
 
     (m + m_a) dv/dt = tau_thrust + tau_ext + tau_buoyancy - (d_lin + d_quad |v_r|) v_r
+                      + (m + m_a) dv_w/dt + tau_coupling
 
-with ``v_r`` the velocity relative to the water (the current enters there).
+with ``v_r`` the velocity relative to the water (the current and the turbulence of
+:mod:`lockctl.sim.water` enter there), ``(m + m_a) dv_w/dt`` the force that accelerates
+the water around a neutrally buoyant body (Froude-Krylov plus added mass; in surge, sway
+and heave: the water's rotation acts on yaw through the damping only), and
+``tau_coupling`` the horizontal rigid-body Coriolis-centripetal terms (Fossen 2011,
+"Handbook of Marine Craft Hydrodynamics and Motion Control", eq. 6.43, on the relative
+velocity as his Property 10.1 allows)::
+
+    X += m v_r r      Y -= m u_r r
+
+so a vehicle that turns while moving keeps its momentum in the pool, instead of its
+velocity turning with its nose.  Left out, with the reasons (docs/sim-world.md):
+
+- the added-mass Coriolis terms, whose yaw part is the Munk moment
+  N = -(a_v - a_u) u_r v_r.  Alone, without the viscous cross-flow terms (N_v, N_r of
+  the frame's lateral area) that counter it on a real hull and that neither
+  identification below has, it makes the vehicle directionally unstable: at full surge
+  with no yaw thrust it spun up to 2.6 rad/s within 20 s, where a BlueROV2 in MANUAL
+  runs straight;
+- thrust coupled across axes (e.g. sway thrust giving a yaw moment): the vectored
+  frame's four horizontal thrusters sit symmetrically about the centre (ArduSub's motor
+  matrix for it is symmetric) and neither identification found off-diagonal terms.
 Roll and pitch are held level: the BlueROV2's centre of buoyancy sits well
 above its centre of gravity (it is passively stable in roll and pitch) and
 ArduSub's stabilising modes hold them; modelling them would only tilt the
@@ -45,6 +67,8 @@ from __future__ import annotations
 import math
 from dataclasses import dataclass
 from typing import NamedTuple
+
+from lockctl.sim.water import Flow
 
 _KGF = 9.80665
 _THRUSTER_N = 4.0 * _KGF  # mean of forward and reverse T200 thrust at 14.8 V
@@ -196,23 +220,38 @@ class Vehicle:
         self.buoyancy_n = buoyancy_n
 
     def step(
-        self, dt: float, thrust: Thrust, external: Wrench, current_xy: tuple[float, float]
+        self,
+        dt: float,
+        thrust: Thrust,
+        external: Wrench,
+        current_xy: tuple[float, float],
+        flow: Flow | None = None,
     ) -> VehicleState:
+        """One step; ``flow`` (the current plus turbulence) replaces ``current_xy`` if given."""
         s = self.state
         p = self.params
+        if flow is None:
+            flow = Flow(current_xy[0], current_xy[1])
         cos_y, sin_y = math.cos(s.yaw), math.sin(s.yaw)
-        # The current is horizontal, in the pool frame; seen in the body frame.
-        cu = cos_y * current_xy[0] + sin_y * current_xy[1]
-        cv = -sin_y * current_xy[0] + cos_y * current_xy[1]
+        # The water's velocity and acceleration are in the pool frame; seen in the body frame.
+        cu = cos_y * flow.vx + sin_y * flow.vy
+        cv = -sin_y * flow.vx + cos_y * flow.vy
+        au = cos_y * flow.ax + sin_y * flow.ay
+        av = -sin_y * flow.ax + cos_y * flow.ay
+        ur, vr = s.u - cu, s.v - cv
+        m = p.surge.inertia
         fx = _clip1(thrust.surge) * p.surge.max_effort + external.fx
         fy = _clip1(thrust.sway) * p.sway.max_effort + external.fy
         # Thrust.heave is positive up; NED z is positive down; buoyancy lifts.
         fz = -_clip1(thrust.heave) * p.heave.max_effort + external.fz - self.buoyancy_n
         mz = _clip1(thrust.yaw) * p.yaw.max_effort + external.mz
+        fx += p.surge.mass * au + m * vr * s.r
+        fy += p.sway.mass * av - m * ur * s.r
+        fz += p.heave.mass * flow.az
         u = axis_step(s.u, fx, cu, p.surge, dt)
         v = axis_step(s.v, fy, cv, p.sway, dt)
-        w = axis_step(s.w, fz, 0.0, p.heave, dt)
-        r = axis_step(s.r, mz, 0.0, p.yaw, dt)
+        w = axis_step(s.w, fz, flow.vz, p.heave, dt)
+        r = axis_step(s.r, mz, flow.r, p.yaw, dt)
         yaw = wrap_pi(s.yaw + r * dt)
         x = s.x + (cos_y * u - sin_y * v) * dt
         y = s.y + (sin_y * u + cos_y * v) * dt

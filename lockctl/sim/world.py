@@ -26,9 +26,11 @@ from lockctl.geometry import Box
 from lockctl.sim import ardusub
 from lockctl.sim.config import DISTURBANCES, SimConfig
 from lockctl.sim.disturbance import Current, Disturbance
-from lockctl.sim.physics import VEHICLES, PoolLimits, Thrust, Vehicle, VehicleState
+from lockctl.sim.imu import Imu
+from lockctl.sim.physics import VEHICLES, PoolLimits, Thrust, Vehicle, VehicleState, Wrench
 from lockctl.sim.scene import POOL, Camera, Scene, start_camera
 from lockctl.sim.scene_bubbles import BubbleField
+from lockctl.sim.water import Flow, Tether, Turbulence
 
 VISIBLE_FRACTION = 0.5
 """The target counts as visible when at least this fraction of its box is in the frame
@@ -94,6 +96,11 @@ class World:
         )
         self.vehicle = Vehicle(self.params, self.start, limits, config.buoyancy_n)
         self.current = Current(config.seed, config.current_mps)
+        self.turbulence = Turbulence(
+            config.seed, config.turbulence_mps, config.turbulence_scale_m, config.current_mps
+        )
+        self.tether = Tether(config.tether_length_m, config.tether_diameter_m)
+        self.imu = Imu(config)
         self.bubbles = BubbleField(config.seed, (cx, cy, cz))
         self.time_ns = 0
         self._phys_ns = 0
@@ -130,11 +137,18 @@ class World:
         step_s = self._step_ns / 1e9
         while self._phys_ns + self._step_ns <= self.time_ns:
             t = self._phys_ns
-            self.vehicle.step(
-                step_s, thrust, self.disturbance.wrench(t, self.vehicle.state),
-                self.current.at(t / 1e9),
-            )
+            state = self.vehicle.state
+            flow = self.flow_at(t)
+            push = self.disturbance.wrench(t, state)
+            tx, ty, tm = self.tether.wrench(flow, state.yaw)
+            external = Wrench(push.fx + tx, push.fy + ty, push.fz, push.mz + tm)
+            self.vehicle.step(step_s, thrust, external, (flow.vx, flow.vy), flow)
             self._phys_ns += self._step_ns
+
+    def flow_at(self, t_ns: int) -> Flow:
+        """The water at the vehicle at ``t_ns``: the current plus the turbulence."""
+        t_s = t_ns / 1e9
+        return self.turbulence.at(t_s, self.current.at(t_s))
 
     # -- state ----------------------------------------------------------------------------------
     @property
@@ -154,14 +168,19 @@ class World:
         return self.vehicle.state.r
 
     def attitude(self) -> tuple[float, float, float, float, float, float]:
-        """(roll, pitch, yaw, rollspeed, pitchspeed, yawspeed), rad and rad/s, NED."""
+        """(roll, pitch, yaw, rollspeed, pitchspeed, yawspeed), rad and rad/s, NED, as ArduSub
+        reports them (ATTITUDE): yaw and yaw rate with the IMU's errors (lockctl.sim.imu).
+        The true ones are in ``state`` and ``truth()``."""
         s = self.vehicle.state
-        return s.roll, s.pitch, s.yaw, s.p, s.q, s.r
+        yaw, rate = self.imu.read(self.time_ns, s.yaw, s.r)
+        return s.roll, s.pitch, yaw, s.p, s.q, rate
 
     def autopilot_input(self) -> ardusub.VehicleState:
-        """What ArduSub's sensors report: heading, rate, depth, climb rate (+ up), velocity."""
+        """What ArduSub's sensors report: heading and rate (measured, as in attitude()),
+        depth, climb rate (+ up), velocity."""
         s = self.vehicle.state
-        return ardusub.VehicleState(s.yaw, s.r, s.z, -s.w, s.u, s.v)
+        yaw, rate = self.imu.read(self.time_ns, s.yaw, s.r)
+        return ardusub.VehicleState(yaw, rate, s.z, -s.w, s.u, s.v)
 
     def camera(self) -> Camera:
         s = self.vehicle.state

@@ -53,15 +53,19 @@ def test_yaw_stick_turns_in_alt_hold_and_depth_is_held() -> None:
 
 
 def test_manual_control_from_another_system_changes_nothing() -> None:
-    sim = Lockstep(SimConfig())
-    sim.arm()
-    sim.set_mode("MANUAL")
+    sim, twin = Lockstep(SimConfig()), Lockstep(SimConfig())
+    for s in (sim, twin):
+        s.arm()
+        s.set_mode("MANUAL")
     for _ in range(20):
         assert not sim.manual_control(800, 0, 500, 800, sysid=200)
         assert sim.manual_control(0, 0, 500, 0)  # the real GCS keeps the failsafe fed
+        assert twin.manual_control(0, 0, 500, 0)  # the same world without the intruder
         sim.advance(100_000_000)
-    assert abs(sim.world.yaw) < math.radians(0.5)
-    assert abs(sim.world.state.x - sim.world.start.x) < 0.1  # only the slow current moved it
+        twin.advance(100_000_000)
+    assert sim.world.state == twin.world.state
+    assert abs(sim.world.yaw) < math.radians(10.0)  # only the water turned it
+    assert abs(sim.world.state.x - sim.world.start.x) < 0.1  # only the slow water moved it
 
 
 def test_pilot_failsafe_disarms_in_virtual_time() -> None:
@@ -87,5 +91,7 @@ def test_advance_handles_remainders_and_bad_input() -> None:
     with pytest.raises(LockctlError, match="unknown mode"):
         sim.set_mode("ACRO")
     record = sim.attitude()
-    assert record.stamp_ns == sim.time_ns and record.yaw == sim.world.yaw
+    assert record.stamp_ns == sim.time_ns and record.yaw == sim.world.attitude()[2]
+    assert record.yaw != sim.world.yaw  # ATTITUDE is the IMU's heading, not the truth
+    assert abs(record.yaw - sim.world.yaw) < math.radians(5.0)
     assert sim.truth().time_ns == sim.time_ns

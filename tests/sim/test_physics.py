@@ -112,7 +112,8 @@ def test_alt_hold_holds_depth_against_buoyancy_and_heave_pushes() -> None:
 
 
 def test_stabilize_returns_to_its_heading_after_the_yaw_push() -> None:
-    cfg = SimConfig(disturbance="with")
+    # still water (no turbulence, no tether): the push's own effect, free and held
+    cfg = SimConfig(disturbance="with", turbulence_mps=0.0, tether_length_m=0.0)
     push = World(cfg).disturbance.pushes[0]
     during = _held("STABILIZE", push.end_ns / _SEC, cfg)
     assert math.degrees(during.world.yaw) == pytest.approx(30.0, abs=3.0)  # the pole wins

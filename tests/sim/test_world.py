@@ -14,6 +14,8 @@ from lockctl.sim.physics import NEUTRAL_THRUST, Thrust
 from lockctl.sim.world import World
 
 DT = 0.01
+# still water: no turbulence and no tether, for the tests of the pushes' own geometry
+CALM = {"turbulence_mps": 0.0, "tether_length_m": 0.0}
 
 
 def _run(world: World, seconds: float, thrust: Thrust = NEUTRAL_THRUST) -> None:
@@ -134,7 +136,7 @@ def test_push_sequence_and_phases_in_truth() -> None:
     [(0, 3, 1), (2, 0, 1), (4, 1, 1), (6, 2, -1)],  # yaw+ right, surge+ fwd, sway+ right, up
 )
 def test_each_push_moves_the_vehicle_the_documented_way(index: int, axis: int, sign: int) -> None:
-    world = World(SimConfig(disturbance="with", buoyancy_n=0.0))
+    world = World(SimConfig(disturbance="with", buoyancy_n=0.0, **CALM))
     size = 30.0 if axis == 3 else 0.30
     plus = _push_moves(world, index)
     assert sign * plus[axis] == pytest.approx(size, rel=0.1), plus
