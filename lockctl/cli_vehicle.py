@@ -2,8 +2,9 @@
 
 Connects as the GCS (sysid 255), waits for the vehicle's heartbeat, watches it for
 ``--watch`` seconds (heartbeat rate, attitude, depth), reads the FS_* and JS_* parameters,
-then does the one action asked for and reports the vehicle's answer.  MANUAL_CONTROL is
-neutral throughout, and neutral again on exit.
+sets the ``--set`` parameters (each read back), then does what was asked (``--check``: the
+preflight checklist, see ``lockctl.preflight``; a mode; arm or disarm) and reports the
+vehicle's answers.  MANUAL_CONTROL is neutral throughout, and neutral again on exit.
 """
 
 from __future__ import annotations
@@ -17,6 +18,7 @@ from typing import Any
 EPILOG = """example:
   rovlock vehicle --vehicle udpin:0.0.0.0:14550
   rovlock vehicle --vehicle udpin:0.0.0.0:14550 --mode ALT_HOLD --arm --json
+  rovlock vehicle --check --set FS_PILOT_TIMEOUT=1.0    # exit 1 when an item fails
 """
 
 
@@ -34,6 +36,12 @@ def register(subparsers: Any) -> None:
     act.add_argument("--disarm", action="store_true", help="disarm the vehicle")
     act.add_argument("--mode", default=None, help="set the mode: MANUAL, STABILIZE, ALT_HOLD, "
                      "POSHOLD, ... or a number")  # fmt: skip
+    act.add_argument("--check", action="store_true",
+                     help="the preflight checklist (failsafes, gain, mode, signing, link); "
+                          "exit 1 on any fail, and --arm is then refused")  # fmt: skip
+    act.add_argument("--set", action="append", default=[], metavar="NAME=VALUE",
+                     help="set an ArduSub parameter (repeatable), checked against ArduSub's "
+                          "documented range and read back, e.g. FS_PILOT_TIMEOUT=1.0")  # fmt: skip
     p.add_argument("--timeout", type=float, default=5.0, help="seconds to wait for a heartbeat")
     p.add_argument("--watch", type=float, default=2.5, metavar="S",
                    help="seconds to watch the link for its heartbeat rate (default 2.5)")
@@ -76,34 +84,40 @@ def _report(link: Any) -> dict[str, Any]:
 def run(args: argparse.Namespace) -> int:
     from pathlib import Path
 
+    from lockctl import preflight
     from lockctl.errors import LockctlError
     from lockctl.link import VehicleLink
+    from lockctl.link_params import check_value, parse_assignment
 
     if args.arm and args.disarm:
         msg = "--arm and --disarm together: choose one"
         raise LockctlError(msg)
+    wanted = [parse_assignment(text) for text in args.set]
+    for name, value in wanted:
+        check_value(name, value)  # refused before anything is sent
     key = Path(args.signing_key) if args.signing_key else None
     link = VehicleLink(args.vehicle, signing_key=key)
     actions: list[dict[str, Any]] = []
+    checks: list[Any] | None = None
     try:
         link.open(timeout_s=args.timeout)
         t_end = time.monotonic() + max(args.watch, 0.0)
         link.read_params(timeout_s=2.0)
+        _set_params(link, wanted, actions)
         while time.monotonic() < t_end:
             time.sleep(0.05)
-        for what, wanted in (("mode", args.mode), ("disarm", args.disarm), ("arm", args.arm)):
-            if not wanted:
-                continue
-            try:
-                if what == "mode":
-                    link.set_mode(args.mode)
-                elif what == "arm":
-                    link.arm()
-                else:
-                    link.disarm()
-                actions.append({"action": what, "ok": True, "answer": "accepted"})
-            except LockctlError as exc:
-                actions.append({"action": what, "ok": False, "answer": str(exc)})
+        if args.mode:
+            _act(actions, "mode", lambda: link.set_mode(args.mode))
+        if args.check:
+            checks = preflight.run(link, signing=key is not None)
+        if args.disarm:
+            _act(actions, "disarm", link.disarm)
+        if args.arm:
+            if checks is not None and preflight.worst(checks) == preflight.FAIL:
+                actions.append({"action": "arm", "ok": False,
+                                "answer": "refused: " + preflight.summary(checks)})  # fmt: skip
+            else:
+                _act(actions, "arm", link.arm)
         want = True if args.arm else False if args.disarm else None
         deadline = time.monotonic() + 2.0  # armed shows in the next heartbeat (1 Hz)
         while want is not None and link.status().armed != want and time.monotonic() < deadline:
@@ -112,16 +126,55 @@ def run(args: argparse.Namespace) -> int:
     finally:
         link.close()  # neutral first
     report["actions"] = actions
-    if args.json:
+    failed = not all(a["ok"] for a in actions)
+    if checks is not None:
+        report.update(check=preflight.worst(checks), checks=[c.to_dict() for c in checks])
+        failed = failed or preflight.worst(checks) == preflight.FAIL
+    _print(report, args.json)
+    return 1 if failed else 0
+
+
+def _set_params(link: Any, wanted: list[tuple[str, float]], actions: list[dict[str, Any]]) -> None:
+    """PARAM_SET each; a name the vehicle lacks is bad input (exit 2), a lost answer a fault."""
+    from lockctl.errors import LockctlError
+
+    for name, _ in wanted:
+        if not link.read_params((name,), timeout_s=1.5):
+            msg = f"--set {name}: the vehicle has no parameter {name}"
+            raise LockctlError(msg)
+    for name, value in wanted:
+        try:
+            got = link.set_param(name, value)
+            actions.append({"action": "set", "name": name, "ok": True,
+                            "answer": f"{name} = {got:g} (read back)"})  # fmt: skip
+        except LockctlError as exc:
+            actions.append({"action": "set", "name": name, "ok": False, "answer": str(exc)})
+
+
+def _act(actions: list[dict[str, Any]], what: str, fn: Any) -> None:
+    from lockctl.errors import LockctlError
+
+    try:
+        fn()
+        actions.append({"action": what, "ok": True, "answer": "accepted"})
+    except LockctlError as exc:
+        actions.append({"action": what, "ok": False, "answer": str(exc)})
+
+
+def _print(report: dict[str, Any], as_json: bool) -> None:
+    if as_json:
         print(json.dumps(report, sort_keys=True))
-    else:
-        for k, v in report.items():
-            if k == "params":
-                for pk, pv in sorted(v.items()):
-                    print(f"  {pk} = {pv:g}")
-            elif k == "actions":
-                for a in v:
-                    print(f"{a['action']}: {'ok' if a['ok'] else 'FAILED'} ({a['answer']})")
-            else:
-                print(f"{k}: {v}")
-    return 0 if all(a["ok"] for a in actions) else 1
+        return
+    for k, v in report.items():
+        if k == "params":
+            for pk, pv in sorted(v.items()):
+                print(f"  {pk} = {pv:g}")
+        elif k == "actions":
+            for a in v:
+                print(f"{a['action']}: {'ok' if a['ok'] else 'FAILED'} ({a['answer']})")
+        elif k == "checks":
+            for c in v:
+                value = "-" if c["value"] is None else c["value"]
+                print(f"  {c['status'].upper():4s}  {c['name']:18s} {str(value):28s} {c['why']}")
+        else:
+            print(f"{k}: {v}")

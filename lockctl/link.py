@@ -2,116 +2,35 @@
 
 One connection, two threads:
 
-- the reader parses every frame from the vehicle, keeps heartbeat, mode,
-  armed, attitude and depth, collects COMMAND_ACK and PARAM_VALUE answers and
-  hands each raw frame to ``on_record`` (the recorder's ``/vehicle/mavlink``);
-- the sender emits the GCS HEARTBEAT at 1 Hz (sysid 255, MAV_TYPE_GCS: ArduSub
-  ignores MANUAL_CONTROL from any other sysid than its GCS) and repeats the
-  current MANUAL_CONTROL at ``manual_hz``, far inside FS_PILOT_TIMEOUT.
+- the reader parses every frame from the vehicle, keeps heartbeat, mode, armed, attitude
+  and depth, collects COMMAND_ACK, PARAM_VALUE (``lockctl.link_params``) and TIMESYNC
+  answers and hands each raw frame to ``on_record`` (the recorder's ``/vehicle/mavlink``);
+- the sender emits the GCS HEARTBEAT at 1 Hz (sysid 255, MAV_TYPE_GCS: ArduSub ignores
+  MANUAL_CONTROL from any other sysid than its GCS) and repeats the current
+  MANUAL_CONTROL at ``manual_hz``, far inside FS_PILOT_TIMEOUT.
 
-Safety: the current command falls back to neutral by itself when the caller
-has not refreshed it for ``command_ttl_ns`` (a stuck control loop therefore
-cannot leave thrust on) and :meth:`close` sends neutral before anything else.
+Safety: the current command falls back to neutral by itself when the caller has not
+refreshed it for ``command_ttl_ns`` (a stuck control loop therefore cannot leave thrust
+on) and :meth:`close` sends neutral before anything else.
 """
 
 from __future__ import annotations
 
-import hashlib
-import os
-import re
 import threading
 import time
 from collections import deque
 from collections.abc import Callable
-from dataclasses import dataclass, field
 from pathlib import Path
 from typing import Any
 
+from lockctl import link_base, link_params
 from lockctl.errors import LockctlError
+from lockctl.link_base import MODE_NAMES, MODES, NEUTRAL, LinkStatus, mav, parse_url
+from lockctl.link_params import PARAM_NAMES, ParamCache
 from recorder.records import ImuRecord, MavlinkRecord
 
-# MAVLink 2 (signing, MANUAL_CONTROL extensions); must be set before the dialect loads.
-os.environ.setdefault("MAVLINK20", "1")
-from pymavlink import mavutil  # noqa: E402
-
-if getattr(mavutil.mavlink, "WIRE_PROTOCOL_VERSION", "1.0") != "2.0":
-    mavutil.set_dialect("ardupilotmega")
-mav = mavutil.mavlink
-
-NEUTRAL: tuple[int, int, int, int] = (0, 0, 500, 0)
-MODES: dict[str, int] = {
-    "STABILIZE": 0, "ACRO": 1, "ALT_HOLD": 2, "AUTO": 3, "GUIDED": 4, "CIRCLE": 7,
-    "SURFACE": 9, "POSHOLD": 16, "MANUAL": 19, "MOTOR_DETECT": 20, "SURFTRAK": 21,
-}  # fmt: skip
-MODE_NAMES = {v: k for k, v in MODES.items()}
-#: read back for the session record (ArduSub names; unknown ones simply stay absent)
-PARAM_NAMES = (
-    "FS_PILOT_TIMEOUT", "FS_PILOT_INPUT", "FS_GCS_ENABLE", "FS_GCS_TIMEOUT", "FS_LEAK_ENABLE",
-    "FS_PRESS_ENABLE", "FS_TEMP_ENABLE", "FS_EKF_ACTION", "FS_BATT_ENABLE", "FS_TERRAIN_ENAB",
-    "FS_CRASH_CHECK", "JS_GAIN_DEFAULT", "JS_GAIN_MAX", "JS_GAIN_MIN", "JS_GAIN_STEPS",
-)  # fmt: skip
-_URL_HELP = "expected udpin:HOST:PORT, udpout:HOST:PORT, tcp:HOST:PORT or serial:DEVICE[:BAUD]"
-_HOSTPORT = re.compile(r"^(udpin|udpout|udp|udpbcast|tcp|tcpin):([A-Za-z0-9_.\-]+):(\d{1,5})$")
-
-
-def parse_url(url: str) -> tuple[str, int]:
-    """Validate a vehicle URL; return (pymavlink device string, baud)."""
-    m = _HOSTPORT.match(url.strip())
-    if m:
-        kind, host, port = m.group(1), m.group(2), int(m.group(3))
-        if not 0 < port < 65536:
-            msg = f"vehicle URL {url!r}: port {port} out of range"
-            raise LockctlError(msg)
-        return f"{'udpin' if kind == 'udp' else kind}:{host}:{port}", 115200
-    dev = url[7:] if url.startswith("serial:") else url
-    if dev.startswith("/dev/") or re.match(r"^COM\d+", dev):
-        path, _, baud = dev.partition(":")
-        if baud and not baud.isdigit():
-            msg = f"vehicle URL {url!r}: baud {baud!r} is not a number"
-            raise LockctlError(msg)
-        return path, int(baud or 115200)
-    msg = f"malformed vehicle URL {url!r}: {_URL_HELP}"
-    raise LockctlError(msg)
-
-
-def load_signing_key(path: Path) -> bytes:
-    """32 raw bytes, 64 hex digits, or a passphrase (SHA-256, as QGC/Mission Planner do)."""
-    try:
-        raw = Path(path).read_bytes()
-    except OSError as exc:
-        msg = f"signing key {path}: {exc.strerror or exc}"
-        raise LockctlError(msg) from None
-    if len(raw) == 32:
-        return raw
-    text = raw.decode("utf-8", "replace").strip()
-    if re.fullmatch(r"[0-9a-fA-F]{64}", text):
-        return bytes.fromhex(text)
-    if not text:
-        msg = f"signing key {path} is empty"
-        raise LockctlError(msg)
-    return hashlib.sha256(text.encode()).digest()
-
-
-@dataclass(frozen=True)
-class LinkStatus:
-    url: str
-    connected: bool  # a vehicle heartbeat was seen at least once
-    link_ok: bool  # ... and the last one is younger than the loss threshold
-    heartbeat_age_s: float
-    heartbeat_hz: float
-    armed: bool
-    mode: str
-    mode_number: int
-    vehicle_type: int
-    autopilot: int
-    sysid: int
-    yaw: float
-    roll: float
-    pitch: float
-    depth: float
-    attitude_stamp_ns: int
-    other_gcs: bool  # another ground station sends MANUAL_CONTROL
-    params: dict[str, float] = field(default_factory=dict)
+__all__ = ["MODES", "MODE_NAMES", "NEUTRAL", "PARAM_NAMES", "LinkStatus", "VehicleLink", "mav"]
+load_signing_key = link_base.load_signing_key  # re-exported: the simulator reads keys the same way
 
 
 class VehicleLink:
@@ -157,7 +76,8 @@ class VehicleLink:
         self._att: ImuRecord | None = None
         self._depth = float("nan")
         self._acks: dict[int, int] = {}
-        self._params: dict[str, float] = {}
+        self.param_cache = ParamCache()
+        self._timesync: dict[int, int] = {}  # ts1 sent -> monotonic ns answered
         self._other_gcs_ns = 0
         self.pilot_gain: float | None = None  # ArduSub's live joystick gain (PilotGain)
         self.vehicle_signs = False  # its heartbeats come signed (MAVLink 2 signing)
@@ -168,7 +88,7 @@ class VehicleLink:
     def open(self, timeout_s: float = 5.0) -> None:
         """Connect, start the threads, wait for the vehicle's first heartbeat."""
         try:
-            self._conn = mavutil.mavlink_connection(
+            self._conn = link_base.mavutil.mavlink_connection(
                 self._device, baud=self._baud, source_system=self._sysid,
                 source_component=self._compid, retries=1, reconnect_delay=0.2,
             )  # fmt: skip
@@ -231,7 +151,7 @@ class VehicleLink:
     def _transmit(self, cmd: tuple[int, int, int, int]) -> int:
         if self._conn is None or self._stop.is_set():
             return self._mono()
-        self._send(self._conn.mav.manual_control_encode(self._target[0], *cmd, 0))
+        self.send_msg(self._conn.mav.manual_control_encode(self._target[0], *cmd, 0))
         self._last_manual_ns = self._mono()
         return self._last_manual_ns
 
@@ -254,7 +174,7 @@ class VehicleLink:
             msg = f"{what}: no COMMAND_ACK from the vehicle within {timeout_s:g} s{self._hint()}"
             raise LockctlError(msg)
         if res != mav.MAV_RESULT_ACCEPTED:
-            msg = f"{what}: the vehicle refused ({_result_name(res)})"
+            msg = f"{what}: the vehicle refused ({link_base.result_name(res)})"
             raise LockctlError(msg)
 
     def _hint(self) -> str:
@@ -274,7 +194,8 @@ class VehicleLink:
         flag = mav.MAV_MODE_FLAG_CUSTOM_MODE_ENABLED
         res = self.command_long(mav.MAV_CMD_DO_SET_MODE, flag, num, timeout_s=timeout_s)
         if res is not None and res != mav.MAV_RESULT_ACCEPTED:
-            msg = f"mode {MODE_NAMES.get(num, num)}: the vehicle refused ({_result_name(res)})"
+            why = link_base.result_name(res)
+            msg = f"mode {MODE_NAMES.get(num, num)}: the vehicle refused ({why})"
             raise LockctlError(msg)
         deadline = self._mono() + int(timeout_s * 1e9)
         while self._mono() < deadline:
@@ -291,7 +212,7 @@ class VehicleLink:
         with self._state:
             self._acks.pop(command, None)
         msg = self._conn.mav.command_long_encode(*self._target, command, 0, *p)
-        self._send(msg)
+        self.send_msg(msg)
         deadline = self._mono() + int(timeout_s * 1e9)
         with self._state:
             while command not in self._acks:
@@ -303,25 +224,33 @@ class VehicleLink:
 
     def read_params(
         self, names: tuple[str, ...] = PARAM_NAMES, timeout_s: float = 2.0, settle_s: float = 0.3
-    ) -> dict:
+    ) -> dict[str, float]:
         """PARAM_REQUEST_READ each name; return what answered within the timeout."""
-        for name in names:
-            if name not in self._params:
-                msg = self._conn.mav.param_request_read_encode(*self._target, name.encode(), -1)
-                self._send(msg)
-        # a vehicle answers within a few ms and stays silent on names it does not have:
-        # stop once no new answer came for `settle_s` after the first one
-        deadline = self._mono() + int(timeout_s * 1e9)
-        seen, quiet_since = -1, self._mono()
-        while self._mono() < deadline and not all(n in self._params for n in names):
-            n = sum(name in self._params for name in names)
-            if n != seen:
-                seen, quiet_since = n, self._mono()
-            elif n > 0 and self._mono() - quiet_since > settle_s * 1e9:
-                break
-            time.sleep(0.01)
+        return link_params.read(self, names, timeout_s=timeout_s, settle_s=settle_s,
+                                monotonic=self._mono)  # fmt: skip
+
+    def set_param(self, name: str, value: float, timeout_s: float = 3.0) -> float:
+        """PARAM_SET inside ArduSub's documented range; the value read back (see link_params)."""
+        return link_params.write(self, name, value, timeout_s=timeout_s)
+
+    def send_timesync(self) -> int:
+        """A TIMESYNC request (tc1 = 0, ArduPilot answers at once); its ts1, for the answer."""
+        ts1 = self._mono()
+        self.send_msg(self._conn.mav.timesync_encode(0, ts1))
+        return ts1
+
+    def timesync_answer(self, ts1: int, timeout_s: float) -> int | None:
+        """Monotonic ns the answer to the request ``ts1`` arrived, None when none came."""
         with self._state:
-            return {n: self._params[n] for n in names if n in self._params}
+            self._state.wait_for(lambda: ts1 in self._timesync, timeout_s)
+            return self._timesync.pop(ts1, None)
+
+    @property
+    def target(self) -> tuple[int, int]:
+        return self._target
+
+    def encoder(self) -> Any:
+        return self._conn.mav
 
     def _request_streams(self) -> None:
         """SET_MESSAGE_INTERVAL for ATTITUDE and VFR_HUD; older firmware: REQUEST_DATA_STREAM."""
@@ -337,7 +266,7 @@ class VehicleLink:
         for stream, hz in ((mav.MAV_DATA_STREAM_EXTRA1, self._attitude_hz),
                            (mav.MAV_DATA_STREAM_EXTRA2, 5)):  # fmt: skip
             msg = self._conn.mav.request_data_stream_encode(*self._target, stream, int(hz), 1)
-            self._send(msg)
+            self.send_msg(msg)
 
     # -- observation ----------------------------------------------------------------------------
     def attitude(self) -> ImuRecord | None:
@@ -353,10 +282,10 @@ class VehicleLink:
     def status(self) -> LinkStatus:
         hb, att, now = self._hb, self._att, self._mono()
         times = list(self._hb_times)
-        rate = (len(times) - 1) / ((times[-1] - times[0]) / 1e9) if len(times) > 2 else 0.0
+        # one interval is enough for a rate: ArduSub beats at 1 Hz and a check cannot wait long
+        rate = (len(times) - 1) / ((times[-1] - times[0]) / 1e9) if len(times) > 1 else 0.0
         num = int(hb.custom_mode) if hb is not None else -1
-        with self._state:
-            params = dict(self._params)
+        params = self.param_cache.values()
         return LinkStatus(
             url=self.url, connected=self._hb_ns != 0, link_ok=self.link_ok(),
             heartbeat_age_s=(now - self._hb_ns) / 1e9 if self._hb_ns else float("inf"),
@@ -373,7 +302,7 @@ class VehicleLink:
         )  # fmt: skip
 
     # -- threads ---------------------------------------------------------------------------
-    def _send(self, msg: Any) -> None:
+    def send_msg(self, msg: Any) -> None:
         try:
             with self._tx_lock:
                 self._conn.mav.send(msg)
@@ -388,7 +317,7 @@ class VehicleLink:
             now = self._mono()
             if now >= next_hb:
                 next_hb = now + 1_000_000_000
-                self._send(self._conn.mav.heartbeat_encode(
+                self.send_msg(self._conn.mav.heartbeat_encode(
                     mav.MAV_TYPE_GCS, mav.MAV_AUTOPILOT_INVALID, 0, 0, mav.MAV_STATE_ACTIVE))
             if now - self._last_manual_ns >= self._manual_period:
                 # repeat without refreshing the TTL: only the caller can keep thrust alive
@@ -442,9 +371,12 @@ class VehicleLink:
                 self._acks[int(msg.command)] = int(msg.result)
                 self._state.notify_all()
         elif kind == "PARAM_VALUE":
-            name = msg.param_id if isinstance(msg.param_id, str) else msg.param_id.decode()
-            with self._state:
-                self._params[name.rstrip("\x00")] = float(msg.param_value)
+            self.param_cache.on_value(msg)
+        elif kind == "TIMESYNC":
+            if msg.tc1 != 0:  # an answer to ours (a tc1 = 0 from the vehicle is its own request)
+                with self._state:
+                    self._timesync[int(msg.ts1)] = self._mono()
+                    self._state.notify_all()
         elif kind == "NAMED_VALUE_FLOAT":
             name = msg.name if isinstance(msg.name, str) else msg.name.decode()
             if name.rstrip("\x00") == "PilotGain":
@@ -466,7 +398,3 @@ class VehicleLink:
         if self._on_event is not None:
             self._on_event(kind, detail)
 
-
-def _result_name(res: int) -> str:
-    entry = mav.enums.get("MAV_RESULT", {}).get(res)
-    return entry.name if entry is not None else str(res)

@@ -50,6 +50,7 @@ MODE_NAMES: dict[int, str] = {v: k for k, v in MODES.items()}
 
 # MAV_PARAM_TYPE values (common.xml), so PARAM_VALUE tells the type like ArduPilot does.
 PARAM_INT8, PARAM_INT16, PARAM_REAL32 = 2, 4, 9
+PARAM_INT32 = 6
 
 #: name -> (default, MAV_PARAM_TYPE, minimum, maximum); ArduSub's defaults.
 PARAM_SPEC: dict[str, tuple[float, int, float, float]] = {
@@ -76,6 +77,14 @@ PARAM_SPEC: dict[str, tuple[float, int, float, float]] = {
     "FS_BATT_ENABLE": (0, PARAM_INT8, 0, 2),
     "FS_TERRAIN_ENAB": (0, PARAM_INT8, 0, 2),
     "FS_CRASH_CHECK": (0, PARAM_INT8, 0, 2),
+    # the simulated 4S battery (SYS_STATUS) is measured like a BlueROV2's power sense module
+    # (BATT_MONITOR 4, analog voltage and current); it never drains, so its failsafe
+    # (AP_BattMonitor's defaults for Sub: no action, no thresholds) is a value only
+    "BATT_MONITOR": (4, PARAM_INT8, 0, 30),
+    "BATT_FS_LOW_ACT": (0, PARAM_INT8, 0, 3),  # 0 none, 2 disarm, 3 surface
+    "BATT_FS_CRT_ACT": (0, PARAM_INT8, 0, 3),
+    "BATT_LOW_VOLT": (0.0, PARAM_REAL32, 0.0, 100.0),  # V, 0 = no voltage threshold
+    "BATT_LOW_MAH": (0, PARAM_INT32, 0, 100000),  # mAh left, 0 = no capacity threshold
 }
 
 SEVERITY_CRITICAL, SEVERITY_WARNING, SEVERITY_INFO = 2, 4, 6

@@ -328,6 +328,10 @@ class MavlinkServer:
                 name = names[msg.param_index]
             if name in PARAM_SPEC:
                 self._send_param(name)
+        elif kind == "TIMESYNC" and msg.tc1 == 0:
+            # a request: ArduPilot answers at once with its own clock (ns) and the ts1 asked,
+            # which is how a ground station measures the round trip
+            self.mav.timesync_send(max(now, 1), msg.ts1)
         elif kind == "MISSION_REQUEST_LIST":
             # no missions in a pool: answering at once spares a ground station its retries
             self.mav.mission_count_send(msg.get_srcSystem(), msg.get_srcComponent(), 0,

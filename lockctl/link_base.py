@@ -1,0 +1,96 @@
+"""What a vehicle link needs besides its threads: the MAVLink dialect, ArduSub's mode
+numbers, URL parsing, the signing key and the status it reports (``lockctl.link``
+re-exports them)."""
+
+from __future__ import annotations
+
+import hashlib
+import os
+import re
+from dataclasses import dataclass, field
+from pathlib import Path
+
+from lockctl.errors import LockctlError
+
+# MAVLink 2 (signing, MANUAL_CONTROL extensions); must be set before the dialect loads.
+os.environ.setdefault("MAVLINK20", "1")
+from pymavlink import mavutil  # noqa: E402
+
+if getattr(mavutil.mavlink, "WIRE_PROTOCOL_VERSION", "1.0") != "2.0":
+    mavutil.set_dialect("ardupilotmega")
+mav = mavutil.mavlink
+
+NEUTRAL: tuple[int, int, int, int] = (0, 0, 500, 0)
+MODES: dict[str, int] = {
+    "STABILIZE": 0, "ACRO": 1, "ALT_HOLD": 2, "AUTO": 3, "GUIDED": 4, "CIRCLE": 7,
+    "SURFACE": 9, "POSHOLD": 16, "MANUAL": 19, "MOTOR_DETECT": 20, "SURFTRAK": 21,
+}  # fmt: skip
+MODE_NAMES = {v: k for k, v in MODES.items()}
+_URL_HELP = "expected udpin:HOST:PORT, udpout:HOST:PORT, tcp:HOST:PORT or serial:DEVICE[:BAUD]"
+_HOSTPORT = re.compile(r"^(udpin|udpout|udp|udpbcast|tcp|tcpin):([A-Za-z0-9_.\-]+):(\d{1,5})$")
+
+
+@dataclass(frozen=True)
+class LinkStatus:
+    url: str
+    connected: bool  # a vehicle heartbeat was seen at least once
+    link_ok: bool  # ... and the last one is younger than the loss threshold
+    heartbeat_age_s: float
+    heartbeat_hz: float
+    armed: bool
+    mode: str
+    mode_number: int
+    vehicle_type: int
+    autopilot: int
+    sysid: int
+    yaw: float
+    roll: float
+    pitch: float
+    depth: float
+    attitude_stamp_ns: int
+    other_gcs: bool  # another ground station sends MANUAL_CONTROL
+    params: dict[str, float] = field(default_factory=dict)
+
+
+def parse_url(url: str) -> tuple[str, int]:
+    """Validate a vehicle URL; return (pymavlink device string, baud)."""
+    m = _HOSTPORT.match(url.strip())
+    if m:
+        kind, host, port = m.group(1), m.group(2), int(m.group(3))
+        if not 0 < port < 65536:
+            msg = f"vehicle URL {url!r}: port {port} out of range"
+            raise LockctlError(msg)
+        return f"{'udpin' if kind == 'udp' else kind}:{host}:{port}", 115200
+    dev = url[7:] if url.startswith("serial:") else url
+    if dev.startswith("/dev/") or re.match(r"^COM\d+", dev):
+        path, _, baud = dev.partition(":")
+        if baud and not baud.isdigit():
+            msg = f"vehicle URL {url!r}: baud {baud!r} is not a number"
+            raise LockctlError(msg)
+        return path, int(baud or 115200)
+    msg = f"malformed vehicle URL {url!r}: {_URL_HELP}"
+    raise LockctlError(msg)
+
+
+def load_signing_key(path: Path) -> bytes:
+    """32 raw bytes, 64 hex digits, or a passphrase (SHA-256, as QGC/Mission Planner do)."""
+    try:
+        raw = Path(path).read_bytes()
+    except OSError as exc:
+        msg = f"signing key {path}: {exc.strerror or exc}"
+        raise LockctlError(msg) from None
+    if len(raw) == 32:
+        return raw
+    text = raw.decode("utf-8", "replace").strip()
+    if re.fullmatch(r"[0-9a-fA-F]{64}", text):
+        return bytes.fromhex(text)
+    if not text:
+        msg = f"signing key {path} is empty"
+        raise LockctlError(msg)
+    return hashlib.sha256(text.encode()).digest()
+
+
+def result_name(res: int) -> str:
+    """A MAV_RESULT by name (ACCEPTED, DENIED, ...), or its number when unknown."""
+    entry = mav.enums.get("MAV_RESULT", {}).get(res)
+    return entry.name if entry is not None else str(res)
