@@ -25,11 +25,14 @@ from typing import Any
 
 from lockctl import link_base, link_params
 from lockctl.errors import LockctlError
-from lockctl.link_base import MODE_NAMES, MODES, NEUTRAL, LinkStatus, mav, parse_url
+from lockctl.link_base import MODE_NAMES, MODES, NEUTRAL, LinkStatus, mav, mode_number, parse_url
 from lockctl.link_params import PARAM_NAMES, ParamCache
 from recorder.records import ImuRecord, MavlinkRecord
 
-__all__ = ["MODES", "MODE_NAMES", "NEUTRAL", "PARAM_NAMES", "LinkStatus", "VehicleLink", "mav"]
+__all__ = [
+    "MODES", "MODE_NAMES", "NEUTRAL", "PARAM_NAMES", "LinkStatus", "VehicleLink", "mav",
+    "mode_number",
+]  # fmt: skip
 load_signing_key = link_base.load_signing_key  # re-exported: the simulator reads keys the same way
 
 
@@ -184,13 +187,7 @@ class VehicleLink:
 
     def set_mode(self, mode: str | int, timeout_s: float = 3.0) -> None:
         """By ArduSub name or number; confirmed by COMMAND_ACK or by the heartbeat."""
-        if isinstance(mode, str) and not mode.isdigit():
-            if mode.upper() not in MODES:
-                msg = f"unknown mode {mode!r}: one of {', '.join(MODES)}"
-                raise LockctlError(msg)
-            num = MODES[mode.upper()]
-        else:
-            num = int(mode)
+        num = mode_number(mode)
         flag = mav.MAV_MODE_FLAG_CUSTOM_MODE_ENABLED
         res = self.command_long(mav.MAV_CMD_DO_SET_MODE, flag, num, timeout_s=timeout_s)
         if res is not None and res != mav.MAV_RESULT_ACCEPTED:

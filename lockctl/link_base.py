@@ -72,6 +72,17 @@ def parse_url(url: str) -> tuple[str, int]:
     raise LockctlError(msg)
 
 
+def mode_number(mode: str | int) -> int:
+    """An ArduSub mode by name (any case) or number; LockctlError for anything else, so a
+    bad name is refused before connecting."""
+    if isinstance(mode, int) or mode.isdigit():
+        return int(mode)
+    if mode.upper() not in MODES:
+        msg = f"unknown mode {mode!r}: one of {', '.join(MODES)} or a number"
+        raise LockctlError(msg)
+    return MODES[mode.upper()]
+
+
 def load_signing_key(path: Path) -> bytes:
     """32 raw bytes, 64 hex digits, or a passphrase (SHA-256, as QGC/Mission Planner do)."""
     try:
