@@ -6,7 +6,11 @@ the machine counts less):
 - ``step_ms``: median World.step of one 30 fps frame period (6-7 physics steps);
 - ``lockstep_frame_ms``: median of one closed-loop frame in lockstep (MANUAL_CONTROL,
   advance one frame period through ArduSub and the physics, render, truth);
-- ``realtime_ratio``: frame period / lockstep frame time (the issue asks >= 3 at 30 fps);
+- ``realtime_ratio``: frame period / lockstep frame time (the issue asks >= 3 at 30 fps),
+  with the world's defaults: turbulence, IMU errors, sensor noise, gain drift and motion
+  blur on.  ``s-no-turn`` turns at ~30 deg/s, so that the motion blur (~3 px) is applied
+  on every frame; ``s-no-turn-fx-off`` is the same run with the camera's exposure and gain
+  effects off, the baseline of what they cost;
 - ``baseline_jpeg_ms``: JPEG q90 encode of the same frame, what the engine does to every
   simulator frame anyway; ``render_vs_jpeg`` is the ratio, comparable across machines.
 
@@ -77,27 +81,40 @@ def _run() -> dict:
     )
     out["baseline_jpeg_ms"] = jpeg_ms
     ratios = {}
+    blur: dict[str, list[float]] = {}
     period_ns = SimConfig().frame_period_ns
-    for obj, dist in (("s", "no"), ("s", "bubble"), ("l", "with")):
-        sim = Lockstep(SimConfig(object=obj, disturbance=dist))
+    cases = {
+        "s-no": (SimConfig(object="s", disturbance="no"), 30),
+        "s-bubble": (SimConfig(object="s", disturbance="bubble"), 30),
+        "l-with": (SimConfig(object="l", disturbance="with"), 30),
+        "s-no-turn": (SimConfig(), 300),
+        "s-no-turn-fx-off": (SimConfig(exposure_ms=0.0, gain_drift=0.0), 300),
+    }
+    for name, (cfg, yaw_stick) in cases.items():
+        sim = Lockstep(cfg)
         sim.arm()
         sim.set_mode("ALT_HOLD")
 
-        def closed(sim: Lockstep = sim) -> None:
-            sim.manual_control(50, -20, 520, 30)
+        def closed(sim: Lockstep = sim, r: int = yaw_stick) -> None:
+            sim.manual_control(50, -20, 520, r)
             sim.advance(period_ns)
             sim.render()
             sim.truth()
 
+        for _ in range(15):
+            closed()  # up to speed (the turn's blur is on from here)
         cpu = _cpu_ms(closed, FRAMES)
         wall = _wall_ms(closed, FRAMES)
-        ratios[f"{obj}-{dist}"] = {
+        if name.startswith("s-no-turn"):
+            blur[name] = [round(v, 2) for v in sim.world.blur_px()]
+        ratios[name] = {
             "lockstep_frame_ms": round(cpu, 3),
             "realtime_ratio": round(period_ns / 1e6 / cpu, 2),
             "wall_frame_ms": round(wall, 3),
             "wall_realtime_ratio": round(period_ns / 1e6 / wall, 2),
         }
     out["lockstep"] = ratios
+    out["blur_px"] = blur
     out["realtime_ratio_min"] = min(v["realtime_ratio"] for v in ratios.values())
     median_render = statistics.median(render.values())
     out["render_vs_jpeg"] = round(median_render / jpeg_ms, 2)

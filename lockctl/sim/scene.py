@@ -153,7 +153,7 @@ class Scene:
         rng = np.random.default_rng([config.seed, 0x5A17])
         self._particles = rng.uniform(0.0, _PARTICLE_BOX, (_PARTICLES, 3))
         self._particle_vel = rng.normal(0.0, 0.01, (_PARTICLES, 3))
-        self.noise = noise_bank(config.width, config.height, config.noise_sigma)
+        self.noise = noise_bank(config.width, config.height, config.noise_sigma, config.seed)
         # the ray-cast background is at most 640 px wide: finer is lost in the water's blur
         scale = min(config.background_scale, 640.0 / config.width)
         bw = max(16, round(config.width * scale))

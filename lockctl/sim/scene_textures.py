@@ -162,9 +162,10 @@ class NoiseBank(NamedTuple):
 
 
 @functools.lru_cache(maxsize=4)
-def noise_bank(width: int, height: int, sigma: float) -> NoiseBank:
+def noise_bank(width: int, height: int, sigma: float, seed: int = 0) -> NoiseBank:
+    """The sensor's noise, seeded: a frame takes a slice of it at an offset of its own."""
     margin = 64
-    rng = np.random.default_rng(_TEXTURE_SEED + 2)
+    rng = np.random.default_rng([_TEXTURE_SEED + 2, seed])
     noise = rng.normal(0.0, sigma, (height + margin, width + margin, 3)).astype(np.float32)
     # a little spatial correlation, like a real sensor after demosaicing and H.264
     noise = cv2.GaussianBlur(noise, (3, 3), 0.6) * 1.6

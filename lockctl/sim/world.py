@@ -24,6 +24,7 @@ import numpy as np
 from lockctl.errors import LockctlError
 from lockctl.geometry import Box
 from lockctl.sim import ardusub
+from lockctl.sim.camera_fx import CameraEffects
 from lockctl.sim.config import DISTURBANCES, SimConfig
 from lockctl.sim.disturbance import Current, Disturbance
 from lockctl.sim.imu import Imu
@@ -101,6 +102,8 @@ class World:
         )
         self.tether = Tether(config.tether_length_m, config.tether_diameter_m)
         self.imu = Imu(config)
+        self.camera_fx = CameraEffects(config, self.scene.intr.f)
+        self._target_centre = self.scene.mesh.vertices[self.scene.mesh.target].mean(axis=0)
         self.bubbles = BubbleField(config.seed, (cx, cy, cz))
         self.time_ns = 0
         self._phys_ns = 0
@@ -196,7 +199,17 @@ class World:
         if self.disturbance_name == "bubble":
             self.scene.draw_mesh(img, self.bubbles.pole_mesh(t_s), cam, t_s)
             self.bubbles.draw_bubbles(img, t_s, cam, self.scene.intr)
+        img = self.camera_fx.apply(img, t_s, self.blur_px())
         return self.scene.finish(img, _mix(self.config.seed, self.time_ns))
+
+    def blur_px(self) -> tuple[float, float]:
+        """How far the picture moves during the exposure now (px, x right and y down)."""
+        s = self.vehicle.state
+        cam = self.camera()
+        c = self._target_centre
+        distance = math.dist((cam.x, cam.y, cam.z), (float(c[0]), float(c[1]), float(c[2])))
+        v_cam = s.v + self.params.camera_offset_m * s.r
+        return self.camera_fx.blur_px(s.r, v_cam, s.w, distance)
 
     def truth(self) -> Truth:
         s = self.vehicle.state

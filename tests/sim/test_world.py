@@ -63,7 +63,8 @@ def test_stepping_pattern_does_not_matter() -> None:
 @pytest.mark.parametrize("obj", ["s", "l"])
 @pytest.mark.parametrize("thrust", [Thrust(), Thrust(0.0, 0.3, 0.0, 0.0), Thrust(0, 0, 0, 0.03)])
 def test_truth_box_matches_the_drawn_target(obj: str, thrust: Thrust) -> None:
-    world = World(SimConfig(object=obj, noise_sigma=0.0))
+    # no noise and no motion blur: the drawn pixels are the geometry at the frame instant
+    world = World(SimConfig(object=obj, noise_sigma=0.0, exposure_ms=0.0))
     _run(world, 0.6, thrust)
     truth = world.truth()
     assert truth.visible and truth.box is not None
