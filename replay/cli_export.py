@@ -12,6 +12,9 @@ Export recordings to ROS bags with every topic and message and the recorded time
                    the session metadata as JSON on /rovlock/session (latched)
   rosbag2          NAME.ros2/: ROS 2 bag folder, mcap storage, complete metadata.yaml
   rosbag2-sqlite3  NAME.ros2-sqlite3/: the same with sqlite3 storage (.db3)
+  rerun            NAME.rrd: a Rerun recording, camera (JPEG or H.264) with the reference
+                   (red) and tracked (blue) boxes, deviations, commands, attitude, events
+                   and the simulator's truth as Rerun entities (needs rovlock[rerun])
 
 Outputs go beside each recording, or into -o: with one recording PATH, -o is the output
 itself; with several or a folder, -o is a folder (created if missing).  An existing output is never
@@ -28,7 +31,8 @@ def register(subparsers: argparse._SubParsersAction) -> None:
         epilog=(
             "example:\n"
             "  rovlock export recordings/no-disturb-s-csrt.mcap --to rosbag1\n"
-            "  rovlock export recordings/*.mcap --to rosbag2 -o bags/"
+            "  rovlock export recordings/*.mcap --to rosbag2 -o bags/\n"
+            "  rovlock export recordings/no-disturb-s-csrt.mcap --to rerun -o run.rrd"
         ),
         formatter_class=argparse.RawDescriptionHelpFormatter,
     )
@@ -39,8 +43,8 @@ def register(subparsers: argparse._SubParsersAction) -> None:
     p.add_argument(
         "--to",
         required=True,
-        choices=("rosbag1", "rosbag2", "rosbag2-sqlite3"),
-        help="the kind of bag to write",
+        choices=("rosbag1", "rosbag2", "rosbag2-sqlite3", "rerun"),
+        help="the kind of bag (or Rerun recording) to write",
     )
     p.add_argument(
         "-o",

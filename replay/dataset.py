@@ -28,11 +28,13 @@ import io
 import json
 import math
 import os
-from collections.abc import Iterator
+from collections.abc import Callable, Iterator
 from pathlib import Path
 from typing import Any, NamedTuple
 
+from replay.croissant import PublishInfo, check_croissant
 from replay.errors import ReplayError
+from replay.foxglove_layout import LAYOUT_FILE, check_layout
 
 MANIFEST_VERSION = 1
 MANIFEST_JSON = "manifest.json"
@@ -233,6 +235,16 @@ def _atomic_write(path: Path, text: str) -> None:
     tmp.replace(path)
 
 
+def written_by_rovlock(text: str) -> bool:
+    """Whether a README.md is a datasheet rovlock wrote (its mark on the first line, or on
+    the first line after the dataset card's YAML header)."""
+    lines = text.split("\n")
+    if lines and lines[0].strip() == "---" and "---" in (x.strip() for x in lines[1:]):
+        end = next(i for i, x in enumerate(lines[1:], 1) if x.strip() == "---")
+        lines = lines[end + 1 :]
+    return bool(lines) and lines[0].strip() == DATASHEET_MARK
+
+
 def read_manifest(folder: Path) -> dict[str, Any]:
     path = folder / MANIFEST_JSON
     try:
@@ -249,12 +261,17 @@ def read_manifest(folder: Path) -> dict[str, Any]:
     return data
 
 
-def index_dataset(folder: str | os.PathLike[str], *, force: bool = False) -> dict[str, Any]:
-    """Write manifest.json, manifest.csv and README.md; return the manifest."""
+def index_dataset(
+    folder: str | os.PathLike[str], *, force: bool = False, info: PublishInfo | None = None
+) -> dict[str, Any]:
+    """Write manifest.json, manifest.csv, croissant.json, foxglove-layout.json and README.md;
+    return the manifest (``warnings``: publishing choices left at a placeholder)."""
     from lockctl import __version__
     from recorder.typestore import SCHEMA_VERSION
     from replay.criterion import FailCriterion
+    from replay.croissant import CROISSANT_FILE, build_croissant
     from replay.datasheet import render
+    from replay.foxglove_layout import LAYOUT_FILE, build_layout
 
     folder = Path(folder)
     if not folder.is_dir():
@@ -262,8 +279,7 @@ def index_dataset(folder: str | os.PathLike[str], *, force: bool = False) -> dic
         raise ReplayError(msg)
     readme = folder / DATASHEET
     if readme.exists() and not force:
-        first = readme.read_text(encoding="utf-8", errors="replace").split("\n", 1)[0]
-        if first.strip() != DATASHEET_MARK:
+        if not written_by_rovlock(readme.read_text(encoding="utf-8", errors="replace")):
             msg = f"{readme} was not written by rovlock; keep it with another name or use --force"
             raise ReplayError(msg)
     recordings, parts = scan(folder)
@@ -285,13 +301,22 @@ def index_dataset(folder: str | os.PathLike[str], *, force: bool = False) -> dic
     writer.writeheader()
     writer.writerows({k: "" if r[k] is None else r[k] for k in MANIFEST_COLUMNS} for r in rows)
     _atomic_write(folder / MANIFEST_CSV, buf.getvalue())
-    _atomic_write(readme, DATASHEET_MARK + "\n" + render(manifest))
+    card, warnings = build_croissant(folder, manifest, info or PublishInfo())
+    _atomic_write(folder / CROISSANT_FILE, json.dumps(card, indent=2) + "\n")
+    layout = build_layout({r["camera_topic"] for r in rows if r.get("camera_topic")},
+                          simulator=any(r.get("simulator") for r in rows))  # fmt: skip
+    _atomic_write(folder / LAYOUT_FILE, json.dumps(layout, indent=2) + "\n")
+    _atomic_write(readme, render(manifest, card))
     manifest["leftovers"] = [_rel(folder, p) for p in parts]
+    manifest["warnings"] = warnings
     return manifest
 
 
 # -- check ------------------------------------------------------------------------------------
-def _check_file(folder: Path, path: Path, entry: dict[str, Any] | None) -> Iterator[str]:
+def _check_file(
+    folder: Path, path: Path, entry: dict[str, Any] | None,
+    sha256: Callable[[Path], str] = sha256_file,
+) -> Iterator[str]:  # fmt: skip
     from recorder.errors import RecorderError
     from recorder.naming import parse_name
     from recorder.typestore import TOPIC_TYPES, msgdef, validate_metadata
@@ -335,7 +360,7 @@ def _check_file(folder: Path, path: Path, entry: dict[str, Any] | None) -> Itera
     size = path.stat().st_size
     if entry.get("bytes") != size:
         yield f"size {size} bytes differs from the manifest's {entry.get('bytes')}"
-    if entry.get("sha256") != sha256_file(path):
+    if entry.get("sha256") != sha256(path):
         yield "sha256 differs from the manifest: the file changed or is damaged"
 
 
@@ -370,7 +395,18 @@ def check_dataset(folder: str | os.PathLike[str]) -> tuple[list[Problem], int]:
     on_disk = {_rel(folder, p) for p in recordings}
     for rel in sorted(set(entries) - on_disk):
         problems.append(Problem(rel, f"listed in {MANIFEST_JSON} but missing"))
+    hashes: dict[Path, str] = {}
+
+    def sha256(path: Path) -> str:  # each file hashed once per check
+        if path not in hashes:
+            hashes[path] = sha256_file(path)
+        return hashes[path]
+
     for p in recordings:
         rel = _rel(folder, p)
-        problems.extend(Problem(rel, w) for w in _check_file(folder, p, entries.get(rel)))
+        problems.extend(Problem(rel, w) for w in _check_file(folder, p, entries.get(rel), sha256))
+    problems.extend(Problem(rel, w) for rel, w in
+                    check_croissant(folder, sorted(on_disk), sha256=sha256))  # fmt: skip
+    problems.extend(Problem(LAYOUT_FILE, w) for w in check_layout(folder, entries))
     return problems, len(recordings)
+

@@ -62,7 +62,8 @@ def default_output(source: Path, target: str, out_dir: Path | None = None) -> Pa
     """``NAME.bag`` (rosbag1), ``NAME.ros2/`` (rosbag2), ``NAME.ros2-sqlite3/``, beside
     the source or in ``out_dir``."""
     stem = source.name.removesuffix(".part").removesuffix(".mcap")
-    suffix = {"rosbag1": ".bag", "rosbag2": ".ros2", "rosbag2-sqlite3": ".ros2-sqlite3"}[target]
+    suffixes = {"rosbag1": ".bag", "rosbag2": ".ros2", "rosbag2-sqlite3": ".ros2-sqlite3"}
+    suffix = {**suffixes, "rerun": ".rrd"}[target]
     return (out_dir or source.parent) / f"{stem}{suffix}"
 
 
@@ -257,6 +258,11 @@ def export_recording(
     clock: Callable[[], int] = time.perf_counter_ns,
 ) -> ExportResult:
     """Export one recording; see the module docstring.  ReplayError on bad input."""
+    if target == "rerun":
+        from replay.export_rerun import export_rerun
+
+        out = Path(output) if output is not None else default_output(Path(source), target)
+        return export_rerun(source, out, clock=clock)  # type: ignore[no-any-return]
     if target not in TARGETS:
         msg = f"unknown target {target!r} (choose from {', '.join(TARGETS)})"
         raise ReplayError(msg)

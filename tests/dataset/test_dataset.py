@@ -14,7 +14,7 @@ from export_recordings import ALL_TOPICS, write_recording, write_sim_recording
 
 from lockctl.cli import main
 from recorder.reader import open_recording
-from replay.dataset import DATASHEET_MARK, check_dataset, index_dataset
+from replay.dataset import DATASHEET_MARK, check_dataset, index_dataset, written_by_rovlock
 from replay.errors import ReplayError
 
 GOOD = "no-disturb-s-csrt.mcap"
@@ -73,7 +73,10 @@ def test_index_writes_the_manifest_fields(dataset: Path) -> None:
 
 def test_datasheet_explains_the_dataset(dataset: Path) -> None:
     text = (dataset / "README.md").read_text()
-    assert text.startswith(DATASHEET_MARK)
+    # a Hugging Face dataset card: the YAML header first, rovlock's mark right after it
+    header, _, rest = text.removeprefix("---\n").partition("\n---\n")
+    assert "license: cc-by-4.0" in header and "pretty_name: ds" in header
+    assert rest.startswith(DATASHEET_MARK) and written_by_rovlock(text)
     for needle in ("{no|bubble|with}-disturb-{object}-{tracker}[-rN].mcap", "AnyReader",
                    "Foxglove", "ros2 bag", "rovlock export", "| no-disturb-s |",
                    "| with-disturb-l |", "**FAIL**", "sensor_msgs/msg/CompressedImage"):
@@ -161,7 +164,7 @@ def test_index_keeps_a_readme_it_did_not_write(
     assert (folder / "README.md").read_text() == "# our own words\n"
     assert not (folder / "manifest.json").exists()
     assert main(["dataset", "index", "--force", str(folder)]) == 0
-    assert (folder / "README.md").read_text().startswith(DATASHEET_MARK)
+    assert written_by_rovlock((folder / "README.md").read_text())
     assert main(["dataset", "index", str(folder)]) == 0  # its own datasheet: rewritten
 
 
