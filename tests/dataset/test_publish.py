@@ -9,6 +9,8 @@ import shutil
 import sys
 from pathlib import Path
 
+import foxglove.layouts as fl
+import mlcroissant as mlc
 import pytest
 
 sys.path.insert(0, str(Path(__file__).resolve().parents[1] / "replay"))
@@ -22,12 +24,8 @@ from replay.foxglove_layout import (  # noqa: E402
     COMMAND_SERIES,
     DEVIATION_SERIES,
     LAYOUT_FILE,
-    image_config,
     layout_topics,
-    plot_config,
 )
-
-mlc = pytest.importorskip("mlcroissant", reason="mlcroissant is in the test extra")
 
 JPEG_NAMES = ("no-disturb-s-kcf.mcap", "no-disturb-s-kcf-r2.mcap", "with-disturb-s-mosse.mcap")
 
@@ -70,13 +68,26 @@ def test_croissant_loads_with_mlcroissant_one_record_per_recording(dataset: Path
     assert "Benchmarking Online Object Trackers" in doc["citeAs"]
     assert doc["rai:dataCollectionType"] == "Simulation"  # make_recording writes /sim/truth
     assert "3 in rovlock's simulator" in doc["rai:dataCollection"]
-    manifest = {r["file"]: r for r in json.loads((dataset / "manifest.json").read_text())["recordings"]}
+    manifest = {
+        r["file"]: r for r in json.loads((dataset / "manifest.json").read_text())["recordings"]
+    }
     rows = _records(dataset, "recordings")
     assert sorted(r["file"] for r in rows) == sorted(JPEG_NAMES)
     for row in rows:
         want = manifest[row["file"]]
-        for col in ("acquisition", "disturbance", "object", "tracker", "repeat", "frames",
-                    "processed_frames", "lock_segments", "fail", "sha256", "bytes"):
+        for col in (
+            "acquisition",
+            "disturbance",
+            "object",
+            "tracker",
+            "repeat",
+            "frames",
+            "processed_frames",
+            "lock_segments",
+            "fail",
+            "sha256",
+            "bytes",
+        ):
             assert row[col] == want[col], (row["file"], col, row[col], want[col])
         assert row["duration_s"] == pytest.approx(want["duration_s"])
     files = {f["contentUrl"]: f for f in doc["distribution"]}
@@ -86,8 +97,10 @@ def test_croissant_loads_with_mlcroissant_one_record_per_recording(dataset: Path
 
 
 def test_results_of_a_replay_in_the_folder_are_a_record_set(dataset: Path) -> None:
-    assert main(["replay", str(dataset), "--trackers", "recorded",
-                 "--out", str(dataset / "results")]) == 0  # fmt: skip
+    assert (
+        main(["replay", str(dataset), "--trackers", "recorded", "--out", str(dataset / "results")])
+        == 0
+    )
     index_dataset(dataset, info=PublishInfo(creator="Test Lab", url="https://example.org/ds"))
     with open(dataset / "results" / "summary.csv", newline="") as f:
         summary = list(csv.DictReader(f))
@@ -103,7 +116,10 @@ def test_a_changed_file_fails_check_on_the_croissant_checksum(dataset: Path) -> 
     data[len(data) // 3] ^= 0x10
     path.write_bytes(bytes(data))
     texts = [str(p) for p in check_dataset(dataset)[0]]
-    assert f"{JPEG_NAMES[1]}: sha256 differs from croissant.json: the file changed or is damaged" in texts
+    assert (
+        f"{JPEG_NAMES[1]}: sha256 differs from croissant.json: the file changed or is damaged"
+        in texts
+    )
 
 
 def test_mlcroissant_refuses_a_manifest_that_no_longer_matches(dataset: Path) -> None:
@@ -119,9 +135,14 @@ def test_mlcroissant_refuses_a_manifest_that_no_longer_matches(dataset: Path) ->
 def test_a_stale_croissant_is_flagged(dataset: Path, source: Path) -> None:
     shutil.copy(source / JPEG_NAMES[0], dataset / "no-disturb-s-kcf-r3.mcap")
     texts = [str(p) for p in check_dataset(dataset)[0]]
-    assert "no-disturb-s-kcf-r3.mcap: not listed in croissant.json (stale: run rovlock dataset index)" in texts
+    assert (
+        "no-disturb-s-kcf-r3.mcap: not listed in croissant.json (stale: run rovlock dataset index)"
+        in texts
+    )
     (dataset / "croissant.json").unlink()
-    assert "croissant.json: missing (run rovlock dataset index)" in [str(p) for p in check_dataset(dataset)[0]]
+    assert "croissant.json: missing (run rovlock dataset index)" in [
+        str(p) for p in check_dataset(dataset)[0]
+    ]
 
 
 def test_index_warns_about_placeholders_and_refuses_bad_choices(
@@ -132,10 +153,30 @@ def test_index_warns_about_placeholders_and_refuses_bad_choices(
     assert main(["dataset", "index", str(folder)]) == 0
     out = capsys.readouterr().out
     assert "wrote" in out and "croissant.json" in out and LAYOUT_FILE in out
-    for needle in ("license left at the default CC-BY-4.0", "no creator", "url left at the placeholder"):
+    for needle in (
+        "license left at the default CC-BY-4.0",
+        "no creator",
+        "url left at the placeholder",
+    ):
         assert f"warning: {needle}" in out, needle
-    assert main(["dataset", "index", str(folder), "--license", "CC0-1.0", "--creator", "Lab",
-                 "--url", "https://example.org/x", "--date-published", "2026-12-01"]) == 0  # fmt: skip
+    assert (
+        main(
+            [
+                "dataset",
+                "index",
+                str(folder),
+                "--license",
+                "CC0-1.0",
+                "--creator",
+                "Lab",
+                "--url",
+                "https://example.org/x",
+                "--date-published",
+                "2026-12-01",
+            ]
+        )
+        == 0
+    )
     out = capsys.readouterr().out
     assert "warning" not in out
     doc = json.loads((folder / "croissant.json").read_text())
@@ -143,10 +184,21 @@ def test_index_warns_about_placeholders_and_refuses_bad_choices(
     assert doc["datePublished"] == "2026-12-01"
     card = (folder / "README.md").read_text()
     assert card.startswith("---\nlicense: cc0-1.0\n")
-    for section in ("## Dataset summary", "## Dataset structure", "## How it was made",
-                    "## How to load it", "mlcroissant", "make_reader", "open_recording",
-                    "AnyReader", "foxglove-layout.json", "## Limitations and biases",
-                    "## License", "## Citation", "@article{safa_benchmarking_trackers"):
+    for section in (
+        "## Dataset summary",
+        "## Dataset structure",
+        "## How it was made",
+        "## How to load it",
+        "mlcroissant",
+        "make_reader",
+        "open_recording",
+        "AnyReader",
+        "foxglove-layout.json",
+        "## Limitations and biases",
+        "## License",
+        "## Citation",
+        "@article{safa_benchmarking_trackers",
+    ):
         assert section in card, section
     before = (folder / "croissant.json").read_bytes()
     assert main(["dataset", "index", str(folder), "--url", "ftp://nope"]) == 2
@@ -158,20 +210,31 @@ def test_index_warns_about_placeholders_and_refuses_bad_choices(
 
 def _foxglove_configs(camera: str) -> tuple[dict, dict, dict]:
     """The same panels built with Foxglove's own layout types (foxglove-sdk)."""
-    fl = pytest.importorskip("foxglove.layouts", reason="foxglove-sdk is in the test extra")
 
     def plain(model: object) -> dict:
         return json.loads(model.to_json())  # type: ignore[attr-defined]
 
-    image = fl.ImageConfig(image_mode=fl.ImageModeConfig(
-        image_topic=camera, calibration_topic="/camera/camera_info",
-        annotations={"/lock/annotations": fl.ImageAnnotationSettings(visible=True)}))  # fmt: skip
+    image = fl.ImageConfig(
+        image_mode=fl.ImageModeConfig(
+            image_topic=camera,
+            calibration_topic="/camera/camera_info",
+            annotations={"/lock/annotations": fl.ImageAnnotationSettings(visible=True)},
+        )
+    )
 
     def plot(series: tuple[tuple[str, str], ...]) -> dict:
-        return plain(fl.PlotConfig(
-            paths=[fl.PlotSeries(value=v, label=lab, enabled=True, timestamp_method="receiveTime")
-                   for v, lab in series],
-            show_legend=True, legend_display="floating", is_synced=True, x_axis_val="timestamp"))  # fmt: skip
+        return plain(
+            fl.PlotConfig(
+                paths=[
+                    fl.PlotSeries(value=v, label=lab, enabled=True, timestamp_method="receiveTime")
+                    for v, lab in series
+                ],
+                show_legend=True,
+                legend_display="floating",
+                is_synced=True,
+                x_axis_val="timestamp",
+            )
+        )
 
     return plain(image), plot(DEVIATION_SERIES), plot(COMMAND_SERIES)
 
@@ -185,7 +248,9 @@ def _h264_dataset(tmp_path: Path) -> Path:
 
 
 @pytest.mark.parametrize("kind", ["jpeg", "h264"])
-def test_the_layout_shows_the_camera_with_the_boxes(kind: str, dataset: Path, tmp_path: Path) -> None:
+def test_the_layout_shows_the_camera_with_the_boxes(
+    kind: str, dataset: Path, tmp_path: Path
+) -> None:
     folder = dataset if kind == "jpeg" else _h264_dataset(tmp_path)
     camera = "/camera/image/compressed" if kind == "jpeg" else "/camera/video"
     layout = json.loads((folder / LAYOUT_FILE).read_text())
@@ -197,8 +262,14 @@ def test_the_layout_shows_the_camera_with_the_boxes(kind: str, dataset: Path, tm
     assert {k: v for k, v in panels["Plot!deviation"].items() if k != "title"} == want_dev
     assert {k: v for k, v in panels["Plot!command"].items() if k != "title"} == want_cmd
     topics = layout_topics(layout)
-    assert {camera, "/lock/annotations", "/lock/deviation", "/lock/command", "/lock/event",
-            "/sim/truth"} <= topics  # fmt: skip
+    assert {
+        camera,
+        "/lock/annotations",
+        "/lock/deviation",
+        "/lock/command",
+        "/lock/event",
+        "/sim/truth",
+    } <= topics
     # every panel of the binary split tree exists and every panel is placed once
     placed: list[str] = []
 
@@ -215,4 +286,6 @@ def test_the_layout_shows_the_camera_with_the_boxes(kind: str, dataset: Path, tm
     assert check_dataset(folder)[0] == []
     layout["configById"] = {k: v for k, v in panels.items() if not k.startswith("Image!")}
     (folder / LAYOUT_FILE).write_text(json.dumps(layout))
-    assert any(str(p).startswith(f"{LAYOUT_FILE}: shows no {camera}") for p in check_dataset(folder)[0])
+    assert any(
+        str(p).startswith(f"{LAYOUT_FILE}: shows no {camera}") for p in check_dataset(folder)[0]
+    )

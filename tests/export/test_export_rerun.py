@@ -6,6 +6,7 @@ import sys
 from pathlib import Path
 
 import pytest
+from rerun.chunk import RrdReader
 
 sys.path.insert(0, str(Path(__file__).resolve().parents[1] / "replay"))
 
@@ -16,13 +17,11 @@ from recorder import records as R  # noqa: E402
 from recorder.reader import open_recording  # noqa: E402
 from replay.export_rerun import h264_keyframe  # noqa: E402
 
-rr_chunk = pytest.importorskip("rerun.chunk", reason="rerun-sdk is in the test extra")
-
 
 def _entities(path: Path) -> dict[str, list]:
     """entity path -> the rows of its non-static chunks (each row one logged value)."""
     out: dict[str, list] = {}
-    for chunk in rr_chunk.RrdReader(path).stream():
+    for chunk in RrdReader(path).stream():
         if chunk.is_static:
             continue
         batch = chunk.to_record_batch()
@@ -73,7 +72,9 @@ def test_export_to_rerun_has_the_camera_boxes_and_scalars(fmt: str, tmp_path: Pa
     assert "/vehicle/yaw" in ents and "/truth/x" in ents
 
 
-def test_export_to_rerun_refuses_bad_outputs(tmp_path: Path, capsys: pytest.CaptureFixture[str]) -> None:
+def test_export_to_rerun_refuses_bad_outputs(
+    tmp_path: Path, capsys: pytest.CaptureFixture[str]
+) -> None:
     src = make_recording(tmp_path, "mosse", n=6)
     out = tmp_path / "run.rrd"
     out.write_bytes(b"keep me")
