@@ -150,8 +150,10 @@ def open_recording(engine: Engine, frame: VideoFrame) -> Recording:
     try:
         path = next_free_path(cfg.out_dir, cfg.disturbance, cfg.object, cfg.tracker,
                               allow_truth=engine.sim is not None)  # fmt: skip
+        # next_free: a session started at the same moment into the same folder may take
+        # this name first; the writer then creates the next free -rN atomically
         writer = SessionWriter(path, metadata=session_metadata(engine, frame, path),
-                               config_text=config_text(engine))  # fmt: skip
+                               config_text=config_text(engine), next_free=True)  # fmt: skip
         writer.open()
     except RecorderError as exc:
         raise LockctlError(str(exc)) from None

@@ -13,7 +13,8 @@
 - ``-rN``, N >= 2, for the N-th repeat of the same experiment; the first has no suffix.
 
 While a file is being written it is ``NAME.mcap.part``; ``next_free_path`` never returns a name
-whose ``.mcap`` or ``.mcap.part`` exists.
+whose ``.mcap`` or ``.mcap.part`` exists, and ``create_part`` creates that ``.part`` atomically,
+moving on to the next repeat when a concurrent session took the name first.
 """
 
 from __future__ import annotations
@@ -21,6 +22,7 @@ from __future__ import annotations
 import re
 from dataclasses import dataclass
 from pathlib import Path
+from typing import Any, BinaryIO
 
 from recorder.errors import RecorderError
 
@@ -228,3 +230,46 @@ def next_free_path(
         repeat += 1
     msg = f"{folder}: more than {MAX_REPEAT} repeats of {acq.experiment}"
     raise RecorderError(msg)
+
+
+#: names ``create_part`` tries before giving up (each one taken by another session)
+NAME_ATTEMPTS = 100
+
+
+def create_part(
+    path: Path, metadata: dict[str, Any], *, opener: Any = None, next_free: bool = False
+) -> tuple[BinaryIO, Path, dict[str, Any]]:
+    """Create ``NAME.mcap.part`` exclusively: (the open file, the name, the metadata).
+
+    Without ``next_free`` a taken name is an error.  With it, a name another session took
+    meanwhile (two locks started at the same moment into one folder: its ``.part`` exists,
+    or its ``.mcap`` appeared) moves this one to the next free repeat, and the metadata's
+    acquisition name and repeat follow: choosing the name and creating the file are one
+    atomic step (``O_EXCL``), retried.
+    """
+    from recorder.files import create_exclusive, part_path_for
+
+    for _ in range(NAME_ATTEMPTS):
+        part = part_path_for(path)
+        fh = None
+        if not path.exists():
+            hint = "an unfinished recording? see rovlock recover"
+            taken = None if next_free else f"{part} exists already ({hint})"
+            fh = create_exclusive(part, taken=taken, opener=opener,
+                                  cannot=f"cannot record {path.name} in {path.parent}")  # fmt: skip
+            if fh is not None and path.exists():  # finished by another between check and create
+                fh.close()
+                part.unlink(missing_ok=True)
+                fh = None
+        if fh is not None:
+            return fh, path, metadata
+        if not next_free:
+            msg = f"{path} exists already; it is never overwritten"
+            raise RecorderError(msg)
+        acq = parse_name(path.name)
+        path = next_free_path(path.parent, acq.disturbance, acq.object, acq.tracker)
+        said = dict(metadata.get("acquisition") or {})
+        said.update(name=path.name, repeat=parse_name(path.name).repeat)
+        metadata = {**metadata, "acquisition": said}
+    msg = f"{path.parent}: {NAME_ATTEMPTS} names in a row were taken by other sessions"
+    raise RecorderError(msg, status=1)

@@ -34,8 +34,9 @@ from mcap.stream_reader import CRCValidationError, breakup_chunk
 from mcap.writer import CompressionType, IndexType, Writer
 
 from recorder.errors import RecorderError
+from recorder.files import create_exclusive, publish
 from recorder.typestore import metadata_to_mcap
-from recorder.writer import PART_SUFFIX, publish
+from recorder.writer import PART_SUFFIX
 
 MAGIC = b"\x89MCAP0\r\n"
 RECOVERY_METADATA = "rovlock.recovery"
@@ -97,14 +98,8 @@ def recover(
     report = RecoveryReport(source=src, output=out, source_bytes=size)
     # not OUT.part: for the default output that is the source itself
     tmp = out.with_name(out.name + RECOVERING_SUFFIX)
-    try:
-        fh = open(tmp, "xb")  # noqa: SIM115 - closed below
-    except FileExistsError:
-        msg = f"{tmp} exists already; remove it or choose another output with -o"
-        raise RecorderError(msg) from None
-    except OSError as exc:
-        msg = f"cannot write {tmp}: {exc.strerror or exc}"
-        raise RecorderError(msg) from None
+    fh = create_exclusive(tmp, cannot=f"cannot write {tmp}",
+                          taken=f"{tmp} exists already; remove it or choose another output with -o")
     try:
         with fh, open(src, "rb") as inp:
             _Salvage(inp, fh, report).run()
@@ -114,7 +109,7 @@ def recover(
         tmp.unlink(missing_ok=True)
         if isinstance(exc, OSError):
             msg = f"cannot recover {src.name}: {exc.strerror or exc}"
-            raise RecorderError(msg) from None
+            raise RecorderError(msg, status=1) from None
         raise
     publish(tmp, out)
     return report

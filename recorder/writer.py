@@ -7,138 +7,68 @@ Lifecycle (like mcap's ``Writer``, threaded like LeRobot's recorder)::
         ...
     # finish(): drain, close, rename NAME.mcap.part -> NAME.mcap
 
-``submit`` only stamps the record (its MCAP ``log_time``) and puts it on a
-bounded queue; a background thread converts it to a ROS 2 message,
-serialises CDR and writes MCAP, so the control loop never pays for
-serialisation or disk.  When the queue is full the record is dropped and
-counted, and a ``/lock/event`` of kind ``drop`` says so in the file.
+``submit`` only stamps the record (its MCAP ``log_time``) and puts it on a bounded queue; a
+background thread converts it to a ROS 2 message, serialises CDR and writes MCAP
+(``recorder.mcap_out``), so the control loop never pays for serialisation or disk.  When
+the queue is full the record is dropped and counted, and a ``/lock/event`` of kind ``drop``
+says so in the file.
 
-Crash safety: the file is ``NAME.mcap.part`` until ``finish`` and is never
-renamed over an existing file.  Chunks are closed by size (``chunk_bytes``)
-and by time (``chunk_seconds``); once per ``chunk_seconds`` the file is flushed and
+Crash safety: the file is ``NAME.mcap.part`` until ``finish`` and is never renamed over an
+existing file (``recorder.files``).  With ``next_free=True`` a name another session took
+meanwhile (two locks started at once into one folder) moves this one to the next free
+``-rN`` (``recorder.naming.create_part``).  Chunks are closed by size (``chunk_bytes``) and
+by time (``chunk_seconds``); once per ``chunk_seconds`` the file is flushed and
 ``fdatasync``-ed, so a SIGKILL or a power cut loses at most about the last
-``chunk_seconds``; ``rovlock recover`` salvages the
-rest.  The session metadata (MCAP metadata ``rovlock.session``, checked
-against ``schema/session.schema.json``) and the configuration attachment are
-written at ``open`` so that even a salvaged file describes itself; ``finish``
-adds a ``rovlock.stats`` metadata record (counts, drops, first and last log
-time).
+``chunk_seconds``; ``rovlock recover`` salvages the rest.  The session metadata (MCAP
+metadata ``rovlock.session``, checked against ``schema/session.schema.json``) and the
+configuration attachment are written at ``open`` so that even a salvaged file describes
+itself; ``finish`` adds a ``rovlock.stats`` metadata record (counts, drops, first and last
+log time).
 
-Disk errors (ENOSPC, EIO, the file or folder removed) stop the writer: the
-error is stored in ``.error`` at once (and passed to ``on_error``), later
-``submit`` calls return False, what was written stays recoverable, and
-``finish`` raises it.
+Disk errors (ENOSPC, EIO, a file size limit, the file or folder removed) stop the writer:
+the error is stored in ``.error`` at once (and passed to ``on_error``), later ``submit``
+calls return False, what was written stays recoverable (``on_disk`` says what is really
+there), and ``finish`` raises it.
 """
 
 from __future__ import annotations
 
+import contextlib
 import json
 import os
 import queue
 import threading
 import time
 from collections.abc import Callable
-from dataclasses import dataclass
 from pathlib import Path
 from typing import Any
 
-from mcap.writer import CompressionType, IndexType, Writer
-
 from recorder.errors import RecorderError
-from recorder.records import EventRecord, FrameRecord, Record
-from recorder.typestore import (
-    METADATA_NAME,
-    metadata_from_mcap,
-    metadata_to_mcap,
-    validate_metadata,
+from recorder.files import PART_SUFFIX, describe, open_exclusive, part_path_for, publish
+from recorder.mcap_out import (
+    CONFIG_ATTACHMENT,
+    SESSION_METADATA,
+    STATS_METADATA,
+    ClosedFile,
+    McapOut,
+    WriterStats,
+    check_name,
+    library,
 )
+from recorder.naming import create_part
+from recorder.records import EventRecord, FrameRecord, Record
+from recorder.typestore import metadata_from_mcap, metadata_to_mcap
 
-#: MCAP metadata record names written by the writer (the session one is typestore's)
-SESSION_METADATA = METADATA_NAME
-STATS_METADATA = "rovlock.stats"
-#: name of the configuration attachment
-CONFIG_ATTACHMENT = "config.toml"
-PART_SUFFIX = ".part"
+__all__ = ["CONFIG_ATTACHMENT", "PART_SUFFIX", "SESSION_METADATA", "STATS_METADATA",
+           "SessionWriter", "WriterStats", "decode_metadata", "encode_metadata",
+           "part_path_for", "publish"]  # fmt: skip
 
 _STOP = object()
 _SMALL_RECORD_BYTES = 256  # queue accounting for records without a payload
 
-
-@dataclass(frozen=True)
-class WriterStats:
-    """A snapshot of the writer's counters (cheap; any thread, any rate)."""
-
-    records: int  # records written to the file
-    frames: int  # camera frames written
-    bytes: int  # bytes handed to the file so far
-    drops: int  # records refused by submit (queue full, or after an error)
-    queued: int  # records waiting on the writer thread
-    duration_s: float  # log time from the first to the last submitted record
-
-
 #: MCAP metadata values are strings: each top-level value is stored as JSON text
 encode_metadata = metadata_to_mcap
 decode_metadata = metadata_from_mcap
-
-
-def _check_name(path: Path, metadata: dict[str, Any]) -> None:
-    """The file is named by the scheme, the metadata is valid and says the same name."""
-    from recorder.naming import parse_name
-
-    acq = parse_name(path.name)
-    validate_metadata(metadata)
-    said = metadata["acquisition"]
-    named = {"name": path.name, "disturbance": acq.disturbance, "object": acq.object,
-             "tracker": acq.tracker, "repeat": acq.repeat}  # fmt: skip
-    for key, value in named.items():
-        if said.get(key) != value:
-            msg = (
-                f"{path.name}: the session metadata says acquisition {key} "
-                f"{said.get(key)!r}, the file name says {value!r}"
-            )
-            raise RecorderError(msg)
-
-
-_datasync = getattr(os, "fdatasync", os.fsync)
-
-
-def _open_exclusive(path: Path) -> Any:
-    return open(path, "xb")  # noqa: SIM115 - closed by the writer thread
-
-
-def part_path_for(path: str | os.PathLike[str]) -> Path:
-    """``NAME.mcap`` -> ``NAME.mcap.part``."""
-    path = Path(path)
-    return path.with_name(path.name + PART_SUFFIX)
-
-
-def _describe(exc: OSError) -> str:
-    return exc.strerror or str(exc)
-
-
-def publish(part: Path, final: Path) -> None:
-    """Give the finished ``part`` its ``final`` name, never replacing an existing file.
-
-    A hard link fails when ``final`` exists (atomic, no race); on filesystems without
-    hard links (FAT, some network shares) it checks, then renames.
-    """
-    try:
-        try:
-            os.link(part, final)
-        except FileExistsError:
-            raise
-        except OSError:
-            if final.exists():
-                raise FileExistsError(17, "File exists") from None
-            os.rename(part, final)
-        else:
-            part.unlink()
-    except FileExistsError:
-        msg = f"{final} exists already (it appeared meanwhile); the data is kept as {part}"
-        raise RecorderError(msg) from None
-    except OSError as exc:
-        msg = f"cannot rename {part} to {final.name}: {_describe(exc)}; the data is kept there"
-        raise RecorderError(msg) from None
 
 
 class SessionWriter:
@@ -159,6 +89,7 @@ class SessionWriter:
         validate: bool = True,
         converter: Any = None,
         opener: Callable[[Path], Any] | None = None,
+        next_free: bool = False,
     ) -> None:
         self.path = Path(path)
         if not self.path.name.endswith(".mcap"):
@@ -166,7 +97,7 @@ class SessionWriter:
             raise RecorderError(msg)
         self.part_path = part_path_for(self.path)
         if validate:
-            _check_name(self.path, metadata)
+            check_name(self.path, metadata)
         self._metadata = dict(metadata)
         self._config_text = config_text
         self._queue_size = queue_size
@@ -177,7 +108,8 @@ class SessionWriter:
         self._on_error = on_error
         self._converter = converter
         # how the .part file is created (exclusively, binary); tests inject failing files
-        self._opener = opener or _open_exclusive
+        self._opener = opener or open_exclusive
+        self._next_free = next_free
         # submit side (guarded by _lock)
         self._lock = threading.Lock()
         self._queue: queue.SimpleQueue[Any] = queue.SimpleQueue()
@@ -195,10 +127,7 @@ class SessionWriter:
         self._error: RecorderError | None = None
         self._thread: threading.Thread | None = None
         self._fh: Any = None
-        self._mcap: Writer | None = None
-        self._channels: dict[str, int] = {}
-        self._schemas: dict[str, int] = {}
-        self._sequences: dict[int, int] = {}
+        self._out: McapOut | None = None
         self._drops_reported = 0
         self._drops_report_mono = 0.0
         self._written_log = 0  # log time of the last message written
@@ -213,51 +142,29 @@ class SessionWriter:
             msg = f"{self.path.name}: the writer was opened already"
             raise RecorderError(msg)
         folder = self.path.parent
-        if self.path.exists():
-            msg = f"{self.path} exists already; it is never overwritten"
-            raise RecorderError(msg)
         if not folder.is_dir():
             msg = f"cannot record {self.path.name}: folder {folder} does not exist"
             raise RecorderError(msg)
-        try:
-            self._fh = self._opener(self.part_path)
-        except FileExistsError:
-            msg = f"{self.part_path} exists already (an unfinished recording? see rovlock recover)"
-            raise RecorderError(msg) from None
-        except OSError as exc:
-            msg = f"cannot record {self.path.name} in {folder}: {_describe(exc)}"
-            raise RecorderError(msg) from None
+        self._fh, self.path, self._metadata = create_part(
+            self.path, self._metadata, opener=self._opener, next_free=self._next_free)
+        self.part_path = part_path_for(self.path)
         try:
             if self._converter is None:
                 from recorder.convert import Converter
 
                 self._converter = Converter()
-            self._mcap = Writer(
-                self._fh,
-                chunk_size=self._chunk_bytes,
-                compression=CompressionType.NONE,
-                index_types=IndexType.ALL,
-            )
-            self._mcap.start(profile="ros2", library=self._library())
-            now = self._clock()
-            self._mcap.add_metadata(SESSION_METADATA, encode_metadata(self._metadata))
-            self._mcap.add_attachment(
-                create_time=now,
-                log_time=now,
-                name=CONFIG_ATTACHMENT,
-                media_type="text/plain",
-                data=self._config_text.encode(),
-            )
-            self._flush()
+            self._out = McapOut(self._fh, chunk_bytes=self._chunk_bytes, converter=self._converter)
+            self._out.start(library=library(), metadata=self._metadata,
+                            config_text=self._config_text, now=self._clock())  # fmt: skip
+            self._bytes = self._fh.tell()
         except OSError as exc:
             self._close_quietly()
             self.part_path.unlink(missing_ok=True)
-            msg = f"cannot record {self.path.name} in {folder}: {_describe(exc)}"
-            raise RecorderError(msg) from None
+            msg = f"cannot record {self.path.name} in {folder}: {describe(exc)}"
+            raise RecorderError(msg, status=1) from None
         self._accepting = True
-        self._thread = threading.Thread(
-            target=self._run, name=f"rovlock-writer-{self.path.stem}", daemon=True
-        )
+        name = f"rovlock-writer-{self.path.stem}"
+        self._thread = threading.Thread(target=self._run, name=name, daemon=True)
         self._thread.start()
         return self
 
@@ -344,6 +251,14 @@ class SessionWriter:
     def running(self) -> bool:
         return self._thread is not None and self._thread.is_alive()
 
+    @property
+    def on_disk(self) -> Path | None:
+        """What of this recording is on disk now: the finished file, the ``.part`` (after an
+        error: salvage it with ``rovlock recover``), or None (never created, or removed)."""
+        if self._final is not None and self._final.exists():
+            return self._final
+        return self.part_path if self.part_path.exists() else None
+
     # -- writer thread ------------------------------------------------------------------
     def _run(self) -> None:
         try:
@@ -359,58 +274,46 @@ class SessionWriter:
                     self._write(log_time, record)
                 self._housekeeping()
             self._report_drops(force=True)
-            assert self._mcap is not None
-            self._mcap.add_metadata(STATS_METADATA, encode_metadata(self._final_stats()))
-            self._mcap.finish()
-            self._fh.flush()
-            os.fsync(self._fh.fileno())
-            self._bytes = self._fh.tell()
-            self._fh.close()
+            assert self._out is not None
+            self._bytes = self._out.finish(self._final_stats())
         except OSError as exc:
-            msg = (
-                f"recording stopped, disk error on {self.part_path}: {_describe(exc)}; "
-                f"{self._records} records kept, salvage them with: rovlock recover {self.part_path}"
-            )
-            self._fail(RecorderError(msg), exc)
+            self._fail(RecorderError(self._disk_error(exc), status=1), exc)
         except Exception as exc:  # noqa: BLE001 - stored and re-raised by finish()
             msg = f"recording {self.part_path.name} stopped: {type(exc).__name__}: {exc}"
-            self._fail(RecorderError(msg), exc)
+            self._fail(RecorderError(msg, status=1), exc)
+
+    def _disk_error(self, exc: OSError) -> str:
+        """What stopped the recording and what is left of it, as it really is on disk."""
+        head = f"recording stopped, disk error on {self.part_path}: {describe(exc)}"
+        if self.part_path.exists() and self._records:
+            return (f"{head}; {self._records} records kept, salvage them with: "
+                    f"rovlock recover {self.part_path}")  # fmt: skip
+        if self.part_path.exists():
+            return f"{head}; nothing was recorded in it"
+        return f"{head}; the file is gone (removed, or its folder), nothing was kept"
 
     def _next_item(self) -> Any:
-        if self._chunk_open is None:
-            timeout = 1.0
-        else:
-            timeout = max(0.0, self._chunk_open + self._chunk_seconds - time.monotonic())
+        opened = self._chunk_open
+        timeout = 1.0 if opened is None else opened + self._chunk_seconds - time.monotonic()
         try:
-            return self._queue.get(timeout=min(timeout, 1.0))
+            return self._queue.get(timeout=min(max(0.0, timeout), 1.0))
         except queue.Empty:
             return None
 
     def _write(self, log_time: int, record: Record) -> None:
-        assert self._mcap is not None
+        assert self._out is not None
         frame_seq = record.seq if isinstance(record, FrameRecord) else None
-        is_frame = frame_seq is not None
         try:
             messages = self._converter.messages(record)
         except Exception as exc:  # noqa: BLE001 - one bad record must not end the session
             self._reject(log_time, record, exc)
             return
-        for topic, typename, data, publish_time in messages:
-            publish_time = max(0, publish_time)  # MCAP times are unsigned
-            channel = self._channels.get(topic)
-            if channel is None:
-                channel = self._register(topic, typename)
-            seq = self._sequences[channel] = self._sequences[channel] + 1
-            if frame_seq is not None:
-                # the camera message types have no sequence field: the MCAP message sequence
-                # carries the frame's frame_seq, so gaps (dropped frames) stay visible
-                seq = frame_seq & 0xFFFFFFFF
-            self._mcap.add_message(channel, log_time, data, publish_time, seq)
+        self._out.add(messages, log_time, frame_seq)
         self._written_log = max(self._written_log, log_time)
         if self._chunk_open is None:
             self._chunk_open = time.monotonic()
         self._records += 1
-        if is_frame:
+        if frame_seq is not None:
             self._frames += 1
         self._bytes = self._fh.tell()
 
@@ -428,30 +331,13 @@ class SessionWriter:
         event = EventRecord(log_time, "drop", -1, json.dumps(detail, sort_keys=True))
         self._write(log_time, event)
 
-    def _register(self, topic: str, typename: str) -> int:
-        assert self._mcap is not None
-        schema = self._schemas.get(typename)
-        if schema is None:
-            text = self._converter.schema_text(typename)
-            schema = self._mcap.register_schema(typename, "ros2msg", text.encode())
-            self._schemas[typename] = schema
-        channel = self._mcap.register_channel(
-            topic, "cdr", schema, {"offered_qos_profiles": self._converter.qos(topic)}
-        )
-        self._channels[topic] = channel
-        self._sequences[channel] = 0
-        return channel
-
     def _housekeeping(self) -> None:
         self._report_drops(force=False)
         opened = self._chunk_open
         if opened is not None and time.monotonic() - opened >= self._chunk_seconds:
             self._flush()
-            # to the disk, not only the kernel: a power cut then costs about a second too
-            _datasync(self._fh.fileno())
-            # the file or its folder removed under us: the data would go nowhere
-            if os.fstat(self._fh.fileno()).st_nlink == 0:
-                raise FileNotFoundError(2, "the file was removed while recording")
+            assert self._out is not None
+            self._out.sync()  # a power cut then costs about a chunk; a removed file shows
 
     def _report_drops(self, *, force: bool) -> None:
         """A ``drop`` event when records were refused: once the queue has drained, and at
@@ -472,8 +358,8 @@ class SessionWriter:
         self._write(self._written_log or self._first_log or self._clock(), event)
 
     def _flush(self) -> None:
-        assert self._mcap is not None
-        self._mcap.flush()  # closes the open chunk, writes its indexes, flushes the stream
+        assert self._out is not None
+        self._out.flush()
         self._chunk_open = None
         self._bytes = self._fh.tell()
 
@@ -489,17 +375,13 @@ class SessionWriter:
         if self._error is None:
             self._error = error
             if self._on_error is not None:
-                try:
+                with contextlib.suppress(Exception):  # the owner's callback must not mask it
                     self._on_error(error)
-                except Exception:  # noqa: BLE001 - the owner's callback must not mask the error
-                    pass
 
     def _close_quietly(self) -> None:
-        fh, self._fh = self._fh, _ClosedFile()
-        try:
+        fh, self._fh = self._fh, ClosedFile()
+        with contextlib.suppress(OSError):
             fh.close()
-        except OSError:
-            pass
 
     def _rename(self) -> None:
         try:
@@ -510,34 +392,7 @@ class SessionWriter:
         self._final = self.path
 
     def _final_stats(self) -> dict[str, Any]:
-        stats = self.stats
-        return {
-            "records": stats.records,
-            "frames": stats.frames,
-            "drops": stats.drops,
-            "drops_by_type": dict(self._drops_by_type),
-            "first_log_time_ns": self._first_log,
-            "last_log_time_ns": self._last_log,
-            "finished_ns": self._clock(),
-        }
-
-    @staticmethod
-    def _library() -> str:
-        from importlib.metadata import PackageNotFoundError, version
-
-        try:
-            return f"rovlock {version('rovlock')}; mcap-python {version('mcap')}"
-        except PackageNotFoundError:
-            return "rovlock"
-
-
-class _ClosedFile:
-    """Stands in for the file after a failure, so stray calls fail as OSError."""
-
-    def _closed(self, *args: object) -> Any:
-        raise OSError(9, "the recording file was closed after an error")
-
-    write = flush = tell = fileno = _closed
-
-    def close(self) -> None:
-        return None
+        st = self.stats
+        return {"records": st.records, "frames": st.frames, "drops": st.drops,
+                "drops_by_type": dict(self._drops_by_type), "first_log_time_ns": self._first_log,
+                "last_log_time_ns": self._last_log, "finished_ns": self._clock()}  # fmt: skip
