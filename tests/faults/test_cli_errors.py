@@ -78,15 +78,15 @@ def test_numeric_options_and_modes_are_checked_before_connecting(
 
 def test_vehicle_bad_mode_is_refused_at_once_and_json_says_so() -> None:
     t0 = time.monotonic()
-    res = rovlock("vehicle", "--vehicle", "udpin:127.0.0.1:9", "--mode", "NOPE", "--json")
-    took = time.monotonic() - t0
+    # nothing listens there: had it connected first, it would wait the 30 s for a heartbeat
+    res = rovlock("vehicle", "--vehicle", "udpin:127.0.0.1:9", "--timeout", "30", "--mode",
+                  "NOPE", "--json")  # fmt: skip
     one_line(res, 2, "unknown mode 'NOPE'")
+    assert time.monotonic() - t0 < 25
     import json
 
     answer = json.loads(res.stdout)
     assert answer["ok"] is False and "unknown mode" in answer["error"]
-    # the link was never opened: no 3 s of connecting first (startup alone is ~1 s)
-    assert took < 2.9, took
 
 
 def test_vehicle_json_without_a_heartbeat_prints_a_json_error(tmp_path: Path) -> None:
