@@ -57,7 +57,10 @@ def start_recording(
     tracker) and open its writer; ``metadata`` is built for the chosen path."""
     try:
         path = next_free_path(out_dir, *name, allow_truth=allow_truth)
-        writer = SessionWriter(path, metadata=metadata(path), config_text=config_text)
+        # next_free: a session started at the same moment into the same folder may take
+        # this name first; the writer then creates the next free -rN atomically
+        writer = SessionWriter(path, metadata=metadata(path), config_text=config_text,
+                               next_free=True)
         writer.open()
     except RecorderError as exc:
         raise LockctlError(str(exc)) from None
