@@ -156,6 +156,7 @@ class ArduSub:
         self._raw = (0, 0, 500, 0)
         self.last_pilot_ns = boot_ns  # ArduSub starts the failsafe timer at boot
         self.failsafe_pilot = False
+        self.failsafe_pilot_ns: int | None = None  # when it last acted (the autopilot's clock)
         self._pending_mode: int | None = None
         self.last_gcs_ns: int | None = None  # no GCS heartbeat seen yet: no GCS failsafe
         self.failsafe_gcs = False
@@ -186,6 +187,12 @@ class ArduSub:
     def _boot_gain(self) -> float:
         p = self.params
         return _clamp(_clamp(p["JS_GAIN_DEFAULT"], p["JS_GAIN_MIN"], p["JS_GAIN_MAX"]), 0.1, 1.0)
+
+    @property
+    def pilot_command(self) -> tuple[int, int, int, int]:
+        """The MANUAL_CONTROL applied now (x, y, z, r): the last one taken from the GCS, held
+        until the pilot-input failsafe sets it to neutral."""
+        return self._raw
 
     @property
     def mode_name(self) -> str:
@@ -270,6 +277,7 @@ class ArduSub:
         if self.failsafe_pilot:
             return  # act once per loss, as ArduSub
         self.failsafe_pilot = True
+        self.failsafe_pilot_ns = now_ns
         self._texts.append((SEVERITY_CRITICAL, "Lost manual control"))
         self._raw = (0, 0, 500, 0)
         if action == 2:
