@@ -184,7 +184,8 @@ class Engine:
 
     def _on_link_event(self, kind: str, detail: dict[str, Any]) -> None:
         self._watchdog.link_event(kind, detail)
-        self._recorder.submit(event(self._clock(), kind, -1, **detail))
+        if kind != "link_lost":  # the watchdog records each loss once, with its failsafe
+            self._recorder.submit(event(self._clock(), kind, -1, **detail))
 
     # -- operator actions -------------------------------------------------------------------
     def start_lock(self, box: Box) -> None:

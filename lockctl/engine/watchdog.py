@@ -3,7 +3,9 @@
 While locked it fails the lock (neutral, state ``lost``, one event) on the first of: the
 link lost (no heartbeat for the link's ``lost_after``), the video stalled (no decoded
 frame for ``STALL_NS``), the writer failed.  It owns the LINK LOST, VIDEO STALLED and
-OTHER GCS alerts, which follow the condition: shown while it holds, cleared when it ends.
+OTHER GCS alerts, which follow the condition: shown while it holds, cleared when it ends,
+and the ``link_lost`` event: one per loss of the link (the link reports the same loss as
+an event of its own, which the engine does not record twice).
 """
 
 from __future__ import annotations
@@ -16,7 +18,7 @@ from lockctl.engine.alerts import Alert, Alerts
 from lockctl.engine.plumbing import Mailbox, Thruster
 from lockctl.engine.recording import LiveRecorder
 from lockctl.errors import LockctlError
-from lockctl.session import LockCore
+from lockctl.session import LockCore, event
 from lockctl.video import VideoFrame
 
 _SEC = 1_000_000_000
@@ -30,6 +32,7 @@ class Watchdog:
         self._core, self._core_lock = core, core_lock
         self._thruster, self._mailbox, self._recorder = thruster, mailbox, recorder
         self._alerts, self._clock, self._mono = alerts, clock, mono
+        self._link_was_ok = False
 
     def check(self) -> None:
         link, now = self._thruster.link, self._mono()
@@ -37,10 +40,12 @@ class Watchdog:
         last = self._mailbox.last_arrival_ns
         stalled = last == 0 or now - last > STALL_NS
         disk = self._recorder.error()
+        lost_now = self._link_was_ok and not link_ok  # the one link_lost event of a loss
+        self._link_was_ok = link_ok
+        age = link.status().heartbeat_age_s if link is not None and not link_ok else -1.0
         if self._core.state == "locked":
             kind, detail = "", dict[str, Any]()
             if not link_ok:
-                age = link.status().heartbeat_age_s if link is not None else -1.0
                 kind, detail = "link_lost", {"heartbeat_age_s": age}
             elif stalled:
                 kind, detail = "video_stalled", {"age_s": (now - last) / 1e9}
@@ -52,6 +57,8 @@ class Watchdog:
                     self._recorder.emit(self._core.fail(self._clock(), kind, **detail))
                 if kind == "disk_error":
                     self._recorder.finish()
+        elif lost_now:  # not locked: no failsafe to act, the loss is still recorded
+            self._recorder.submit(event(self._clock(), "link_lost", -1, heartbeat_age_s=age))
         # alerts last: a snapshot that shows one already shows the neutral and the state
         if link_ok:
             self._alerts.clear(Alert.LINK_LOST)

@@ -41,6 +41,7 @@ class FakeArduSub:
         self.mode = 19
         self.yaw = 0.1
         self.mute = False  # stop sending (simulates a dead link), still receives
+        self.refuse_disarm = False  # answer a disarm with MAV_RESULT_DENIED
         self._stop = threading.Event()
         self._thread = threading.Thread(target=self._loop, daemon=True)
         self._thread.start()
@@ -57,6 +58,10 @@ class FakeArduSub:
     def _send(self, msg: object) -> None:
         if not self.mute and self.conn.clients:
             self.conn.mav.send(msg)
+
+    def forward_other_pilot(self) -> None:
+        """A MANUAL_CONTROL as the vehicle forwards it from another ground station."""
+        self._send(self.conn.mav.manual_control_encode(1, 0, 0, 500, 0, 0))
 
     def _loop(self) -> None:
         next_hb = next_att = 0.0
@@ -83,7 +88,10 @@ class FakeArduSub:
             elif kind == "COMMAND_LONG":
                 res = mav.MAV_RESULT_ACCEPTED
                 if msg.command == mav.MAV_CMD_COMPONENT_ARM_DISARM:
-                    self.armed = msg.param1 == 1
+                    if msg.param1 == 0 and self.refuse_disarm:
+                        res = mav.MAV_RESULT_DENIED
+                    else:
+                        self.armed = msg.param1 == 1
                 elif msg.command == mav.MAV_CMD_DO_SET_MODE:
                     self.mode = int(msg.param2)
                     next_hb = 0.0

@@ -1,0 +1,153 @@
+"""Every alert of the real Engine appears on its fault and clears when the fault is over
+(the fake ArduSub and the fake H.264 RTP camera over loopback UDP; see alerts.py for the
+owner of each).  ENGINE ERROR is shown appearing and clearing in test_engine.py
+(test_an_error_inside_a_step_gives_neutral_and_the_loop_survives)."""
+
+from __future__ import annotations
+
+import time
+from pathlib import Path
+
+from engine_fakes import wait_for
+
+from lockctl.control import NEUTRAL
+from lockctl.engine import Alert, Engine, EngineConfig
+from lockctl.errors import LockctlError
+from lockctl.geometry import Box
+from recorder.reader import open_recording
+from recorder.records import EventRecord
+
+
+def make_engine(fake, camera, tmp_path: Path) -> Engine:  # noqa: ANN001
+    eng = Engine(EngineConfig(vehicle=fake.url, video=camera.url, out_dir=tmp_path,
+                              tracker="kcf"))  # fmt: skip
+    eng.start(link_timeout_s=3)
+    wait_for(lambda: eng.latest_frame() is not None, 5, "a decoded frame")
+    return eng
+
+
+def shown(eng: Engine, alert: Alert) -> bool:
+    return any(a == alert.value or a.startswith(f"{alert.value}: ") for a in eng.snapshot().alerts)
+
+
+def events(path: Path) -> list[str]:
+    with open_recording(path) as rec:
+        return [r.kind for r in rec.records(["/lock/event"]) if isinstance(r, EventRecord)]
+
+
+def test_track_lost_shows_until_the_next_lock(fake, camera, tmp_path) -> None:  # noqa: ANN001
+    eng = make_engine(fake, camera, tmp_path)
+    try:
+        eng.start_lock(Box(*camera.box))
+        camera.covered = True
+        wait_for(lambda: shown(eng, Alert.TRACK_LOST), 3, "TRACK LOST")
+        camera.covered = False
+        time.sleep(0.2)
+        assert shown(eng, Alert.TRACK_LOST)  # the target is back, the lock is not
+        eng.start_lock(Box(*camera.box))
+        assert not shown(eng, Alert.TRACK_LOST) and eng.state == "locked"
+    finally:
+        eng.close()
+
+
+def test_link_lost_shows_while_silent_and_each_loss_is_one_event(fake, camera, tmp_path) -> None:  # noqa: ANN001, E501
+    eng = make_engine(fake, camera, tmp_path)
+    try:
+        eng.start_lock(Box(*camera.box))
+        for _ in range(2):  # the first loss fails the lock, the second comes while lost
+            fake.mute = True
+            wait_for(lambda: shown(eng, Alert.LINK_LOST), 3.5, "LINK LOST")
+            assert eng.state == "lost"
+            fake.mute = False
+            wait_for(lambda: not shown(eng, Alert.LINK_LOST), 3, "LINK LOST cleared")
+        eng.stop_lock()
+    finally:
+        eng.close()
+    kinds = events(tmp_path / "no-disturb-s-kcf.mcap")
+    assert kinds.count("link_lost") == 2 and kinds.count("link_restored") == 2, kinds
+
+
+def test_video_stalled_shows_while_no_frame_comes(fake, camera, tmp_path) -> None:  # noqa: ANN001
+    eng = make_engine(fake, camera, tmp_path)
+    try:
+        camera.paused = True
+        wait_for(lambda: shown(eng, Alert.VIDEO_STALLED), 3, "VIDEO STALLED")
+        camera.paused = False
+        wait_for(lambda: not shown(eng, Alert.VIDEO_STALLED), 3, "VIDEO STALLED cleared")
+    finally:
+        eng.close()
+
+
+def test_video_error_shows_until_the_next_decoded_frame(fake, camera, tmp_path) -> None:  # noqa: ANN001
+    """A read that raises (a camera unplugged for a moment): the RTP source swallows its
+    socket errors, so the fault is injected into the real source's read, once."""
+    eng = make_engine(fake, camera, tmp_path)
+    source = eng.source
+    assert source is not None
+    real_read, failed = source.read, []
+
+    def read_once_failing(timeout_s: float):  # noqa: ANN202
+        if not failed:
+            failed.append(1)
+            raise OSError("camera unplugged")
+        return real_read(timeout_s)
+
+    try:
+        camera.paused = True
+        time.sleep(0.3)  # no frame may clear the alert before the test has seen it
+        source.read = read_once_failing  # type: ignore[method-assign]
+        wait_for(lambda: shown(eng, Alert.VIDEO_ERROR), 3, "VIDEO ERROR")
+        assert "VIDEO ERROR: camera unplugged" in eng.snapshot().alerts
+        camera.paused = False
+        wait_for(lambda: not shown(eng, Alert.VIDEO_ERROR), 3, "VIDEO ERROR cleared")
+    finally:
+        eng.close()
+
+
+def test_disk_error_shows_until_a_recording_opens_again(fake, camera, tmp_path) -> None:  # noqa: ANN001
+    eng = make_engine(fake, camera, tmp_path)
+    try:
+        eng.start_lock(Box(*camera.box))
+        (tmp_path / "no-disturb-s-kcf.mcap.part").unlink()  # the file vanishes under the writer
+        wait_for(lambda: shown(eng, Alert.DISK_ERROR), 5, "DISK ERROR")
+        assert eng.state == "lost"
+        eng.start_lock(Box(*camera.box))  # the disk works: the next lock records
+        assert not shown(eng, Alert.DISK_ERROR)
+        wait_for(lambda: eng.snapshot().rec_frames > 5, 5, "frames recorded")
+        eng.stop_lock()
+        assert not shown(eng, Alert.DISK_ERROR)
+    finally:
+        eng.close()
+    assert eng.recording is not None and eng.recording.final is not None
+
+
+def test_disarm_failed_shows_until_a_disarm_succeeds(fake, camera, tmp_path) -> None:  # noqa: ANN001
+    eng = make_engine(fake, camera, tmp_path)
+    try:
+        eng.arm()
+        fake.refuse_disarm = True
+        eng.estop()
+        assert shown(eng, Alert.DISARM_FAILED) and fake.armed
+        try:
+            eng.disarm()  # refused again: the alert stays
+        except LockctlError:
+            pass
+        assert shown(eng, Alert.DISARM_FAILED)
+        fake.refuse_disarm = False
+        eng.disarm()
+        assert not shown(eng, Alert.DISARM_FAILED) and not fake.armed
+    finally:
+        eng.close()
+    assert fake.manual[-1][1] == NEUTRAL
+
+
+def test_other_gcs_shows_until_it_is_quiet(fake, camera, tmp_path) -> None:  # noqa: ANN001
+    eng = make_engine(fake, camera, tmp_path)
+    try:
+        fake.forward_other_pilot()
+        wait_for(lambda: shown(eng, Alert.OTHER_GCS), 3, "OTHER GCS")
+        t = time.monotonic()
+        wait_for(lambda: not shown(eng, Alert.OTHER_GCS), 7, "OTHER GCS cleared")
+        assert time.monotonic() - t > 3  # after the quiet period, not at once
+    finally:
+        eng.close()
