@@ -76,7 +76,7 @@ class Gains:
     r: AxisGains
 
     def to_dict(self) -> dict[str, dict[str, float]]:
-        return {a: asdict(getattr(self, a)) for a in AXES}
+        return {a: {k: float(v) for k, v in asdict(getattr(self, a)).items()} for a in AXES}
 
     @classmethod
     def from_dict(cls, data: Any) -> Gains:

@@ -269,6 +269,21 @@ class VehicleLink:
     def attitude(self) -> ImuRecord | None:
         return self._att
 
+    @property
+    def manual_hz(self) -> float:
+        """The rate MANUAL_CONTROL is repeated at (for the session record)."""
+        return 1e9 / self._manual_period
+
+    @property
+    def command_ttl_ns(self) -> int:
+        """A command not refreshed for this long falls back to neutral."""
+        return self._ttl
+
+    @property
+    def lost_after_ns(self) -> int:
+        """The link counts as lost after this long without a heartbeat."""
+        return self._lost_after
+
     def other_gcs(self) -> bool:
         """Another ground station sent MANUAL_CONTROL within the last 5 s."""
         return self._other_gcs_ns != 0 and self._mono() - self._other_gcs_ns < 5_000_000_000

@@ -1,26 +1,81 @@
-"""Session metadata (``schema/session.schema.json``) and the config attachment's text.
+"""Session metadata (``schema/session.schema.json``) and the config attachment's text: one
+builder for the live engine (``lockctl.engine``) and the closed-loop bench
+(``replay.closedloop``), so both describe their recordings with the same keys.
 
-The live engine builds its recordings' metadata here (``lockctl.engine``).
+Every key is written by both; what a kind of session does not have is ``None`` (the bench
+has no link to time out, the live camera states no frame rate, a live session has no
+``bench`` cost model).  The safety timings (:class:`SafetyTimings`) are read from the
+objects that enforce them, never written as numbers here.
 """
 
 from __future__ import annotations
 
 import json
 import platform
-from dataclasses import asdict, is_dataclass
+from collections.abc import Mapping
+from dataclasses import asdict, dataclass, field, is_dataclass
 from importlib.metadata import PackageNotFoundError, version
 from pathlib import Path
-from typing import TYPE_CHECKING, Any
+from typing import TYPE_CHECKING, Any, NamedTuple
 
 import cv2
 
-from lockctl.video import JPEG_QUALITY, RESIZE_METHOD, VideoFrame
+from lockctl.control import Gains
+from lockctl.video import JPEG_QUALITY, RESIZE_METHOD
 from recorder.naming import parse_name
 from recorder.typestore import SCHEMA_VERSION
 
 if TYPE_CHECKING:
-    from lockctl.engine.config import EngineConfig
     from lockctl.session import LockCore
+
+SYSID = 255  # the ground station's MAVLink system id (VehicleLink's default)
+
+
+class SafetyTimings(NamedTuple):
+    """The timings in force for a session (s, Hz); None where nothing enforces one."""
+
+    max_dt_s: float  # the PI step is clamped to this (lockctl.session.MAX_DT_S)
+    manual_control_hz: float  # MANUAL_CONTROL rate (the link's, or the bench's frame rate)
+    command_ttl_s: float | None  # the link sends neutral when not refreshed for this
+    video_stall_s: float | None  # the watchdog fails the lock after this without a frame
+    link_lost_s: float | None  # the link is lost after this without a heartbeat
+
+
+@dataclass(frozen=True)
+class VehicleInfo:
+    url: str  # "sim" or the pymavlink URL
+    autopilot: str
+    mode: str | None  # the flight mode when the recording started
+    signing: bool = False
+    params: Mapping[str, float] = field(default_factory=dict)  # FS_*, JS_* as read back
+
+
+@dataclass(frozen=True)
+class VideoInfo:
+    source: str
+    format: str  # "h264" | "jpeg"
+    width: int
+    height: int
+    fps: float | None = None  # None: the source does not state one
+
+
+@dataclass(frozen=True)
+class SessionInfo:
+    """What a recording's metadata says, from both kinds of session."""
+
+    path: Path  # the recording's file name gives the acquisition
+    object: str
+    disturbance: str
+    core: LockCore  # the tracker as created, the failure thresholds, the controller
+    gains: Gains
+    timings: SafetyTimings
+    vehicle: VehicleInfo
+    video: VideoInfo
+    started_ns: int
+    host: str
+    working_size: tuple[int, int] | None = None
+    simulator: Any = None  # a SimConfig (dataclass) or None for a real vehicle
+    bench: Mapping[str, Any] | None = None  # the bench's cost model, None live
 
 
 def _version(dist: str) -> str:
@@ -47,7 +102,7 @@ def json_safe(value: Any) -> Any:
                                  else str(v)))  # fmt: skip
 
 
-def vehicle_params(params: dict[str, float], pilot_gain: float | None) -> dict[str, float]:
+def vehicle_params(params: Mapping[str, float], pilot_gain: float | None) -> dict[str, float]:
     """FS_* and JS_* as read back; JS_GAIN is the live pilot gain (ArduSub's PilotGain
     NAMED_VALUE_FLOAT) where the vehicle sent it, else JS_GAIN_DEFAULT."""
     out = {k: float(v) for k, v in params.items()}
@@ -57,63 +112,51 @@ def vehicle_params(params: dict[str, float], pilot_gain: float | None) -> dict[s
     return out
 
 
-def live_metadata(cfg: EngineConfig, core: LockCore, *, path: Path, frame: VideoFrame,
-                  video_source: str, vehicle_params: dict[str, float], sim_config: Any,
-                  started_ns: int) -> dict[str, Any]:  # fmt: skip
-    acq = parse_name(path.name)
+def _tracker(core: LockCore) -> dict[str, Any]:
     tracker = core.tracker
-    meta: dict[str, Any] = {
+    return {
+        "name": core.tracker_name,
+        "factory": str(getattr(tracker, "factory", "") or ""),
+        "params": json_safe(getattr(tracker, "params", {}) or {}),
+        "seeds": {k: int(v) for k, v in (getattr(tracker, "seeds", {}) or {}).items()},
+        "failure": core.failure_config.to_dict(),
+    }
+
+
+def session_metadata(info: SessionInfo) -> dict[str, Any]:
+    acq = parse_name(info.path.name)
+    v, vid, ws, sim = info.vehicle, info.video, info.working_size, info.simulator
+    return {
         "schema_version": SCHEMA_VERSION,
-        "acquisition": {"name": path.name, "disturbance": acq.disturbance, "object": acq.object,
-                        "tracker": acq.tracker, "repeat": acq.repeat},
-        "object": {"code": cfg.object},
-        "disturbance": {"kind": cfg.disturbance},
-        "tracker": {
-            "name": core.tracker_name,
-            "params": json_safe(getattr(tracker, "params", {}) or {}),
-            "seeds": {k: int(v) for k, v in (getattr(tracker, "seeds", {}) or {}).items()},
-            "failure": core.failure_config.to_dict(),
-        },
-        "gains": cfg.gains.to_dict(),
-        "control": {**json_safe(core.controller.settings()), "max_dt_s": 0.5,
-                    "manual_control_hz": 25.0, "command_ttl_s": 0.5, "video_stall_s": 0.5,
-                    "link_lost_s": 2.0},
+        "acquisition": {"name": info.path.name, "disturbance": acq.disturbance,
+                        "object": acq.object, "tracker": acq.tracker, "repeat": acq.repeat},
+        "object": {"code": info.object},
+        "disturbance": {"kind": info.disturbance},
+        "tracker": _tracker(info.core),
+        "gains": info.gains.to_dict(),
+        "control": {**json_safe(info.core.controller.settings()), **info.timings._asdict()},
         "software": software(),
-        "vehicle": {
-            "url": "sim" if cfg.vehicle == "sim" else cfg.vehicle,
-            "sysid": 255,
-            "autopilot": "ArduSub (rovlock simulator)" if cfg.vehicle == "sim" else "ArduSub",
-            "signing": cfg.signing_key is not None,
-            "params": vehicle_params,
-        },
-        "video": {"source": video_source,
-                  "format": frame.fmt, "width": int(frame.width), "height": int(frame.height)},
-        "working_size": (
-            {"width": int(cfg.work_size[0]), "height": int(cfg.work_size[1]),
-             "interpolation": RESIZE_METHOD} if cfg.work_size else None
-        ),
-        "simulator": (
-            json_safe(asdict(sim_config))
-            if is_dataclass(sim_config) and not isinstance(sim_config, type) else None
-        ),
-        "started_ns": int(started_ns),
-        "host": platform.node(),
+        "vehicle": {"url": v.url, "sysid": SYSID, "autopilot": v.autopilot, "mode": v.mode,
+                    "signing": v.signing, "params": dict(v.params)},
+        "video": {"source": vid.source, "format": vid.format, "width": int(vid.width),
+                  "height": int(vid.height), "fps": vid.fps,
+                  "jpeg_quality": JPEG_QUALITY if vid.format == "jpeg" else None},
+        "working_size": ({"width": int(ws[0]), "height": int(ws[1]),
+                          "interpolation": RESIZE_METHOD} if ws else None),
+        "simulator": (json_safe(asdict(sim))
+                      if is_dataclass(sim) and not isinstance(sim, type) else None),
+        "started_ns": int(info.started_ns),
+        "host": info.host,
+        "bench": dict(info.bench) if info.bench is not None else None,
     }  # fmt: skip
-    if frame.fmt == "jpeg":
-        meta["video"]["jpeg_quality"] = JPEG_QUALITY
-    if cfg.vehicle == "sim" and meta["simulator"] is None:
-        meta["simulator"] = {"seed": int(cfg.seed)}
-    return meta
 
 
-def config_text(cfg: EngineConfig) -> str:
-    """The engine configuration as TOML-like text (the writer's config attachment)."""
-    lines = ["# rovlock lock session configuration"]
-    for key in ("vehicle", "video", "out_dir", "tracker", "object", "disturbance", "seed",
-                "work_size", "signing_key"):  # fmt: skip
-        value = getattr(cfg, key)
+def config_text(title: str, fields: Mapping[str, Any], gains: Gains) -> str:
+    """A session's configuration as TOML-like text (the writer's config attachment)."""
+    lines = [f"# {title}"]
+    for key, value in fields.items():
         lines.append(f"{key} = {json.dumps(value if not isinstance(value, Path) else str(value))}")
     lines.append("[gains]")
-    for ax, g in cfg.gains.to_dict().items():
+    for ax, g in gains.to_dict().items():
         lines.append(f"{ax} = {{ kp = {g['kp']!r}, ki = {g['ki']!r} }}")
     return "\n".join(lines) + "\n"

@@ -184,7 +184,7 @@ class LockCore:
     def set_gains(self, gains: Gains, now_ns: int) -> EventRecord:
         self.gains = gains
         self.controller.set_gains(gains)
-        return event(now_ns, "gains_changed", gains=gains_dict(gains))
+        return event(now_ns, "gains_changed", gains=gains.to_dict())
 
     def lock(self, frame: Frame, box: Box, attitude: ImuRecord | None, now_ns: int) -> StepOutput:
         """Init the tracker on ``frame`` with ``box`` (camera pixels); the reference is set."""
@@ -401,11 +401,6 @@ def lock_reference(
 def _b4(v: Sequence[float]) -> tuple[float, float, float, float]:
     """A box (or a per-axis quadruple) as the plain 4-tuple of floats the records take."""
     return (float(v[0]), float(v[1]), float(v[2]), float(v[3]))
-
-
-def gains_dict(gains: Gains) -> dict[str, dict[str, float]]:
-    return {ax: {"kp": float(getattr(gains, ax).kp), "ki": float(getattr(gains, ax).ki)}
-            for ax in ("x", "y", "z", "r")}  # fmt: skip
 
 
 def _fmt(box: Box) -> str:

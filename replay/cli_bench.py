@@ -228,9 +228,9 @@ def _execute(specs: list[Any], jobs: int) -> tuple[list[Any], list[str]]:
 
 
 def run(args: argparse.Namespace) -> int:
+    from lockctl.metadata import json_safe
     from replay.bench_report import write_bench_report
     from replay.bench_rows import PACE
-    from replay.closedloop import json_safe
     from replay.results import frames_path, write_frames
 
     specs, costs = plan(args)

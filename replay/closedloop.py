@@ -36,7 +36,7 @@ from __future__ import annotations
 
 import math
 import time
-from dataclasses import asdict, dataclass, field
+from dataclasses import dataclass, field
 from pathlib import Path
 from typing import Any, NamedTuple
 
@@ -46,6 +46,16 @@ import pandas as pd
 from lockctl.control import NEUTRAL, Controller, Gains
 from lockctl.failure import FailureConfig
 from lockctl.geometry import Box
+from lockctl.metadata import (
+    SafetyTimings,
+    SessionInfo,
+    VehicleInfo,
+    VideoInfo,
+    config_text,
+    session_metadata,
+)
+from lockctl.session import MAX_DT_S, CoreFrame, LockCore
+from lockctl.sim.config import SimConfig
 from recorder.naming import AcquisitionName
 from recorder.records import FrameRecord, Record, TrackRecord
 from replay.bench_rows import frame_row, frame_table, summary_row
@@ -106,50 +116,23 @@ class _VirtualClock:
         return BENCH_EPOCH_NS + self.now_ns
 
 
-def _metadata(spec: RunSpec, core: Any, cfg: Any, gains: Gains, ctl: Controller) -> dict:
-    from lockctl.metadata import software
-    from lockctl.video import JPEG_QUALITY
-    from recorder.typestore import SCHEMA_VERSION
-
-    name = spec.name
-    tracker = core.tracker
-    sim = json_safe(asdict(cfg))
-    return {
-        "schema_version": SCHEMA_VERSION,
-        "acquisition": {"name": name.filename, "disturbance": name.disturbance,
-                        "object": name.object, "tracker": name.tracker, "repeat": name.repeat},
-        "object": {"code": spec.object},
-        "disturbance": {"kind": spec.disturbance},
-        "tracker": {
-            "name": spec.tracker,
-            "factory": getattr(tracker, "factory", ""),
-            "params": json_safe(getattr(tracker, "params", {}) or {}),
-            "seeds": {k: int(v) for k, v in (getattr(tracker, "seeds", {}) or {}).items()},
-            "failure": core.failure_config.to_dict(),
-        },
-        "gains": gains.to_dict(),
-        "control": {**json_safe(ctl.settings()), "max_dt_s": 0.5},
-        "software": software(),
-        "vehicle": {"url": "sim", "sysid": 255, "autopilot": "ArduSub (rovlock simulator, "
-                    "lockstep)", "mode": spec.mode},  # fmt: skip
-        "video": {"source": "rovlock simulator (lockstep)", "format": "jpeg",
-                  "width": cfg.width, "height": cfg.height, "fps": cfg.fps,
-                  "jpeg_quality": JPEG_QUALITY},  # fmt: skip
-        "working_size": None,
-        "simulator": sim,
-        "started_ns": BENCH_EPOCH_NS,
-        "host": "lockstep",
-        "bench": {"cost_ms": spec.cost_ms, "overhead_ms": spec.overhead_ms,
-                  "lock_s": spec.lock_s, "duration_s": spec.duration_s,
-                  "cost_model": "fixed virtual time per tracker update (replay/closedloop.py)"},
-    }  # fmt: skip
-
-
-def json_safe(value: Any) -> Any:
-    import json
-
-    return json.loads(json.dumps(value, default=lambda v: v.item() if hasattr(v, "item")
-                                 else str(v)))  # fmt: skip
+def _metadata(spec: RunSpec, core: LockCore, cfg: SimConfig, gains: Gains) -> dict:
+    """The one session-metadata builder of lockctl.metadata, as the live engine uses it."""
+    # MANUAL_CONTROL goes out at every frame; no link to lose, no stream to stall here
+    timings = SafetyTimings(max_dt_s=MAX_DT_S, manual_control_hz=float(cfg.fps),
+                            command_ttl_s=None, video_stall_s=None, link_lost_s=None)  # fmt: skip
+    return session_metadata(SessionInfo(
+        path=spec.path, object=spec.object, disturbance=spec.disturbance, core=core,
+        gains=gains, timings=timings,
+        vehicle=VehicleInfo(url="sim", autopilot="ArduSub (rovlock simulator, lockstep)",
+                            mode=spec.mode),
+        video=VideoInfo("rovlock simulator (lockstep)", "jpeg", cfg.width, cfg.height,
+                        float(cfg.fps)),
+        started_ns=BENCH_EPOCH_NS, host="lockstep", simulator=cfg,
+        bench={"cost_ms": spec.cost_ms, "overhead_ms": spec.overhead_ms, "lock_s": spec.lock_s,
+               "duration_s": spec.duration_s,
+               "cost_model": "fixed virtual time per tracker update (replay/closedloop.py)"},
+    ))  # fmt: skip
 
 
 class _Recorder:
@@ -189,8 +172,6 @@ def run_closed_loop(spec: RunSpec) -> RunOutcome:
 
 
 def _run(spec: RunSpec) -> RunOutcome:
-    from lockctl.session import CoreFrame, LockCore
-    from lockctl.sim.config import SimConfig
     from lockctl.sim.lockstep import Lockstep
     from lockctl.video import decode_jpeg, encode_jpeg
     from recorder.errors import RecorderError
@@ -313,7 +294,7 @@ def _run(spec: RunSpec) -> RunOutcome:
                 lock_pose = (truth.x, truth.y, truth.z, truth.yaw)
                 try:
                     writer = SessionWriter(
-                        path, metadata=_metadata(spec, core, cfg, gains, ctl),
+                        path, metadata=_metadata(spec, core, cfg, gains),
                         config_text=_config_text(spec, gains), clock=clock,
                     ).open()
                 except RecorderError as exc:
@@ -367,11 +348,7 @@ def _run(spec: RunSpec) -> RunOutcome:
 
 
 def _config_text(spec: RunSpec, gains: Gains) -> str:
-    lines = ["# rovlock bench run (closed loop, lockstep virtual time)"]
-    for key in ("tracker", "object", "disturbance", "seed", "duration_s", "cost_ms",
-                "overhead_ms", "lock_s", "mode"):  # fmt: skip
-        lines.append(f"{key} = {getattr(spec, key)!r}")
-    lines.append("[gains]")
-    for ax, g in gains.to_dict().items():
-        lines.append(f"{ax} = {{ kp = {g['kp']!r}, ki = {g['ki']!r} }}")
-    return "\n".join(lines) + "\n"
+    keys = ("tracker", "object", "disturbance", "seed", "duration_s", "cost_ms", "overhead_ms",
+            "lock_s", "mode")  # fmt: skip
+    return config_text("rovlock bench run (closed loop, lockstep virtual time)",
+                       {k: getattr(spec, k) for k in keys}, gains)

@@ -33,13 +33,18 @@ from lockctl.engine.plumbing import (
     Thruster,
     Timing,
 )
-from lockctl.engine.recording import LiveRecorder, LiveRecording, NextName, start_recording
+from lockctl.engine.recording import (
+    LiveRecorder,
+    LiveRecording,
+    NextName,
+    open_live_recording,
+)
 from lockctl.engine.simbridge import SimBridge, SimProcess, start_sim
 from lockctl.engine.watchdog import Watchdog
 from lockctl.errors import LockctlError
 from lockctl.geometry import Box
 from lockctl.link import VehicleLink
-from lockctl.metadata import config_text, live_metadata, vehicle_params
+from lockctl.metadata import vehicle_params
 from lockctl.session import LockCore, StepOutput, event
 from lockctl.video import VideoFrame, open_source
 from recorder.records import ImuRecord
@@ -226,21 +231,14 @@ class Engine:
         self._control.on_lock()
 
     def _start_recording(self, frame: VideoFrame) -> LiveRecording:
-        cfg, source = self.config, self.source
-        assert source is not None
-
-        gain = self.link.pilot_gain if self.link is not None else None
-
-        def metadata(path: Any) -> dict[str, Any]:
-            return live_metadata(cfg, self._core, path=path, frame=frame,
-                                 video_source=source.describe,
-                                 vehicle_params=vehicle_params(self.params, gain),
-                                 sim_config=self.sim.config if self.sim else None,
-                                 started_ns=self._clock())  # fmt: skip
-
-        return start_recording(cfg.out_dir, (cfg.disturbance, cfg.object, cfg.tracker),
-                               allow_truth=self.sim is not None, metadata=metadata,
-                               config_text=config_text(cfg))  # fmt: skip
+        link, source = self.link, self.source
+        assert link is not None and source is not None
+        return open_live_recording(
+            self.config, self._core, frame, timings=self._watchdog.timings(),
+            video_source=source.describe, mode=link.status().mode,
+            params=vehicle_params(self.params, link.pilot_gain),
+            sim_config=self.sim.config if self.sim is not None else None, clock=self._clock,
+        )  # fmt: skip
 
     def stop_lock(self) -> None:
         """Neutral, state idle, recording finished."""

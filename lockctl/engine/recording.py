@@ -12,14 +12,24 @@ a disk error or the engine's close.  Its metadata follows ``schema/session.schem
 
 from __future__ import annotations
 
+import platform
 import threading
 from collections.abc import Callable
 from pathlib import Path
 from typing import Any
 
 from lockctl.engine.alerts import Alert, Alerts
+from lockctl.engine.config import EngineConfig
 from lockctl.errors import LockctlError
-from lockctl.session import StepOutput
+from lockctl.metadata import (
+    SafetyTimings,
+    SessionInfo,
+    VehicleInfo,
+    VideoInfo,
+    config_text,
+    session_metadata,
+)
+from lockctl.session import LockCore, StepOutput
 from lockctl.video import VideoFrame
 from recorder.errors import RecorderError
 from recorder.naming import next_free_path
@@ -28,6 +38,9 @@ from recorder.writer import SessionWriter
 
 _SEC = 1_000_000_000
 GOP_LIMIT = 600  # frames kept since the last keyframe (20 s at 30 fps)
+CONFIG_TITLE = "rovlock lock session configuration"
+CONFIG_FIELDS = ("vehicle", "video", "out_dir", "tracker", "object", "disturbance", "seed",
+                 "work_size", "signing_key")  # fmt: skip
 
 
 class LiveRecording:
@@ -65,6 +78,31 @@ def start_recording(
     except RecorderError as exc:
         raise LockctlError(str(exc)) from None
     return LiveRecording(writer)
+
+
+def open_live_recording(
+    cfg: EngineConfig, core: LockCore, frame: VideoFrame, *, timings: SafetyTimings,
+    video_source: str, mode: str, params: dict[str, float], sim_config: Any,
+    clock: Callable[[], int],
+) -> LiveRecording:  # fmt: skip
+    """The recording of a lock on ``frame``, its metadata built by lockctl.metadata."""
+    sim = cfg.vehicle == "sim"
+    vehicle = VehicleInfo(url=cfg.vehicle, mode=mode, signing=cfg.signing_key is not None,
+                          autopilot="ArduSub (rovlock simulator)" if sim else "ArduSub",
+                          params=params)  # fmt: skip
+    video = VideoInfo(video_source, frame.fmt, frame.width, frame.height)
+
+    def metadata(path: Path) -> dict[str, Any]:
+        return session_metadata(SessionInfo(
+            path=path, object=cfg.object, disturbance=cfg.disturbance, core=core,
+            gains=cfg.gains, timings=timings, vehicle=vehicle, video=video,
+            started_ns=clock(), host=platform.node(), working_size=cfg.work_size,
+            simulator=sim_config,
+        ))  # fmt: skip
+
+    text = config_text(CONFIG_TITLE, {k: getattr(cfg, k) for k in CONFIG_FIELDS}, cfg.gains)
+    return start_recording(cfg.out_dir, (cfg.disturbance, cfg.object, cfg.tracker),
+                           allow_truth=sim, metadata=metadata, config_text=text)
 
 
 def frame_record(vf: VideoFrame) -> FrameRecord:

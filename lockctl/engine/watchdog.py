@@ -18,7 +18,8 @@ from lockctl.engine.alerts import Alert, Alerts
 from lockctl.engine.plumbing import Mailbox, Thruster
 from lockctl.engine.recording import LiveRecorder
 from lockctl.errors import LockctlError
-from lockctl.session import LockCore, event
+from lockctl.metadata import SafetyTimings
+from lockctl.session import MAX_DT_S, LockCore, event
 from lockctl.video import VideoFrame
 
 _SEC = 1_000_000_000
@@ -71,6 +72,16 @@ class Watchdog:
         if Alert.OTHER_GCS in self._alerts and link is not None and not link.other_gcs():
             self._alerts.clear(Alert.OTHER_GCS)  # quiet for 5 s
         self._recorder.show_error(disk)
+
+    def timings(self) -> SafetyTimings:
+        """The safety timings in force, from what enforces them (for the session record)."""
+        link = self._thruster.link
+        assert link is not None
+        return SafetyTimings(
+            max_dt_s=MAX_DT_S, manual_control_hz=link.manual_hz,
+            command_ttl_s=link.command_ttl_ns / 1e9, video_stall_s=STALL_NS / 1e9,
+            link_lost_s=link.lost_after_ns / 1e9,
+        )
 
     def lockable_frame(self) -> VideoFrame:
         """The frame to lock on; LockctlError while a failsafe would fail the lock at once

@@ -73,7 +73,12 @@ def test_neutral_flows_at_start_and_a_locked_session_is_recorded(fake, camera, t
         assert all(cmd == NEUTRAL for _, cmd in fake.manual)
         assert eng.snapshot().state == "idle"
         lock_and_push(eng, fake, camera)
-        wait_for(lambda: eng.snapshot().rec_frames > 40, 5, "40 recorded frames")
+        def followed() -> bool:  # the target has drifted 12 px and the tracker followed
+            snap = eng.snapshot()
+            return snap.rec_frames > 40 and abs(snap.deviation.dx + 12) <= 2
+
+        # bounded by time, not by a frame count: on a loaded machine fewer frames get stepped
+        wait_for(followed, 5, "40 recorded frames and the drift followed")
         snap = eng.snapshot()
         assert snap.state == "locked" and snap.recording == "no-disturb-s-kcf.mcap"
         assert snap.deviation.dx == pytest.approx(-12, abs=2) and snap.command.y > 0
