@@ -74,7 +74,7 @@ def main(argv: Sequence[str] | None = None) -> int:
         return 130
     except _known_errors() as exc:
         print(f"rovlock {args.command}: error: {exc}", file=sys.stderr)
-        return 2
+        return int(getattr(exc, "exit_code", 2))  # 1 for a damaged recording
     except Exception as exc:  # noqa: BLE001 - last resort: one line, not a traceback
         if os.environ.get("ROVLOCK_DEBUG"):
             raise

@@ -4,6 +4,7 @@ from __future__ import annotations
 
 import argparse
 import json
+import sys
 from typing import Any
 
 EPILOG = """\
@@ -15,7 +16,9 @@ Shows the acquisition fields (disturbance, object, tracker, repeat) and the sess
 metadata, the duration, per-topic message counts and rates, the frames recorded and
 the frames the tracker processed, gaps in the frame sequence, the lock segments with
 their ROI and tracker, the events (track lost, link lost, drops, ...).  A truncated
-file (a crash left NAME.mcap.part) is read up to its damage and flagged TRUNCATED."""
+file (a crash left NAME.mcap.part) is read up to its damage and flagged TRUNCATED.
+Every chunk's CRC is checked: a damaged recording is summarised without its damaged
+chunks, which are listed (DAMAGED, with their log-time range), and info exits 1."""
 
 
 def register(subparsers: Any) -> None:
@@ -41,4 +44,10 @@ def run(args: argparse.Namespace) -> int:
         print(json.dumps(summary, indent=2, sort_keys=True, default=str))
     else:
         print(format_text(summary))
+    damaged = summary["damaged"]
+    if damaged:
+        more = f" (+{len(damaged) - 1} more, see above)" if len(damaged) > 1 else ""
+        print(f"rovlock info: error: {args.file} is damaged: {damaged[0]['text']}{more}",
+              file=sys.stderr)  # fmt: skip
+        return 1
     return 0

@@ -14,7 +14,7 @@ import json
 from collections import Counter
 from typing import Any
 
-from recorder.reader import CAMERA_TOPICS, Recording
+from recorder.reader import CAMERA_TOPICS, Damage, RawMessage, Recording
 
 #: events after which the vehicle no longer holds the lock (neutral until locked again)
 SEGMENT_END = ("lock_stop", "track_lost", "link_lost", "estop", "disk_error")
@@ -39,20 +39,24 @@ def summarize(rec: Recording) -> dict[str, Any]:
     tracked: Counter[str] = Counter()
     failures: Counter[str] = Counter()
     track_seqs: set[int] = set()
-    for m in rec.raw():
+    for m in rec.raw(skip_damaged=True):
         counts[m.topic] += 1
         first.setdefault(m.topic, m.log_time)
         last[m.topic] = m.log_time
         if m.topic in CAMERA_TOPICS:
             frame_seqs.append(m.sequence)
         elif m.topic == "/lock/event":
-            ev = rec.deserialize(m.data, m.typename)
+            ev = _decoded(rec, m)
+            if ev is None:
+                continue
             events.append(
                 {"t_ns": m.log_time, "kind": str(ev.kind), "frame_seq": int(ev.frame_seq),
                  "detail": _detail(str(ev.detail))}
             )  # fmt: skip
         elif m.topic == "/lock/track":
-            tr = rec.deserialize(m.data, m.typename)
+            tr = _decoded(rec, m)
+            if tr is None:
+                continue
             tracked[str(tr.tracker)] += 1
             track_seqs.add(int(tr.frame_seq))
             if not tr.ok:
@@ -72,6 +76,7 @@ def summarize(rec: Recording) -> dict[str, Any]:
         "file": str(rec.path),
         "bytes": rec.size,
         "truncated": rec.truncated,
+        "damaged": [d.to_dict(start or rec.start_ns) for d in rec.damage],
         "stopped": rec.stopped,
         "readable_bytes": rec.salvaged_bytes,
         "recovered": rec.all_metadata.get("rovlock.recovery"),
@@ -95,6 +100,16 @@ def summarize(rec: Recording) -> dict[str, Any]:
         "drops": stats["drops"] if isinstance(stats, dict) and "drops" in stats else drops,
     }
     return out
+
+
+def _decoded(rec: Recording, m: RawMessage) -> Any:
+    """The message, or None when its bytes do not decode (noted as damage)."""
+    try:
+        return rec.deserialize(m.data, m.typename)
+    except Exception as exc:  # noqa: BLE001 - bad bytes in a message are damage, not a crash
+        why = f"a {m.typename} does not decode ({exc})"
+        rec.damage.append(Damage("message", -1, m.log_time, m.log_time, why, name=m.topic))
+        return None
 
 
 def _frames(seqs: list[int], track_seqs: set[int]) -> dict[str, Any]:
@@ -154,9 +169,16 @@ def format_text(s: dict[str, Any]) -> str:
             f"  TRUNCATED (unfinished recording{why}); read {s['readable_bytes']} bytes of "
             f"{s['bytes']}; salvage with: rovlock recover {s['file']}"
         )
+    for d in s["damaged"]:
+        lines.append(f"  DAMAGED      {d['text']}")
+    if s["damaged"]:
+        lines.append(f"               the damaged parts are left out below; salvage the rest "
+                     f"with: rovlock recover {s['file']} -o OUT.mcap")  # fmt: skip
     if s["recovered"]:
         r = s["recovered"]
         lines.append(f"  recovered from {r.get('source')} ({r.get('stopped') or 'complete'})")
+        for skipped in r.get("skipped") or []:
+            lines.append(f"    left out   damaged {skipped}")
     if acq:
         lines.append(
             f"  acquisition  {acq.get('name')}: disturbance {acq.get('disturbance')}, object "

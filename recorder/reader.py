@@ -20,6 +20,13 @@ stream (``truncated`` is True) by ``recorder.recover.Scan``, which stops cleanly
 first incomplete or corrupt record; what is before it is all there, in file order, which
 is log-time order for the writer's files.
 
+Damage is found wherever the file is read (``recorder.integrity``): the summary's and the
+attachments' CRCs at open, each chunk's CRC and header when it is parsed.  A damaged part
+goes into ``damage`` (a list of ``Damage``: what, where, the log-time range, why); by
+default reading a damaged chunk raises ``DamagedError`` (one line, exit 1), and with
+``skip_damaged=True`` its messages are left out and reading goes on.  ``verify()`` checks
+every chunk without decoding anything.
+
 ``records()`` inverts ``recorder.convert``: header stamps become ``stamp_ns``, the MCAP
 message sequence of a camera message is the frame's ``seq`` (the writer puts it there),
 the JPEG's own size gives a frame's width and height (an H.264 frame takes the size from
@@ -32,41 +39,38 @@ is derived from /lock/deviation) and is only in ``messages()``.
 
 from __future__ import annotations
 
-import math
+import io
+import json
 import os
 import struct
-from collections.abc import Callable, Iterable, Iterator
+from collections.abc import Iterable, Iterator
 from pathlib import Path
 from typing import Any, NamedTuple
 
+from mcap.data_stream import ReadDataStream
+from mcap.exceptions import McapError
 from mcap.reader import SeekingReader
-from mcap.records import Attachment, Channel, Chunk, ChunkIndex, Header, Message, Metadata, Schema
-from mcap.stream_reader import breakup_chunk
+from mcap.records import Attachment, Channel, ChunkIndex, Header, Message, Metadata, Schema
 
-from recorder import records as R
-from recorder.errors import RecorderError
-from recorder.recover import MAGIC, Scan
+from recorder.decode import BUILDERS, RawMessage, jpeg_size, parse_records, rpy_from_quaternion
+from recorder.errors import DamagedError, RecorderError
+from recorder.integrity import (
+    ChunkDamaged,
+    Damage,
+    check_attachment,
+    check_footer,
+    chunk_records,
+    read_indexed,
+)
+from recorder.scan import MAGIC, Scan
 from recorder.typestore import METADATA_NAME, get_typestore, metadata_from_mcap
 from recorder.writer import PART_SUFFIX
 
+__all__ = ["CAMERA_TOPICS", "AttachmentData", "Damage", "RawMessage", "Recording",
+           "jpeg_size", "open_recording", "rpy_from_quaternion"]  # fmt: skip
+
 CAMERA_TOPICS = ("/camera/image/compressed", "/camera/video")
-
-_OP_MESSAGE = 0x05
-_RECORD = struct.Struct("<BQ")  # opcode, length
-_MESSAGE = struct.Struct("<HIQQ")  # channel id, sequence, log time, publish time
-#: opcode, length, message start and end time, uncompressed size and crc, compression length
-_CHUNK_HEAD = struct.Struct("<BQQQQII")
-
-
-class RawMessage(NamedTuple):
-    """One message as stored: raw CDR bytes and the MCAP times and sequence."""
-
-    topic: str
-    typename: str
-    log_time: int
-    publish_time: int
-    sequence: int
-    data: bytes
+_CORRUPT = (ChunkDamaged, McapError, struct.error, UnicodeDecodeError, ValueError)
 
 
 class AttachmentData(NamedTuple):
@@ -75,41 +79,6 @@ class AttachmentData(NamedTuple):
     log_time: int
     create_time: int
     data: bytes
-
-
-def jpeg_size(data: bytes) -> tuple[int, int]:
-    """(width, height) from a JPEG's SOF marker; (0, 0) when it has none."""
-    i, n = 2, len(data)
-    while i + 9 < n:
-        if data[i] != 0xFF:
-            return 0, 0
-        marker = data[i + 1]
-        if marker in (0xD8, 0x01) or 0xD0 <= marker <= 0xD7 or marker == 0xFF:
-            i += 1 if marker == 0xFF else 2
-            continue
-        length = (data[i + 2] << 8) | data[i + 3]
-        if 0xC0 <= marker <= 0xCF and marker not in (0xC4, 0xC8, 0xCC):
-            height = (data[i + 5] << 8) | data[i + 6]
-            width = (data[i + 7] << 8) | data[i + 8]
-            return width, height
-        i += 2 + length
-    return 0, 0
-
-
-def rpy_from_quaternion(x: float, y: float, z: float, w: float) -> tuple[float, float, float]:
-    """Inverse of ``recorder.convert.quaternion_from_rpy`` (Z-Y-X)."""
-    roll = math.atan2(2.0 * (w * x + y * z), 1.0 - 2.0 * (x * x + y * y))
-    pitch = math.asin(max(-1.0, min(1.0, 2.0 * (w * y - z * x))))
-    yaw = math.atan2(2.0 * (w * z + x * y), 1.0 - 2.0 * (y * y + z * z))
-    return roll, pitch, yaw
-
-
-def _ns(t: Any) -> int:
-    return int(t.sec) * 1_000_000_000 + int(t.nanosec)
-
-
-def _box(b: Any) -> R.BoxT:
-    return (float(b.x), float(b.y), float(b.w), float(b.h))
 
 
 class Recording:
@@ -128,9 +97,13 @@ class Recording:
         self.start_ns = 0
         self.end_ns = 0
         self.profile = ""
+        self.truncated = False
         self.stopped = ""  # why a stream read stopped early ("" when it read to the end)
         self.salvaged_bytes = self.size
+        self.damage: list[Damage] = []
+        self._seen: set[tuple[str, int, str]] = set()
         self._seeking: SeekingReader | None = None
+        self._all_chunks: list[ChunkIndex] = []  # file order
         self._chunks: list[ChunkIndex] | None = None  # set when file order is log-time order
         self._video_size: tuple[int, int] | None = None
         self._store: Any = None
@@ -141,46 +114,94 @@ class Recording:
             raise
         if strict and METADATA_NAME not in self.all_metadata:
             self.close()
+            bad = next((d for d in self.damage if d.name == METADATA_NAME), None)
+            if bad is not None:
+                msg = f"{path.name} is damaged: {bad.describe()}"
+                raise DamagedError(msg)
             msg = f"{path.name} is not a rovlock recording (no {METADATA_NAME} metadata)"
             raise RecorderError(msg)
         self.metadata: dict[str, Any] = self.all_metadata.get(METADATA_NAME, {})
 
+    @property
+    def damaged(self) -> bool:
+        return bool(self.damage)
+
     # -- opening ------------------------------------------------------------------------
     def _open(self) -> None:
+        start, why = check_footer(self._fh, self.size)
         summary = None
-        reader = SeekingReader(self._fh)
-        try:
-            summary = reader.get_summary()
-        except Exception:  # noqa: BLE001 - no or damaged footer: read as a stream
-            summary = None
-        self.truncated = summary is None or self.path.name.endswith(PART_SUFFIX)
+        if start > 0:
+            self._fh.seek(0)  # the reader checks the magic where the handle is
+            reader = SeekingReader(self._fh, record_size_limit=self.size)
+            try:
+                summary = reader.get_summary()
+            except _CORRUPT as exc:
+                why = f"does not parse ({exc})"
+        cut = why.startswith("no MCAP magic at the end")  # a crash, not damage
+        if why and not cut:
+            self._damaged(Damage("summary", max(start, -1), 0, 0, f"{why}; read as a stream"))
         if summary is None:
-            self._open_stream()
+            self._open_stream(cut)
             return
         self._seeking = reader
-        self._chunks = _file_ordered_chunks(summary.chunk_indexes)
+        self._all_chunks = sorted(summary.chunk_indexes, key=lambda ci: ci.chunk_start_offset)
+        self._chunks = _file_ordered_chunks(self._all_chunks)
+        self.truncated = self.path.name.endswith(PART_SUFFIX)
         try:
             self._set_profile(reader.get_header())
-            for schema in summary.schemas.values():
-                self.schemas[schema.name] = schema.data.decode(errors="replace")
-            names = {sid: s.name for sid, s in summary.schemas.items()}
-            counts = summary.statistics.channel_message_counts if summary.statistics else {}
-            for cid, ch in summary.channels.items():
-                self._add_channel(ch, names.get(ch.schema_id, ""))
-                topic, typename = self._channels[cid]
-                self._count(topic, typename, counts.get(cid, 0))
-            if summary.statistics:
-                self.start_ns = summary.statistics.message_start_time
-                self.end_ns = summary.statistics.message_end_time
-            for meta in reader.iter_metadata():
-                self.all_metadata[meta.name] = metadata_from_mcap(meta.metadata)
-            for att in reader.iter_attachments():
-                self._attachments.append(self._attachment(att))
-        except Exception as exc:  # noqa: BLE001 - a damaged index: one line, no traceback
-            msg = f"cannot read {self.path.name}: damaged MCAP index ({type(exc).__name__}: {exc})"
-            raise RecorderError(msg) from None
+        except _CORRUPT as exc:
+            msg = f"{self.path.name} is damaged: its MCAP header does not parse ({exc})"
+            raise DamagedError(msg) from None
+        for schema in summary.schemas.values():
+            self.schemas[schema.name] = schema.data.decode(errors="replace")
+        names = {sid: s.name for sid, s in summary.schemas.items()}
+        counts = summary.statistics.channel_message_counts if summary.statistics else {}
+        for cid, ch in summary.channels.items():
+            self._add_channel(ch, names.get(ch.schema_id, ""))
+            topic, typename = self._channels[cid]
+            self._count(topic, typename, counts.get(cid, 0))
+        if summary.statistics:
+            self.start_ns = summary.statistics.message_start_time
+            self.end_ns = summary.statistics.message_end_time
+        for mi in summary.metadata_indexes:
+            self._read_indexed(mi.offset, mi.length, 0x0C, mi.name)
+        for ai in summary.attachment_indexes:
+            self._read_indexed(ai.offset, ai.length, 0x09, ai.name)
 
-    def _open_stream(self) -> None:
+    def _read_indexed(self, offset: int, length: int, opcode: int, name: str) -> None:
+        """One metadata (0x0C) or attachment (0x09) record from its index, checked."""
+        kind = "metadata" if opcode == 0x0C else "attachment"
+        try:
+            raw = read_indexed(self._fh, self.size, offset, length, opcode)
+            stream = ReadDataStream(io.BytesIO(raw[9:]))
+            if opcode == 0x09:
+                check_attachment(raw)
+                att = Attachment.read(stream)
+                got = att.name
+            else:
+                meta = Metadata.read(stream)
+                got = meta.name
+            if got != name:
+                msg = f"its name {got!r} is not the indexed {name!r}"
+                raise ChunkDamaged(msg)
+            if opcode == 0x09:
+                self._attachments.append(self._attachment(att))
+            else:
+                self._add_metadata(meta)
+        except _CORRUPT as exc:
+            self._damaged(Damage(kind, offset, 0, 0, str(exc) or type(exc).__name__, name=name))
+
+    def _add_metadata(self, meta: Metadata) -> None:
+        if meta.name == METADATA_NAME:  # the writer stores every value as JSON text
+            for key, value in meta.metadata.items():
+                try:
+                    json.loads(value)
+                except ValueError:
+                    msg = f"its value {key!r} is not JSON (the writer's always is)"
+                    raise ChunkDamaged(msg) from None
+        self.all_metadata[meta.name] = metadata_from_mcap(meta.metadata)
+
+    def _open_stream(self, cut: bool) -> None:
         scan = Scan(self._fh, self.size)
         schemas: dict[int, str] = {}
         first = last = None
@@ -199,7 +220,10 @@ class Recording:
                     self._add_channel(rec, schemas.get(rec.schema_id, ""))
                     self._count(rec.topic, self._channels[rec.id][1], 0)
             elif isinstance(rec, Metadata):
-                self.all_metadata[rec.name] = metadata_from_mcap(rec.metadata)
+                try:
+                    self._add_metadata(rec)
+                except ChunkDamaged as exc:
+                    self._damaged(Damage("metadata", -1, 0, 0, str(exc), name=rec.name))
             elif isinstance(rec, Attachment):
                 self._attachments.append(self._attachment(rec))
             elif isinstance(rec, Header):
@@ -207,6 +231,9 @@ class Recording:
         if scan.header is None:
             msg = f"{self.path.name} is not an MCAP file ({scan.stopped or 'no header record'})"
             raise RecorderError(msg)
+        for d in scan.damage:
+            self._damaged(d)
+        self.truncated = cut or self.path.name.endswith(PART_SUFFIX) or not scan.complete
         self.stopped = "" if scan.complete else scan.stopped
         self.salvaged_bytes = scan.salvaged_bytes
         self.start_ns, self.end_ns = first or 0, last or 0
@@ -229,12 +256,25 @@ class Recording:
     def _attachment(att: Attachment) -> AttachmentData:
         return AttachmentData(att.name, att.media_type, att.log_time, att.create_time, att.data)
 
+    def _damaged(self, d: Damage, *, skip: bool = True) -> None:
+        """Note a damaged part (once); raise ``DamagedError`` unless ``skip``."""
+        key = (d.what, d.offset, d.name)
+        if key not in self._seen:
+            self._seen.add(key)
+            self.damage.append(d)
+        if not skip:
+            msg = f"{self.path.name} is damaged: {d.describe(self.start_ns)}"
+            raise DamagedError(msg)
+
     # -- reading ------------------------------------------------------------------------
     def attachments(self) -> list[AttachmentData]:
         return list(self._attachments)
 
-    def raw(self, topics: Iterable[str] | None = None) -> Iterator[RawMessage]:
-        """Every message as stored, in log-time order (file order for a truncated file)."""
+    def raw(
+        self, topics: Iterable[str] | None = None, *, skip_damaged: bool = False
+    ) -> Iterator[RawMessage]:
+        """Every message as stored, in log-time order (file order for a truncated file);
+        a damaged chunk raises ``DamagedError``, or is left out with ``skip_damaged``."""
         wanted = None if topics is None else set(topics)
         if self._fh is None:
             msg = f"{self.path.name}: the recording is closed"
@@ -242,94 +282,125 @@ class Recording:
         # a handle of its own per iteration, so that iterations may nest or interleave
         with open(self.path, "rb") as fh:
             if self._chunks is not None:
-                yield from self._raw_chunks(fh, wanted, self._chunks)
-                return
-            if self._seeking is not None:
-                # chunks overlap in log time (not a file of our writer): mcap's merge
-                it = SeekingReader(fh).iter_messages(
-                    topics=None if wanted is None else sorted(wanted), log_time_order=True
-                )
-                for _schema, channel, m in it:
-                    typename = self._channels.get(channel.id, (channel.topic, ""))[1]
-                    yield RawMessage(
-                        channel.topic, typename, m.log_time, m.publish_time, m.sequence, m.data
-                    )
-                return
-            channels: dict[int, tuple[str, str]] = {}
-            schemas: dict[int, str] = {}
-            for rec in Scan(fh, self.size):
-                if isinstance(rec, Message):
-                    topic, typename = channels.get(rec.channel_id, ("", ""))
-                    if topic and (wanted is None or topic in wanted):
-                        yield RawMessage(
-                            topic, typename, rec.log_time, rec.publish_time, rec.sequence, rec.data
-                        )
-                elif isinstance(rec, Schema):
-                    schemas[rec.id] = rec.name
-                elif isinstance(rec, Channel):
-                    channels.setdefault(rec.id, (rec.topic, schemas.get(rec.schema_id, "")))
+                yield from self._raw_chunks(fh, wanted, self._chunks, skip_damaged)
+            elif self._seeking is not None:
+                yield from self._raw_merged(fh, wanted, skip_damaged)
+            else:
+                yield from self._raw_stream(fh, wanted, skip_damaged)
 
     def _raw_chunks(
-        self, fh: Any, wanted: set[str] | None, chunks: list[ChunkIndex]
+        self, fh: Any, wanted: set[str] | None, chunks: list[ChunkIndex], skip: bool
     ) -> Iterator[RawMessage]:
-        """The chunks in file order, each parsed at once: the chunks do not overlap in log
-        time (checked at open), and a chunk whose messages are not in log-time order is
-        sorted (stable, so ties keep file order, as mcap's merge keeps them)."""
+        """The chunks in file order, each checked and parsed at once: the chunks do not
+        overlap in log time (checked at open), and a chunk whose messages are not in
+        log-time order is sorted (stable, so ties keep file order, as mcap's merge)."""
         channels = self._channels
         ids = None if wanted is None else {c for c, (t, _) in channels.items() if t in wanted}
-        for ci in chunks:
+        for n, ci in enumerate(chunks):
             if (
                 ids is not None
                 and ci.message_index_offsets
                 and ids.isdisjoint(ci.message_index_offsets)
             ):
                 continue  # none of the wanted topics in this chunk (from its message index)
-            fh.seek(ci.chunk_start_offset)
-            raw = fh.read(ci.chunk_length)
-            out = _chunk_messages(raw, ids, channels) if raw[:1] == b"\x06" else None
-            if out is None:  # compressed, or not what the index says: mcap parses it
-                out = self._chunk_messages_mcap(fh, ci, ids)
-            if any(out[i].log_time > out[i + 1].log_time for i in range(len(out) - 1)):
+            out = self._chunk(fh, n, ci, ids, skip)
+            if out and any(out[i].log_time > out[i + 1].log_time for i in range(len(out) - 1)):
                 out.sort(key=lambda m: m.log_time)
             yield from out
 
-    def _chunk_messages_mcap(
-        self, fh: Any, ci: ChunkIndex, ids: set[int] | None
+    def _chunk(
+        self, fh: Any, n: int, ci: ChunkIndex, ids: set[int] | None, skip: bool
     ) -> list[RawMessage]:
-        from mcap.data_stream import ReadDataStream
+        """The messages of chunk ``n`` ([] when it is damaged and ``skip``)."""
+        try:
+            if ci.chunk_start_offset + ci.chunk_length > self.size:
+                msg = "its index points past the end of the file"
+                raise ChunkDamaged(msg)
+            fh.seek(ci.chunk_start_offset)
+            buf, start, size = chunk_records(fh.read(ci.chunk_length), ci)
+            out = parse_records(buf, start, size, ids, self._channels)
+            if out is None:
+                msg = "its records do not add up (a bad record length inside)"
+                raise ChunkDamaged(msg)
+            return out
+        except ChunkDamaged as exc:
+            d = Damage("chunk", ci.chunk_start_offset, ci.message_start_time,
+                       ci.message_end_time, str(exc), chunk=n)  # fmt: skip
+            self._damaged(d, skip=skip)
+            return []
 
-        fh.seek(ci.chunk_start_offset + 1 + 8)
-        out = []
-        for rec in breakup_chunk(Chunk.read(ReadDataStream(fh))):
-            if isinstance(rec, Message) and (ids is None or rec.channel_id in ids):
-                topic, typename = self._channels.get(rec.channel_id, ("", ""))
-                if topic:
-                    out.append(RawMessage(topic, typename, rec.log_time, rec.publish_time,
-                                          rec.sequence, bytes(rec.data)))  # fmt: skip
-        return out
+    def _raw_merged(self, fh: Any, wanted: set[str] | None, skip: bool) -> Iterator[RawMessage]:
+        """Chunks that overlap in log time (not a file of our writer): mcap's merge, with
+        its CRC checks; a damaged chunk ends the read (the merge cannot step over it)."""
+        reader = SeekingReader(fh, validate_crcs=True, record_size_limit=self.size)
+        topics = None if wanted is None else sorted(wanted)
+        try:
+            for _schema, channel, m in reader.iter_messages(topics=topics, log_time_order=True):
+                typename = self._channels.get(channel.id, (channel.topic, ""))[1]
+                yield RawMessage(
+                    channel.topic, typename, m.log_time, m.publish_time, m.sequence, m.data
+                )
+        except Exception as exc:  # noqa: BLE001 - any failure of the merge is damage here
+            why = f"{type(exc).__name__}: {exc}; the rest of the file was not read"
+            self._damaged(Damage("chunk", -1, 0, 0, why), skip=skip)
+
+    def _raw_stream(self, fh: Any, wanted: set[str] | None, skip: bool) -> Iterator[RawMessage]:
+        chunk_damage = [d for d in self.damage if d.what == "chunk"]
+        if chunk_damage and not skip:  # the open's scan found them all
+            self._damaged(chunk_damage[0], skip=False)
+        channels: dict[int, tuple[str, str]] = {}
+        schemas: dict[int, str] = {}
+        for rec in Scan(fh, self.size):
+            if isinstance(rec, Message):
+                topic, typename = channels.get(rec.channel_id, ("", ""))
+                if topic and (wanted is None or topic in wanted):
+                    yield RawMessage(
+                        topic, typename, rec.log_time, rec.publish_time, rec.sequence, rec.data
+                    )
+            elif isinstance(rec, Schema):
+                schemas[rec.id] = rec.name
+            elif isinstance(rec, Channel):
+                channels.setdefault(rec.id, (rec.topic, schemas.get(rec.schema_id, "")))
+
+    def verify(self) -> list[Damage]:
+        """Check every chunk (header and CRC) without decoding a message; every damaged
+        part found, also those found at open (a stream read checked them all then)."""
+        if self._all_chunks and self._chunks is None:
+            for _ in self.raw(skip_damaged=True):
+                pass  # mcap's merge checks the CRCs
+        elif self._all_chunks:
+            with open(self.path, "rb") as fh:
+                for n, ci in enumerate(self._all_chunks):
+                    self._chunk(fh, n, ci, set(), True)
+        return list(self.damage)
 
     def messages(
-        self, topics: Iterable[str] | None = None
+        self, topics: Iterable[str] | None = None, *, skip_damaged: bool = False
     ) -> Iterator[tuple[str, str, int, bytes]]:
         """(topic, typename, log_time, raw CDR) for export."""
-        for m in self.raw(topics):
+        for m in self.raw(topics, skip_damaged=skip_damaged):
             yield m.topic, m.typename, m.log_time, m.data
 
     def deserialize(self, data: bytes, typename: str) -> Any:
         """A rosbags message object from raw CDR, with the recording's embedded schemas."""
         return self._typestore(typename).deserialize_cdr(data, typename)
 
-    def records(self, topics: Iterable[str] | None = None) -> Iterator[R.Record]:
-        """The recorded records again (see the module docstring), in log-time order."""
-        for m in self.raw(topics):
-            build = _BUILDERS.get(m.typename)
+    def records(
+        self, topics: Iterable[str] | None = None, *, skip_damaged: bool = False
+    ) -> Iterator[Any]:
+        """The recorded records again (see the module docstring), in log-time order; a
+        message that does not decode is damage (raised, or left out with skip_damaged)."""
+        for m in self.raw(topics, skip_damaged=skip_damaged):
+            build = BUILDERS.get(m.typename)
             if build is None:
                 continue
             try:
                 msg = self.deserialize(m.data, m.typename)
             except Exception as exc:  # noqa: BLE001 - bad bytes in a message: one line
-                text = f"{self.path.name}: cannot decode a {m.typename} on {m.topic}: {exc}"
-                raise RecorderError(text) from None
+                why = f"a {m.typename} does not decode ({exc})"
+                self._damaged(Damage("message", -1, m.log_time, m.log_time, why, name=m.topic),
+                              skip=skip_damaged)  # fmt: skip
+                continue
             yield build(self, m, msg)
 
     def video_size(self) -> tuple[int, int]:
@@ -338,7 +409,7 @@ class Recording:
             video = self.metadata.get("video") or {}
             size = (int(video.get("width", 0) or 0), int(video.get("height", 0) or 0))
             if not all(size) and "/camera/camera_info" in self.topics:
-                for m in self.raw(["/camera/camera_info"]):
+                for m in self.raw(["/camera/camera_info"], skip_damaged=True):
                     info = self.deserialize(m.data, m.typename)
                     size = (int(info.width), int(info.height))
                     break
@@ -376,16 +447,15 @@ class Recording:
         self.close()
 
 
-def _file_ordered_chunks(indexes: list[ChunkIndex]) -> list[ChunkIndex] | None:
-    """The chunk indexes in file order when no chunk starts before an earlier one ends
+def _file_ordered_chunks(ordered: list[ChunkIndex]) -> list[ChunkIndex] | None:
+    """The chunk indexes (in file order) when no chunk starts before an earlier one ends
     (in log time), so reading them in file order is reading in log-time order; else None.
 
     Our writer stamps log times non-decreasing under its submit lock, writes them in that
     order from one thread and closes chunks in sequence, so its chunks only touch.
     """
-    if not indexes:
+    if not ordered:
         return None
-    ordered = sorted(indexes, key=lambda ci: ci.chunk_start_offset)
     end = 0
     for ci in ordered:
         if ci.message_start_time < end:
@@ -394,57 +464,9 @@ def _file_ordered_chunks(indexes: list[ChunkIndex]) -> list[ChunkIndex] | None:
     return ordered
 
 
-def _chunk_messages(
-    raw: bytes, ids: set[int] | None, channels: dict[int, tuple[str, str]]
-) -> list[RawMessage] | None:
-    """The messages of one uncompressed chunk record (``raw``, opcode included), parsed
-    with struct: about 5x cheaper than mcap's record objects.  None when the chunk is
-    compressed or its lengths do not add up (then mcap parses it, and says what is wrong).
-    """
-    try:
-        *_, clen = _CHUNK_HEAD.unpack_from(raw, 0)
-        if clen:
-            return None
-        (size,) = struct.unpack_from("<Q", raw, _CHUNK_HEAD.size)
-    except struct.error:
-        return None
-    return _parse_records(raw, _CHUNK_HEAD.size + 8, size, ids, channels)
-
-
-def _parse_records(
-    raw: bytes, start: int, size: int, ids: set[int] | None, channels: dict[int, tuple[str, str]]
-) -> list[RawMessage] | None:
-    end = start + size
-    if end > len(raw):
-        return None
-    out: list[RawMessage] = []
-    pos = start
-    unpack_record, unpack_message = _RECORD.unpack_from, _MESSAGE.unpack_from
-    while pos < end:
-        if pos + 9 > end:
-            return None
-        op, length = unpack_record(raw, pos)
-        body = pos + 9
-        pos = body + length
-        if pos > end:
-            return None
-        if op != _OP_MESSAGE:
-            continue  # schemas and channels inside a chunk: the summary has them all
-        if length < 22:
-            return None
-        cid, seq, log_time, publish_time = unpack_message(raw, body)
-        if ids is not None and cid not in ids:
-            continue
-        topic_type = channels.get(cid)
-        if topic_type is None:
-            continue
-        out.append(RawMessage(topic_type[0], topic_type[1], log_time, publish_time, seq,
-                              raw[body + 22 : pos]))  # fmt: skip
-    return out
-
-
 def open_recording(path: str | os.PathLike[str], *, strict: bool = True) -> Recording:
-    """Open a recording; RecorderError with a one-line reason when it cannot be read.
+    """Open a recording; RecorderError with a one-line reason when it cannot be read
+    (``DamagedError`` when what makes it a recording is damaged).
 
     ``strict=False`` accepts any ``ros2`` MCAP file (no ``rovlock.session`` metadata).
     """
@@ -468,86 +490,3 @@ def open_recording(path: str | os.PathLike[str], *, strict: bool = True) -> Reco
         msg = f"{p} is not an MCAP file (no MCAP magic at its start)"
         raise RecorderError(msg)
     return Recording(p, strict=strict)
-
-
-# -- message -> record (the inverse of recorder.convert) ------------------------------------
-def _frame_jpeg(rec: Recording, m: RawMessage, msg: Any) -> R.FrameRecord:
-    data = msg.data.tobytes()
-    w, h = jpeg_size(data)
-    return R.FrameRecord(m.sequence, _ns(msg.header.stamp), str(msg.format), data, w, h)
-
-
-def _frame_h264(rec: Recording, m: RawMessage, msg: Any) -> R.FrameRecord:
-    w, h = rec.video_size()
-    return R.FrameRecord(m.sequence, _ns(msg.timestamp), str(msg.format), msg.data.tobytes(), w, h)
-
-
-def _camera_info(rec: Recording, m: RawMessage, msg: Any) -> R.CameraInfoRecord:
-    return R.CameraInfoRecord(
-        _ns(msg.header.stamp), int(msg.width), int(msg.height),
-        tuple(float(v) for v in msg.k), tuple(float(v) for v in msg.d), str(msg.distortion_model),
-    )  # fmt: skip
-
-
-def _imu(rec: Recording, m: RawMessage, msg: Any) -> R.ImuRecord:
-    q, av = msg.orientation, msg.angular_velocity
-    roll, pitch, yaw = rpy_from_quaternion(q.x, q.y, q.z, q.w)
-    return R.ImuRecord(_ns(msg.header.stamp), roll, pitch, yaw, av.x, av.y, av.z, 0)
-
-
-def _mavlink(rec: Recording, m: RawMessage, msg: Any) -> R.MavlinkRecord:
-    return R.MavlinkRecord(
-        _ns(msg.header.stamp), bool(msg.outgoing), str(msg.msgname), msg.data.tobytes()
-    )
-
-
-def _track(rec: Recording, m: RawMessage, msg: Any) -> R.TrackRecord:
-    return R.TrackRecord(
-        _ns(msg.header.stamp), int(msg.frame_seq), str(msg.tracker), bool(msg.tracker_ok),
-        bool(msg.ok), str(msg.failure), _box(msg.box), _box(msg.raw_box), int(msg.update_ns),
-    )  # fmt: skip
-
-
-def _deviation(rec: Recording, m: RawMessage, msg: Any) -> R.DeviationRecord:
-    return R.DeviationRecord(
-        _ns(msg.header.stamp), int(msg.frame_seq), _box(msg.ref_box), _box(msg.box),
-        float(msg.dx), float(msg.dy), float(msg.ds), float(msg.yaw), float(msg.ref_yaw),
-        float(msg.dyaw), _ns(msg.attitude_stamp),
-    )  # fmt: skip
-
-
-def _command(rec: Recording, m: RawMessage, msg: Any) -> R.CommandRecord:
-    def four(values: Any, kind: Callable[[Any], Any]) -> Any:
-        return tuple(kind(v) for v in values)
-
-    return R.CommandRecord(
-        _ns(msg.header.stamp), int(msg.frame_seq), int(msg.x), int(msg.y), int(msg.z),
-        int(msg.r), four(msg.p, float), four(msg.i, float), four(msg.saturated, bool),
-        str(msg.state), bool(msg.neutral),
-    )  # fmt: skip
-
-
-def _event(rec: Recording, m: RawMessage, msg: Any) -> R.EventRecord:
-    return R.EventRecord(_ns(msg.header.stamp), str(msg.kind), int(msg.frame_seq), str(msg.detail))
-
-
-def _truth(rec: Recording, m: RawMessage, msg: Any) -> R.TruthRecord:
-    return R.TruthRecord(
-        _ns(msg.header.stamp), int(msg.frame_seq), float(msg.x), float(msg.y), float(msg.z),
-        float(msg.roll), float(msg.pitch), float(msg.yaw), bool(msg.visible), _box(msg.box),
-        str(msg.phase),
-    )  # fmt: skip
-
-
-_BUILDERS: dict[str, Callable[[Recording, RawMessage, Any], R.Record]] = {
-    "sensor_msgs/msg/CompressedImage": _frame_jpeg,
-    "foxglove_msgs/msg/CompressedVideo": _frame_h264,
-    "sensor_msgs/msg/CameraInfo": _camera_info,
-    "sensor_msgs/msg/Imu": _imu,
-    "rovlock_msgs/msg/MavlinkFrame": _mavlink,
-    "rovlock_msgs/msg/Track": _track,
-    "rovlock_msgs/msg/Deviation": _deviation,
-    "rovlock_msgs/msg/Command": _command,
-    "rovlock_msgs/msg/Event": _event,
-    "rovlock_msgs/msg/SimTruth": _truth,
-}

@@ -18,29 +18,25 @@ to ``OUT``, and is never put over an existing file.
 from __future__ import annotations
 
 import io
+import json
 import os
-import struct
 import time
-from collections.abc import Iterator
 from dataclasses import dataclass, field
 from pathlib import Path
 from typing import Any
 
-from mcap.data_stream import ReadDataStream
-from mcap.exceptions import McapError
-from mcap.opcode import Opcode
-from mcap.records import Attachment, Channel, Chunk, Header, Message, Metadata, Schema
-from mcap.stream_reader import CRCValidationError, breakup_chunk
+from mcap.records import Attachment, Channel, Header, Message, Metadata, Schema
 from mcap.writer import CompressionType, IndexType, Writer
 
-from recorder.errors import RecorderError
-from recorder.typestore import metadata_to_mcap
+from recorder.errors import DamagedError, RecorderError
+from recorder.scan import MAGIC, Scan
+from recorder.typestore import METADATA_NAME, metadata_to_mcap
 from recorder.writer import PART_SUFFIX, publish
 
-MAGIC = b"\x89MCAP0\r\n"
+__all__ = ["MAGIC", "RECOVERY_METADATA", "RecoveryReport", "Scan", "default_output", "recover"]
+
 RECOVERY_METADATA = "rovlock.recovery"
 RECOVERING_SUFFIX = ".recovering"
-_VALID_OPCODES = {int(op) for op in Opcode}
 
 
 @dataclass
@@ -62,6 +58,7 @@ class RecoveryReport:
     first_log_time: int = 0
     last_log_time: int = 0
     topics: dict[str, int] = field(default_factory=dict)
+    skipped: list[str] = field(default_factory=list)  # damaged chunks left out
 
     @property
     def lost_bytes(self) -> int:
@@ -75,6 +72,7 @@ class RecoveryReport:
             f"{len(self.topics)} topics ({span:.1f} s), {self.metadata} metadata, "
             f"{self.attachments} attachments; {self.salvaged_bytes} of {self.source_bytes} "
             f"bytes used -> {self.output}"
+            + "".join(f"; skipped damaged {d}" for d in self.skipped)
         )
 
 
@@ -148,93 +146,6 @@ def _check_paths(src: Path, out: Path) -> None:
         raise RecorderError(msg)
 
 
-class Scan:
-    """Walk a possibly truncated MCAP file record by record, stopping cleanly at damage.
-
-    Iterating yields the records of the data section in file order -- ``Header``,
-    ``Schema``, ``Channel``, ``Message`` (also those inside chunks), ``Metadata``,
-    ``Attachment`` -- and never raises for a truncated or corrupt tail: it records in
-    ``stopped`` why it stopped and in ``salvaged_bytes`` how far it got.  Chunks are
-    all or nothing (their CRC is checked).  Shared by ``recover`` and the reader.
-    """
-
-    def __init__(self, inp: Any, size: int) -> None:
-        self.inp = inp
-        self.size = size
-        self.salvaged_bytes = 0
-        self.complete = False
-        self.stopped = ""
-        self.chunks = 0
-        self.header: Header | None = None
-
-    def __iter__(self) -> Iterator[Any]:
-        self.inp.seek(0)
-        if self.inp.read(len(MAGIC)) != MAGIC:
-            self.stopped = "no MCAP magic at the start"
-            return
-        offset = self.salvaged_bytes = len(MAGIC)
-        while True:
-            head = self.inp.read(9)
-            if len(head) < 9:
-                self._stop(
-                    offset, "the file ends inside a record header" if head else "no data end"
-                )
-                return
-            opcode, length = struct.unpack("<BQ", head)
-            if opcode not in _VALID_OPCODES or opcode == 0:
-                self._stop(offset, f"invalid record opcode 0x{opcode:02x} at byte {offset}")
-                return
-            if offset + 9 + length > self.size:
-                self._stop(offset, f"the last record ({_name(opcode)}) is incomplete")
-                return
-            body = self.inp.read(length)
-            try:
-                records, done = self._records(opcode, body)
-            except (McapError, CRCValidationError, struct.error, UnicodeDecodeError,
-                    ValueError) as exc:  # fmt: skip
-                self._stop(offset, f"corrupt {_name(opcode)} record at byte {offset}: {exc}")
-                return
-            offset += 9 + length
-            self.salvaged_bytes = offset
-            yield from records
-            if done:
-                self.complete = True
-                return
-
-    def _stop(self, offset: int, reason: str) -> None:
-        self.salvaged_bytes = offset
-        self.stopped = reason
-
-    def _records(self, opcode: int, body: bytes) -> tuple[list[Any], bool]:
-        """The records of one top-level record; True at the end of the data section."""
-        stream = ReadDataStream(io.BytesIO(body))
-        if opcode == Opcode.HEADER:
-            if self.header is not None:
-                msg = "a second MCAP header"
-                raise ValueError(msg)
-            self.header = Header.read(stream)
-            return [self.header], False
-        if self.header is None:
-            msg = "the first record is not the MCAP header"
-            raise ValueError(msg)
-        if opcode == Opcode.CHUNK:
-            records = breakup_chunk(Chunk.read(stream), validate_crc=True)  # all or nothing
-            self.chunks += 1
-            return [r for r in records if isinstance(r, (Schema, Channel, Message))], False
-        if opcode == Opcode.SCHEMA:
-            return [Schema.read(stream)], False
-        if opcode == Opcode.CHANNEL:
-            return [Channel.read(stream)], False
-        if opcode == Opcode.MESSAGE:
-            return [Message.read(stream, len(body))], False
-        if opcode == Opcode.METADATA:
-            return [Metadata.read(stream)], False
-        if opcode == Opcode.ATTACHMENT:
-            return [Attachment.read(stream)], False
-        # message indexes, chunk indexes, statistics, summary offsets: not data
-        return [], opcode in (Opcode.DATA_END, Opcode.FOOTER)
-
-
 class _Salvage:
     """One pass over the source, writing the new file as it goes."""
 
@@ -246,6 +157,7 @@ class _Salvage:
         self.schemas: dict[int, int] = {}  # source schema id -> new id
         self.channels: dict[int, int] = {}  # source channel id -> new id
         self.topics: dict[int, str] = {}
+        self.has_session = False
 
     def run(self) -> None:
         for rec in self.scan:
@@ -253,8 +165,12 @@ class _Salvage:
                 self._start(rec)
             elif isinstance(rec, Metadata):
                 assert self.writer is not None
+                if rec.name == METADATA_NAME and not _all_json(rec.metadata):
+                    self.report.skipped.append(f"{METADATA_NAME} metadata (not JSON)")
+                    continue
                 self.writer.add_metadata(rec.name, rec.metadata)
                 self.report.metadata += 1
+                self.has_session = self.has_session or rec.name == METADATA_NAME
             elif isinstance(rec, Attachment):
                 assert self.writer is not None
                 self.writer.add_attachment(
@@ -270,9 +186,18 @@ class _Salvage:
             scan.stopped,
         )
         rep.chunks = scan.chunks
+        rep.skipped.extend(d.describe(rep.first_log_time) for d in scan.damage)
         if self.writer is None:
             msg = f"{self.report.source} has no MCAP header record: nothing to recover"
             raise RecorderError(msg)
+        if not self.has_session:
+            # without it no rovlock command can read the result: write nothing, say why
+            where = f"stopped at byte {scan.salvaged_bytes}: {scan.stopped}" if scan.stopped \
+                else "it has none"
+            msg = (f"{rep.source.name}: its {METADATA_NAME} metadata cannot be salvaged "
+                   f"({where}); {rep.messages} messages before it; no file written, nothing "
+                   "rovlock could read")  # fmt: skip
+            raise DamagedError(msg)
         self._finish()
 
     def _start(self, header: Header) -> None:
@@ -322,6 +247,7 @@ class _Salvage:
                     "complete": rep.complete,
                     "stopped": rep.stopped,
                     "messages": rep.messages,
+                    "skipped": rep.skipped,
                     "recovered_ns": time.time_ns(),
                 }
             ),
@@ -329,8 +255,12 @@ class _Salvage:
         self.writer.finish()
 
 
-def _name(opcode: int) -> str:
+def _all_json(values: dict[str, str]) -> bool:
+    """The writer stores every session-metadata value as JSON text: one that is not was
+    damaged (MCAP metadata records have no CRC)."""
     try:
-        return Opcode(opcode).name.lower()
+        for value in values.values():
+            json.loads(value)
     except ValueError:
-        return f"0x{opcode:02x}"
+        return False
+    return True

@@ -16,7 +16,9 @@ Export recordings to ROS bags with every topic and message and the recorded time
 Outputs go beside each recording, or into -o: with one recording PATH, -o is the output
 itself; with several or a folder, -o is a folder (created if missing).  An existing output is never
 overwritten.  A truncated recording (.mcap.part, or no MCAP footer) is refused: run
-'rovlock recover' on it first.
+'rovlock recover' on it first.  A damaged recording (a chunk whose CRC does not match)
+is refused before anything is written (exit 1), unless --salvage: then what is intact
+is exported and each damaged part left out is named.
 """
 
 
@@ -49,6 +51,10 @@ def register(subparsers: argparse._SubParsersAction) -> None:
         metavar="OUT",
         help="output path (one PATH) or output folder (several PATHs)",
     )
+    p.add_argument(
+        "--salvage", action="store_true",
+        help="export a damaged recording without its damaged chunks (they are named)",
+    )  # fmt: skip
     p.set_defaults(func=run)
 
 
@@ -78,14 +84,16 @@ def run(args: argparse.Namespace) -> int:
         if out.exists() or out.is_symlink():
             msg = f"{out} exists already; it is never overwritten (choose another -o)"
             raise ReplayError(msg)
-    preflight(paths)
+    preflight(paths, salvage=args.salvage)
     for path, out in zip(paths, outputs, strict=True):
-        res = export_recording(path, args.to, out)
+        res = export_recording(path, args.to, out, salvage=args.salvage)
         rate = res.bytes / 1e6 / res.seconds if res.seconds > 0 else float("inf")
         print(
             f"{res.output}  {res.messages} messages on {res.topics} topics, "
             f"{res.bytes / 1e6:.1f} MB in {res.seconds:.2f} s ({rate:.0f} MB/s)"
         )
+        for what in res.skipped:
+            print(f"  skipped damaged {what}")
     return 0
 
 
@@ -109,14 +117,18 @@ def expand(paths: list[Path]) -> list[Path]:
     return out
 
 
-def preflight(paths: list[Path]) -> None:
-    """Refuse a truncated or unreadable recording before any output is written."""
+def preflight(paths: list[Path], *, salvage: bool = False) -> None:
+    """Refuse a truncated, unreadable or (without ``salvage``) damaged recording before
+    any output is written."""
     from replay.errors import ReplayError
+    from replay.export import check_damage
     from replay.source import open_source
 
     for path in paths:
         with open_source(path) as rec:
             truncated = rec.truncated
+            if not truncated:
+                check_damage(rec, path, salvage=salvage)
         if truncated:
             msg = (
                 f"{path} is truncated (an unfinished recording, no MCAP footer); export "

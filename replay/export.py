@@ -19,7 +19,10 @@ Bags describe themselves:
 Outputs are written under a temporary ``.part`` name and given their final name only
 when complete; an existing output is never overwritten, a failed export leaves nothing.
 A truncated recording (a ``.part`` file or one without its MCAP footer) is refused with
-a pointer to ``rovlock recover``.
+a pointer to ``rovlock recover``.  Every chunk's CRC is checked before anything is
+written: a damaged recording is refused (``DamagedError``, exit 1), or with ``salvage``
+exported without its damaged chunks, the bag saying what it misses (``rovlock.skipped``
+in the ROS 2 ``custom_data`` and in the ROS 1 ``/rovlock/session`` message).
 """
 
 from __future__ import annotations
@@ -33,7 +36,8 @@ from collections.abc import Callable
 from pathlib import Path
 from typing import Any, Literal, NamedTuple
 
-from replay.errors import ReplayError
+from recorder.errors import DamagedError as RecordingDamaged
+from replay.errors import DamagedError, ReplayError
 from replay.source import open_source
 
 #: export targets: name -> (ROS version, rosbag2 storage or "")
@@ -56,6 +60,7 @@ class ExportResult(NamedTuple):
     topics: int
     bytes: int  # size of the output (file, or all files of the folder)
     seconds: float
+    skipped: tuple[str, ...] = ()  # damaged parts left out (``salvage=True`` only)
 
 
 def default_output(source: Path, target: str, out_dir: Path | None = None) -> Path:
@@ -114,8 +119,11 @@ def _tree_bytes(path: Path) -> int:
 class _Sink:
     """One output bag: connections made on a topic's first message, then raw writes."""
 
-    def __init__(self, target: str, staging: Path, recording: Any) -> None:
+    def __init__(
+        self, target: str, staging: Path, recording: Any, skipped: tuple[str, ...] = ()
+    ) -> None:
         self.target = target
+        self.skipped = skipped
         self.version, storage = TARGETS[target]
         self.recording = recording
         self._conns: dict[str, tuple[Any, Callable[[bytes], Any]]] = {}
@@ -145,6 +153,8 @@ class _Sink:
         config = config_text(self.recording)
         if config:
             data["rovlock.config"] = config
+        if self.skipped:  # a salvaged export says what it is missing
+            data["rovlock.skipped"] = json.dumps(list(self.skipped))
         return data
 
     def write_session(self, stamp_ns: int) -> None:
@@ -254,9 +264,12 @@ def export_recording(
     target: str,
     output: str | os.PathLike[str] | None = None,
     *,
+    salvage: bool = False,
     clock: Callable[[], int] = time.perf_counter_ns,
 ) -> ExportResult:
-    """Export one recording; see the module docstring.  ReplayError on bad input."""
+    """Export one recording; see the module docstring.  ReplayError on bad input,
+    ``DamagedError`` for a damaged one unless ``salvage`` (then its intact messages are
+    exported and ``skipped`` says what was left out)."""
     if target not in TARGETS:
         msg = f"unknown target {target!r} (choose from {', '.join(TARGETS)})"
         raise ReplayError(msg)
@@ -277,6 +290,7 @@ def export_recording(
                 f"export refuses it: make it whole first with: rovlock recover {source}"
             )
             raise ReplayError(msg)
+        skipped = check_damage(recording, source, salvage=salvage)
         version = TARGETS[target][0]
         staging, cleanup = _staging_for(out, version)
         if cleanup.exists():
@@ -287,10 +301,10 @@ def export_recording(
         sink = None
         count = 0
         try:
-            sink = _Sink(target, staging, recording)
+            sink = _Sink(target, staging, recording, skipped)
             if version == 1:
                 sink.write_session(recording.start_ns)
-            for topic, typename, log_time, data in recording.messages():
+            for topic, typename, log_time, data in recording.messages(skip_damaged=salvage):
                 sink.write(topic, typename, log_time, data)
                 count += 1
             topics = sink.topics
@@ -303,6 +317,8 @@ def export_recording(
             _remove(cleanup)
             if isinstance(exc, ReplayError):
                 raise
+            if isinstance(exc, RecordingDamaged):  # damage verify() could not see (a race)
+                raise DamagedError(str(exc)) from None
             if isinstance(exc, OSError):
                 msg = f"cannot write {out}: {exc.strerror or exc}"
                 raise ReplayError(msg) from None
@@ -311,7 +327,20 @@ def export_recording(
                 raise ReplayError(msg) from None
             raise
     seconds = (clock() - t0) / 1e9
-    return ExportResult(source, target, out, count, topics, _tree_bytes(out), seconds)
+    return ExportResult(source, target, out, count, topics, _tree_bytes(out), seconds, skipped)
+
+
+def check_damage(recording: Any, source: Path, *, salvage: bool) -> tuple[str, ...]:
+    """Every chunk's CRC checked before anything is written: ``DamagedError`` for a
+    damaged recording, or (``salvage``) the lines saying what will be left out."""
+    damage = recording.verify()
+    lines = tuple(d.describe(recording.start_ns) for d in damage)
+    if damage and not salvage:
+        more = f" (+{len(damage) - 1} more)" if len(damage) > 1 else ""
+        msg = (f"{source} is damaged: {lines[0]}{more}; export refuses it (rovlock info "
+               f"{source} lists the damage; --salvage exports what is intact)")  # fmt: skip
+        raise DamagedError(msg)
+    return lines
 
 
 def _remove(path: Path) -> None:

@@ -43,7 +43,7 @@ from replay import metrics as M
 from replay.criterion import FailCriterion, FailureJudge
 from replay.errors import ReplayError
 from replay.prefetch import AheadFrame, decode, frames_ahead
-from replay.source import Segment, SessionLog, load_session_cached
+from replay.source import Segment, SessionLog, damaged_text, load_session_cached
 
 PACES = ("recorded", "every", "realtime")
 #: frames read and decoded ahead in a thread (0: in line, no thread); bench/bench_replay.py
@@ -389,6 +389,7 @@ class Runner:
             "success_auc": M.success_auc(ious),
             "precision_20px": M.precision_at(errs),
             "fidelity": fid, "fidelity_frames": fid_n, "truncated": log.truncated,
+            "damaged": damaged_text(self.notes),
             "note": "; ".join(dict.fromkeys(self.notes)),
             "fps": len(upd) / (upd.sum() / 1e3) if upd.size and upd.sum() > 0 else math.nan,
             "update_ms_median": M.nan_stat(upd, "median"),

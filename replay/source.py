@@ -29,13 +29,15 @@ import numpy as np
 from lockctl.geometry import Box
 from recorder import records as R
 from recorder.errors import RecorderError
-from replay.errors import ReplayError
+from replay.errors import DamagedError, ReplayError
 
 CAMERA_TOPICS = ("/camera/image/compressed", "/camera/video")
 SIDE_TOPICS = ("/lock/event", "/lock/track", "/lock/deviation", "/sim/truth")
 RECORDING_SUFFIXES = (".mcap", ".mcap.part")
 #: events after which the operator no longer locks: a segment ends there
 END_EVENTS = ("lock_stop", "estop")
+#: the start of a note about a damaged part left out of a run (``damaged_text``)
+DAMAGED_NOTE = "DAMAGED"
 
 
 @dataclass(frozen=True)
@@ -79,6 +81,8 @@ class SessionLog:
     truth: dict[int, R.TruthRecord]
     failure_config: dict[str, Any] | None
     notes: list[str] = field(default_factory=list)
+    #: the damaged parts of the recording read so far, one line each (left out of the run)
+    damage: list[str] = field(default_factory=list)
     has_imu: bool = False
     _imu: tuple[np.ndarray, np.ndarray] | None = None
 
@@ -98,7 +102,7 @@ class SessionLog:
             if self.has_imu:
                 with open_source(self.path) as rec:
                     try:
-                        for r in rec.records(["/vehicle/imu"]):
+                        for r in rec.records(["/vehicle/imu"], skip_damaged=True):
                             if isinstance(r, R.ImuRecord):
                                 imu.append((r.stamp_ns, r.yaw))
                     except Exception as exc:  # noqa: BLE001 - corrupt data: say so
@@ -203,10 +207,14 @@ def open_source(path: str | os.PathLike[str]) -> Any:
     """Open a recording through the one reading path, ``recorder.reader.open_recording``;
     ReplayError with the reader's one-line reason when it cannot (replay, export and the
     dataset tools all open recordings here)."""
+    from recorder.errors import DamagedError as RecordingDamaged
     from recorder.reader import open_recording
 
     try:
         return open_recording(path)
+    except RecordingDamaged as exc:
+        msg = str(exc)
+        raise DamagedError(msg) from None
     except RecorderError as exc:
         msg = str(exc)
         raise ReplayError(msg) from None
@@ -302,7 +310,7 @@ def load_session(path: str | Path) -> SessionLog:
         deviations: dict[int, R.DeviationRecord] = {}
         truth: dict[int, R.TruthRecord] = {}
         try:
-            for r in rec.records([t for t in SIDE_TOPICS if t in topics]):
+            for r in rec.records([t for t in SIDE_TOPICS if t in topics], skip_damaged=True):
                 if isinstance(r, R.EventRecord):
                     events.append(r)
                 elif isinstance(r, R.TrackRecord):
@@ -317,12 +325,16 @@ def load_session(path: str | Path) -> SessionLog:
         truncated = bool(rec.truncated)
         stopped = str(getattr(rec, "stopped", "") or "")
         frames = topics.get(camera, ("", 0))[1] if camera else 0
+        damage = damage_lines(rec)
     if not camera:
         msg = f"{path.name}: no camera topic ({' or '.join(CAMERA_TOPICS)}): nothing to replay"
         raise ReplayError(msg)
     segments = _segments(events, metadata, deviations, notes)
-    if not segments:
+    if not segments and damage:  # the lock_start may be in a damaged part: say so
+        notes.append("no lock_start event could be read (the recording is damaged)")
+    elif not segments:
         notes.append("no lock_start event: nothing was locked in this recording")
+    notes.extend(f"{DAMAGED_NOTE} {d}: left out" for d in damage)
     if truncated:
         notes.append("truncated recording: replayed what could be read"
                      + (f" ({stopped})" if stopped else ""))  # fmt: skip
@@ -331,7 +343,7 @@ def load_session(path: str | Path) -> SessionLog:
     return SessionLog(
         path=path, metadata=metadata, truncated=truncated, stopped=stopped,
         camera_topic=camera, frames=int(frames), segments=segments, tracks=tracks,
-        deviations=deviations, truth=truth,
+        deviations=deviations, truth=truth, damage=damage,
         has_imu="/vehicle/imu" in topics,
         failure_config=failure if isinstance(failure, dict) else None, notes=notes,
     )  # fmt: skip
@@ -340,13 +352,29 @@ def load_session(path: str | Path) -> SessionLog:
 def iter_frames(log: SessionLog, notes: list[str] | None = None) -> Generator[R.FrameRecord]:
     """The camera frames in recorded order; a read error ends the stream with a note
     (appended to ``notes``, default ``log.notes``)."""
+    out = log.notes if notes is None else notes
     with open_source(log.path) as rec:
         try:
-            for r in rec.records([log.camera_topic]):
+            for r in rec.records([log.camera_topic], skip_damaged=True):
                 if isinstance(r, R.FrameRecord):
                     yield r
         except Exception as exc:  # noqa: BLE001 - corrupt data: keep what was read, say so
-            (log.notes if notes is None else notes).append(f"frames stopped early: {_reason(exc)}")
+            out.append(f"frames stopped early: {_reason(exc)}")
+        finally:  # frames of damaged chunks were left out: the run says which
+            out.extend(f"{DAMAGED_NOTE} {d}: left out" for d in damage_lines(rec)
+                       if d not in log.damage)  # fmt: skip
+
+
+def damage_lines(rec: Any) -> list[str]:
+    """The damaged parts a recording's reads found, one line each."""
+    return [d.describe(rec.start_ns) for d in rec.damage]
+
+
+def damaged_text(notes: list[str]) -> str:
+    """The ``damaged`` column of a run: its damage notes, without the prefix."""
+    lines = [n[len(DAMAGED_NOTE) :].strip().removesuffix(": left out") for n in notes
+             if n.startswith(DAMAGED_NOTE)]  # fmt: skip
+    return "; ".join(dict.fromkeys(lines))
 
 
 @functools.lru_cache(maxsize=4)

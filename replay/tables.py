@@ -49,6 +49,7 @@ SUMMARY_COLUMNS = (
     "fidelity",
     "fidelity_frames",
     "truncated",
+    "damaged",
     "note",
 )
 #: columns that depend on the machine's speed: excluded from determinism checks
@@ -260,6 +261,22 @@ def write_tables(summary: pd.DataFrame, out_dir: Path) -> tuple[Path, Path]:
     table = paper_table(summary)
     md = out_dir / "table.md"
     tex = out_dir / "table.tex"
-    md.write_text(to_markdown(table), encoding="utf-8")
+    md.write_text(to_markdown(table) + damaged_lines(summary), encoding="utf-8")
     tex.write_text(to_latex(table), encoding="utf-8")
     return md, tex
+
+
+def damaged_lines(summary: pd.DataFrame) -> str:
+    """Below the table: the runs over damaged recordings, which are not results like the
+    others (their damaged frames were left out, the tracker jumped over them)."""
+    if "damaged" not in summary:
+        return ""
+    runs = [(str(r["acquisition"]), str(r["tracker"]), str(r["damaged"]))
+            for r in summary.to_dict(orient="records")
+            if isinstance(r.get("damaged"), str) and r["damaged"]]  # fmt: skip
+    if not runs:
+        return ""
+    lines = ["", "DAMAGED recordings: their damaged parts were left out, the results are over "
+             "the intact frames only:"]  # fmt: skip
+    lines += [f"- {acq} ({trk}): {what}" for acq, trk, what in runs]
+    return "\n".join(lines) + "\n"

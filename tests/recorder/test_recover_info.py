@@ -47,7 +47,7 @@ def test_recover_a_truncated_part_into_an_indexed_file(tmp_path: Path) -> None:
     assert 10 < len(frames) < 60 and frames == want[: len(frames)]
 
 
-def test_recover_stops_at_a_corrupt_chunk(tmp_path: Path) -> None:
+def test_recover_skips_a_corrupt_chunk_and_goes_on(tmp_path: Path) -> None:
     path, _ = write_session(tmp_path, frames=60, chunk_bytes=40_000)
     data = bytearray(path.read_bytes())
     with open(path, "rb") as f:
@@ -57,8 +57,19 @@ def test_recover_stops_at_a_corrupt_chunk(tmp_path: Path) -> None:
     part = tmp_path / "damaged.mcap.part"
     part.write_bytes(bytes(data))
     report = recover(part)
-    assert "corrupt chunk" in report.stopped and report.salvaged_bytes == bad.chunk_start_offset
-    assert report.chunks == len(chunks) // 2
+    # the chunk's own length holds (the next record starts where it says): skip it, go on
+    assert report.complete and report.stopped == "" and report.chunks == len(chunks)
+    assert len(report.skipped) == 1
+    assert f"chunk {len(chunks) // 2} at byte {bad.chunk_start_offset}" in report.skipped[0]
+    assert "CRC mismatch" in report.skipped[0] and "skipped damaged chunk" in report.summary()
+    with open_recording(path) as whole:
+        lost = [m for m in whole.raw()
+                if bad.message_start_time <= m.log_time <= bad.message_end_time]  # fmt: skip
+        total = sum(1 for _ in whole.raw())
+    assert lost and report.messages == total - len(lost)
+    with open_recording(report.output) as rec:
+        assert rec.verify() == [] and sum(1 for _ in rec.raw()) == report.messages
+        assert rec.all_metadata["rovlock.recovery"]["skipped"] == report.skipped
 
 
 def test_recover_a_complete_file_copies_everything(tmp_path: Path) -> None:

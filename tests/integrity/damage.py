@@ -1,0 +1,85 @@
+"""Make damaged recordings: flip bytes at the places a real file can be hit.
+
+``spots(path)`` names byte offsets inside a real recording -- a chunk's records, each
+field of a chunk header, the summary, the session metadata, the attachment -- from the
+file's own indexes; ``flipped(src, dst, offset)`` copies it with that byte inverted.
+"""
+
+from __future__ import annotations
+
+import sys
+from pathlib import Path
+
+from mcap.reader import SeekingReader
+
+sys.path.insert(0, str(Path(__file__).parents[1] / "replay"))
+
+from make_recording import make_recording  # noqa: E402
+
+#: a chunk header, byte offsets from the chunk's opcode (see recorder/integrity.py)
+HEADER_FIELDS = {
+    "length": 1 + 5,  # a high byte: a length far past the file
+    "start_time": 9,
+    "end_time": 17,
+    "uncompressed_size": 25 + 6,
+    "crc": 33,
+    "compression_length": 37 + 3,  # the MemoryError of a raw mcap read
+    "records_length": 41 + 5,
+}
+
+
+def make_clean(folder: Path, name: str) -> Path:
+    return make_recording(folder, "kcf", n=60, name=name, chunk_bytes=24 * 1024)
+
+
+def summary(path: Path):  # noqa: ANN201 - mcap's Summary
+    with open(path, "rb") as f:
+        return SeekingReader(f).get_summary()
+
+
+def chunks(path: Path) -> list:
+    return sorted(summary(path).chunk_indexes, key=lambda ci: ci.chunk_start_offset)
+
+
+def flipped(src: Path, dst: Path, offset: int, mask: int = 0xFF) -> Path:
+    data = bytearray(src.read_bytes())
+    data[offset] ^= mask
+    dst.write_bytes(bytes(data))
+    return dst
+
+
+def spots(path: Path) -> dict[str, int]:
+    """Damage name -> the byte offset to flip, in ``path``."""
+    s = summary(path)
+    cis = chunks(path)
+    mid = cis[len(cis) // 2]
+    out = {"records": mid.chunk_start_offset + mid.chunk_length - 100}
+    out.update({f"header_{k}": mid.chunk_start_offset + v for k, v in HEADER_FIELDS.items()})
+    footer_at = path.stat().st_size - 8 - 29
+    start = next(iter(s.chunk_indexes)) and None
+    with open(path, "rb") as f:
+        f.seek(footer_at + 9)
+        start = int.from_bytes(f.read(8), "little")
+    out["summary"] = start + (footer_at - start) // 2
+    meta = next(m for m in s.metadata_indexes if m.name == "rovlock.session")
+    out["session_metadata"] = meta.offset + meta.length // 2
+    att = s.attachment_indexes[0]
+    out["attachment"] = att.offset + att.length - 10
+    return out
+
+
+def chunk_keys(path: Path, ci) -> set[tuple[int, int, bytes]]:  # noqa: ANN001
+    """(log time, sequence, data) of the messages in one chunk of a clean file."""
+    from mcap.data_stream import ReadDataStream
+    from mcap.records import Chunk, Message
+    from mcap.stream_reader import breakup_chunk
+
+    with open(path, "rb") as f:
+        f.seek(ci.chunk_start_offset + 9)
+        records = breakup_chunk(Chunk.read(ReadDataStream(f)), validate_crc=True)
+    return {(m.log_time, m.sequence, bytes(m.data)) for m in records if isinstance(m, Message)}
+
+
+def mid_chunk(path: Path) -> int:
+    """The number of the chunk ``spots`` damages (the middle one)."""
+    return len(chunks(path)) // 2
