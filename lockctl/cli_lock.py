@@ -89,7 +89,7 @@ class _Summary:
         sim = self.engine.sim
         if sim is not None and self.ref_pose is not None:
             from lockctl.deviation import wrap_pi
-            from lockctl.engine_sim import truth_pose
+            from lockctl.engine.simbridge import truth_pose
 
             x, y, z, _, _, yaw = truth_pose(sim.truth())
             rx, ry, rz, _, _, ryaw = self.ref_pose
@@ -120,6 +120,18 @@ def _status(engine: Any, t: float) -> str:
             f"rec={s.rec_frames}f/{s.rec_bytes / 1e6:.1f}MB alerts={alerts}")  # fmt: skip
 
 
+def check_seconds(option: str, value: float, *, zero_ok: bool = False) -> float:
+    """A duration option is a finite number of seconds > 0 (>= 0 with ``zero_ok``):
+    refused here, before anything connects, rather than blamed on the vehicle later."""
+    from lockctl.errors import LockctlError
+
+    if not math.isfinite(value) or value < 0 or (value == 0 and not zero_ok):
+        least = ">= 0" if zero_ok else "> 0"
+        msg = f"{option} {value:g} must be a number of seconds {least}"
+        raise LockctlError(msg)
+    return value
+
+
 def run(args: argparse.Namespace) -> int:
     from lockctl.control import DEFAULT_GAINS, Gains
     from lockctl.engine import Engine, EngineConfig
@@ -128,13 +140,15 @@ def run(args: argparse.Namespace) -> int:
     from lockctl.sim.config import parse_size
 
     sim = args.vehicle == "sim"
-    if not math.isfinite(args.duration) or args.duration <= 0:
-        msg = f"--duration {args.duration:g} must be a positive number of seconds"
-        raise LockctlError(msg)
-    if not sim:
-        from lockctl.link import parse_url
+    check_seconds("--duration", args.duration)
+    check_seconds("--link-timeout", args.link_timeout)
+    check_seconds("--status-every", args.status_every, zero_ok=True)
+    from lockctl.link import mode_number, parse_url
 
+    if not sim:
         parse_url(args.vehicle)  # a malformed URL is the first thing to say
+    if args.mode is not None:
+        mode_number(args.mode)  # refused before connecting, not after
     roi = args.roi or ("auto" if sim else None)
     if roi is None:
         msg = "--roi x,y,w,h is needed with a real vehicle (auto is for the simulator)"
@@ -188,8 +202,8 @@ def run(args: argparse.Namespace) -> int:
             if target is None:
                 msg = "the simulator's target left the view before the lock"
                 raise LockctlError(msg)
-            if sim:
-                from lockctl.engine_sim import truth_pose
+            if engine.sim is not None:
+                from lockctl.engine.simbridge import truth_pose
 
                 summary.ref_pose = truth_pose(engine.sim.truth())
             engine.start_lock(target)

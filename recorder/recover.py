@@ -29,9 +29,10 @@ from mcap.records import Attachment, Channel, Header, Message, Metadata, Schema
 from mcap.writer import CompressionType, IndexType, Writer
 
 from recorder.errors import DamagedError, RecorderError
+from recorder.files import create_exclusive, publish
 from recorder.scan import MAGIC, Scan
 from recorder.typestore import METADATA_NAME, metadata_to_mcap
-from recorder.writer import PART_SUFFIX, publish
+from recorder.writer import PART_SUFFIX
 
 __all__ = ["MAGIC", "RECOVERY_METADATA", "RecoveryReport", "Scan", "default_output", "recover"]
 
@@ -95,14 +96,8 @@ def recover(
     report = RecoveryReport(source=src, output=out, source_bytes=size)
     # not OUT.part: for the default output that is the source itself
     tmp = out.with_name(out.name + RECOVERING_SUFFIX)
-    try:
-        fh = open(tmp, "xb")  # noqa: SIM115 - closed below
-    except FileExistsError:
-        msg = f"{tmp} exists already; remove it or choose another output with -o"
-        raise RecorderError(msg) from None
-    except OSError as exc:
-        msg = f"cannot write {tmp}: {exc.strerror or exc}"
-        raise RecorderError(msg) from None
+    fh = create_exclusive(tmp, cannot=f"cannot write {tmp}",
+                          taken=f"{tmp} exists already; remove it or choose another output with -o")
     try:
         with fh, open(src, "rb") as inp:
             _Salvage(inp, fh, report).run()
@@ -112,7 +107,7 @@ def recover(
         tmp.unlink(missing_ok=True)
         if isinstance(exc, OSError):
             msg = f"cannot recover {src.name}: {exc.strerror or exc}"
-            raise RecorderError(msg) from None
+            raise RecorderError(msg, status=1) from None
         raise
     publish(tmp, out)
     return report
