@@ -22,6 +22,7 @@ EXAMPLE = """example:
   rovlock sim --object l --disturbance with --seed 3 --sdp sim.sdp
   rovlock sim --mavlink udpin:0.0.0.0:14550 --video udp://192.168.2.1:5600 --size 1280x720
   rovlock sim --snapshot start.png --object l --disturbance bubble
+  rovlock sim --disturbance bubble --severity 0.25      # fewer bubbles, a narrower sweep
 
 then, from another terminal, e.g.:
   ffplay -protocol_whitelist file,udp,rtp sim.sdp
@@ -52,6 +53,9 @@ def register(subparsers: Any) -> None:
     p.add_argument("--disturbance", default="no", choices=("no", "bubble", "with"),
                    help="the paper's series (default %(default)s)")  # fmt: skip
     p.add_argument("--seed", type=int, default=0, help="seed of the world (default 0)")
+    p.add_argument("--severity", type=float, default=1.0, metavar="S",
+                   help="severity of the bubbles, pole sweep and pushes, in (0, 1] (default "
+                        "1.0: the paper's protocol)")  # fmt: skip
     p.add_argument("--size", default="640x480", metavar="WxH", help="camera size (640x480)")
     p.add_argument("--fps", type=float, default=30.0, help="camera frame rate (default 30)")
     p.add_argument("--signing-key", type=Path, metavar="FILE",
@@ -109,8 +113,12 @@ def build_config(args: argparse.Namespace) -> Any:
     if args.seed < 0:
         msg = f"--seed must be a non-negative integer, not {args.seed}"
         raise LockctlError(msg)
+    if not 0.0 < args.severity <= 1.0:  # also catches nan
+        msg = f"--severity must be in (0, 1], not {args.severity:g}"
+        raise LockctlError(msg)
     return SimConfig(object=args.object, disturbance=args.disturbance, seed=args.seed,
-                     width=width, height=height, fps=args.fps)  # fmt: skip
+                     width=width, height=height, fps=args.fps,
+                     severity=args.severity)  # fmt: skip
 
 
 def snapshot(config: Any, path: Path, at_s: float = 0.0) -> None:
@@ -170,7 +178,7 @@ def run(args: argparse.Namespace) -> int:
         signing = ", signed" if args.signing_key else ""
         _log(f"MAVLink {args.mavlink}{signing}; video {video}, {config.width}x{config.height} "
              f"at {config.fps:g} fps; {config.object_name}, disturbance {config.disturbance}, "
-             f"seed {config.seed}")  # fmt: skip
+             f"seed {config.seed}, severity {config.severity:g}")  # fmt: skip
         _serve(vehicle, args.duration, args.status_every)
     finally:
         vehicle.stop()

@@ -23,6 +23,7 @@ got it to.  Directions are fixed in the pool when a push begins: surge along the
 then, sway across it, heave vertical.  Signs: surge + forward, sway + right, heave + UP,
 yaw + clockwise seen from above (the Thrust conventions).
 The sequence runs once, starting ``disturb_start_s`` after the schedule origin.
+``SimConfig.severity`` in (0, 1] scales every push's displacement (1.0: the paper's).
 """
 
 from __future__ import annotations
@@ -118,7 +119,7 @@ class Disturbance:
         start = origin_ns + round(config.disturb_start_s * 1e9)
         pushes = []
         for i, phase in enumerate(PHASES):
-            size = (
+            size = config.severity * (  # severity scales the pushes (docs/sim-world.md)
                 math.radians(config.push_angle_deg)
                 if phase.startswith("yaw")
                 else config.push_distance_m

@@ -12,6 +12,9 @@ The pole: a 32 mm grey tube from the surface down to 0.25 m below the start dept
 0.6 m in front of the start pose, sweeping +-0.45 m sideways with a 9 s period (the
 target, 1.5 m away, is crossed twice a period).  Bubbles: 1.5-10 mm radius
 (log-normal), rising at 0.18-0.35 m/s with a wobble, ~60 per second in gusts.
+
+Severity (``SimConfig.severity`` in (0, 1], 1.0 the paper's protocol) scales the sweep's
+amplitude (so, at the same period, its speed too) and the bubbles' emission rate.
 """
 
 from __future__ import annotations
@@ -48,8 +51,12 @@ class Bubbles(NamedTuple):
 class BubbleField:
     """The pole and its bubbles around a start pose (camera x, y, depth, looking along +x)."""
 
-    def __init__(self, seed: int, start: tuple[float, float, float]) -> None:
+    def __init__(
+        self, seed: int, start: tuple[float, float, float], severity: float = 1.0
+    ) -> None:
         self.seed = seed
+        self.severity = float(severity)
+        self.sweep_m = SWEEP_M * self.severity
         self.x = start[0] + POLE_AHEAD_M
         self.y0 = start[1]
         self.tip_z = start[2] + 0.25
@@ -59,8 +66,8 @@ class BubbleField:
         self._joined: tuple[tuple[int, int], Bubbles] | None = None
 
     def pole_y(self, t_s: float | np.ndarray) -> float | np.ndarray:
-        return self.y0 + SWEEP_M * np.sin(2.0 * math.pi * np.asarray(t_s) / SWEEP_PERIOD_S
-                                          + self.phase)
+        return self.y0 + self.sweep_m * np.sin(2.0 * math.pi * np.asarray(t_s) / SWEEP_PERIOD_S
+                                               + self.phase)
 
     def pole_mesh(self, t_s: float) -> scene_objects.Mesh:
         """The pole at ``t_s``: the mesh built once at y = 0, shifted sideways.  Exactly the
@@ -87,7 +94,7 @@ class BubbleField:
         rng = np.random.default_rng([self.seed, 0xB1B, index])
         t_mid = (index + 0.5) * BLOCK_S
         gust = 0.4 + 1.6 * max(0.0, math.sin(2.0 * math.pi * t_mid / 3.1)) ** 2
-        n = int(rng.poisson(60.0 * gust * BLOCK_S))
+        n = int(rng.poisson(60.0 * self.severity * gust * BLOCK_S))
         t0 = index * BLOCK_S + rng.uniform(0.0, BLOCK_S, n)
         tip = np.stack(
             [np.full(n, self.x), np.asarray(self.pole_y(t0)), np.full(n, self.tip_z)], axis=1

@@ -104,7 +104,7 @@ class World:
         self.imu = Imu(config)
         self.camera_fx = CameraEffects(config, self.scene.intr.f)
         self._target_centre = self.scene.mesh.vertices[self.scene.mesh.target].mean(axis=0)
-        self.bubbles = BubbleField(config.seed, (cx, cy, cz))
+        self.bubbles = BubbleField(config.seed, (cx, cy, cz), config.severity)
         self.time_ns = 0
         self._phys_ns = 0
         self._step_ns = config.physics_step_ns
