@@ -23,6 +23,7 @@ example:
   rovlock bench --out bench/
   rovlock bench --trackers csrt,kcf --objects s --disturbances with --duration 30 --jobs 2
   rovlock bench --costs measure --out bench-here/   # calibrate the costs on this machine
+  rovlock bench --trackers kcf,csrt --disturbances bubble --severities 0.25,0.5,1 --out rob/
 """
 
 DEFAULT_OUT = "bench-results"
@@ -50,6 +51,10 @@ def register(subparsers: Any) -> None:
                    help="virtual seconds per run [60]")
     p.add_argument("--seeds", default="0", metavar="N,...",
                    help="simulator (and tracker) seeds; the i-th seed is repeat -r(i+1) [0]")
+    p.add_argument("--severities", metavar="S,...",
+                   help="run everything at each disturbance severity in (0, 1] (1 = the "
+                   "paper's protocol) into DIR/severity-S/, and write robustness.csv and "
+                   "robustness.png [off: severity 1]")  # fmt: skip
     p.add_argument("--jobs", type=int, default=1, metavar="N", help="parallel processes [1]")
     p.add_argument("--out", default=DEFAULT_OUT, metavar="DIR",
                    help=f"folder for recordings and report [{DEFAULT_OUT}]")
@@ -135,6 +140,7 @@ def plan(args: argparse.Namespace) -> tuple[list[Any], dict[str, Any]]:
                         out_dir=str(out), duration_s=float(args.duration), repeat=i + 1,
                         cost_ms=float(costs["costs_ms"][name]),
                         overhead_ms=float(costs["overhead_ms"]), mode=args.mode, gains=gains,
+                        severity=float(getattr(args, "severity", 1.0)),
                     ))  # fmt: skip
     taken = [s.path for s in specs if s.path.exists() or s.path.with_name(
         s.path.name + ".part").exists()]  # fmt: skip
@@ -228,6 +234,10 @@ def _execute(specs: list[Any], jobs: int) -> tuple[list[Any], list[str]]:
 
 
 def run(args: argparse.Namespace) -> int:
+    if getattr(args, "severities", None):
+        from replay.robustness import run_severities
+
+        return run_severities(args, run)  # each severity is this run, in its own folder
     from replay.bench_report import write_bench_report
     from replay.bench_rows import PACE
     from replay.closedloop import json_safe
@@ -247,6 +257,7 @@ def run(args: argparse.Namespace) -> int:
         "kind": "bench", "pace": PACE, "trackers": sorted({s.tracker for s in specs}),
         "objects": args.objects, "disturbances": args.disturbances, "seeds": args.seeds,
         "duration_s": args.duration, "mode": args.mode, "costs": costs,
+        "severity": float(getattr(args, "severity", 1.0)),
         "gains": specs[0].gains, "criterion": json_safe(specs[0].criterion.to_dict()),
         "recordings": [s.name.filename for s, r in zip(specs, results, strict=True) if r],
         "errors": errors,

@@ -80,6 +80,7 @@ class RunSpec:
     mode: str = "ALT_HOLD"
     gains: dict[str, dict[str, float]] | None = None
     criterion: FailCriterion = field(default_factory=FailCriterion)
+    severity: float = 1.0  # of the bubble, pole and push disturbances (SimConfig.severity)
 
     @property
     def name(self) -> AcquisitionName:
@@ -119,7 +120,7 @@ def _metadata(spec: RunSpec, core: Any, cfg: Any, gains: Gains, ctl: Controller)
         "acquisition": {"name": name.filename, "disturbance": name.disturbance,
                         "object": name.object, "tracker": name.tracker, "repeat": name.repeat},
         "object": {"code": spec.object},
-        "disturbance": {"kind": spec.disturbance},
+        "disturbance": {"kind": spec.disturbance, "severity": spec.severity},
         "tracker": {
             "name": spec.tracker,
             "factory": getattr(tracker, "factory", ""),
@@ -197,7 +198,8 @@ def _run(spec: RunSpec) -> RunOutcome:
     from recorder.writer import SessionWriter
 
     wall0 = time.perf_counter()
-    cfg = SimConfig(object=spec.object, disturbance=spec.disturbance, seed=spec.seed)
+    cfg = SimConfig(object=spec.object, disturbance=spec.disturbance, seed=spec.seed,
+                    severity=spec.severity)  # fmt: skip
     sim = Lockstep(cfg)
     sim.set_mode(spec.mode)
     sim.arm()
@@ -369,7 +371,7 @@ def _run(spec: RunSpec) -> RunOutcome:
 def _config_text(spec: RunSpec, gains: Gains) -> str:
     lines = ["# rovlock bench run (closed loop, lockstep virtual time)"]
     for key in ("tracker", "object", "disturbance", "seed", "duration_s", "cost_ms",
-                "overhead_ms", "lock_s", "mode"):  # fmt: skip
+                "overhead_ms", "lock_s", "mode", "severity"):  # fmt: skip
         lines.append(f"{key} = {getattr(spec, key)!r}")
     lines.append("[gains]")
     for ax, g in gains.to_dict().items():

@@ -116,3 +116,34 @@ def test_measured_costs_are_saved_in_the_costs_format(tmp_path: Path) -> None:
     path.write_text(json.dumps({"costs_ms": {"mosse": -1}}))
     with pytest.raises(ReplayError, match="milliseconds >= 0"):
         load_costs(path)
+
+
+def test_severities_write_robustness_csv_and_plot(tmp_path: Path) -> None:
+    import pandas as pd
+
+    out = tmp_path / "rob"
+    assert main(["bench", "--trackers", "truth", "--objects", "s", "--disturbances", "bubble",
+                 "--duration", "2", "--severities", "0.25,1.0", "--out", str(out)]) == 0
+    table = pd.read_csv(out / "robustness.csv")
+    assert list(table["severity"]) == [0.25, 1.0]
+    assert set(table["experiment"]) == {"bubble-disturb-s"} and set(table["tracker"]) == {"truth"}
+    assert {"runs", "fail_rate", "fail_rate_low", "fail_rate_high", "median_position_error_px",
+            "true_yaw_error_rad_high"} <= set(table.columns)  # fmt: skip
+    assert (table["runs"] == 1).all() and table["fail_rate"].between(0, 1).all()
+    png = (out / "robustness.png").read_bytes()
+    assert png.startswith(b"\x89PNG") and len(png) > 5000
+    for sev in ("0.25", "1"):
+        rec = out / f"severity-{sev}" / "bubble-disturb-s-truth.mcap"
+        assert rec.is_file()
+        from recorder.reader import open_recording
+
+        with open_recording(rec) as r:
+            assert r.metadata["simulator"]["severity"] == float(sev)
+            assert r.metadata["disturbance"]["severity"] == float(sev)
+
+
+def test_bad_severities_are_refused(tmp_path: Path, capsys: pytest.CaptureFixture[str]) -> None:
+    assert main(["bench", "--severities", "0,1", "--out", str(tmp_path / "x")]) == 2
+    err = capsys.readouterr().err.strip().splitlines()
+    assert len(err) == 1 and "--severities" in err[0]
+    assert not (tmp_path / "x").exists()
