@@ -66,6 +66,7 @@ class SessionInfo:
     path: Path  # the recording's file name gives the acquisition
     object: str
     disturbance: str
+    severity: float | None  # of the simulator's disturbances (None: a real pool)
     core: LockCore  # the tracker as created, the failure thresholds, the controller
     gains: Gains
     timings: SafetyTimings
@@ -131,7 +132,7 @@ def session_metadata(info: SessionInfo) -> dict[str, Any]:
         "acquisition": {"name": info.path.name, "disturbance": acq.disturbance,
                         "object": acq.object, "tracker": acq.tracker, "repeat": acq.repeat},
         "object": {"code": info.object},
-        "disturbance": {"kind": info.disturbance},
+        "disturbance": {"kind": info.disturbance, "severity": info.severity},
         "tracker": _tracker(info.core),
         "gains": info.gains.to_dict(),
         "control": {**json_safe(info.core.controller.settings()), **info.timings._asdict()},

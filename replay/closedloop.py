@@ -90,6 +90,7 @@ class RunSpec:
     mode: str = "ALT_HOLD"
     gains: dict[str, dict[str, float]] | None = None
     criterion: FailCriterion = field(default_factory=FailCriterion)
+    severity: float = 1.0  # of the bubble, pole and push disturbances (SimConfig.severity)
 
     @property
     def name(self) -> AcquisitionName:
@@ -122,7 +123,8 @@ def _metadata(spec: RunSpec, core: LockCore, cfg: SimConfig, gains: Gains) -> di
     timings = SafetyTimings(max_dt_s=MAX_DT_S, manual_control_hz=float(cfg.fps),
                             command_ttl_s=None, video_stall_s=None, link_lost_s=None)  # fmt: skip
     return session_metadata(SessionInfo(
-        path=spec.path, object=spec.object, disturbance=spec.disturbance, core=core,
+        path=spec.path, object=spec.object, disturbance=spec.disturbance,
+        severity=spec.severity, core=core,
         gains=gains, timings=timings,
         vehicle=VehicleInfo(url="sim", autopilot="ArduSub (rovlock simulator, lockstep)",
                             mode=spec.mode),
@@ -178,7 +180,8 @@ def _run(spec: RunSpec) -> RunOutcome:
     from recorder.writer import SessionWriter
 
     wall0 = time.perf_counter()
-    cfg = SimConfig(object=spec.object, disturbance=spec.disturbance, seed=spec.seed)
+    cfg = SimConfig(object=spec.object, disturbance=spec.disturbance, seed=spec.seed,
+                    severity=spec.severity)  # fmt: skip
     sim = Lockstep(cfg)
     sim.set_mode(spec.mode)
     sim.arm()
@@ -349,6 +352,6 @@ def _run(spec: RunSpec) -> RunOutcome:
 
 def _config_text(spec: RunSpec, gains: Gains) -> str:
     keys = ("tracker", "object", "disturbance", "seed", "duration_s", "cost_ms", "overhead_ms",
-            "lock_s", "mode")  # fmt: skip
+            "lock_s", "mode", "severity")  # fmt: skip
     return config_text("rovlock bench run (closed loop, lockstep virtual time)",
                        {k: getattr(spec, k) for k in keys}, gains)

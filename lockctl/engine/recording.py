@@ -95,6 +95,7 @@ def open_live_recording(
     def metadata(path: Path) -> dict[str, Any]:
         return session_metadata(SessionInfo(
             path=path, object=cfg.object, disturbance=cfg.disturbance, core=core,
+            severity=getattr(sim_config, "severity", None),
             gains=cfg.gains, timings=timings, vehicle=vehicle, video=video,
             started_ns=clock(), host=platform.node(), working_size=cfg.work_size,
             simulator=sim_config,
