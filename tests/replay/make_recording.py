@@ -98,7 +98,6 @@ class _H264:
 
 def metadata(name: str, tracker: Any, core: Any, fmt: str, width: int = WIDTH,
              height: int = HEIGHT) -> dict[str, Any]:  # fmt: skip
-    from lockctl.session import gains_dict
     from recorder.naming import parse_name
     from recorder.typestore import SCHEMA_VERSION
 
@@ -109,7 +108,7 @@ def metadata(name: str, tracker: Any, core: Any, fmt: str, width: int = WIDTH,
                         "tracker": acq.tracker, "repeat": acq.repeat},
         "tracker": {"name": acq.tracker, "params": dict(tracker.params),
                     "seeds": dict(tracker.seeds), "failure": core.failure_config.to_dict()},
-        "gains": gains_dict(core.gains),
+        "gains": core.gains.to_dict(),
         "software": {"rovlock": "test", "opencv": cv2.__version__},
         "video": {"source": "tests/replay/make_recording.py", "format": fmt,
                   "width": width, "height": height, "fps": FPS},
