@@ -98,22 +98,44 @@ def to_json(checks: Sequence[Check]) -> dict[str, Any]:
     return {"status": worst(checks), "checks": [c.to_dict() for c in checks]}
 
 
-def run(link: Any, *, signing: bool, samples: int = 5) -> list[Check]:
-    """Read what is missing of the parameters, measure the round trip, evaluate."""
-    from lockctl.link_params import PARAM_NAMES
+class Preflight:
+    """The check of one open link: the parameters and round trips are measured once
+    (:meth:`measure`, network, at connect); :meth:`checks` re-reads the link's state (mode,
+    heartbeat, other GCS, pilot gain) each time, so it is cheap and current."""
 
-    params = link.read_params(PARAM_NAMES, timeout_s=1.5)
-    st = link.status()
-    rtts = []
-    for _ in range(samples):
-        ts1 = link.send_timesync()
-        got = link.timesync_answer(ts1, 0.5)
-        if got is not None:
-            rtts.append((got - ts1) / 1e9)
-    m = Measured(mode=st.mode, heartbeat_hz=st.heartbeat_hz, link_ok=st.link_ok,
-                 round_trips_s=rtts, other_gcs=st.other_gcs, signing=signing,
-                 vehicle_signs=bool(link.vehicle_signs), pilot_gain=link.pilot_gain)  # fmt: skip
-    return evaluate(params, m)
+    def __init__(self, link: Any, *, signing: bool) -> None:
+        self.link, self.signing = link, signing
+        self.params: dict[str, float] = {}
+        self.round_trips_s: list[float] = []
+
+    def measure(self, *, samples: int = 5, timeout_s: float = 0.5) -> None:
+        from lockctl.link_params import PARAM_NAMES
+
+        self.params = self.link.read_params(PARAM_NAMES, timeout_s=1.5)
+        rtts = []
+        for _ in range(samples):
+            ts1 = self.link.send_timesync()
+            got = self.link.timesync_answer(ts1, timeout_s)
+            if got is not None:
+                rtts.append((got - ts1) / 1e9)
+        self.round_trips_s = rtts
+
+    def checks(self) -> list[Check]:
+        link = self.link
+        st = link.status()
+        params = {**self.params, **{k: v for k, v in st.params.items() if k in self.params}}
+        m = Measured(mode=st.mode, heartbeat_hz=st.heartbeat_hz, link_ok=st.link_ok,
+                     round_trips_s=self.round_trips_s, other_gcs=st.other_gcs,
+                     signing=self.signing, vehicle_signs=bool(link.vehicle_signs),
+                     pilot_gain=link.pilot_gain)  # fmt: skip
+        return evaluate(params, m)
+
+
+def run(link: Any, *, signing: bool, samples: int = 5) -> list[Check]:
+    """Measure and evaluate once (``rovlock vehicle --check``)."""
+    pf = Preflight(link, signing=signing)
+    pf.measure(samples=samples)
+    return pf.checks()
 
 
 # -- the items ----------------------------------------------------------------------------

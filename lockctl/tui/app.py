@@ -34,6 +34,7 @@ from lockctl.tui.help_screen import HelpScreen
 from lockctl.tui.main_screen import MainScreen
 from lockctl.tui.messages import CommandDone, EngineFailed, EngineStarted, FrameReady
 from lockctl.tui.mode_screen import ModeScreen
+from lockctl.tui.preflight_screen import PreflightScreen, field
 from lockctl.tui.recordings_screen import RecordingsScreen
 from lockctl.tui.setup_screen import Experiment, SetupScreen
 
@@ -50,6 +51,7 @@ class RovlockApp(App[int]):
         # priority: the e-stop wins over every screen and every focused widget
         Binding("space", "estop", "E-STOP", priority=True),
         Binding("question_mark", "help", "Help"),
+        Binding("p", "preflight", "Preflight", show=False),
         Binding("q", "quit", "Quit"),
         Binding("ctrl+q,ctrl+c", "quit", "Quit", show=False, priority=True),
     ]
@@ -235,11 +237,29 @@ class RovlockApp(App[int]):
     def request_lock(self, box: Box) -> None:
         self.engine_call("start_lock", box)
 
+    def preflight_checks(self) -> list[Any]:
+        """The engine's preflight checklist now ([] before it connected)."""
+        fn = getattr(self.engine, "preflight_checks", None)
+        try:
+            return list(fn()) if fn is not None else []
+        except Exception:  # noqa: BLE001 - a checklist that cannot be read is shown as none
+            return []
+
+    def action_preflight(self) -> None:
+        if not isinstance(self.screen, PreflightScreen):
+            self.push_screen(PreflightScreen(self.preflight_checks()))
+
     def ask_arm(self, armed: bool) -> None:
         question = (
             "Disarm the vehicle?" if armed
             else "Arm the vehicle?\nThe thrusters may spin as soon as it is locked."
         )
+        bad = [c for c in self.preflight_checks() if field(c, "status") != "ok"]
+        if bad and not armed:  # shown before arming: what a dead topside would leave on
+            fail = any(field(c, "status") == "fail" for c in bad)
+            question += "\n\nPREFLIGHT " + ("FAIL" if fail else "WARN") + " (p lists all):"
+            for c in sorted(bad, key=lambda c: field(c, "status") != "fail"):
+                question += f"\n- {field(c, 'status')} {field(c, 'name')}: {field(c, 'why')}"
 
         def answered(yes: bool | None) -> None:
             if yes:

@@ -27,6 +27,7 @@ KEYS = (
     ("g", "edit the PI gains live (each change is recorded)"),
     ("m", "mark an event in the recording (e.g. a disturbance)"),
     ("r", "recordings in the output folder"),
+    ("p", "the preflight checklist: failsafes, gain, mode, signing, link"),
     ("?", "this help"),
 )
 

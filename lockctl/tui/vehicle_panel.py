@@ -1,4 +1,5 @@
-"""Vehicle panel: what we are connected to, link, armed, mode, yaw, depth, heartbeat age."""
+"""Vehicle panel: what we are connected to, link, armed, mode, yaw, depth, heartbeat age,
+and a warning line when the preflight check has a warn or fail item (``p`` lists them)."""
 
 from __future__ import annotations
 
@@ -32,4 +33,22 @@ class VehiclePanel(SnapshotPanel):
         t.append(f"  {get(snap, 'mode', '') or '?'}")
         t.append("\n")
         t.append(f"yaw {degrees(get(snap, 'yaw'))}  depth {num(get(snap, 'depth'), '.2f', ' m')}")
+        line = preflight_line(get(snap, "preflight", ()) or ())
+        if line is not None:
+            t.append("\n")
+            t.append_text(line)
         return t
+
+
+def preflight_line(items: tuple[tuple[str, str], ...]) -> Text | None:
+    """``preflight FAIL FS_PILOT_INPUT +2 (p)``: the worst item first; None when all ok."""
+    bad = [(n, s) for n, s in items if s != "ok"]
+    if not bad:
+        return None
+    bad.sort(key=lambda item: item[1] != "fail")
+    worst = bad[0][1]
+    t = Text("preflight ")
+    t.append(worst.upper(), style="bold white on red" if worst == "fail" else "bold yellow")
+    more = f" +{len(bad) - 1}" if len(bad) > 1 else ""
+    t.append(f" {bad[0][0]}{more} (p)")
+    return t
