@@ -57,7 +57,10 @@ def register(subparsers: Any) -> None:
     p.add_argument("--mode", default=None,
                    help="flight mode to set before locking (default ALT_HOLD with the sim)")
     p.add_argument("--arm", action=argparse.BooleanOptionalAction, default=None,
-                   help="arm before locking (default: yes with the sim, no with a vehicle)")
+                   help="arm before locking (default: yes with the sim, no with a vehicle); "
+                        "refused when the preflight check fails")  # fmt: skip
+    p.add_argument("--force", action="store_true",
+                   help="arm even when the preflight check fails (see rovlock vehicle --check)")
     p.add_argument("--link-timeout", type=float, default=5.0, metavar="S",
                    help="seconds to wait for the vehicle's first heartbeat (default 5)")
     p.add_argument("--status-every", type=float, default=1.0, metavar="S",
@@ -188,7 +191,7 @@ def run(args: argparse.Namespace) -> int:
     engine.on_step = summary.on_step
     try:
         engine.start(link_timeout_s=args.link_timeout)
-        _prepare(engine, args, sim, stop)
+        _prepare(engine, args, sim, out)
         deadline = time.monotonic() + 10.0
         while engine.latest_frame() is None or (box is None and engine.truth_box() is None):
             if stop.is_set() or time.monotonic() > deadline:
@@ -232,11 +235,20 @@ def run(args: argparse.Namespace) -> int:
     return 128 + caught[0] if caught else 0
 
 
-def _prepare(engine: Any, args: argparse.Namespace, sim: bool, stop: threading.Event) -> None:
+def _prepare(engine: Any, args: argparse.Namespace, sim: bool, out: Any) -> None:
+    """Mode, the preflight check said (after the mode, so it checks that one), then arm."""
+    from lockctl import preflight
+    from lockctl.errors import LockctlError
+
     mode = args.mode or ("ALT_HOLD" if sim else None)
     if mode:
         engine.set_mode(mode)
+    checks = preflight.checks_of(engine.preflight)
+    _say(preflight.summary(checks), out)
     if args.arm if args.arm is not None else sim:
+        if preflight.worst(checks) == preflight.FAIL and not args.force:
+            msg = f"not arming: {preflight.summary(checks)} (--force arms anyway)"
+            raise LockctlError(msg)
         engine.arm()
 
 
@@ -254,6 +266,9 @@ def _result(engine: Any, s: _Summary, sim: bool, caught: list[int]) -> dict[str,
         "latency_p99_ms": _p99_ms(engine.latencies_ns),
         "stopped_by": signal.Signals(caught[0]).name if caught else None,
     }  # fmt: skip
+    from lockctl import preflight
+
+    res["preflight"] = preflight.to_json(preflight.checks_of(engine.preflight))
     if rec is not None and rec.final is None:
         res["recording_error"] = str(rec.writer.error)
     if sim:

@@ -59,7 +59,8 @@ def vehicle_params(params: dict[str, float], pilot_gain: float | None) -> dict[s
 
 def live_metadata(cfg: EngineConfig, core: LockCore, *, path: Path, frame: VideoFrame,
                   video_source: str, vehicle_params: dict[str, float], sim_config: Any,
-                  started_ns: int) -> dict[str, Any]:  # fmt: skip
+                  started_ns: int, preflight: dict[str, Any] | None = None,
+                  ) -> dict[str, Any]:  # fmt: skip
     acq = parse_name(path.name)
     tracker = core.tracker
     meta: dict[str, Any] = {
@@ -85,6 +86,7 @@ def live_metadata(cfg: EngineConfig, core: LockCore, *, path: Path, frame: Video
             "autopilot": "ArduSub (rovlock simulator)" if cfg.vehicle == "sim" else "ArduSub",
             "signing": cfg.signing_key is not None,
             "params": vehicle_params,
+            "preflight": preflight,  # the checklist when the recording started
         },
         "video": {"source": video_source,
                   "format": frame.fmt, "width": int(frame.width), "height": int(frame.height)},

@@ -108,10 +108,15 @@ class Preflight:
         self.params: dict[str, float] = {}
         self.round_trips_s: list[float] = []
 
-    def measure(self, *, samples: int = 5, timeout_s: float = 0.5) -> None:
+    def measure(
+        self, params: Mapping[str, float] | None = None, *, samples: int = 5,
+        timeout_s: float = 0.5,
+    ) -> Preflight:  # fmt: skip
+        """``params``: what the caller has just read (else they are read here).  Returns self."""
         from lockctl.link_params import PARAM_NAMES
 
-        self.params = self.link.read_params(PARAM_NAMES, timeout_s=1.5)
+        self.params = dict(params if params is not None else self.link.read_params(
+            PARAM_NAMES, timeout_s=1.5))  # fmt: skip
         rtts = []
         for _ in range(samples):
             ts1 = self.link.send_timesync()
@@ -119,6 +124,7 @@ class Preflight:
             if got is not None:
                 rtts.append((got - ts1) / 1e9)
         self.round_trips_s = rtts
+        return self
 
     def checks(self) -> list[Check]:
         link = self.link
@@ -129,6 +135,16 @@ class Preflight:
                      signing=self.signing, vehicle_signs=bool(link.vehicle_signs),
                      pilot_gain=link.pilot_gain)  # fmt: skip
         return evaluate(params, m)
+
+
+def checks_of(pf: Preflight | None) -> list[Check]:
+    """The checklist now; [] before a link was checked."""
+    return pf.checks() if pf is not None else []
+
+
+def pairs_of(pf: Preflight | None) -> tuple[tuple[str, str], ...]:
+    """(item, status) of each item: what an engine snapshot carries."""
+    return tuple((c.name, c.status) for c in checks_of(pf))
 
 
 def run(link: Any, *, signing: bool, samples: int = 5) -> list[Check]:

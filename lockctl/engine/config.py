@@ -57,6 +57,7 @@ class EngineSnapshot:
     object: str
     disturbance: str
     gains: Gains
+    preflight: tuple[tuple[str, str], ...] = ()  # (item, ok|warn|fail), lockctl.preflight
 
 
 def trackers_for(vehicle: str) -> tuple[str, ...]:

@@ -40,6 +40,8 @@ from lockctl.errors import LockctlError
 from lockctl.geometry import Box
 from lockctl.link import VehicleLink
 from lockctl.metadata import config_text, live_metadata, vehicle_params
+from lockctl.preflight import Preflight, checks_of, pairs_of
+from lockctl.preflight import to_json as preflight_json
 from lockctl.session import LockCore, StepOutput, event
 from lockctl.video import VideoFrame, open_source
 from recorder.records import ImuRecord
@@ -89,6 +91,7 @@ class Engine:
         self.link: VehicleLink | None = None
         self.source: FrameSource | None = None
         self.params: dict[str, float] = {}
+        self.preflight: Preflight | None = None  # the link's checklist (measured at connect)
 
     # -- lifecycle ------------------------------------------------------------------------
     def start(self, *, link_timeout_s: float = 5.0) -> None:
@@ -138,6 +141,7 @@ class Engine:
         self._thruster.link = self.link
         self.link.open(timeout_s=link_timeout_s)
         self.params = self.link.read_params(timeout_s=1.5)
+        self.preflight = Preflight(self.link, signing=bool(cfg.signing_key)).measure(self.params)
         return source
 
     def close(self) -> None:
@@ -234,6 +238,7 @@ class Engine:
             return live_metadata(cfg, self._core, path=path, frame=frame,
                                  video_source=source.describe,
                                  vehicle_params=vehicle_params(self.params, gain),
+                                 preflight=preflight_json(checks_of(self.preflight)),
                                  sim_config=self.sim.config if self.sim else None,
                                  started_ns=self._clock())  # fmt: skip
 
@@ -364,6 +369,7 @@ class Engine:
             rec_drops=written.drops if written else 0,
             alerts=self._alerts.texts(), object=cfg.object,
             disturbance=cfg.disturbance, gains=cfg.gains,
+            preflight=pairs_of(self.preflight),
         )  # fmt: skip
 
     def next_name(self) -> str | None:

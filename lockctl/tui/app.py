@@ -239,9 +239,9 @@ class RovlockApp(App[int]):
 
     def preflight_checks(self) -> list[Any]:
         """The engine's preflight checklist now ([] before it connected)."""
-        fn = getattr(self.engine, "preflight_checks", None)
+        pf = getattr(self.engine, "preflight", None)  # lockctl.preflight.Preflight
         try:
-            return list(fn()) if fn is not None else []
+            return list(pf.checks()) if pf is not None else []
         except Exception:  # noqa: BLE001 - a checklist that cannot be read is shown as none
             return []
 
@@ -258,8 +258,14 @@ class RovlockApp(App[int]):
         if bad and not armed:  # shown before arming: what a dead topside would leave on
             fail = any(field(c, "status") == "fail" for c in bad)
             question += "\n\nPREFLIGHT " + ("FAIL" if fail else "WARN") + " (p lists all):"
-            for c in sorted(bad, key=lambda c: field(c, "status") != "fail"):
+            # in full: the fails and how long a stale thrust lasts; the other warns by name,
+            # so the question still fits 80x24 with its buttons
+            full = [c for c in bad if field(c, "status") == "fail"
+                    or field(c, "name") == "FS_PILOT_TIMEOUT"]  # fmt: skip
+            for c in sorted(full, key=lambda c: field(c, "status") != "fail"):
                 question += f"\n- {field(c, 'status')} {field(c, 'name')}: {field(c, 'why')}"
+            if rest := [str(field(c, "name")) for c in bad if c not in full]:
+                question += f"\n- warn: {', '.join(rest)}"
 
         def answered(yes: bool | None) -> None:
             if yes:

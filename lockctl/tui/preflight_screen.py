@@ -1,6 +1,6 @@
 """The preflight checklist on ``p`` (and shown before arming): every item, its value, why.
 
-The items come from ``lockctl.preflight`` through the engine (``preflight_checks()``); this
+The items come from ``lockctl.preflight`` through the engine (``engine.preflight``); this
 screen only shows them.
 """
 
@@ -9,7 +9,6 @@ from __future__ import annotations
 from collections.abc import Sequence
 from typing import Any
 
-from rich.table import Table
 from rich.text import Text
 from textual.app import ComposeResult
 from textual.binding import Binding
@@ -24,21 +23,22 @@ def field(check: Any, name: str) -> Any:
     return check.get(name) if isinstance(check, dict) else getattr(check, name, None)
 
 
-def checklist_table(checks: Sequence[Any], *, only_bad: bool = False) -> Table:
-    """Status, item, value, why; ``only_bad`` keeps the warn and fail items."""
-    table = Table(box=None, show_header=False, padding=(0, 1), expand=True)
-    table.add_column(no_wrap=True)
-    table.add_column(no_wrap=True, style="bold")
-    table.add_column(no_wrap=True, max_width=16, overflow="ellipsis")
-    table.add_column(ratio=1)
+def checklist_text(checks: Sequence[Any], *, only_bad: bool = False) -> Text:
+    """Per item a line ``STATUS name = value`` and the why indented below it (fits 80
+    columns); ``only_bad`` keeps the warn and fail items."""
+    t = Text()
     for c in checks:
         status = str(field(c, "status"))
         if only_bad and status == "ok":
             continue
         value = field(c, "value")
-        table.add_row(Text(status.upper(), style=STYLE.get(status, "")), str(field(c, "name")),
-                      "-" if value is None else str(value), str(field(c, "why")))  # fmt: skip
-    return table
+        if t:
+            t.append("\n")
+        t.append(f"{status.upper():4s}", style=STYLE.get(status, ""))
+        t.append(f" {field(c, 'name')}", style="bold")
+        t.append(f" = {'-' if value is None else value}\n")
+        t.append(f"     {field(c, 'why')}", style="dim" if status == "ok" else "")
+    return t
 
 
 class PreflightScreen(ModalScreen[None]):
@@ -66,7 +66,7 @@ class PreflightScreen(ModalScreen[None]):
             head.append(worst.upper(), style=STYLE.get(worst, ""))
             head.append("  (escape closes; what the vehicle does if the topside dies)")
             yield Static(head)
-            yield Static(checklist_table(self.checks))
+            yield Static(checklist_text(self.checks))
 
     def action_close(self) -> None:
         self.dismiss(None)

@@ -8,6 +8,7 @@ import os
 import subprocess
 import sys
 from collections.abc import Iterator
+from pathlib import Path
 from typing import Any
 
 import pytest
@@ -119,7 +120,7 @@ def sim_url() -> Iterator[str]:
         sim.communicate(timeout=20)
 
 
-def test_check_and_set_against_the_simulator(sim_url: str) -> None:
+def test_check_and_set_against_the_simulator(sim_url: str, tmp_path: Path) -> None:
     base = ("vehicle", "--vehicle", sim_url, "--check", "--json", "--watch", "1.2")
     res = rovlock(*base, "--timeout", "30")
     assert res.returncode == 0, res.stderr  # warnings only
@@ -147,6 +148,14 @@ def test_check_and_set_against_the_simulator(sim_url: str) -> None:
     arm = [a for a in out["actions"] if a["action"] == "arm"][0]
     assert not arm["ok"] and "FS_PILOT_INPUT fail" in arm["answer"] and out["armed"] is False
 
+    # `lock --arm` checks on connect and refuses, before any thrust or recording
+    res = rovlock("lock", "--vehicle", sim_url, "--video", f"rtp://127.0.0.1:{free_udp_port()}",
+                  "--roi", "10,10,50,50", "--arm", "--duration", "1", "--out", str(tmp_path))
+    assert res.returncode == 2, res.stderr
+    assert "not arming: preflight fail: FS_PILOT_INPUT fail" in res.stderr
+    assert "--force" in res.stderr and len(res.stderr.strip().splitlines()) == 1
+    assert not list(tmp_path.iterdir())
+
     # the text form: one line per item, the status first
     res = rovlock("vehicle", "--vehicle", sim_url, "--check", "--watch", "1.2")
     assert res.returncode == 1
@@ -172,3 +181,40 @@ def test_set_against_a_vehicle_that_ignores_it(fake) -> None:  # noqa: ANN001
     # a name in rovlock's table that this vehicle does not have: bad input, one line
     res = rovlock("vehicle", "--vehicle", fake.url, "--set", "JS_THR_GAIN=1", "--watch", "0.2")
     assert res.returncode == 2 and "has no parameter JS_THR_GAIN" in res.stderr
+
+
+class _Engine:
+    """What `rovlock lock`'s arming step uses of an engine."""
+
+    def __init__(self, fail: bool) -> None:
+        params = {**SUB_DEFAULTS, "FS_PILOT_INPUT": 0.0 if fail else 2.0}
+        self.preflight = type("P", (), {"checks": lambda _self: evaluate(params, GOOD)})()
+        self.calls: list[str] = []
+
+    def set_mode(self, mode: str) -> None:
+        self.calls.append(f"mode {mode}")
+
+    def arm(self) -> None:
+        self.calls.append("arm")
+
+
+def test_lock_arms_on_a_fail_only_with_force() -> None:
+    import argparse
+    import io
+
+    from lockctl.cli_lock import _prepare
+
+    def args(force: bool) -> argparse.Namespace:
+        return argparse.Namespace(mode="MANUAL", arm=True, force=force)
+
+    out = io.StringIO()
+    eng = _Engine(fail=True)
+    with pytest.raises(LockctlError, match="not arming: preflight fail: FS_PILOT_INPUT fail"):
+        _prepare(eng, args(False), False, out)
+    assert eng.calls == ["mode MANUAL"]  # the mode first, so the check sees it
+    assert out.getvalue().startswith("preflight fail: FS_PILOT_INPUT fail")
+    _prepare(eng, args(True), False, out)
+    assert eng.calls[-1] == "arm"
+    ok = _Engine(fail=False)
+    _prepare(ok, args(False), False, out)
+    assert ok.calls == ["mode MANUAL", "arm"]

@@ -62,8 +62,9 @@ def test_sigkill_leaves_the_last_command_for_the_set_timeout(tmp_path: Path) -> 
         )  # fmt: skip
         try:
             assert lock.stdout is not None
-            line = lock.stdout.readline()
-            assert line.startswith("locked on"), (line, lock.stderr.read() if lock.poll() else "")
+            lines = [lock.stdout.readline() for _ in range(2)]
+            assert lines[0].startswith("preflight warn: FS_PILOT_TIMEOUT warn"), lines  # 1.5 s
+            assert lines[1].startswith("locked on"), (lines, lock.poll() and lock.stderr.read())
             # a thrust command applied by the armed vehicle, then the topside dies
             wait_until(lambda: ap.armed and ap.pilot_command != NEUTRAL, 15, "thrust command",
                        lambda: (ap.armed, ap.mode_name, ap.pilot_command, ap.failsafe_pilot_ns,

@@ -16,6 +16,7 @@ from pymavlink.dialects.v20 import ardupilotmega as mavlink2
 from lockctl.control import NEUTRAL
 from lockctl.engine import Engine, EngineConfig
 from recorder.reader import open_recording
+from recorder.typestore import validate_metadata
 from recorder.records import MavlinkRecord
 
 ENV = {**os.environ, "PYTHONUNBUFFERED": "1"}
@@ -51,6 +52,11 @@ def test_a_locked_session_on_the_structure_stays_put(tmp_path: Path, tracker: st
         assert meta["simulator"]["seed"] == 0 and meta["vehicle"]["url"] == "sim"
         params = meta["vehicle"]["params"]
         assert params["FS_PILOT_TIMEOUT"] > 0 and "JS_GAIN" in params
+        # the preflight checklist it was recorded under: the simulator's 3 s timeout warns
+        pre = {c["name"]: c for c in meta["vehicle"]["preflight"]["checks"]}
+        assert pre["FS_PILOT_TIMEOUT"]["status"] == "warn" and pre["mode"]["value"] == "ALT_HOLD"
+        assert meta["vehicle"]["preflight"]["status"] == out["preflight"]["status"] == "warn"
+        validate_metadata(meta)
         assert rec.topics["/sim/truth"][1] == out["frames"]
 
 

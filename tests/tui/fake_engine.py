@@ -82,6 +82,7 @@ class FakeEngine:
     start_error: str = ""  # start() raises LockctlError with it when set
     fail: dict[str, str] = field(default_factory=dict)  # method -> error to raise
     gate: threading.Event | None = None  # mark() waits on it: a slow call in the UI's queue
+    preflight: Any = None  # like lockctl.preflight.Preflight: .checks() -> list of Check
 
     def __post_init__(self) -> None:
         self.tracker = self.config.tracker
@@ -137,6 +138,8 @@ class FakeEngine:
             rec_duration_s=self.rec_frames / 30.0, rec_bytes=self.rec_frames * 61_000,
             rec_frames=self.rec_frames, rec_drops=0, alerts=self.alerts, object=self.object,
             disturbance=self.disturbance, gains=self.gains,
+            preflight=tuple((c.name, c.status) for c in self.preflight.checks())
+            if self.preflight is not None else (),
         )  # fmt: skip
 
     def latest_frame(self) -> tuple[int, np.ndarray] | None:
