@@ -16,8 +16,8 @@ from pymavlink.dialects.v20 import ardupilotmega as mavlink2
 from lockctl.control import NEUTRAL
 from lockctl.engine import Engine, EngineConfig
 from recorder.reader import open_recording
-from recorder.typestore import validate_metadata
 from recorder.records import MavlinkRecord
+from recorder.typestore import validate_metadata
 
 ENV = {**os.environ, "PYTHONUNBUFFERED": "1"}
 FIELDS = (
