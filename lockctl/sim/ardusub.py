@@ -25,7 +25,8 @@ What is modelled, and where it comes from (ArduPilot's ArduSub sources):
 - Modes by number: STABILIZE 0, ALT_HOLD 2, POSHOLD 16, MANUAL 19.  MANUAL passes the sticks
   to the thrusters.  STABILIZE turns at ``stick * 4500 * ACRO_YAW_P`` centidegrees/s and holds
   the heading 250 ms after the yaw stick is centred (``mode_stabilize.cpp``); roll and pitch
-  are held level by the physics.  ALT_HOLD adds depth hold: the throttle outside THR_DZ asks
+  are held level by the physics; the yaw stick has ArduSub's 40 us dead zone (RC4_DZ) in
+  these modes, so a small yaw command does not turn the vehicle.  ALT_HOLD adds depth hold: the throttle outside THR_DZ asks
   for a climb rate up to PILOT_SPEED_UP / PILOT_SPEED_DN, inside it the depth is held.  POSHOLD
   (which ArduSub only allows with a position estimate, e.g. a DVL) is ALT_HOLD plus zero
   horizontal velocity while the sticks are centred.
@@ -122,6 +123,24 @@ def _clamp(v: float, lo: float, hi: float) -> float:
 
 def _wrap(a: float) -> float:
     return (a + math.pi) % (2.0 * math.pi) - math.pi
+
+
+YAW_DEAD_ZONE_US = 40  # ArduSub's radio.cpp: channel_yaw->set_default_dead_zone(40)
+
+
+def yaw_control_in(yaw: float) -> float:
+    """ArduSub's channel_yaw->get_control_in() in centidegrees (-4500..4500) for the yaw
+    channel at ``1500 + 400 yaw`` us: the RC angle input with its dead zone around the
+    1500 us trim (RC4_DZ 40), scaled to the rest of the 1100..1900 range.  Used by the
+    modes that turn at a pilot rate (STABILIZE, ALT_HOLD, POSHOLD); MANUAL takes the
+    stick without a dead zone (norm_input)."""
+    pwm = 1500.0 + 400.0 * yaw
+    dz = YAW_DEAD_ZONE_US
+    if pwm > 1500.0 + dz:
+        return (pwm - 1500.0 - dz) * 4500.0 / (400.0 - dz)
+    if pwm < 1500.0 - dz:
+        return (pwm - 1500.0 + dz) * 4500.0 / (400.0 - dz)
+    return 0.0
 
 
 class Sticks(NamedTuple):
@@ -332,9 +351,10 @@ class ArduSub:
 
     def _yaw_hold(self, state: VehicleState, s: Sticks, now: int) -> float:
         g = self.gains
-        if abs(s.yaw) > 1e-6:
-            # stick * 4500 cd * ACRO_YAW_P -> centidegrees per second
-            rate_target = math.radians(s.yaw * 4500.0 * self.params["ACRO_YAW_P"] / 100.0)
+        yaw_in = yaw_control_in(s.yaw)
+        if yaw_in != 0.0:
+            # get_pilot_desired_yaw_rate: control_in (centidegrees) * ACRO_YAW_P -> cd/s
+            rate_target = math.radians(yaw_in * self.params["ACRO_YAW_P"] / 100.0)
             self._heading = state.yaw
             self._last_yaw_input_ns = now
         elif now < self._last_yaw_input_ns + _HEADING_SETTLE_NS or self._heading is None:

@@ -117,16 +117,31 @@ def test_modes_by_number_and_name() -> None:
 def test_stabilize_turn_rate_and_heading_hold() -> None:
     ap = armed(mode="STABILIZE")
     ap.manual_control(0, 0, 500, 500, 0)
-    # r = 500 at gain 0.5 -> stick 0.25 -> 0.25 * 45 deg * ACRO_YAW_P 4.5 = 50.6 deg/s asked
+    # r = 500 at gain 0.5 -> 1600 us; 40 us dead zone: (100 - 40) / 360 * 4500 cd = 750 cd,
+    # times ACRO_YAW_P 4.5 = 33.75 deg/s asked
     t = ap.output(LEVEL, 0.005, 1)
     assert t.yaw > 0
-    at_rate = LEVEL._replace(yaw_rate=math.radians(50.625))
+    at_rate = LEVEL._replace(yaw_rate=math.radians(33.75))
     assert ap.output(at_rate, 0.005, 2).yaw == pytest.approx(0.0, abs=1e-6)
     ap.manual_control(0, 0, 500, 0, 3)
     ap.output(LEVEL._replace(yaw=0.3), 0.005, 4)  # settle window: heading taken as it comes
     later = S
     pushed = ap.output(LEVEL._replace(yaw=0.5), 0.005, later)  # pushed right after settling
     assert pushed.yaw < 0  # turns back towards the held heading
+
+
+def test_small_yaw_sticks_are_in_the_dead_zone_outside_manual() -> None:
+    from lockctl.sim.ardusub import yaw_control_in
+
+    ap = armed(mode="ALT_HOLD")
+    ap.manual_control(0, 0, 500, 150, 0)  # 1530 us: inside ArduSub's 40 us dead zone
+    assert ap.output(LEVEL, 0.005, 1).yaw == 0.0  # holds the heading, does not turn
+    assert yaw_control_in(1.0) == 4500.0 and yaw_control_in(0.5) == 2000.0
+    assert yaw_control_in(-0.1) == 0.0
+    assert yaw_control_in(0.25) == pytest.approx(750.0) == -yaw_control_in(-0.25)
+    manual = armed(mode="MANUAL")
+    manual.manual_control(0, 0, 500, 150, 0)
+    assert manual.output(LEVEL, 0.005, 1).yaw == pytest.approx(0.075)  # no dead zone
 
 
 def test_alt_hold_holds_depth_and_manual_passes_through() -> None:
