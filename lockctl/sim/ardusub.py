@@ -23,13 +23,14 @@ What is modelled, and where it comes from (ArduPilot's ArduSub sources):
 - The other failsafe parameters a ground station reads (leak, pressure, temperature, EKF,
   battery, terrain, crash) exist with ArduSub's defaults; the simulator has no such sensors.
 - Modes by number: STABILIZE 0, ALT_HOLD 2, POSHOLD 16, MANUAL 19.  MANUAL passes the sticks
-  to the thrusters.  STABILIZE turns at ``stick * 4500 * ACRO_YAW_P`` centidegrees/s and holds
-  the heading 250 ms after the yaw stick is centred (``mode_stabilize.cpp``); roll and pitch
-  are held level by the physics; the yaw stick has ArduSub's 40 us dead zone (RC4_DZ) in
-  these modes, so a small yaw command does not turn the vehicle.  ALT_HOLD adds depth hold: the throttle outside THR_DZ asks
-  for a climb rate up to PILOT_SPEED_UP / PILOT_SPEED_DN, inside it the depth is held.  POSHOLD
-  (which ArduSub only allows with a position estimate, e.g. a DVL) is ALT_HOLD plus zero
-  horizontal velocity while the sticks are centred.
+  to the thrusters.  STABILIZE turns at ``control_in * ACRO_YAW_P`` centidegrees/s, where
+  control_in is the yaw stick past ArduSub's 40 us dead zone (RC4_DZ) scaled to +-4500 cd
+  (so a small yaw command does not turn the vehicle), and holds the heading 250 ms after
+  the yaw stick is centred (``mode_stabilize.cpp``); roll and pitch are held level by the
+  physics.  ALT_HOLD adds depth hold: the throttle outside THR_DZ asks for a climb rate up
+  to PILOT_SPEED_UP / PILOT_SPEED_DN, inside it the depth is held.  POSHOLD (which ArduSub
+  only allows with a position estimate, e.g. a DVL) is ALT_HOLD plus zero horizontal
+  velocity while the sticks are centred.
 - Disarmed: zero thrust.
 
 The inner loops (heading and depth controllers) are rovlock's own simple P/PI loops on the
