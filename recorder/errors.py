@@ -13,3 +13,11 @@ class RecorderError(Exception):
     def __init__(self, msg: str, *, status: int = 2) -> None:
         super().__init__(msg)
         self.status = status
+
+
+class DamagedError(RecorderError):
+    """A recording is damaged (a CRC or a length does not match): a fault in the data,
+    exit status 1."""
+
+    def __init__(self, msg: str, *, status: int = 1) -> None:
+        super().__init__(msg, status=status)
