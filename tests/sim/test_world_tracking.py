@@ -35,7 +35,9 @@ def test_kcf_follows_the_target_while_the_vehicle_moves(obj: str, disturbance: s
     tracker.init(frame, tuple(int(round(v)) for v in start))
     errors, ious, moved = [], [], []
     for i in range(90):  # 3 s: sway right, then yaw left, as an operator nudging it
-        sway, yaw = (150, 0) if i < 45 else (0, -100)
+        # r = -300: 20 us past ArduSub's 40 us yaw dead zone, ~11 deg/s (what -100 was before
+        # the dead zone was modelled)
+        sway, yaw = (150, 0) if i < 45 else (0, -300)
         sim.manual_control(0, sway, 500, yaw)
         sim.advance(FRAME_NS)
         frame = sim.render()
