@@ -343,7 +343,9 @@ class Engine:
         rec = self._recorder.shown
         written = rec.writer.stats if rec is not None else None
         now = self._mono()
-        fps = float(sum(1 for t in self._stats.processed if now - t < _SEC))
+        # list() copies the deque in one C call, so the control thread's append cannot
+        # interleave; a generator over the deque itself raised "deque mutated during iteration"
+        fps = float(sum(1 for t in list(self._stats.processed) if now - t < _SEC))
         timings = self._stats.timings
         frame = self._mailbox.latest
         return EngineSnapshot(
@@ -398,7 +400,7 @@ class Engine:
     def latencies_ns(self) -> list[int]:
         """Added latency per processed frame: frame available -> MANUAL_CONTROL sent, minus
         the tracker's own update and minus any wait for the previous update to finish."""
-        return [t.added_ns for t in self._stats.timings]
+        return [t.added_ns for t in list(self._stats.timings)]  # copied first, as in snapshot
 
     @property
     def timings_ns(self) -> list[Timing]:
