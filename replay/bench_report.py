@@ -23,10 +23,12 @@ import time
 from pathlib import Path
 from typing import Any
 
+import numpy as np
 import pandas as pd
 
 from replay.closedloop import OVERHEAD_MS, REFERENCE_COSTS_MS
 from replay.errors import ReplayError
+from replay.stats import bootstrap_median_ci
 from replay.tables import experiment_sort_key, tracker_sort_key
 
 SIM_HEADER = """
@@ -61,12 +63,16 @@ def sim_table(summary: pd.DataFrame) -> str:
     def cell(sel: pd.DataFrame) -> str:
         if sel.empty:
             return ""
-        pos = pd.to_numeric(sel["true_position_error_m"], errors="coerce").median()
+        pos_v = pd.to_numeric(sel["true_position_error_m"], errors="coerce").to_numpy(float)
+        pos = float(np.nanmedian(pos_v)) if np.isfinite(pos_v).any() else math.nan
+        ci = bootstrap_median_ci(pos_v)  # as stats.csv: over every run
+        pos_text = _f(pos, 3) + (f" [{_f(ci.low, 3)}, {_f(ci.high, 3)}]" if len(sel) > 1
+                                 and math.isfinite(ci.low) else "")  # fmt: skip
         yaw = pd.to_numeric(sel["true_yaw_error_rad"], errors="coerce").median()
         fps = pd.to_numeric(sel["processed_fps"], errors="coerce").median()
         fails = int(sel["fail"].astype(bool).sum())
-        note = f" ({fails}/{len(sel)} FAIL)" if fails else ""
-        return f"{_f(pos, 3)} m / {_f(yaw, 3)} rad / {_f(fps, 1)} fps{note}"
+        note = f" ({fails}/{len(sel)} FAIL)" if fails or len(sel) > 1 else ""
+        return f"{pos_text} m / {_f(yaw, 3)} rad / {_f(fps, 1)} fps{note}"
 
     for exp in exps:
         sel = summary[summary["experiment"] == exp]

@@ -67,8 +67,9 @@ def register(subparsers: Any) -> None:
     if "report" not in subparsers.choices:
         r = subparsers.add_parser(
             "report", help="rebuild the table and box plots of a replay results folder",
-            description="Rebuild table.md, table.tex and plots/*.png from the summary and\n"
-            "per-frame results that rovlock replay saved in DIR.",
+            description="Rebuild table.md, table.tex, plots/*.png, stats.csv, comparisons.csv\n"
+            "and ranking.md from the summary and per-frame results that rovlock replay (or\n"
+            "rovlock bench) saved in DIR.",
             epilog=REPORT_EPILOG, formatter_class=argparse.RawDescriptionHelpFormatter,
         )  # fmt: skip
         r.add_argument("dir", metavar="DIR", help="a folder written by rovlock replay")

@@ -23,6 +23,8 @@ example:
   rovlock bench --out bench/
   rovlock bench --trackers csrt,kcf --objects s --disturbances with --duration 30 --jobs 2
   rovlock bench --costs measure --out bench-here/   # calibrate the costs on this machine
+  rovlock bench --trackers csrt,kcf --repeats 6 --duration 20 --jobs 2 --out rep/
+      # stats.csv (intervals), comparisons.csv (paired tests), ranking.md
 """
 
 DEFAULT_OUT = "bench-results"
@@ -48,8 +50,10 @@ def register(subparsers: Any) -> None:
                    help="no, bubble, with [no,bubble,with]")
     p.add_argument("--duration", type=float, default=60.0, metavar="S",
                    help="virtual seconds per run [60]")
-    p.add_argument("--seeds", default="0", metavar="N,...",
+    p.add_argument("--seeds", default=None, metavar="N,...",
                    help="simulator (and tracker) seeds; the i-th seed is repeat -r(i+1) [0]")
+    p.add_argument("--repeats", type=int, default=None, metavar="N",
+                   help="N repeats: seeds 0..N-1 (instead of --seeds)")
     p.add_argument("--jobs", type=int, default=1, metavar="N", help="parallel processes [1]")
     p.add_argument("--out", default=DEFAULT_OUT, metavar="DIR",
                    help=f"folder for recordings and report [{DEFAULT_OUT}]")
@@ -87,6 +91,21 @@ def _seeds(text: str) -> list[int]:
     return seeds
 
 
+def _seeds_of(args: argparse.Namespace) -> list[int]:
+    from replay.errors import ReplayError
+
+    repeats = getattr(args, "repeats", None)
+    if repeats is None:
+        return _seeds(args.seeds if args.seeds is not None else "0")
+    if args.seeds is not None:
+        msg = "give --seeds or --repeats, not both"
+        raise ReplayError(msg)
+    if not 1 <= repeats <= 1000:
+        msg = f"--repeats {repeats} must be from 1 to 1000"
+        raise ReplayError(msg)
+    return list(range(repeats))
+
+
 def plan(args: argparse.Namespace) -> tuple[list[Any], dict[str, Any]]:
     """The run specs in report order, and the cost model; checked before anything runs."""
     from lockctl.control import Gains
@@ -100,12 +119,15 @@ def plan(args: argparse.Namespace) -> tuple[list[Any], dict[str, Any]]:
         args.trackers, ALL_TRACKERS, "tracker")  # fmt: skip
     objects = _list(args.objects, ("s", "l"), "object")
     disturbances = _list(args.disturbances, ("no", "bubble", "with"), "disturbance")
-    seeds = _seeds(args.seeds)
+    seeds = _seeds_of(args)
     if not 1.0 <= args.duration <= 3600.0:
         msg = f"--duration {args.duration:g} must be from 1 to 3600 seconds"
         raise ReplayError(msg)
     if args.jobs < 1:
         msg = f"--jobs {args.jobs} must be at least 1"
+        raise ReplayError(msg)
+    if getattr(args, "scheduler", None) and getattr(args, "engine", "local") != "dask":
+        msg = "--scheduler needs --engine dask"
         raise ReplayError(msg)
     gains = None
     if args.gains is not None:
@@ -182,20 +204,23 @@ def schedule(specs: list[Any]) -> list[int]:
     return sorted(range(len(specs)), key=key)
 
 
-def _execute(specs: list[Any], jobs: int) -> tuple[list[Any], list[str]]:
+def _execute(specs: list[Any], jobs: int, engine: str = "local",
+             scheduler: str | None = None) -> tuple[list[Any], list[str]]:  # fmt: skip
     """Run every spec, longest first; results in plan order (None where a run failed) and
     the errors."""
     from replay.closedloop import run_closed_loop
 
     results: list[Any] = [None] * len(specs)
-    errors: list[str] = []
+    failed: dict[int, str] = {}  # reported in plan order, whichever finished first
     t0 = time.perf_counter()
 
     def done(i: int, outcome: Any = None, error: BaseException | None = None) -> None:
         spec = specs[i]
-        n = sum(r is not None for r in results) + len(errors) + 1
+        if results[i] is not None or i in failed:  # once per run, whatever an engine does
+            return
+        n = sum(r is not None for r in results) + len(failed) + 1
         if error is not None:
-            errors.append(f"{spec.name.filename}: {error}")
+            failed[i] = f"{spec.name.filename}: {error}"
             line = f"ERROR {error}"
         else:
             results[i] = outcome
@@ -212,7 +237,7 @@ def _execute(specs: list[Any], jobs: int) -> tuple[list[Any], list[str]]:
                 done(i, run_closed_loop(spec))
             except Exception as exc:  # noqa: BLE001 - one bad run must not lose the others
                 done(i, error=exc)
-        return results, errors
+        return results, [failed[i] for i in sorted(failed)]
     import multiprocessing as mp
     from concurrent.futures import ProcessPoolExecutor, as_completed
 
@@ -224,7 +249,7 @@ def _execute(specs: list[Any], jobs: int) -> tuple[list[Any], list[str]]:
                 done(futures[fut], fut.result())
             except Exception as exc:  # noqa: BLE001 - as above
                 done(futures[fut], error=exc)
-    return results, errors
+    return results, [failed[i] for i in sorted(failed)]
 
 
 def run(args: argparse.Namespace) -> int:
@@ -238,14 +263,16 @@ def run(args: argparse.Namespace) -> int:
     _prepare(out)
     (out / "costs.json").write_text(json.dumps(costs, indent=1) + "\n", encoding="utf-8")
     t0 = time.perf_counter()
-    results, errors = _execute(specs, args.jobs)
+    results, errors = _execute(specs, args.jobs, getattr(args, "engine", "local"),
+                               getattr(args, "scheduler", None))  # fmt: skip
     good = [r for r in results if r is not None]
     for spec, r in zip(specs, results, strict=True):
         if r is not None:
             write_frames(r.frames, frames_path(out, spec.name.stem, spec.tracker, PACE))
     meta = {
         "kind": "bench", "pace": PACE, "trackers": sorted({s.tracker for s in specs}),
-        "objects": args.objects, "disturbances": args.disturbances, "seeds": args.seeds,
+        "objects": args.objects, "disturbances": args.disturbances,
+        "seeds": ",".join(str(s) for s in dict.fromkeys(s.seed for s in specs)),
         "duration_s": args.duration, "mode": args.mode, "costs": costs,
         "gains": specs[0].gains, "criterion": json_safe(specs[0].criterion.to_dict()),
         "recordings": [s.name.filename for s, r in zip(specs, results, strict=True) if r],
@@ -253,7 +280,9 @@ def run(args: argparse.Namespace) -> int:
     }  # fmt: skip
     write_bench_report(out, [r.row for r in good], [r.frames for r in good], meta)
     index_note = _index(out)
-    wall = {"jobs": args.jobs, "total_wall_s": round(time.perf_counter() - t0, 1),
+    wall = {"jobs": args.jobs, "engine": getattr(args, "engine", "local"),
+            "scheduler": getattr(args, "scheduler", None),
+            "total_wall_s": round(time.perf_counter() - t0, 1),
             "runs": [r.wall for r in good]}  # fmt: skip
     (out / "wall.json").write_text(json.dumps(wall, indent=1) + "\n", encoding="utf-8")
     if args.json:

@@ -9,7 +9,10 @@ Layout of ``DIR``::
     frames/*.parquet            per-frame results, one file per run
                                 ({acquisition}.{tracker}.{pace}.parquet)
     table.md, table.tex         the paper's results table
+    stats.csv, comparisons.csv  per cell intervals; paired tests (replay.stats_report)
+    ranking.md                  the trackers ranked, significance at 5 % (replay.ranking)
     plots/{experiment}.png      box plots per experiment
+    plots/{experiment}-intervals.png   medians and fail rates with their intervals
 """
 
 from __future__ import annotations
@@ -106,9 +109,12 @@ def read_frames(out_dir: Path, columns: list[str] | None = PLOT_COLUMNS) -> pd.D
 
 
 def write_report(out_dir: Path, summary: pd.DataFrame, frames: pd.DataFrame) -> list[Path]:
-    """table.md, table.tex and the box plots; returns what was written."""
+    """table.md, table.tex, the box plots, and the statistics of the runs (stats.csv,
+    comparisons.csv, ranking.md, interval plots: replay.stats_report); returns the paths."""
+    from replay.stats_report import write_stats
+
     md, tex = write_tables(summary, out_dir)
-    return [md, tex, *write_plots(frames, summary, out_dir)]
+    return [md, tex, *write_plots(frames, summary, out_dir), *write_stats(out_dir, summary)]
 
 
 def rebuild_report(out_dir: Path) -> list[Path]:

@@ -5,8 +5,9 @@ The paper's table has the experiments as rows (``no-disturb-s``, ``bubble-distur
 median position error (px) and the median yaw error (rad) of the run, or FAIL;
 an average row closes it.  When a cell holds several runs (repeats, or several
 recordings replayed with one tracker) it shows the median over the runs that did
-not fail and how many failed, e.g. ``17.2 / 0.115 (1/3 FAIL)``.  Averages are the
-means over all runs of a tracker that did not fail.
+not fail with its 95 % bootstrap interval (``replay.stats``, the figures of
+stats.csv) and how many failed, e.g. ``17.2 [15.0, 19.1] / 0.115 [0.10, 0.12] (1/3 FAIL)``.
+Averages are the means over all runs of a tracker that did not fail.
 """
 
 from __future__ import annotations
@@ -109,6 +110,9 @@ class Cell:
     yaw_rad: float
     runs: int
     failed: int
+    #: 95 % bootstrap intervals of the medians (replay.stats; as in stats.csv), NaN if none
+    position_ci: tuple[float, float] = (math.nan, math.nan)
+    yaw_ci: tuple[float, float] = (math.nan, math.nan)
 
     @property
     def all_failed(self) -> bool:
@@ -124,15 +128,21 @@ class PaperTable:
 
 
 def _cell(group: pd.DataFrame) -> Cell:
+    from replay.stats import bootstrap_median_ci
+
     fails = group["fail"].astype(bool)
     good = group[~fails]
     pos = pd.to_numeric(good["median_position_error_px"], errors="coerce").dropna()
     yaw = pd.to_numeric(good["median_yaw_error_rad"], errors="coerce").dropna()
+    pci = bootstrap_median_ci(pos.to_numpy(float))
+    yci = bootstrap_median_ci(yaw.to_numpy(float))
     return Cell(
         position_px=float(pos.median()) if len(pos) else math.nan,
         yaw_rad=float(yaw.median()) if len(yaw) else math.nan,
         runs=len(group),
         failed=int(fails.sum()),
+        position_ci=(pci.low, pci.high),
+        yaw_ci=(yci.low, yci.high),
     )
 
 
@@ -169,14 +179,23 @@ def _num(v: float, digits: int) -> str:
     return f"{v:.{digits}f}" if math.isfinite(v) else "n/a"
 
 
+def _with_ci(v: float, ci: tuple[float, float], digits: int, runs: int) -> str:
+    """``median [low, high]`` for a cell of several runs, the bare median for one."""
+    if runs < 2 or not all(math.isfinite(c) for c in ci):
+        return _num(v, digits)
+    return f"{_num(v, digits)} [{_num(ci[0], digits)}, {_num(ci[1], digits)}]"
+
+
 def _cell_text(cell: Cell | None, *, tex: bool = False) -> tuple[str, str, str]:
-    """(position, yaw, fail note) texts for one cell."""
+    """(position, yaw, fail note) texts for one cell; a cell of several runs shows the
+    intervals and fails/runs."""
     if cell is None or cell.runs == 0:
         return ("", "", "")
     if cell.all_failed:
-        return ("FAIL", "FAIL", "")
-    note = f"{cell.failed}/{cell.runs} FAIL" if cell.failed else ""
-    return (_num(cell.position_px, 1), _num(cell.yaw_rad, 3), note)
+        return ("FAIL", "FAIL", f"{cell.failed}/{cell.runs}" if cell.runs > 1 else "")
+    note = f"{cell.failed}/{cell.runs} FAIL" if cell.failed or cell.runs > 1 else ""
+    return (_with_ci(cell.position_px, cell.position_ci, 1, cell.runs),
+            _with_ci(cell.yaw_rad, cell.yaw_ci, 3, cell.runs), note)  # fmt: skip
 
 
 def to_markdown(table: PaperTable) -> str:
@@ -185,6 +204,9 @@ def to_markdown(table: PaperTable) -> str:
         "Median position error (px) / median yaw error (rad) per experiment and tracker;",
         "FAIL where the tracker lost the target (rovlock's failure criterion, see",
         "replay/criterion.py). Average: mean over the runs that did not fail.",
+        *([] if all(c.runs < 2 for c in table.cells.values()) else [
+            "Cells of several runs: the median of the per-run medians over the runs that did",
+            "not fail [95 % bootstrap interval] (failed/runs; stats.csv, ranking.md)."]),
         "",
         "| experiment | " + " | ".join(table.trackers) + " |",
         "|---|" + "---|" * len(table.trackers),
@@ -195,7 +217,7 @@ def to_markdown(table: PaperTable) -> str:
         for trk in table.trackers:
             pos, yaw, note = _cell_text(get(trk))
             if pos == "FAIL":
-                texts.append("**FAIL**")
+                texts.append("**FAIL**" + (f" ({note})" if note else ""))
             elif pos:
                 texts.append(f"{pos} / {yaw}" + (f" ({note})" if note else ""))
             else:
@@ -236,10 +258,11 @@ def to_latex(table: PaperTable) -> str:
         for trk in table.trackers:
             pos, yaw, note = _cell_text(get(trk))
             if pos == "FAIL":
-                parts.append(r"\multicolumn{2}{c}{FAIL}")
+                parts.append(r"\multicolumn{2}{c}{FAIL" + (f" ({note})" if note else "") + "}")
             else:
-                mark = r"$^\dagger$" if note else ""
-                parts.append(f"{pos}{mark} & {yaw}")
+                mark = r"$^\dagger$" if "FAIL" in note and not note.startswith("0/") else ""
+                runs = f" ({note.removesuffix(' FAIL')})" if note else ""
+                parts.append(f"{pos}{mark} & {yaw}{runs}")
         return f"{label} & " + " & ".join(parts) + r" \\"
 
     for exp in table.experiments:

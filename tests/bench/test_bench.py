@@ -116,3 +116,37 @@ def test_measured_costs_are_saved_in_the_costs_format(tmp_path: Path) -> None:
     path.write_text(json.dumps({"costs_ms": {"mosse": -1}}))
     with pytest.raises(ReplayError, match="milliseconds >= 0"):
         load_costs(path)
+
+
+def test_repeats_write_intervals_comparisons_and_ranking(tmp_path: Path) -> None:
+    import pandas as pd
+
+    out = tmp_path / "rep"
+    assert main(["bench", *TINY, "--repeats", "3", "--jobs", "2", "--out", str(out)]) == 0
+    files = sorted(p.name for p in out.glob("*.mcap"))
+    assert files == sorted(f"with-disturb-s-{t}{r}.mcap" for t in ("mosse", "truth")
+                           for r in ("", "-r2", "-r3"))  # fmt: skip
+    stats = pd.read_csv(out / "stats.csv")
+    assert stats[["experiment", "tracker"]].values.tolist() == [
+        ["with-disturb-s", "mosse"], ["with-disturb-s", "truth"], ["all", "mosse"],
+        ["all", "truth"]]  # fmt: skip
+    assert (stats["runs"] == 3).all()
+    for m in ("median_position_error_px", "median_yaw_error_rad", "true_position_error_m"):
+        good = stats[stats[f"{m}_n"] > 0]
+        assert (good[f"{m}_ci_low"] <= good[m]).all() and (good[m] <= good[f"{m}_ci_high"]).all()
+    summary = pd.read_csv(out / "summary.csv")
+    assert sorted(summary["seed"]) == [0, 0, 1, 1, 2, 2]
+    comp = pd.read_csv(out / "comparisons.csv")
+    assert set(comp["metric"]) == {"median_position_error_px", "median_yaw_error_rad",
+                                   "true_position_error_m", "fail"}  # fmt: skip
+    assert not comp["significant"].any()  # 3 pairs: p >= 2/8 whatever the figures
+    ranking = " ".join((out / "ranking.md").read_text().split())
+    assert "Here: 3 repeats: too few for a difference within one experiment" in ranking
+    table = (out / "table.md").read_text()
+    row = next(ln for ln in table.splitlines() if ln.startswith("| with-disturb-s |"))
+    assert row.count("[") >= 2 and "/3 FAIL)" in row  # median [low, high], fails/runs
+    assert (out / "plots" / "with-disturb-s-intervals.png").stat().st_size > 0
+    assert json.loads((out / "replay.json").read_text())["seeds"] == "0,1,2"
+    capsys_free = main(["bench", *TINY, "--repeats", "2", "--seeds", "0", "--out",
+                        str(tmp_path / "x")])  # fmt: skip
+    assert capsys_free == 2 and not (tmp_path / "x").exists()

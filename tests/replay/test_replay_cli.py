@@ -49,7 +49,8 @@ def test_replay_all_seven_then_report(
     assert "FAIL" in (out / "table.tex").read_text()
     assert md in text
     plots = sorted(p.name for p in (out / "plots").glob("*.png"))
-    assert plots == ["no-disturb-s.png", "with-disturb-s.png"]
+    assert plots == ["all-intervals.png", "no-disturb-s-intervals.png", "no-disturb-s.png",
+                     "with-disturb-s-intervals.png", "with-disturb-s.png"]
     frames = sorted((out / "frames").glob("*.parquet"))
     assert len(frames) == len(summary)
     df = pd.read_parquet(frames[0])

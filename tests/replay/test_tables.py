@@ -89,7 +89,9 @@ def test_write_and_rebuild_report(tmp_path: Path) -> None:
     results.write_frames(frames, results.frames_path(tmp_path, "all", "x", "recorded"))
     written = results.write_report(tmp_path, summary, frames)
     pngs = sorted(p.name for p in written if p.suffix == ".png")
-    assert pngs == sorted(f"{e}.png" for e in EXPERIMENTS)
+    assert pngs == sorted([*(f"{e}.png" for e in EXPERIMENTS), "all-intervals.png",
+                           *(f"{e}-intervals.png" for e in EXPERIMENTS)])  # fmt: skip
+    assert {"stats.csv", "comparisons.csv", "ranking.md"} <= {p.name for p in written}
     for p in written:
         assert p.stat().st_size > 0
     first = {p.name: p.read_bytes() for p in written if p.suffix != ".png"}
