@@ -117,10 +117,12 @@ class Preflight:
 
         self.params = dict(params if params is not None else self.link.read_params(
             PARAM_NAMES, timeout_s=1.5))  # fmt: skip
-        rtts = []
+        rtts: list[float] = []
         for _ in range(samples):
             ts1 = self.link.send_timesync()
             got = self.link.timesync_answer(ts1, timeout_s)
+            if got is None and not rtts:
+                break  # a vehicle that does not answer TIMESYNC costs one timeout, not five
             if got is not None:
                 rtts.append((got - ts1) / 1e9)
         self.round_trips_s = rtts

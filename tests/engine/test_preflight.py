@@ -218,3 +218,13 @@ def test_lock_arms_on_a_fail_only_with_force() -> None:
     ok = _Engine(fail=False)
     _prepare(ok, args(False), False, out)
     assert ok.calls == ["mode MANUAL", "arm"]
+
+
+def test_check_against_a_vehicle_without_timesync_or_failsafe_disarm(fake) -> None:  # noqa: ANN001
+    res = rovlock("vehicle", "--vehicle", fake.url, "--check", "--json", "--watch", "0.2")
+    assert res.returncode == 0, res.stderr  # warnings only
+    checks = by_name(json.loads(res.stdout)["checks"])
+    assert checks["round_trip"]["status"] == WARN and checks["round_trip"]["value"] is None
+    assert checks["FS_PILOT_INPUT"]["status"] == WARN  # the fake only warns (1)
+    assert checks["FS_GCS_ENABLE"]["value"] is None  # not reported: never "ok"
+    assert checks["FS_GCS_ENABLE"]["status"] == WARN
