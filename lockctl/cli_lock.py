@@ -41,7 +41,10 @@ def register(subparsers: Any) -> None:
                    help="video URL: rtp://HOST:PORT, an .sdp file, or anything OpenCV opens "
                         "(default: the simulator's stream, or rtp://0.0.0.0:5600)")  # fmt: skip
     p.add_argument("--tracker", default="csrt",
-                   help="boosting, mil, medianflow, mosse, tld, kcf, csrt, or truth (sim only)")
+                   help="boosting, mil, medianflow, mosse, tld, kcf, csrt, truth (sim only), "
+                        "a plugin's name or module:attribute (rovlock trackers lists them)")
+    p.add_argument("--tracker-param", action="append", default=[], metavar="KEY=VALUE",
+                   help="a tracker parameter (repeatable; VALUE as JSON, else a string)")
     p.add_argument("--object", default="s", help="s (structure), l (ladder) or your own code")
     p.add_argument("--disturbance", default="no", help="no | bubble | with (the simulator "
                    "also applies it)")  # fmt: skip
@@ -126,6 +129,7 @@ def run(args: argparse.Namespace) -> int:
     from lockctl.errors import LockctlError
     from lockctl.geometry import Box
     from lockctl.sim.config import parse_size
+    from lockctl.tracker_registry import parse_params, tracker_name
 
     sim = args.vehicle == "sim"
     if not math.isfinite(args.duration) or args.duration <= 0:
@@ -156,10 +160,13 @@ def run(args: argparse.Namespace) -> int:
     except OSError as exc:
         msg = f"cannot create the recording folder {args.out}: {exc.strerror or exc}"
         raise LockctlError(msg) from None
+    # a plugin given as module:attribute is imported here and goes on by its name
+    tracker = args.tracker if args.tracker == "truth" else tracker_name(args.tracker)
     cfg = EngineConfig(vehicle=args.vehicle, video=args.video, out_dir=args.out,
-                       tracker=args.tracker, object=args.object, disturbance=args.disturbance,
+                       tracker=tracker, object=args.object, disturbance=args.disturbance,
                        gains=gains, seed=args.seed, work_size=work,
-                       signing_key=args.signing_key)  # fmt: skip
+                       signing_key=args.signing_key,
+                       tracker_params=parse_params(args.tracker_param) or None)  # fmt: skip
     engine = Engine(cfg)
     stop = threading.Event()
     caught: list[int] = []

@@ -49,7 +49,7 @@ from lockctl.errors import LockctlError
 from lockctl.geometry import Box
 from lockctl.link import VehicleLink, parse_url
 from lockctl.session import LockCore, StepOutput, event
-from lockctl.trackers import ALL_TRACKERS
+from lockctl.tracker_registry import choices, is_known
 from lockctl.video import VideoFrame, open_source
 from recorder.naming import AcquisitionName
 from recorder.records import ImuRecord
@@ -70,6 +70,7 @@ class EngineConfig:
     seed: int = 0
     work_size: tuple[int, int] | None = None  # tracker working size, None = camera size
     signing_key: Path | None = None
+    tracker_params: dict[str, Any] | None = None  # --tracker-param KEY=VALUE
 
 
 @dataclass(frozen=True)
@@ -115,8 +116,8 @@ class _Stats:
 
 def validate_config(config: EngineConfig) -> None:
     """One-line LockctlError for bad input, before anything is started."""
-    if config.tracker not in ALL_TRACKERS:
-        msg = f"unknown tracker {config.tracker!r}: one of {', '.join(ALL_TRACKERS)}"
+    if config.tracker != "truth" and not is_known(config.tracker):
+        msg = f"unknown tracker {config.tracker!r}: one of {', '.join(choices(True))}"
         raise LockctlError(msg)
     if config.tracker == "truth" and config.vehicle != "sim":
         msg = "tracker 'truth' is the simulator's oracle: it needs --vehicle sim"
@@ -145,6 +146,7 @@ class Engine(EngineLoops):
         self.config = config
         self._clock, self._mono = clock, monotonic
         self._core = LockCore(tracker=config.tracker, gains=config.gains,
+                              tracker_params=config.tracker_params,
                               work_size=config.work_size, seed=config.seed,
                               truth=self._oracle)  # fmt: skip
         self._stepping: VideoFrame | None = None  # the frame being stepped (for the oracle)
@@ -359,7 +361,7 @@ class Engine(EngineLoops):
             self._record(self._core.set_gains(gains, self._clock()))
 
     def set_tracker(self, name: str) -> None:
-        if name not in ALL_TRACKERS or (name == "truth" and self.config.vehicle != "sim"):
+        if name not in self._trackers() and (name == "truth" or not is_known(name)):
             msg = f"unknown tracker {name!r}: one of {', '.join(self._trackers())}"
             raise LockctlError(msg)
         with self._core_lock:
@@ -479,4 +481,4 @@ class Engine(EngineLoops):
             raise LockctlError(msg)
 
     def _trackers(self) -> tuple[str, ...]:
-        return ALL_TRACKERS if self.config.vehicle == "sim" else ALL_TRACKERS[:-1]
+        return choices(self.config.vehicle == "sim")

@@ -97,6 +97,7 @@ def session_metadata(engine: Engine, frame: VideoFrame, path: Path) -> dict[str,
             "params": _plain(getattr(tracker, "params", {}) or {}),
             "seeds": {k: int(v) for k, v in (getattr(tracker, "seeds", {}) or {}).items()},
             "failure": core.failure_config.to_dict(),
+            **_provenance(tracker),
         },
         "gains": gains_dict(cfg.gains),
         "control": {**_plain(core.controller.settings()), "max_dt_s": 0.5,
@@ -128,6 +129,12 @@ def session_metadata(engine: Engine, frame: VideoFrame, path: Path) -> dict[str,
     if sim is not None and meta["simulator"] is None:
         meta["simulator"] = {"seed": int(cfg.seed)}
     return meta
+
+
+def _provenance(tracker: Any) -> dict[str, Any]:
+    """A plugin's spec, kind, distribution and version (lockctl.tracker_registry)."""
+    source = getattr(tracker, "source", None)
+    return source.provenance() if source is not None else {}
 
 
 def config_text(engine: Engine) -> str:

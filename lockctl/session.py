@@ -45,7 +45,8 @@ from lockctl.deviation import Deviation, compute_deviation
 from lockctl.errors import LockctlError
 from lockctl.failure import FailureConfig, FailureDetector
 from lockctl.geometry import Box
-from lockctl.trackers import create_tracker
+from lockctl.tracker_registry import fixed_scale, tracker_name
+from lockctl.trackers import FIXED_SCALE, create_tracker
 from lockctl.video import RESIZE_METHOD, resize_for_tracker
 from recorder.records import (
     CommandRecord,
@@ -62,7 +63,7 @@ MAX_DT_S = 0.5
 FIRST_UPDATE_PROBE = frozenset({"mosse"})
 PROBE_STEPS = (0, 4, -4, 8, -8, 12, -12, 16, -16)  # px added to width and height
 #: fixed-window trackers: their own box for the ROI is the deviation reference (see above)
-TRACKER_REFERENCE = frozenset({"mosse", "kcf", "mil", "boosting"})
+TRACKER_REFERENCE = FIXED_SCALE  # and plugins with fixed_scale = True (tracker_registry)
 #: where ``track_ref`` came from (the ``ref_source`` of lock_start)
 REF_TRACKER = "tracker_on_lock_frame"
 REF_ROI = "roi"
@@ -144,7 +145,7 @@ class LockCore:
         controller: Controller | None = None,
         around_update: tuple[Callable[[], None], Callable[[], None]] | None = None,
     ) -> None:
-        self.tracker_name = tracker
+        self.tracker_name = tracker_name(tracker)  # a plugin's spec becomes its name
         self.work_size = (int(work_size[0]), int(work_size[1])) if work_size else None
         self.failure_config = failure or FailureConfig()
         self.tracker_params = dict(tracker_params or {})
@@ -179,7 +180,7 @@ class LockCore:
         if self.state == "locked":
             msg = "change the tracker only while not locked"
             raise LockctlError(msg)
-        self.tracker_name = name
+        self.tracker_name = tracker_name(name)
 
     def set_gains(self, gains: Gains, now_ns: int) -> EventRecord:
         self.gains = gains
@@ -213,7 +214,7 @@ class LockCore:
         first: Box | None = None  # the tracker's box on the lock frame (camera pixels)
         if self.tracker_name in FIRST_UPDATE_PROBE:
             box, first = self._probe_box(work, box, (sx, sy), (w, h))
-        elif self.tracker_name in TRACKER_REFERENCE:
+        elif fixed_scale(self.tracker_name):
             first = self._probe(work, box, (sx, sy), quiet=True)
         tracker = create_tracker(self.tracker_name, **kw)
         tracker.init(work if self.tracker_name != "truth" else img, box.scaled(sx, sy))
@@ -318,7 +319,8 @@ class LockCore:
         sx, sy = self._scale
         raw_box = Box(*raw).scaled(1.0 / sx, 1.0 / sy)
         assert self._detector is not None
-        reason = self._detector.check(bool(raw_ok), raw_box)
+        # a plugin's own fault (exception, malformed box) first: lockctl.tracker_protocol
+        reason = self.tracker.failure or self._detector.check(bool(raw_ok), raw_box)
         ok = reason == ""
         used = raw_box if ok else (self.box or raw_box)
         stamp, seq = frame.stamp_ns, frame.seq
@@ -326,9 +328,10 @@ class LockCore:
                             _b4(used), _b4(raw_box), int(update_ns))  # fmt: skip
         if not ok:
             # the failsafe: neutral on this very frame, no thrust until the operator relocks
+            why = {"error": self.tracker.error} if self.tracker.error else {}
             self._drop_track("lost")
             ev = event(now_ns, "track_lost", seq, reason=reason, box=list(raw_box),
-                       first_update=self._steps == 1)  # fmt: skip
+                       first_update=self._steps == 1, **why)  # fmt: skip
             cmd = self._command_record(stamp, seq, NEUTRAL, _ZERO4, _ZERO4, _NOSAT)
             return self._out(seq, reason, update_ns, (track, ev, cmd), (ev,), box=used)
         yaw = attitude.yaw if attitude is not None else self.ref_yaw

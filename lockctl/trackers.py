@@ -42,9 +42,17 @@ import numpy as np
 
 from lockctl.errors import LockctlError
 from lockctl.geometry import Box
+from lockctl.tracker_protocol import Tracker, as_bgr, one_line, validate_box
+
+__all__ = ["ALL_TRACKERS", "TRACKER_NAMES", "FIXED_SCALE", "OpenCVTracker", "Tracker",
+           "TruthTracker", "as_bgr", "create_tracker", "default_params", "tracker_info",
+           "validate_box"]  # fmt: skip
 
 TRACKER_NAMES: tuple[str, ...] = ("boosting", "mil", "medianflow", "mosse", "tld", "kcf", "csrt")
 ALL_TRACKERS: tuple[str, ...] = TRACKER_NAMES + ("truth",)
+#: the fixed-window built-ins: their own box for the ROI is the deviation reference
+#: (lockctl.session; a plugin says it with its ``fixed_scale`` attribute)
+FIXED_SCALE = frozenset({"mosse", "kcf", "mil", "boosting"})
 
 _FACTORIES: dict[str, str] = {
     "boosting": "TrackerBoosting_create",
@@ -150,7 +158,11 @@ def default_params(name: str) -> dict[str, Any]:
     """OpenCV's default parameters of a tracker (empty for MOSSE and TLD: none exposed)."""
     if name == "truth":
         return {}
-    _check_name(name)
+    if name not in TRACKER_NAMES:
+        from lockctl.tracker_registry import resolve
+
+        resolve(name)  # an unknown name is an error; a plugin's defaults are its own
+        return {}
     return _read_params(_factory(name)())
 
 
@@ -166,114 +178,17 @@ def tracker_info() -> list[TrackerInfo]:
     return out
 
 
-def _check_name(name: str) -> None:
-    if name not in ALL_TRACKERS:
-        msg = f"unknown tracker {name!r}: choose one of {', '.join(ALL_TRACKERS)}"
-        raise LockctlError(msg)
+class OpenCVTracker:
+    """A cv2.legacy tracker through the tracker protocol (lockctl.tracker_protocol); a fresh
+    OpenCV object at each init (they cannot re-init).  The host checks frames and boxes."""
 
+    fixed_scale: bool
 
-def as_bgr(frame: Any) -> np.ndarray:
-    """Check a frame and return it as contiguous BGR uint8 (grayscale is converted)."""
-    if not isinstance(frame, np.ndarray) or frame.dtype != np.uint8:
-        msg = "frame must be a numpy uint8 image"
-        raise LockctlError(msg)
-    if frame.ndim == 2:
-        frame = cv2.cvtColor(frame, cv2.COLOR_GRAY2BGR)
-    elif frame.ndim != 3 or frame.shape[2] != 3:
-        msg = f"frame must be H x W x 3 BGR (or H x W gray), got shape {frame.shape}"
-        raise LockctlError(msg)
-    if frame.shape[0] < 8 or frame.shape[1] < 8:
-        msg = f"frame of {frame.shape[1]}x{frame.shape[0]} is too small to track in"
-        raise LockctlError(msg)
-    return np.ascontiguousarray(frame)
-
-
-def validate_box(box: Box, width: int, height: int) -> Box:
-    """The init box as floats, or a LockctlError saying what is wrong with it."""
-    try:
-        box = Box(*(float(v) for v in box))
-    except (TypeError, ValueError):
-        msg = f"box {box!r} must be four numbers x, y, w, h"
-        raise LockctlError(msg) from None
-    if not box.is_valid():
-        msg = f"box {tuple(box)} must be finite with a positive width and height"
-        raise LockctlError(msg)
-    if box.w < 2 or box.h < 2:
-        msg = f"box {tuple(box)} is smaller than 2x2 pixels"
-        raise LockctlError(msg)
-    if not box.inside(width, height):
-        msg = f"box {tuple(box)} is not wholly inside the {width}x{height} frame"
-        raise LockctlError(msg)
-    return box
-
-
-class Tracker:
-    """One tracker instance: ``init`` on the operator's box, then ``update`` per frame."""
-
-    name: str = ""
-
-    def __init__(self) -> None:
-        self._last: Box | None = None
-        self._size: tuple[int, int] | None = None
-        self.updates = 0
-
-    @property
-    def params(self) -> dict[str, Any]:
-        return {}
-
-    @property
-    def seeds(self) -> dict[str, int]:
-        return {}
-
-    @property
-    def initialized(self) -> bool:
-        return self._last is not None
-
-    @property
-    def last_box(self) -> Box | None:
-        return self._last
-
-    def init(self, frame_bgr: np.ndarray, box: Box) -> None:
-        frame = as_bgr(frame_bgr)
-        h, w = frame.shape[:2]
-        box = validate_box(box, w, h)
-        self._init(frame, box)
-        self._size = (w, h)
-        self._last = box
-        self.updates = 0
-
-    def update(self, frame_bgr: np.ndarray) -> tuple[bool, Box]:
-        """(ok, box): a float box; on ok=False the last good box."""
-        if self._last is None or self._size is None:
-            msg = f"tracker {self.name}: update() before init()"
-            raise LockctlError(msg)
-        frame = as_bgr(frame_bgr)
-        if (frame.shape[1], frame.shape[0]) != self._size:
-            msg = (
-                f"tracker {self.name}: frame is {frame.shape[1]}x{frame.shape[0]}, "
-                f"was {self._size[0]}x{self._size[1]} at init"
-            )
-            raise LockctlError(msg)
-        ok, box = self._update(frame)
-        self.updates += 1
-        if ok and box is not None and all(math.isfinite(v) for v in box):
-            self._last = box
-            return True, box
-        return False, self._last
-
-    def _init(self, frame: np.ndarray, box: Box) -> None:
-        raise NotImplementedError
-
-    def _update(self, frame: np.ndarray) -> tuple[bool, Box | None]:
-        raise NotImplementedError
-
-
-class OpenCVTracker(Tracker):
-    """A cv2.legacy tracker; a fresh OpenCV object at each init (they cannot re-init)."""
-
-    def __init__(self, name: str, params: dict[str, Any] | None, seed: int) -> None:
-        super().__init__()
+    def __init__(self, name: str, params: dict[str, Any] | None = None, seed: int = 0) -> None:
         self.name = name
+        self.version = str(cv2.__version__)
+        self.fixed_scale = name in FIXED_SCALE
+        self._updates = 0
         self.factory = f"cv2.legacy.{_FACTORIES[name]}"
         self._create = _factory(name)
         self._seed = int(seed)
@@ -343,8 +258,13 @@ class OpenCVTracker(Tracker):
             cv2.setRNGSeed(self._seed + offset)
             return call()
 
-    def _init(self, frame: np.ndarray, box: Box) -> None:
+    def seed(self, n: int) -> None:
+        """The protocol's seed: set before init (cv2 RNG, and libc rand for MIL and TLD)."""
+        self._seed = int(n)
+
+    def init(self, frame: np.ndarray, box: Box) -> None:
         self._cv = self._new()
+        self._updates = 0
         if self.name in _WHOLE_PIXEL_INIT:
             # floor keeps the box inside the frame and at least the 2 px validated above
             box = Box(*(float(math.floor(v)) for v in box))
@@ -357,35 +277,47 @@ class OpenCVTracker(Tracker):
             msg = f"tracker {self.name}: OpenCV could not initialise on box {tuple(box)}"
             raise LockctlError(msg)
 
-    def _update(self, frame: np.ndarray) -> tuple[bool, Box | None]:
+    def update(self, frame: np.ndarray) -> tuple[bool, Box | None]:
+        self._updates += 1
         try:
-            ok, raw = self._seeded(self.updates + 1, lambda: self._cv.update(frame))
+            ok, raw = self._seeded(self._updates, lambda: self._cv.update(frame))
         except cv2.error:
             return False, None  # an OpenCV assertion mid-track is a failed frame
         if not ok:
             return False, None
-        return True, Box(*(float(v) for v in raw))
+        box = Box(*(float(v) for v in raw))
+        # OpenCV's own non-finite box is a plain tracker failure (not a malformed plugin)
+        return (True, box) if all(math.isfinite(v) for v in box) else (False, None)
 
 
-class TruthTracker(Tracker):
+class TruthTracker:
     """The simulator's oracle: the true projected target box, for baselines and tests."""
 
     name = "truth"
+    factory = "simulator ground truth"
 
     def __init__(self, truth: Callable[[], Box | None]) -> None:
-        super().__init__()
         self._truth = truth
-        self.factory = "simulator ground truth"
 
-    def _init(self, frame: np.ndarray, box: Box) -> None:
+    def init(self, frame: np.ndarray, box: Box) -> None:
         return None
 
-    def _update(self, frame: np.ndarray) -> tuple[bool, Box | None]:
+    def update(self, frame: np.ndarray) -> tuple[bool, Box | None]:
         box = self._truth()
         if box is None:
             return False, None
         box = Box(*(float(v) for v in box))
         return (box.is_valid(), box)
+
+
+def builtin_factory(name: str) -> Callable[..., OpenCVTracker]:
+    """The protocol's factory of a built-in: ``factory(**params) -> OpenCVTracker``."""
+
+    def factory(**params: Any) -> OpenCVTracker:
+        return OpenCVTracker(name, params or None)
+
+    factory.name = name  # type: ignore[attr-defined]
+    return factory
 
 
 def create_tracker(
@@ -395,8 +327,12 @@ def create_tracker(
     seed: int = 0,
     truth: Callable[[], Box | None] | None = None,
 ) -> Tracker:
-    """A tracker by canonical name; ``truth`` needs ``truth=fn`` giving the true box or None."""
-    _check_name(name)
+    """A tracker by name or spec (a built-in, a plugin's entry point, ``module:attribute``;
+    see lockctl.tracker_registry) in its host; ``truth`` needs ``truth=fn`` giving the true
+    box or None.  Every tracker, built-in or plugin, is made here the same way: the
+    factory with the parameters, then ``seed(n)`` when it has one."""
+    from lockctl.tracker_registry import resolve
+
     if name == "truth":
         if truth is None:
             msg = "tracker truth needs the simulator's truth function (simulator only)"
@@ -404,8 +340,25 @@ def create_tracker(
         if params:
             msg = "tracker truth takes no parameters"
             raise LockctlError(msg)
-        return TruthTracker(truth)
+        return Tracker(TruthTracker(truth), name="truth")
     if isinstance(seed, bool) or not isinstance(seed, int) or seed < 0:
         msg = f"tracker seed {seed!r} must be a non-negative integer"
         raise LockctlError(msg)
-    return OpenCVTracker(name, params, seed)
+    src = resolve(name)
+    impl = _call(src.name, "factory", lambda: src.factory(**dict(params or {})))
+    seeder = getattr(impl, "seed", None)
+    if callable(seeder):
+        _call(src.name, "seed()", lambda: seeder(seed))
+    return Tracker(impl, name=src.name, spec=src.spec, source=src, params=params,
+                   seed=seed if callable(seeder) else None)  # fmt: skip
+
+
+def _call(name: str, what: str, fn: Callable[[], Any]) -> Any:
+    """A plugin's factory or seed() call; its fault becomes one line (LockctlError)."""
+    try:
+        return fn()
+    except LockctlError:
+        raise
+    except Exception as exc:  # noqa: BLE001 - a plugin's fault, said in one line
+        msg = f"tracker {name}: {what} raised {one_line(exc)}"
+        raise LockctlError(msg) from None

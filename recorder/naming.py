@@ -6,10 +6,12 @@
 - disturbance: ``no``, ``bubble`` or ``with``;
 - object: ``s`` (the structure), ``l`` (the ladder) or a lowercase alphanumeric code of at most
   32 characters;
-- tracker: one of the seven (``boosting mil medianflow mosse tld kcf csrt``) or ``truth``, the
-  simulator's oracle tracker.  ``truth`` is valid for simulator recordings only: pass
-  ``allow_truth=False`` wherever the recording comes from a real vehicle (the default accepts
-  it, so tools that read any dataset can parse every name);
+- tracker: one of the seven (``boosting mil medianflow mosse tld kcf csrt``), ``truth``, the
+  simulator's oracle tracker, or a plugin tracker's name (a lowercase letter, then lowercase
+  letters and digits, at most 32 characters: ``lockctl.tracker_registry``).  ``truth`` is
+  valid for simulator recordings only: pass ``allow_truth=False`` wherever the recording
+  comes from a real vehicle (the default accepts it, so tools that read any dataset can
+  parse every name);
 - ``-rN``, N >= 2, for the N-th repeat of the same experiment; the first has no suffix.
 
 While a file is being written it is ``NAME.mcap.part``; ``next_free_path`` never returns a name
@@ -34,13 +36,15 @@ OBJECTS = ("s", "l")
 SUFFIX = ".mcap"
 PART_SUFFIX = ".mcap.part"
 MAX_OBJECT_LEN = 32
+#: a plugin tracker's name (the seven and truth match it too)
+_TRACKER_RE = re.compile(r"[a-z][a-z0-9]{0,31}")
 #: how many repeats next_free_path tries before it gives up
 MAX_REPEAT = 9999
 
 _OBJECT_RE = re.compile(rf"[a-z0-9]{{1,{MAX_OBJECT_LEN}}}")
 NAME_RE = re.compile(
     r"(?P<disturbance>no|bubble|with)-disturb-(?P<object>[a-z0-9]{1,32})-"
-    r"(?P<tracker>boosting|mil|medianflow|mosse|tld|kcf|csrt|truth)"
+    r"(?P<tracker>[a-z][a-z0-9]{0,31})"
     r"(?:-r(?P<repeat>[2-9]|[1-9][0-9]+))?\.mcap"
 )
 
@@ -58,8 +62,9 @@ def _check(disturbance: str, object: str, tracker: str, repeat: int, allow_truth
     if tracker == TRUTH and not allow_truth:
         msg = "tracker 'truth' (the simulator's oracle) is valid for simulator recordings only"
         raise RecorderError(msg)
-    if tracker not in (*TRACKERS, TRUTH):
-        msg = f"tracker {tracker!r} is not one of {', '.join(TRACKERS)} (or truth in simulation)"
+    if not isinstance(tracker, str) or not _TRACKER_RE.fullmatch(tracker):
+        msg = (f"tracker {tracker!r} is not one of {', '.join(TRACKERS)}, truth in simulation, "
+               "or a plugin's name (lowercase letters and digits)")  # fmt: skip
         raise RecorderError(msg)
     if isinstance(repeat, bool) or not isinstance(repeat, int) or repeat < 1:
         msg = f"repeat {repeat!r} is not a whole number >= 1"
@@ -145,8 +150,9 @@ def _reason(name: str) -> str:
     obj, tracker, *more = parts
     if not _OBJECT_RE.fullmatch(obj):
         return f"object {obj!r} is not s, l or a lowercase alphanumeric code of 1-32 characters"
-    if tracker not in (*TRACKERS, TRUTH):
-        return f"tracker {tracker!r} is not one of {', '.join(TRACKERS)} (or truth in simulation)"
+    if not _TRACKER_RE.fullmatch(tracker):
+        return (f"tracker {tracker!r} is not one of {', '.join(TRACKERS)}, truth in simulation, "
+                "or a plugin's name (lowercase letters and digits)")  # fmt: skip
     if len(more) > 1:
         return f"unexpected {'-'.join(more)!r} after the tracker (only -rN may follow)"
     if more:

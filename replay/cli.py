@@ -80,10 +80,13 @@ def run(args: argparse.Namespace) -> int:
 
 
 def _trackers(text: str) -> list[str]:
-    from lockctl.trackers import ALL_TRACKERS, TRACKER_NAMES
+    from lockctl.errors import LockctlError
+    from lockctl.tracker_registry import choices, resolve
+    from lockctl.trackers import TRACKER_NAMES
     from replay.errors import ReplayError
 
-    names = [t.strip().lower() for t in text.split(",") if t.strip()]
+    # module:attribute keeps its case; names are lowercase
+    names = [t.strip() if ":" in t else t.strip().lower() for t in text.split(",") if t.strip()]
     if not names:
         msg = "--trackers is empty"
         raise ReplayError(msg)
@@ -91,16 +94,24 @@ def _trackers(text: str) -> list[str]:
     for n in names:
         if n == "all":
             out.extend(TRACKER_NAMES)
-        elif n == "recorded" or n in ALL_TRACKERS:
+        elif n in ("recorded", "truth"):
             out.append(n)
         else:
-            msg = f"unknown tracker {n!r}: choose all, recorded or from {', '.join(ALL_TRACKERS)}"
-            raise ReplayError(msg)
+            try:
+                resolve(n)  # a plugin that does not load is named here, before any job
+            except LockctlError as exc:
+                msg = str(exc)
+                if msg.startswith("unknown tracker"):
+                    msg = (f"unknown tracker {n!r}: choose all, recorded, module:attribute or "
+                           f"from {', '.join(choices(True))}")  # fmt: skip
+                raise ReplayError(msg) from None
+            out.append(n)
     return list(dict.fromkeys(out))
 
 
 def _plan(args: argparse.Namespace, warn: list[str]) -> tuple[list[Any], list[Any]]:
     """(jobs, logs) for the paths and trackers; bad files named explicitly are errors."""
+    from lockctl.tracker_registry import recorded_spec
     from replay.criterion import FailCriterion
     from replay.errors import ReplayError
     from replay.runner import Job
@@ -131,6 +142,8 @@ def _plan(args: argparse.Namespace, warn: list[str]) -> tuple[list[Any], list[An
             warn.append(f"{f.name}: {note}")
         for t in trackers:
             name = log.recorded_tracker if t == "recorded" else t
+            if t == "recorded" and name != "truth":  # a plugin travels as its spec
+                name = recorded_spec(log.metadata.get("tracker"), name)
             if name == "truth" and not log.truth:
                 warn.append(f"{f.name}: no /sim/truth, tracker truth left out")
                 continue

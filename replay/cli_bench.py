@@ -74,6 +74,38 @@ def _list(text: str, allowed: tuple[str, ...], what: str) -> list[str]:
     return list(dict.fromkeys(items))
 
 
+def _trackers(text: str) -> tuple[list[str], dict[str, str]]:
+    """The names of --trackers (built-ins, plugins' names, module:attribute) and, for
+    the plugins, the spec a worker process imports them by."""
+    from lockctl.errors import LockctlError
+    from lockctl.tracker_registry import BUILTIN, choices, resolve
+    from lockctl.trackers import ALL_TRACKERS
+    from replay.errors import ReplayError
+
+    items = [t.strip() for t in text.split(",") if t.strip()]
+    names: list[str] = []
+    spec_of: dict[str, str] = {}
+    for item in items:
+        if item in ALL_TRACKERS:
+            names.append(item)
+            continue
+        try:
+            src = resolve(item)
+        except LockctlError as exc:
+            msg = str(exc)
+            if msg.startswith("unknown tracker"):
+                msg = (f"unknown tracker {item}: choose from {', '.join(choices(True))} or "
+                       "module:attribute")  # fmt: skip
+            raise ReplayError(msg) from None
+        names.append(src.name)
+        if src.kind != BUILTIN:
+            spec_of[src.name] = src.spec
+    if not names:
+        msg = f"unknown tracker {text!r}: choose from {', '.join(ALL_TRACKERS)}"
+        raise ReplayError(msg)
+    return list(dict.fromkeys(names)), spec_of
+
+
 def _seeds(text: str) -> list[int]:
     from replay.errors import ReplayError
 
@@ -96,8 +128,8 @@ def plan(args: argparse.Namespace) -> tuple[list[Any], dict[str, Any]]:
     from replay.closedloop import RunSpec
     from replay.errors import ReplayError
 
-    names = list(ALL_TRACKERS) if args.trackers == "all" else _list(
-        args.trackers, ALL_TRACKERS, "tracker")  # fmt: skip
+    names, spec_of = (list(ALL_TRACKERS), {}) if args.trackers == "all" else _trackers(
+        args.trackers)  # fmt: skip
     objects = _list(args.objects, ("s", "l"), "object")
     disturbances = _list(args.disturbances, ("no", "bubble", "with"), "disturbance")
     seeds = _seeds(args.seeds)
@@ -120,6 +152,14 @@ def plan(args: argparse.Namespace) -> tuple[list[Any], dict[str, Any]]:
         costs = measure_costs(names)
     else:
         costs = load_costs(Path(args.costs))
+    plugins = [n for n in names if n in spec_of and n not in costs["costs_ms"]]
+    if plugins:  # a plugin has no reference cost: measured now, kept in costs.json
+        print(f"rovlock bench: measuring the cost of {', '.join(plugins)} on this machine ...",
+              file=sys.stderr)  # fmt: skip
+        extra = measure_costs(plugins)
+        costs = {**costs, "costs_ms": {**costs["costs_ms"], **extra["costs_ms"]},
+                 "measured": {**costs.get("measured", {}), **{
+                     n: extra["source"] for n in plugins}}}  # fmt: skip
     missing = [n for n in names if n not in costs["costs_ms"]]
     if missing:
         msg = f"the cost model has no cost for {', '.join(missing)}"
@@ -135,6 +175,7 @@ def plan(args: argparse.Namespace) -> tuple[list[Any], dict[str, Any]]:
                         out_dir=str(out), duration_s=float(args.duration), repeat=i + 1,
                         cost_ms=float(costs["costs_ms"][name]),
                         overhead_ms=float(costs["overhead_ms"]), mode=args.mode, gains=gains,
+                        tracker_spec=spec_of.get(name, ""),
                     ))  # fmt: skip
     taken = [s.path for s in specs if s.path.exists() or s.path.with_name(
         s.path.name + ".part").exists()]  # fmt: skip

@@ -80,6 +80,8 @@ class RunSpec:
     mode: str = "ALT_HOLD"
     gains: dict[str, dict[str, float]] | None = None
     criterion: FailCriterion = field(default_factory=FailCriterion)
+    #: a plugin's spec when ``tracker`` (its name) alone does not find it (module:attribute)
+    tracker_spec: str = ""
 
     @property
     def name(self) -> AcquisitionName:
@@ -126,6 +128,7 @@ def _metadata(spec: RunSpec, core: Any, cfg: Any, gains: Gains, ctl: Controller)
             "params": json_safe(getattr(tracker, "params", {}) or {}),
             "seeds": {k: int(v) for k, v in (getattr(tracker, "seeds", {}) or {}).items()},
             "failure": core.failure_config.to_dict(),
+            **(tracker.source.provenance() if getattr(tracker, "source", None) else {}),
         },
         "gains": gains.to_dict(),
         "control": {**json_safe(ctl.settings()), "max_dt_s": 0.5},
@@ -192,6 +195,7 @@ def _run(spec: RunSpec) -> RunOutcome:
     from lockctl.session import CoreFrame, LockCore
     from lockctl.sim.config import SimConfig
     from lockctl.sim.lockstep import Lockstep
+    from lockctl.tracker_protocol import PLUGIN_REASONS
     from lockctl.video import decode_jpeg, encode_jpeg
     from recorder.errors import RecorderError
     from recorder.writer import SessionWriter
@@ -207,7 +211,8 @@ def _run(spec: RunSpec) -> RunOutcome:
 
         gains = DEFAULT_GAINS
     ctl = Controller(gains)
-    core = LockCore(tracker=spec.tracker, gains=gains, seed=spec.seed, controller=ctl,
+    core = LockCore(tracker=spec.tracker_spec or spec.tracker, gains=gains, seed=spec.seed,
+                    controller=ctl,
                     failure=FailureConfig(), truth=lambda: sim.truth().box)  # fmt: skip
     period = cfg.frame_period_ns
     n_frames = max(1, round(spec.duration_s * cfg.fps))
@@ -257,8 +262,10 @@ def _run(spec: RunSpec) -> RunOutcome:
             if state["fail"] is None:
                 # the truth test counts only while the target is visible (criterion.py)
                 visible = tb is not None and item["truth"].visible
-                reason = judge.check(item["stamp"], bool(track.tracker_ok), raw, err,
-                                     row["iou_truth"] if visible else None)  # fmt: skip
+                # a plugin's own fault (exception, malformed) is the reason, as live
+                own = track.failure if track.failure in PLUGIN_REASONS else ""
+                reason = own or judge.check(item["stamp"], bool(track.tracker_ok), raw, err,
+                                            row["iou_truth"] if visible else None)  # fmt: skip
                 if reason:
                     state["fail"] = (item["seq"], reason)
                     row["failure"] = reason

@@ -118,21 +118,26 @@ class Runner:
         perf: Callable[[], int] = time.perf_counter_ns,
         read_ahead: int = READ_AHEAD,
     ) -> None:
-        from lockctl.trackers import ALL_TRACKERS
+        from lockctl.tracker_registry import recorded_spec, resolve, resolve_recorded
 
         if job.pace not in PACES:
             msg = f"unknown pace {job.pace!r}: choose one of {', '.join(PACES)}"
             raise ReplayError(msg)
         self.job = job
         self.log: SessionLog = load_session_cached(job.path)
-        name = self.log.recorded_tracker if job.tracker == "recorded" else job.tracker
-        if name not in ALL_TRACKERS:
-            msg = f"unknown tracker {name!r}: choose one of {', '.join(ALL_TRACKERS)}"
-            raise ReplayError(msg)
+        # a plugin is imported here, in the worker, by its spec (lockctl.tracker_registry)
+        spec = self.log.recorded_tracker if job.tracker == "recorded" else job.tracker
+        try:
+            meta_trk = self.log.metadata.get("tracker")
+            if spec != "truth" and (job.tracker == "recorded" or spec == recorded_spec(meta_trk)):
+                spec = resolve_recorded(meta_trk, spec).spec
+            name = spec if spec == "truth" else resolve(spec).name
+        except LockctlError as exc:
+            raise ReplayError(str(exc)) from None
         if name == "truth" and not self.log.truth:
             msg = f"{self.log.name}: tracker truth needs a simulator recording (/sim/truth)"
             raise ReplayError(msg)
-        self.name = name
+        self.name, self.spec = name, spec
         self.progress = progress
         self.perf = perf  # times the tracker updates (injected by the tests)
         self.read_ahead = read_ahead
@@ -160,7 +165,7 @@ class Runner:
                 if seg.start_seq != fr.seq:  # its init frame is not in the file (dropped)
                     self.notes.append(f"segment {seg.index}: init frame {seg.start_seq} "
                                       f"missing, started on frame {fr.seq}")  # fmt: skip
-                cur = _SegmentRun(seg, self.name, self.name == seg.tracker)
+                cur = _SegmentRun(seg, self.spec, self.name == seg.tracker)
                 self._init(cur, fr, _image(af), seg.roi)
             elif cur is not None and cur.seg.contains(fr.seq, fr.stamp_ns):
                 self._frame(cur, af)
@@ -213,12 +218,13 @@ class Runner:
         """What LockCore takes the deviations against: the recorded ``ref_box`` for the
         recorded tracker, else the same rule (its own box on the lock frame, fixed-window
         trackers only) for the tracker replayed; the roi in older recordings."""
-        from lockctl.session import TRACKER_REFERENCE, lock_reference
+        from lockctl.session import lock_reference
+        from lockctl.tracker_registry import fixed_scale
 
         seg = run.seg
         if run.recorded:
             return seg.ref_box or seg.roi
-        if run.name not in TRACKER_REFERENCE:
+        if not fixed_scale(run.name):
             return seg.roi
         ref = lock_reference(run.name, work, seg.roi, run.scale, params=self._params(run),
                              seed=seg.seed)  # fmt: skip
@@ -286,6 +292,10 @@ class Runner:
                 sx, sy = run.scale
                 box = Box(*raw).scaled(1.0 / sx, 1.0 / sy)
                 tracker_ok = bool(raw_ok)
+                # a plugin's own fault (exception, malformed box) is this frame's failure
+                failure = run.tracker.failure
+                if failure:
+                    self.notes.append(f"frame {seq}: {self.name} {failure}: {run.tracker.error}")
             assert run.judge is not None and box is not None
             ref = run.seg.roi
             err = math.hypot(ref.cx - box.cx, ref.cy - box.cy)

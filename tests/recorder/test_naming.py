@@ -72,7 +72,8 @@ def test_truth_only_for_simulator_recordings() -> None:
         ("no-disturb-my_obj-csrt.mcap", "object 'my_obj'"),
         ("no-disturb-" + "a" * 33 + "-csrt.mcap", "object 'aaaa"),
         ("no-disturb-s.mcap", "needs {object}-{tracker}"),
-        ("no-disturb-s-goturn.mcap", "tracker 'goturn'"),
+        ("no-disturb-s-go_turn.mcap", "tracker 'go_turn'"),
+        ("no-disturb-s-2turn.mcap", "tracker '2turn'"),
         ("no-disturb-s-CSRT.mcap", "tracker 'CSRT'"),
         ("no-disturb-s-csrt-r1.mcap", "at least 2"),
         ("no-disturb-s-csrt-r0.mcap", "at least 2"),
@@ -93,13 +94,21 @@ def test_bad_names_rejected_with_reason(name: str, reason: str) -> None:
     assert reason in text, text
 
 
+def test_a_plugin_trackers_name_is_a_valid_tracker_part() -> None:
+    # lockctl.tracker_registry: lowercase letters and digits, starting with a letter
+    acq = parse_name("no-disturb-s-ncc2-r3.mcap", allow_truth=False)
+    assert (acq.object, acq.tracker, acq.repeat) == ("s", "ncc2", 3)
+    assert format_name("with", "l", "ncc") == "with-disturb-l-ncc.mcap"
+
+
 @pytest.mark.parametrize(
     ("args", "reason"),
     [
         (("windy", "s", "csrt", 1), "disturbance"),
         (("no", "", "csrt", 1), "object"),
         (("no", "a-b", "csrt", 1), "object"),
-        (("no", "s", "goturn", 1), "tracker"),
+        (("no", "s", "go_turn", 1), "tracker"),
+        (("no", "s", "n" * 33, 1), "tracker"),
         (("no", "s", "csrt", 0), "repeat"),
         (("no", "s", "csrt", True), "repeat"),
     ],

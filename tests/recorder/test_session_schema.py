@@ -89,7 +89,7 @@ def _break(path: tuple[str, ...], value: Any) -> dict[str, Any]:
         (("schema_version",), "one", "schema_version"),
         (("acquisition", "name"), "with-disturb-s-csrt.bag", "acquisition/name"),
         (("acquisition", "disturbance"), "wind", "acquisition/disturbance"),
-        (("acquisition", "tracker"), "goturn", "acquisition/tracker"),
+        (("acquisition", "tracker"), "Go-Turn", "acquisition/tracker"),
         (("tracker", "seeds"), {"srand": "zero"}, "tracker/seeds/srand"),
         (("gains", "r"), {"kp": 1.0}, "gains/r"),
         (("gains", "x", "kp"), "fast", "gains/x/kp"),
