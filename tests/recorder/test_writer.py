@@ -204,7 +204,7 @@ def test_bad_input(tmp_path: Path) -> None:
         SessionWriter(tmp_path / "missing" / "no-disturb-s-csrt.mcap", metadata=meta).open()
     with pytest.raises(RecorderError, match="must end in .mcap"):
         SessionWriter(tmp_path / "x.bag", metadata=meta)
-    bad = dict(meta, acquisition=dict(meta["acquisition"], tracker="yolo"))
+    bad = dict(meta, acquisition=dict(meta["acquisition"], tracker="YOLO"))
     with pytest.raises(RecorderError, match="session metadata invalid at acquisition/tracker"):
         SessionWriter(tmp_path / "no-disturb-s-csrt.mcap", metadata=bad)
     with pytest.raises(RecorderError, match="'csrt-no-s.mcap' is not an acquisition name"):
