@@ -179,9 +179,9 @@ def resolve(spec: str) -> TrackerSource:
         src = _from_entry_point(spec, eps)
     with _LOCK:
         if src.kind == MODULE:
-            known = _BY_NAME.get(src.name)
-            if known is not None and known.spec != spec:
-                msg = f"tracker name {src.name!r} of {spec!r} is already {known.spec!r}"
+            other = _BY_NAME.get(src.name)
+            if other is not None and other.spec != spec:
+                msg = f"tracker name {src.name!r} of {spec!r} is already {other.spec!r}"
                 raise LockctlError(msg)
             _BY_NAME[src.name] = src
         _RESOLVED[spec] = src

@@ -36,7 +36,11 @@ def register(subparsers: Any) -> None:
                    help="folder for the recordings (created if missing; default recordings)")
     p.add_argument("--gains", type=Path, default=None, metavar="FILE",
                    help="PI gains JSON (as written by Gains.save); default: built-in gains")
-    p.add_argument("--tracker", default="csrt", help="tracker to start with (default csrt)")
+    p.add_argument("--tracker", default="csrt",
+                   help="tracker to start with: a built-in, a plugin's name or module:attribute "
+                        "(default csrt; the setup screen lists the plugins)")
+    p.add_argument("--tracker-param", action="append", default=[], metavar="KEY=VALUE",
+                   help="a tracker parameter (repeatable; VALUE as JSON, else a string)")
     p.add_argument("--object", default="s", help="object code: s, l or your own (default s)")
     p.add_argument("--disturbance", default="no", choices=("no", "bubble", "with"),
                    help="disturbance named in the file (and run by the simulator)")
@@ -67,10 +71,15 @@ def build_config(args: argparse.Namespace) -> Any:
     except OSError as exc:
         msg = f"cannot use {out} for recordings: {exc.strerror or exc}"
         raise LockctlError(msg) from None
+    from lockctl.tracker_registry import parse_params, tracker_name
+
+    # a module:attribute plugin is imported here and goes on by its name
+    tracker = args.tracker if args.tracker == "truth" else tracker_name(args.tracker)
     return EngineConfig(
-        vehicle=args.vehicle, video=args.video, out_dir=out, tracker=args.tracker,
+        vehicle=args.vehicle, video=args.video, out_dir=out, tracker=tracker,
         object=args.object, disturbance=args.disturbance, gains=gains, seed=args.seed,
         signing_key=key,
+        tracker_params=parse_params(getattr(args, "tracker_param", None)) or None,
     )  # fmt: skip
 
 

@@ -1,8 +1,9 @@
 """Choosing the experiment: tracker, object and disturbance.
 
 The tracker list is the engine's (the seven OpenCV ones, plus ``truth`` with the
-simulator only: the oracle exists nowhere else).  The object is ``s`` (the
-structure), ``l`` (the ladder) or a lowercase alphanumeric code of the user's own.
+simulator only: the oracle exists nowhere else), then the plugin trackers that load.  The
+object is ``s`` (the structure), ``l`` (the ladder) or a lowercase alphanumeric code of the
+user's own.
 """
 
 from __future__ import annotations
@@ -16,12 +17,8 @@ from textual.containers import Horizontal, Vertical
 from textual.screen import ModalScreen
 from textual.widgets import Button, Input, Label, RadioButton, RadioSet, Static
 
+from lockctl.tracker_registry import choices
 from lockctl.tui.safe_input import SafeInput
-
-try:  # the tracker module's own list, once it has landed
-    from lockctl.trackers import TRACKER_NAMES
-except ImportError:  # pragma: no cover - the names fixed in ARCHITECTURE.md
-    TRACKER_NAMES = ("boosting", "mil", "medianflow", "mosse", "tld", "kcf", "csrt")
 
 OBJECTS = ("s", "l")
 OBJECT_NAMES = {"s": "structure", "l": "ladder"}
@@ -30,7 +27,9 @@ _OWN_CODE = re.compile(r"^[a-z0-9]+$")
 
 
 def tracker_choices(simulator: bool) -> tuple[str, ...]:
-    return TRACKER_NAMES + ("truth",) if simulator else TRACKER_NAMES
+    """The seven, ``truth`` with the simulator, then every plugin tracker that loads (entry
+    points of rovlock.trackers, and a module:attribute given to ``live --tracker``)."""
+    return choices(simulator)
 
 
 def _radio(label: str, name: str, on: bool, group: str) -> RadioButton:
