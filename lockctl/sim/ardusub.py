@@ -50,6 +50,7 @@ MODE_NAMES: dict[int, str] = {v: k for k, v in MODES.items()}
 
 # MAV_PARAM_TYPE values (common.xml), so PARAM_VALUE tells the type like ArduPilot does.
 PARAM_INT8, PARAM_INT16, PARAM_REAL32 = 2, 4, 9
+PARAM_INT32 = 6
 
 #: name -> (default, MAV_PARAM_TYPE, minimum, maximum); ArduSub's defaults.
 PARAM_SPEC: dict[str, tuple[float, int, float, float]] = {
@@ -76,6 +77,14 @@ PARAM_SPEC: dict[str, tuple[float, int, float, float]] = {
     "FS_BATT_ENABLE": (0, PARAM_INT8, 0, 2),
     "FS_TERRAIN_ENAB": (0, PARAM_INT8, 0, 2),
     "FS_CRASH_CHECK": (0, PARAM_INT8, 0, 2),
+    # the simulated 4S battery (SYS_STATUS) is measured like a BlueROV2's power sense module
+    # (BATT_MONITOR 4, analog voltage and current); it never drains, so its failsafe
+    # (AP_BattMonitor's defaults for Sub: no action, no thresholds) is a value only
+    "BATT_MONITOR": (4, PARAM_INT8, 0, 30),
+    "BATT_FS_LOW_ACT": (0, PARAM_INT8, 0, 3),  # 0 none, 2 disarm, 3 surface
+    "BATT_FS_CRT_ACT": (0, PARAM_INT8, 0, 3),
+    "BATT_LOW_VOLT": (0.0, PARAM_REAL32, 0.0, 100.0),  # V, 0 = no voltage threshold
+    "BATT_LOW_MAH": (0, PARAM_INT32, 0, 100000),  # mAh left, 0 = no capacity threshold
 }
 
 SEVERITY_CRITICAL, SEVERITY_WARNING, SEVERITY_INFO = 2, 4, 6
@@ -147,6 +156,7 @@ class ArduSub:
         self._raw = (0, 0, 500, 0)
         self.last_pilot_ns = boot_ns  # ArduSub starts the failsafe timer at boot
         self.failsafe_pilot = False
+        self.failsafe_pilot_ns: int | None = None  # when it last acted (the autopilot's clock)
         self._pending_mode: int | None = None
         self.last_gcs_ns: int | None = None  # no GCS heartbeat seen yet: no GCS failsafe
         self.failsafe_gcs = False
@@ -177,6 +187,12 @@ class ArduSub:
     def _boot_gain(self) -> float:
         p = self.params
         return _clamp(_clamp(p["JS_GAIN_DEFAULT"], p["JS_GAIN_MIN"], p["JS_GAIN_MAX"]), 0.1, 1.0)
+
+    @property
+    def pilot_command(self) -> tuple[int, int, int, int]:
+        """The MANUAL_CONTROL applied now (x, y, z, r): the last one taken from the GCS, held
+        until the pilot-input failsafe sets it to neutral."""
+        return self._raw
 
     @property
     def mode_name(self) -> str:
@@ -261,6 +277,7 @@ class ArduSub:
         if self.failsafe_pilot:
             return  # act once per loss, as ArduSub
         self.failsafe_pilot = True
+        self.failsafe_pilot_ns = now_ns
         self._texts.append((SEVERITY_CRITICAL, "Lost manual control"))
         self._raw = (0, 0, 500, 0)
         if action == 2:
