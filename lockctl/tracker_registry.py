@@ -188,6 +188,13 @@ def resolve(spec: str) -> TrackerSource:
     return src
 
 
+def forget() -> None:
+    """Drop what this process resolved (tests that install and remove plugins)."""
+    with _LOCK:
+        _RESOLVED.clear()
+        _BY_NAME.clear()
+
+
 def tracker_name(spec: str) -> str:
     """The acquisition-name part of ``spec`` (``truth`` is itself)."""
     return "truth" if spec == "truth" else resolve(spec).name

@@ -13,11 +13,13 @@ from __future__ import annotations
 import importlib
 import os
 import shutil
-import sys
 import tomllib
+from collections.abc import Iterator
 from pathlib import Path
 
 import pytest
+
+from lockctl.tracker_registry import forget
 
 ROOT = Path(__file__).resolve().parents[2]
 EXAMPLE = ROOT / "examples" / "rovlock-ncc"
@@ -47,14 +49,11 @@ def site(tmp_path_factory: pytest.TempPathFactory) -> Path:
 
 
 @pytest.fixture
-def plugin_env(site: Path, monkeypatch: pytest.MonkeyPatch) -> dict[str, str]:
+def plugin_env(site: Path, monkeypatch: pytest.MonkeyPatch) -> Iterator[dict[str, str]]:
     monkeypatch.syspath_prepend(str(HERE))
     monkeypatch.syspath_prepend(str(site))
     importlib.invalidate_caches()
     path = os.pathsep.join([str(site), str(HERE), os.environ.get("PYTHONPATH", "")])
     monkeypatch.setenv("PYTHONPATH", path.rstrip(os.pathsep))
-    return {**os.environ, "PYTHONUNBUFFERED": "1"}
-
-
-def rovlock(*args: str) -> list[str]:
-    return [sys.executable, "-m", "lockctl", *args]
+    yield {**os.environ, "PYTHONUNBUFFERED": "1"}
+    forget()  # the plugins leave with the folders: later tests in this process see none

@@ -7,12 +7,12 @@ from __future__ import annotations
 import json
 import math
 import subprocess
+import sys
 from pathlib import Path
 
 import numpy as np
 import pandas as pd
 import pytest
-from conftest import rovlock
 
 from lockctl.cli import main
 from lockctl.control import NEUTRAL
@@ -23,6 +23,11 @@ from lockctl.trackers import create_tracker
 from recorder.reader import open_recording
 from recorder.records import CommandRecord, EventRecord, TrackRecord
 from replay.tables import deterministic_part
+
+
+def rovlock(*args: str) -> list[str]:
+    return [sys.executable, "-m", "lockctl", *args]
+
 
 LOCK_S = 120  # one `rovlock lock` of 1.5 s, or it is killed
 REPLAY_S = 180
