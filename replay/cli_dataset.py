@@ -86,6 +86,10 @@ def run(args: argparse.Namespace) -> int:
             print(f"  wrote {args.dir / name}")
         for warning in manifest.get("warnings", []):
             print(f"  warning: {warning}")
+        for r in rows:
+            for part in str(r.get("note") or "").split("; "):
+                if part.startswith("DAMAGED"):
+                    print(f"  warning: {r['file']}: {part}")
         for rel in manifest.get("leftovers", []):
             print(f"  warning: {rel} is a leftover .part, not indexed (rovlock dataset check)")
         return 0

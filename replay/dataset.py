@@ -17,7 +17,11 @@ dX, dY and its |dYaw|, medians by ``replay.metrics.nan_stat``.  No tracker is re
 ``check_dataset(DIR)`` returns every problem found (names break the scheme, checksums or
 sizes differ from the manifest, a listed file is missing or an unlisted one is there, a
 file does not open or is incomplete, a ``.part`` is left, a schema version or message type
-is unknown); ``rovlock dataset check`` prints them and exits 1 if there is one.
+is unknown, a chunk is damaged (its CRC or header), a name says another experiment than
+the file's session metadata); ``rovlock dataset check`` prints them and exits 1 if there
+is one.  ``index_dataset`` refuses (exit 1, nothing written) a recording whose name says
+another experiment than its session metadata (a copy under a false name would be
+published as that experiment), and marks a damaged one in its ``note`` (DAMAGED ...).
 """
 
 from __future__ import annotations
@@ -102,6 +106,30 @@ def _rel(folder: Path, path: Path) -> str:
 
 
 # -- one recording ----------------------------------------------------------------------------
+def name_mismatch(path: Path, metadata: dict[str, Any]) -> str:
+    """"" when the file's name says the experiment its session metadata says, else what
+    differs (a recording copied or renamed under another experiment's name).  The repeat
+    number is not compared: the writer may take the next free ``-rN`` at creation."""
+    from recorder.errors import RecorderError
+    from recorder.naming import parse_name
+
+    acq = metadata.get("acquisition")
+    if not isinstance(acq, dict):
+        return ""
+    try:
+        named = parse_name(path.name)
+    except RecorderError:
+        return ""  # a name outside the scheme is reported as that
+    diffs = [f"{k} {getattr(named, k)!r} (recorded: {acq[k]!r})"
+             for k in ("disturbance", "object", "tracker")
+             if k in acq and str(acq[k]) != str(getattr(named, k))]  # fmt: skip
+    if not diffs:
+        return ""
+    recorded = f" {acq['name']}" if acq.get("name") else ""
+    return (f"the name does not match its session metadata (recorded as{recorded}): "
+            f"the name says {', '.join(diffs)}")  # fmt: skip
+
+
 def _frame_size(rec: Any, camera: str) -> tuple[int, int]:
     from recorder.reader import jpeg_size
 
@@ -193,6 +221,12 @@ def summarize(folder: Path, path: Path) -> dict[str, Any]:
             if rec.truncated:
                 msg = f"{rel} is incomplete (no MCAP footer): run rovlock recover {rel} first"
                 raise ReplayError(msg)
+            mismatch = name_mismatch(path, rec.metadata)
+            if mismatch:  # a manifest would publish it under a false name
+                msg = (f"{rel}: {mismatch}; index refuses it (give it back its recorded "
+                       "name, or remove it)")  # fmt: skip
+                raise ReplayError(msg, status=1)
+            notes.extend(f"DAMAGED {d.describe(rec.start_ns)}" for d in rec.verify())
             camera = next((t for t in CAMERA_TOPICS if t in rec.topics), "")
             size = _frame_size(rec, camera) if camera else (640, 480)
             stats = rec.all_metadata.get("rovlock.stats", {})
@@ -342,7 +376,12 @@ def _check_file(
                     yield f"topic {topic} has a message type rovlock does not know: {typename}"
                 elif rec.schemas.get(typename, "").strip() != msgdef(typename).strip():
                     yield f"the recorded schema of {typename} is not rovlock's {version} one"
-            count = sum(1 for _ in rec.raw())
+            mismatch = name_mismatch(path, rec.metadata)
+            if mismatch:
+                yield mismatch
+            count = sum(1 for _ in rec.raw(skip_damaged=True))  # every chunk's CRC checked
+            for d in rec.damage:
+                yield f"damaged: {d.describe(rec.start_ns)}"
             total = sum(n for _, n in rec.topics.values())
             if count != total:
                 yield f"only {count} of the {total} indexed messages could be read"

@@ -59,7 +59,11 @@ def summarise(path: Path) -> Summary:
             frames = sum(rec.topics.get(t, ("", 0))[1] for t in CAMERA_TOPICS)
             span = (rec.end_ns - rec.start_ns) / 1e9 if rec.end_ns > rec.start_ns else 0.0
             note = "truncated" if rec.truncated else "complete"
-            return Summary(duration(span), str(frames), note)
+            damage = rec.verify()  # every chunk's CRC: a damaged file must not look good
+            if damage:
+                more = f" (+{len(damage) - 1})" if len(damage) > 1 else ""
+                note = f"DAMAGED {damage[0].describe(rec.start_ns)}{more}"
+            return Summary(duration(span), str(frames), note[:80])
     except Exception as exc:  # noqa: BLE001 - one bad file must not hide the others
         return Summary(DASH, DASH, f"unreadable: {exc}"[:60])
 
