@@ -34,6 +34,7 @@ from lockctl.tui.help_screen import HelpScreen
 from lockctl.tui.main_screen import MainScreen
 from lockctl.tui.messages import CommandDone, EngineFailed, EngineStarted, FrameReady
 from lockctl.tui.mode_screen import ModeScreen
+from lockctl.tui.preflight_screen import PreflightScreen, field
 from lockctl.tui.recordings_screen import RecordingsScreen
 from lockctl.tui.setup_screen import Experiment, SetupScreen
 
@@ -50,6 +51,7 @@ class RovlockApp(App[int]):
         # priority: the e-stop wins over every screen and every focused widget
         Binding("space", "estop", "E-STOP", priority=True),
         Binding("question_mark", "help", "Help"),
+        Binding("p", "preflight", "Preflight", show=False),
         Binding("q", "quit", "Quit"),
         Binding("ctrl+q,ctrl+c", "quit", "Quit", show=False, priority=True),
     ]
@@ -235,11 +237,35 @@ class RovlockApp(App[int]):
     def request_lock(self, box: Box) -> None:
         self.engine_call("start_lock", box)
 
+    def preflight_checks(self) -> list[Any]:
+        """The engine's preflight checklist now ([] before it connected)."""
+        pf = getattr(self.engine, "preflight", None)  # lockctl.preflight.Preflight
+        try:
+            return list(pf.checks()) if pf is not None else []
+        except Exception:  # noqa: BLE001 - a checklist that cannot be read is shown as none
+            return []
+
+    def action_preflight(self) -> None:
+        if not isinstance(self.screen, PreflightScreen):
+            self.push_screen(PreflightScreen(self.preflight_checks()))
+
     def ask_arm(self, armed: bool) -> None:
         question = (
             "Disarm the vehicle?" if armed
             else "Arm the vehicle?\nThe thrusters may spin as soon as it is locked."
         )
+        bad = [c for c in self.preflight_checks() if field(c, "status") != "ok"]
+        if bad and not armed:  # shown before arming: what a dead topside would leave on
+            fail = any(field(c, "status") == "fail" for c in bad)
+            question += "\n\nPREFLIGHT " + ("FAIL" if fail else "WARN") + " (p lists all):"
+            # in full: the fails and how long a stale thrust lasts; the other warns by name,
+            # so the question still fits 80x24 with its buttons
+            full = [c for c in bad if field(c, "status") == "fail"
+                    or field(c, "name") == "FS_PILOT_TIMEOUT"]  # fmt: skip
+            for c in sorted(full, key=lambda c: field(c, "status") != "fail"):
+                question += f"\n- {field(c, 'status')} {field(c, 'name')}: {field(c, 'why')}"
+            if rest := [str(field(c, "name")) for c in bad if c not in full]:
+                question += f"\n- warn: {', '.join(rest)}"
 
         def answered(yes: bool | None) -> None:
             if yes:
