@@ -60,6 +60,7 @@ class Engine:
         self.config = config
         self._clock, self._mono = clock, monotonic
         self._core = LockCore(tracker=config.tracker, gains=config.gains,
+                              tracker_params=config.tracker_params,
                               work_size=config.work_size, seed=config.seed,
                               truth=self._oracle)  # fmt: skip
         self._core_lock = threading.RLock()
