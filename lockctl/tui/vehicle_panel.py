@@ -40,15 +40,20 @@ class VehiclePanel(SnapshotPanel):
         return t
 
 
+#: the panel's text width (side column 36 less borders and padding)
+LINE_WIDTH = 32
+
+
 def preflight_line(items: tuple[tuple[str, str], ...]) -> Text | None:
-    """``preflight FAIL FS_PILOT_INPUT +2 (p)``: the worst item first; None when all ok."""
+    """``FAIL FS_PILOT_INPUT +2 (p)``: the preflight check's worst item, how many more are
+    not ok, the key of the list; None when all are ok."""
     bad = [(n, s) for n, s in items if s != "ok"]
     if not bad:
         return None
     bad.sort(key=lambda item: item[1] != "fail")
     worst = bad[0][1]
-    t = Text("preflight ")
-    t.append(worst.upper(), style="bold white on red" if worst == "fail" else "bold yellow")
+    t = Text(worst.upper(), style="bold white on red" if worst == "fail" else "bold yellow")
     more = f" +{len(bad) - 1}" if len(bad) > 1 else ""
-    t.append(f" {bad[0][0]}{more} (p)")
+    rest = f" {bad[0][0]}{more}"
+    t.append(rest + " (p)" if len(worst) + len(rest) + 4 <= LINE_WIDTH else rest)
     return t

@@ -44,7 +44,8 @@ async def test_panel_line_list_on_p_and_before_arming(engine: FakeEngine) -> Non
         await ready(pilot, engine)
         panel = app.main.query_one("VehiclePanel")
         line = panel.render_snapshot(app.main.snapshot).plain.splitlines()[-1]
-        assert line.startswith("preflight FAIL FS_PILOT_INPUT +") and line.endswith("(p)")
+        assert line.startswith("FAIL FS_PILOT_INPUT +") and line.endswith("(p)")
+        assert len(line) <= 32  # fits the side column, not wrapped
         await pilot.press("p")
         await wait_for(pilot, lambda: isinstance(app.screen, PreflightScreen), what="list")
         await pilot.pause(0.1)
@@ -72,7 +73,7 @@ async def test_all_ok_shows_no_line(engine: FakeEngine) -> None:
         panel = app.main.query_one("VehiclePanel")
         text = panel.render_snapshot(app.main.snapshot).plain
         # only signing (off in this fixture) is left: a warn line, not a fail
-        assert text.splitlines()[-1] == "preflight WARN signing (p)"
+        assert text.splitlines()[-1] == "WARN signing (p)"
 
 
 async def test_real_engine_checks_the_simulator(tmp_path: Path) -> None:
