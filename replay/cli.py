@@ -160,18 +160,17 @@ def _prepare_out(out: Path) -> None:
         raise ReplayError(msg) from None
 
 
-def _clear_old(out: Path) -> None:
-    """Results of an earlier replay into the same folder would mix into the report:
-    only our own derived files go (never a recording)."""
-    for old in [*(out / "frames").glob("*.parquet"), *(out / "plots").glob("*.png")]:
-        old.unlink()
+def _old_results(out: Path) -> list[Path]:
+    """Results of an earlier replay into the same folder would mix into the report: they
+    are replaced by the new ones (only our own derived files, never a recording)."""
+    old = [*(out / "frames").glob("*.parquet"), *(out / "plots").glob("*.png")]
+    return [p.relative_to(out) for p in old]
 
 
 def run_replay(args: argparse.Namespace) -> int:
-    from replay import results
+    from recorder.files import StagedFiles
     from replay.engines import JobFailure, run_jobs
     from replay.errors import ReplayError
-    from replay.tables import build_summary
 
     t0 = time.monotonic()
     warn: list[str] = []
@@ -187,42 +186,54 @@ def run_replay(args: argparse.Namespace) -> int:
     outcomes = run_jobs(jobs, workers=args.jobs, engine=args.engine, scheduler=args.scheduler,
                         progress=not args.no_progress,
                         frames=[sizes.get(j.path, 1) for j in jobs])  # fmt: skip
-    rows, frames, failed, used = [], [], [], set()
-    if any(not isinstance(r, JobFailure) for r in outcomes):
-        _clear_old(out)
-    for res in outcomes:
-        if isinstance(res, JobFailure):
-            failed.append(res)
-            print(f"rovlock replay: {Path(res.job.path).name} {res.job.tracker}: {res.message}",
-                  file=sys.stderr)  # fmt: skip
-            continue
+    failed = [r for r in outcomes if isinstance(r, JobFailure)]
+    for res in failed:
+        print(f"rovlock replay: {Path(res.job.path).name} {res.job.tracker}: {res.message}",
+              file=sys.stderr)  # fmt: skip
+    done = [r for r in outcomes if not isinstance(r, JobFailure)]
+    if not done:
+        msg = "every replay job failed (see above)"
+        raise ReplayError(msg)
+    # all results written beside the folder first, then renamed into it: a disk full or a
+    # signal half-way leaves the earlier results as they were and no half-written file
+    with StagedFiles(out, what=f"the results in {out}/") as stage:
+        stage.replaces = _old_results(out)
+        summary = _write_results(stage.root, done, _meta(args, jobs, logs, warn, failed))
+    print((out / "table.md").read_text(encoding="utf-8"))
+    names = ("summary.csv", "summary.json", "table.md", "table.tex")
+    written = [out / n for n in names] + [p for p in stage.written if p.parent.name == "plots"]
+    fails = int(summary["fail"].astype(bool).sum())
+    print(f"replayed {len(done)} run(s) of {len(logs)} recording(s) at pace {args.pace} in "
+          f"{time.monotonic() - t0:.1f} s, {fails} FAIL; results in {out}/ "
+          f"({', '.join(p.name for p in written[:6])}{', ...' if len(written) > 6 else ''}, "
+          "frames/*.parquet)")  # fmt: skip
+    return 1 if failed else 0
+
+
+def _write_results(root: Path, done: list[Any], meta: dict[str, Any]) -> Any:
+    """Per-frame Parquet, the summary and the report of the runs ``done`` under ``root``."""
+    import pandas as pd
+
+    from replay import results
+    from replay.tables import build_summary
+
+    rows, frames, used = [], [], set()
+    for res in done:
         row = res.row
-        path = results.frames_path(out, row["acquisition"], row["tracker"], row["pace"])
+        path = results.frames_path(root, row["acquisition"], row["tracker"], row["pace"])
         n = 2
         while path in used:  # same acquisition name from two folders
-            path = results.frames_path(out, f"{row['acquisition']}~{n}", row["tracker"],
+            path = results.frames_path(root, f"{row['acquisition']}~{n}", row["tracker"],
                                        row["pace"])  # fmt: skip
             n += 1
         used.add(path)
         results.write_frames(res.frames, path)
         rows.append(row)
         frames.append(res.frames[[c for c in results.PLOT_COLUMNS if c in res.frames]])
-    if not rows:
-        msg = "every replay job failed (see above)"
-        raise ReplayError(msg)
     summary = build_summary(rows)
-    meta = _meta(args, jobs, logs, warn, failed)
-    written = results.write_summary(summary, out, meta)
-    import pandas as pd
-
-    written += results.write_report(out, summary, pd.concat(frames, ignore_index=True))
-    print((out / "table.md").read_text(encoding="utf-8"))
-    fails = int(summary["fail"].astype(bool).sum())
-    print(f"replayed {len(rows)} run(s) of {len(logs)} recording(s) at pace {args.pace} in "
-          f"{time.monotonic() - t0:.1f} s, {fails} FAIL; results in {out}/ "
-          f"({', '.join(p.name for p in written[:6])}{', ...' if len(written) > 6 else ''}, "
-          "frames/*.parquet)")  # fmt: skip
-    return 1 if failed else 0
+    results.write_summary(summary, root, meta)
+    results.write_report(root, summary, pd.concat(frames, ignore_index=True))
+    return summary
 
 
 def _meta(args: argparse.Namespace, jobs: list[Any], logs: list[Any], warn: list[str],

@@ -302,8 +302,10 @@ def build_croissant(
     info: PublishInfo,
     *,
     today: Callable[[], str] = _today,
+    manifest_csv: Path | None = None,
 ) -> tuple[dict[str, Any], list[str]]:
-    """(the croissant.json document, warnings for choices left at a placeholder)."""
+    """(the croissant.json document, warnings for choices left at a placeholder).
+    ``manifest_csv``: where the new manifest.csv is while it is staged (default: in folder)."""
     from replay.dataset import MANIFEST_COLUMNS, MANIFEST_CSV
 
     rows = manifest["recordings"]
@@ -336,7 +338,7 @@ def build_croissant(
         _file_object(
             MANIFEST_CSV,
             "text/csv",
-            _sha256(folder / MANIFEST_CSV),
+            _sha256(manifest_csv or folder / MANIFEST_CSV),
             "one row per recording: acquisition fields, checksum, live result",
         ),
         *(

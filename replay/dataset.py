@@ -229,12 +229,6 @@ def _clean(value: Any) -> Any:
     return value
 
 
-def _atomic_write(path: Path, text: str) -> None:
-    tmp = path.with_name(f".{path.name}.tmp")
-    tmp.write_text(text, encoding="utf-8")
-    tmp.replace(path)
-
-
 def written_by_rovlock(text: str) -> bool:
     """Whether a README.md is a datasheet rovlock wrote (its mark on the first line, or on
     the first line after the dataset card's YAML header)."""
@@ -267,6 +261,7 @@ def index_dataset(
     """Write manifest.json, manifest.csv, croissant.json, foxglove-layout.json and README.md;
     return the manifest (``warnings``: publishing choices left at a placeholder)."""
     from lockctl import __version__
+    from recorder.files import StagedFiles
     from recorder.typestore import SCHEMA_VERSION
     from replay.criterion import FailCriterion
     from replay.croissant import CROISSANT_FILE, build_croissant
@@ -295,18 +290,22 @@ def index_dataset(
         "failure_criterion": FailCriterion().to_dict(),
         "recordings": rows,
     }
-    _atomic_write(folder / MANIFEST_JSON, json.dumps(manifest, indent=2) + "\n")
-    buf = io.StringIO()
-    writer = csv.DictWriter(buf, fieldnames=MANIFEST_COLUMNS, lineterminator="\n")
-    writer.writeheader()
-    writer.writerows({k: "" if r[k] is None else r[k] for k in MANIFEST_COLUMNS} for r in rows)
-    _atomic_write(folder / MANIFEST_CSV, buf.getvalue())
-    card, warnings = build_croissant(folder, manifest, info or PublishInfo())
-    _atomic_write(folder / CROISSANT_FILE, json.dumps(card, indent=2) + "\n")
-    layout = build_layout({r["camera_topic"] for r in rows if r.get("camera_topic")},
-                          simulator=any(r.get("simulator") for r in rows))  # fmt: skip
-    _atomic_write(folder / LAYOUT_FILE, json.dumps(layout, indent=2) + "\n")
-    _atomic_write(readme, render(manifest, card))
+    # every file staged first and renamed in at the end: a disk full half-way leaves the
+    # earlier index as it was and no temporary behind
+    with StagedFiles(folder, what=f"the index of {folder}") as stage:
+        stage.write_text(MANIFEST_JSON, json.dumps(manifest, indent=2) + "\n")
+        buf = io.StringIO()
+        writer = csv.DictWriter(buf, fieldnames=MANIFEST_COLUMNS, lineterminator="\n")
+        writer.writeheader()
+        writer.writerows({k: "" if r[k] is None else r[k] for k in MANIFEST_COLUMNS} for r in rows)
+        staged_csv = stage.write_text(MANIFEST_CSV, buf.getvalue())
+        card, warnings = build_croissant(folder, manifest, info or PublishInfo(),
+                                         manifest_csv=staged_csv)  # fmt: skip
+        stage.write_text(CROISSANT_FILE, json.dumps(card, indent=2) + "\n")
+        layout = build_layout({r["camera_topic"] for r in rows if r.get("camera_topic")},
+                              simulator=any(r.get("simulator") for r in rows))  # fmt: skip
+        stage.write_text(LAYOUT_FILE, json.dumps(layout, indent=2) + "\n")
+        stage.write_text(DATASHEET, render(manifest, card))
     manifest["leftovers"] = [_rel(folder, p) for p in parts]
     manifest["warnings"] = warnings
     return manifest

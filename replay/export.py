@@ -28,6 +28,7 @@ import functools
 import json
 import os
 import shutil
+import sqlite3
 import time
 from collections.abc import Callable
 from pathlib import Path
@@ -309,12 +310,14 @@ def export_recording(
             _remove(cleanup)
             if isinstance(exc, ReplayError):
                 raise
+            # a fault of the disk (full, a file size limit, the folder removed): sqlite says
+            # "database or disk is full", rosbags wraps it in a WriterError
             if isinstance(exc, OSError):
-                msg = f"cannot write {out}: {exc.strerror or exc}"
-                raise ReplayError(msg) from None
-            if type(exc).__name__ == "WriterError":
-                msg = f"cannot write {out}: {exc}"
-                raise ReplayError(msg) from None
+                msg = f"cannot write {out}: {exc.strerror or exc}; nothing was left behind"
+                raise ReplayError(msg, status=1) from None
+            if isinstance(exc, sqlite3.Error) or type(exc).__name__ == "WriterError":
+                msg = f"cannot write {out}: {exc}; nothing was left behind"
+                raise ReplayError(msg, status=1) from None
             raise
     seconds = (clock() - t0) / 1e9
     return ExportResult(source, target, out, count, topics, _tree_bytes(out), seconds)

@@ -23,7 +23,7 @@ import pandas as pd
 
 from replay.errors import ReplayError
 from replay.plots import safe_name, write_plots
-from replay.tables import TIMING_COLUMNS, build_summary, write_tables
+from replay.tables import TIMING_COLUMNS, build_summary, validate_rows, write_tables
 
 #: per-frame columns the report needs
 PLOT_COLUMNS = ["experiment", "tracker", "processed", "position_error_px", "yaw_error_rad"]
@@ -71,19 +71,18 @@ def write_summary(summary: pd.DataFrame, out_dir: Path, meta: dict[str, Any]) ->
 
 
 def read_summary(out_dir: Path) -> pd.DataFrame:
-    """The summary saved in ``out_dir`` (summary.json, else summary.csv); ReplayError."""
+    """The summary saved in ``out_dir`` (summary.json, else summary.csv), validated
+    (``replay.tables.validate_rows``); ReplayError."""
     js = out_dir / "summary.json"
     csv = out_dir / "summary.csv"
     try:
         if js.is_file():
-            rows = json.loads(js.read_text(encoding="utf-8"))
-            if not isinstance(rows, list):
-                msg = f"{js}: expected a list of runs"
-                raise ReplayError(msg)
+            rows = validate_rows(json.loads(js.read_text(encoding="utf-8")), str(js))
             return build_summary(rows)
         if csv.is_file():
-            return build_summary(pd.read_csv(csv).to_dict(orient="records"))
-    except (OSError, ValueError) as exc:
+            table = pd.read_csv(csv, keep_default_na=True)
+            return build_summary(validate_rows(table.to_dict(orient="records"), str(csv)))
+    except (OSError, ValueError) as exc:  # also bad JSON, bad UTF-8, a CSV pandas refuses
         msg = f"{out_dir}: cannot read the summary: {exc}"
         raise ReplayError(msg) from None
     msg = f"{out_dir}: no summary.json or summary.csv (not a replay results folder)"
@@ -112,10 +111,17 @@ def write_report(out_dir: Path, summary: pd.DataFrame, frames: pd.DataFrame) -> 
 
 
 def rebuild_report(out_dir: Path) -> list[Path]:
-    """``rovlock report DIR``: the table and plots again from the saved results."""
+    """``rovlock report DIR``: the table and plots again from the saved results, all read
+    and checked before anything is written, and written all or nothing (a disk full
+    leaves the earlier table and plots as they were)."""
+    from recorder.files import StagedFiles
+
     if not out_dir.is_dir():
         msg = f"{out_dir}: no such folder"
         raise ReplayError(msg)
     summary = read_summary(out_dir)
     frames = read_frames(out_dir)
-    return write_report(out_dir, summary, frames)
+    with StagedFiles(out_dir, what=f"the report in {out_dir}/") as stage:
+        stage.replaces = [p.relative_to(out_dir) for p in (out_dir / "plots").glob("*.png")]
+        staged = write_report(stage.root, summary, frames)
+    return [out_dir / p.relative_to(stage.root) for p in staged]

@@ -59,6 +59,56 @@ OBJECT_ORDER = ("s", "l")
 TRACKER_ORDER = ("boosting", "mil", "medianflow", "mosse", "tld", "kcf", "csrt", "truth")
 
 
+#: what a saved summary row must have for the report to mean anything: text columns
+REQUIRED_TEXT = ("recording", "experiment", "tracker", "pace")
+#: ... and numbers (or empty: null in JSON, an empty CSV cell)
+REQUIRED_NUMBERS = ("median_position_error_px", "median_yaw_error_rad")
+_TRUE, _FALSE = ("true", "1", "1.0", "yes"), ("false", "0", "0.0", "no")
+
+
+def _is_missing(value: object) -> bool:
+    return value is None or value is pd.NA or (isinstance(value, float) and math.isnan(value))
+
+
+def validate_rows(rows: object, source: str) -> list[dict]:
+    """The run rows of a saved summary (``summary.json``, ``summary.csv``), checked before
+    anything is built from them: a summary from another tool, or one edited by hand into
+    something else, is a one-line ReplayError naming the row and the column.  ``fail``
+    comes back as a bool."""
+    from replay.errors import ReplayError
+
+    if not isinstance(rows, list) or not rows:
+        msg = f"{source}: not a rovlock summary (expected a non-empty list of runs)"
+        raise ReplayError(msg)
+    out = []
+    for i, row in enumerate(rows, 1):
+        if not isinstance(row, dict):
+            msg = f"{source}: run {i} is not an object of columns: not a rovlock summary"
+            raise ReplayError(msg)
+        row = dict(row)
+        missing = [c for c in (*REQUIRED_TEXT, *REQUIRED_NUMBERS, "fail") if c not in row]
+        if missing:
+            msg = f"{source}: not a rovlock summary, run {i} has no {', '.join(missing)}"
+            raise ReplayError(msg)
+        for col in REQUIRED_TEXT:
+            if not isinstance(row[col], str) or not row[col].strip():
+                said = "empty" if _is_missing(row[col]) else repr(row[col])
+                msg = f"{source}: run {i}: {col} is {said}, expected a name"
+                raise ReplayError(msg)
+        for col in REQUIRED_NUMBERS:
+            v = row[col]
+            if not _is_missing(v) and (isinstance(v, bool) or not isinstance(v, int | float)):
+                msg = f"{source}: run {i}: {col} is {v!r}, expected a number or empty"
+                raise ReplayError(msg)
+        fail = str(row["fail"]).strip().lower()
+        if fail not in (*_TRUE, *_FALSE):
+            msg = f"{source}: run {i}: fail is {row['fail']!r}, expected True or False"
+            raise ReplayError(msg)
+        row["fail"] = fail in _TRUE
+        out.append(row)
+    return out
+
+
 def build_summary(rows: list[dict]) -> pd.DataFrame:
     """The summary DataFrame from run rows (dicts, e.g. ``RunResult.row``).
 
