@@ -116,3 +116,68 @@ def test_measured_costs_are_saved_in_the_costs_format(tmp_path: Path) -> None:
     path.write_text(json.dumps({"costs_ms": {"mosse": -1}}))
     with pytest.raises(ReplayError, match="milliseconds >= 0"):
         load_costs(path)
+
+
+def test_repeats_write_intervals_comparisons_and_ranking(tmp_path: Path) -> None:
+    import pandas as pd
+
+    out = tmp_path / "rep"
+    assert main(["bench", *TINY, "--repeats", "3", "--jobs", "2", "--out", str(out)]) == 0
+    files = sorted(p.name for p in out.glob("*.mcap"))
+    assert files == sorted(f"with-disturb-s-{t}{r}.mcap" for t in ("mosse", "truth")
+                           for r in ("", "-r2", "-r3"))  # fmt: skip
+    stats = pd.read_csv(out / "stats.csv")
+    assert stats[["experiment", "tracker"]].values.tolist() == [
+        ["with-disturb-s", "mosse"], ["with-disturb-s", "truth"], ["all", "mosse"],
+        ["all", "truth"]]  # fmt: skip
+    assert (stats["runs"] == 3).all()
+    for m in ("median_position_error_px", "median_yaw_error_rad", "true_position_error_m"):
+        good = stats[stats[f"{m}_n"] > 0]
+        assert (good[f"{m}_ci_low"] <= good[m]).all() and (good[m] <= good[f"{m}_ci_high"]).all()
+    summary = pd.read_csv(out / "summary.csv")
+    assert sorted(summary["seed"]) == [0, 0, 1, 1, 2, 2]
+    comp = pd.read_csv(out / "comparisons.csv")
+    assert set(comp["metric"]) == {"median_position_error_px", "median_yaw_error_rad",
+                                   "true_position_error_m", "fail"}  # fmt: skip
+    assert not comp["significant"].any()  # 3 pairs: p >= 2/8 whatever the figures
+    ranking = " ".join((out / "ranking.md").read_text().split())
+    assert "Here: 3 repeats: too few for a difference within one experiment" in ranking
+    table = (out / "table.md").read_text()
+    row = next(ln for ln in table.splitlines() if ln.startswith("| with-disturb-s |"))
+    assert row.count("[") >= 2 and "/3 FAIL)" in row  # median [low, high], fails/runs
+    assert (out / "plots" / "with-disturb-s-intervals.png").stat().st_size > 0
+    assert json.loads((out / "replay.json").read_text())["seeds"] == "0,1,2"
+    capsys_free = main(["bench", *TINY, "--repeats", "2", "--seeds", "0", "--out",
+                        str(tmp_path / "x")])  # fmt: skip
+    assert capsys_free == 2 and not (tmp_path / "x").exists()
+
+
+def test_severities_write_robustness_csv_and_plot(tmp_path: Path) -> None:
+    import pandas as pd
+
+    out = tmp_path / "rob"
+    assert main(["bench", "--trackers", "truth", "--objects", "s", "--disturbances", "bubble",
+                 "--duration", "2", "--severities", "0.25,1.0", "--out", str(out)]) == 0
+    table = pd.read_csv(out / "robustness.csv")
+    assert list(table["severity"]) == [0.25, 1.0]
+    assert set(table["experiment"]) == {"bubble-disturb-s"} and set(table["tracker"]) == {"truth"}
+    assert {"runs", "fail_rate", "fail_rate_low", "fail_rate_high", "median_position_error_px",
+            "true_yaw_error_rad_high"} <= set(table.columns)  # fmt: skip
+    assert (table["runs"] == 1).all() and table["fail_rate"].between(0, 1).all()
+    png = (out / "robustness.png").read_bytes()
+    assert png.startswith(b"\x89PNG") and len(png) > 5000
+    for sev in ("0.25", "1"):
+        rec = out / f"severity-{sev}" / "bubble-disturb-s-truth.mcap"
+        assert rec.is_file()
+        from recorder.reader import open_recording
+
+        with open_recording(rec) as r:
+            assert r.metadata["simulator"]["severity"] == float(sev)
+            assert r.metadata["disturbance"]["severity"] == float(sev)
+
+
+def test_bad_severities_are_refused(tmp_path: Path, capsys: pytest.CaptureFixture[str]) -> None:
+    assert main(["bench", "--severities", "0,1", "--out", str(tmp_path / "x")]) == 2
+    err = capsys.readouterr().err.strip().splitlines()
+    assert len(err) == 1 and "--severities" in err[0]
+    assert not (tmp_path / "x").exists()
