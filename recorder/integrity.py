@@ -27,6 +27,8 @@ CHUNK_HEAD = struct.Struct("<BQQQQII")
 _FOOTER = struct.Struct("<BQQQI")  # opcode, length, summary start, summary offset start, crc
 FOOTER_BYTES = _FOOTER.size + 8  # the footer record and the closing magic
 _OP_CHUNK, _OP_FOOTER, _OP_ATTACHMENT, _OP_METADATA = 0x06, 0x02, 0x09, 0x0C
+#: check chunk CRCs; only bench/bench_crc.py turns it off, to measure what checking costs
+CHECK_CRC = True
 
 
 class Damage(NamedTuple):
@@ -105,7 +107,7 @@ def chunk_records(raw: bytes, ci: Any) -> tuple[bytes, int, int]:
     if len(buf) - start_at != usize:
         msg = f"records: {len(buf) - start_at} bytes, the header says {usize}"
         raise ChunkDamaged(msg)
-    if crc:
+    if crc and CHECK_CRC:
         got = zlib.crc32(memoryview(buf)[start_at:])
         if got != crc:
             msg = f"CRC mismatch (stored 0x{crc:08x}, computed 0x{got:08x})"
