@@ -74,6 +74,7 @@ def live_metadata(cfg: EngineConfig, core: LockCore, *, path: Path, frame: Video
             "params": json_safe(getattr(tracker, "params", {}) or {}),
             "seeds": {k: int(v) for k, v in (getattr(tracker, "seeds", {}) or {}).items()},
             "failure": core.failure_config.to_dict(),
+            **_provenance(tracker),
         },
         "gains": cfg.gains.to_dict(),
         "control": {**json_safe(core.controller.settings()), "max_dt_s": 0.5,
@@ -106,6 +107,12 @@ def live_metadata(cfg: EngineConfig, core: LockCore, *, path: Path, frame: Video
     if cfg.vehicle == "sim" and meta["simulator"] is None:
         meta["simulator"] = {"seed": int(cfg.seed)}
     return meta
+
+
+def _provenance(tracker: Any) -> dict[str, Any]:
+    """A plugin's spec, kind, distribution and version (lockctl.tracker_registry)."""
+    source = getattr(tracker, "source", None)
+    return source.provenance() if source is not None else {}
 
 
 def config_text(cfg: EngineConfig) -> str:

@@ -4,13 +4,14 @@ from __future__ import annotations
 
 from dataclasses import dataclass
 from pathlib import Path
+from typing import Any
 
 from lockctl.control import DEFAULT_GAINS, Gains, ManualControl
 from lockctl.deviation import Deviation
 from lockctl.errors import LockctlError
 from lockctl.geometry import Box
 from lockctl.link import parse_url
-from lockctl.trackers import ALL_TRACKERS
+from lockctl.tracker_registry import choices, is_known
 from lockctl.video import open_source
 from recorder.naming import AcquisitionName
 
@@ -27,6 +28,7 @@ class EngineConfig:
     seed: int = 0
     work_size: tuple[int, int] | None = None  # tracker working size, None = camera size
     signing_key: Path | None = None
+    tracker_params: dict[str, Any] | None = None  # --tracker-param KEY=VALUE
 
 
 @dataclass(frozen=True)
@@ -61,12 +63,13 @@ class EngineSnapshot:
 
 
 def trackers_for(vehicle: str) -> tuple[str, ...]:
-    """The trackers a session with this vehicle can use (the oracle needs the simulator)."""
-    return ALL_TRACKERS if vehicle == "sim" else tuple(t for t in ALL_TRACKERS if t != "truth")
+    """The trackers a session with this vehicle can use (the oracle needs the simulator),
+    plugins included (lockctl.tracker_registry)."""
+    return choices(vehicle == "sim")
 
 
 def check_tracker(name: str, vehicle: str) -> None:
-    if name not in ALL_TRACKERS:
+    if name != "truth" and not is_known(name):
         msg = f"unknown tracker {name!r}: one of {', '.join(trackers_for(vehicle))}"
         raise LockctlError(msg)
     if name == "truth" and vehicle != "sim":
