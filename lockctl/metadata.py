@@ -48,6 +48,7 @@ class VehicleInfo:
     mode: str | None  # the flight mode when the recording started
     signing: bool = False
     params: Mapping[str, float] = field(default_factory=dict)  # FS_*, JS_* as read back
+    preflight: Mapping[str, Any] | None = None  # the checklist when the recording started
 
 
 @dataclass(frozen=True)
@@ -121,7 +122,14 @@ def _tracker(core: LockCore) -> dict[str, Any]:
         "params": json_safe(getattr(tracker, "params", {}) or {}),
         "seeds": {k: int(v) for k, v in (getattr(tracker, "seeds", {}) or {}).items()},
         "failure": core.failure_config.to_dict(),
+        **_provenance(tracker),
     }
+
+
+def _provenance(tracker: Any) -> dict[str, Any]:
+    """A plugin's spec, kind, distribution and version (lockctl.tracker_registry)."""
+    source = getattr(tracker, "source", None)
+    return source.provenance() if source is not None else {}
 
 
 def session_metadata(info: SessionInfo) -> dict[str, Any]:
@@ -138,7 +146,8 @@ def session_metadata(info: SessionInfo) -> dict[str, Any]:
         "control": {**json_safe(info.core.controller.settings()), **info.timings._asdict()},
         "software": software(),
         "vehicle": {"url": v.url, "sysid": SYSID, "autopilot": v.autopilot, "mode": v.mode,
-                    "signing": v.signing, "params": dict(v.params)},
+                    "signing": v.signing, "params": dict(v.params),
+                    "preflight": dict(v.preflight) if v.preflight is not None else None},
         "video": {"source": vid.source, "format": vid.format, "width": int(vid.width),
                   "height": int(vid.height), "fps": vid.fps,
                   "jpeg_quality": JPEG_QUALITY if vid.format == "jpeg" else None},

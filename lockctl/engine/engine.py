@@ -45,6 +45,8 @@ from lockctl.errors import LockctlError
 from lockctl.geometry import Box
 from lockctl.link import VehicleLink
 from lockctl.metadata import vehicle_params
+from lockctl.preflight import Preflight, checks_of, pairs_of
+from lockctl.preflight import to_json as preflight_json
 from lockctl.session import LockCore, StepOutput, event
 from lockctl.video import VideoFrame, open_source
 from recorder.records import ImuRecord
@@ -63,6 +65,7 @@ class Engine:
         self.config = config
         self._clock, self._mono = clock, monotonic
         self._core = LockCore(tracker=config.tracker, gains=config.gains,
+                              tracker_params=config.tracker_params,
                               work_size=config.work_size, seed=config.seed,
                               truth=self._oracle)  # fmt: skip
         self._core_lock = threading.RLock()
@@ -94,6 +97,7 @@ class Engine:
         self.link: VehicleLink | None = None
         self.source: FrameSource | None = None
         self.params: dict[str, float] = {}
+        self.preflight: Preflight | None = None  # the link's checklist (measured at connect)
 
     # -- lifecycle ------------------------------------------------------------------------
     def start(self, *, link_timeout_s: float = 5.0) -> None:
@@ -143,6 +147,7 @@ class Engine:
         self._thruster.link = self.link
         self.link.open(timeout_s=link_timeout_s)
         self.params = self.link.read_params(timeout_s=1.5)
+        self.preflight = Preflight(self.link, signing=bool(cfg.signing_key)).measure(self.params)
         return source
 
     def close(self) -> None:
@@ -237,6 +242,7 @@ class Engine:
             self.config, self._core, frame, timings=self._watchdog.timings(),
             video_source=source.describe, mode=link.status().mode,
             params=vehicle_params(self.params, link.pilot_gain),
+            preflight=preflight_json(checks_of(self.preflight)),
             sim_config=self.sim.config if self.sim is not None else None, clock=self._clock,
         )  # fmt: skip
 
@@ -341,7 +347,9 @@ class Engine:
         rec = self._recorder.shown
         written = rec.writer.stats if rec is not None else None
         now = self._mono()
-        fps = float(sum(1 for t in self._stats.processed if now - t < _SEC))
+        # list() copies the deque in one C call, so the control thread's append cannot
+        # interleave; a generator over the deque itself raised "deque mutated during iteration"
+        fps = float(sum(1 for t in list(self._stats.processed) if now - t < _SEC))
         timings = self._stats.timings
         frame = self._mailbox.latest
         return EngineSnapshot(
@@ -363,6 +371,7 @@ class Engine:
             rec_drops=written.drops if written else 0,
             alerts=self._alerts.texts(), object=cfg.object,
             disturbance=cfg.disturbance, gains=cfg.gains,
+            preflight=pairs_of(self.preflight),
         )  # fmt: skip
 
     def next_name(self) -> str | None:
@@ -396,7 +405,7 @@ class Engine:
     def latencies_ns(self) -> list[int]:
         """Added latency per processed frame: frame available -> MANUAL_CONTROL sent, minus
         the tracker's own update and minus any wait for the previous update to finish."""
-        return [t.added_ns for t in self._stats.timings]
+        return [t.added_ns for t in list(self._stats.timings)]  # copied first, as in snapshot
 
     @property
     def timings_ns(self) -> list[Timing]:

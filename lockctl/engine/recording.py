@@ -82,14 +82,14 @@ def start_recording(
 
 def open_live_recording(
     cfg: EngineConfig, core: LockCore, frame: VideoFrame, *, timings: SafetyTimings,
-    video_source: str, mode: str, params: dict[str, float], sim_config: Any,
-    clock: Callable[[], int],
+    video_source: str, mode: str, params: dict[str, float], preflight: dict[str, Any] | None,
+    sim_config: Any, clock: Callable[[], int],
 ) -> LiveRecording:  # fmt: skip
     """The recording of a lock on ``frame``, its metadata built by lockctl.metadata."""
     sim = cfg.vehicle == "sim"
     vehicle = VehicleInfo(url=cfg.vehicle, mode=mode, signing=cfg.signing_key is not None,
                           autopilot="ArduSub (rovlock simulator)" if sim else "ArduSub",
-                          params=params)  # fmt: skip
+                          params=params, preflight=preflight)  # fmt: skip
     video = VideoInfo(video_source, frame.fmt, frame.width, frame.height)
 
     def metadata(path: Path) -> dict[str, Any]:
