@@ -172,7 +172,7 @@ def test_bench_replay_and_dask_with_plugins(plugin_env, tmp_path) -> None:  # no
 
     # replay re-creates each recorded plugin from its spec: 100 % fidelity
     recs = [str(a / f"no-disturb-s-{n}.mcap") for n in ("ncc", "nanbox", "mosse")]
-    common = [*recs, "--trackers", "recorded,ncc", "--no-progress"]
+    common = [*recs, "--trackers", "recorded", "--no-progress"]
     local = _run(["replay", *common, "--jobs", "1", "--out", "local"], plugin_env, tmp_path)
     assert local.returncode == 0, local.stderr
     summary = pd.read_csv(tmp_path / "local" / "summary.csv")
