@@ -232,8 +232,7 @@ def _run(spec: RunSpec) -> RunOutcome:
         row["processed"] = track is not None
         if track is not None:
             raw = Box(*track.raw_box)
-            ref = state["ref"]
-            err = math.hypot(ref.cx - raw.cx, ref.cy - raw.cy)
+            err = judge.position_error(raw)
             tb = item["truth"].box
             row.update(dict(zip(("x", "y", "w", "h"), raw, strict=True)))
             row["tracker_ok"] = bool(track.tracker_ok)
@@ -299,7 +298,7 @@ def _run(spec: RunSpec) -> RunOutcome:
                 # the position error is what the controller sees: against the deviation
                 # reference (the tracker's own box for fixed-window trackers, LockCore)
                 state["ref"] = core.track_ref or core.ref_box
-                judge.reset(core.ref_box)
+                judge.reset(core.ref_box, state["ref"])
                 lock_pose = (truth.x, truth.y, truth.z, truth.yaw)
                 try:
                     writer = SessionWriter(

@@ -77,12 +77,26 @@ class FailureJudge:
         )
         self._over_since: int | None = None
         self._lost_since: int | None = None
+        self._reference: Box | None = None
 
-    def reset(self, ref_box: Box) -> None:
+    def reset(self, ref_box: Box, reference: Box | None = None) -> None:
+        """A new start: the detector's scale and jump tests start from ``ref_box`` (the box
+        the tracker starts on); the position error is measured from ``reference``, the
+        deviation reference of the lock (``LockCore.track_ref`` or the ROI; default
+        ``ref_box``), by replay and the closed-loop bench alike."""
         if self._detector is not None:
             self._detector.reset(ref_box)
+        if reference is not None or self._reference is None:
+            self._reference = reference if reference is not None else ref_box
         self._over_since = None
         self._lost_since = None
+
+    def position_error(self, box: Box) -> float:
+        """The centre distance of ``box`` from the deviation reference, px: what the
+        ``error`` rule judges and what is reported as position_error_px."""
+        ref = self._reference
+        assert ref is not None, "reset() first"
+        return math.hypot(ref.cx - box.cx, ref.cy - box.cy)
 
     def check(
         self,

@@ -208,8 +208,8 @@ class Runner:
             run.judge = FailureJudge(w, h, self.job.criterion, cfg)
         # the detector's scale and jump tests start from the box the tracker starts on (the
         # operator's box, or the reference box of a re-initialisation); the position error
-        # stays measured from the operator's box
-        run.judge.reset(box)
+        # is measured from the lock's deviation reference, as reported and as the bench does
+        run.judge.reset(box, run.ref)
         run.box, run.stopped, run.wait = box, False, -1
         run.t_free = fr.stamp_ns
         return True
@@ -297,8 +297,7 @@ class Runner:
                 if failure:
                     self.notes.append(f"frame {seq}: {self.name} {failure}: {run.tracker.error}")
             assert run.judge is not None and box is not None
-            ref = run.seg.roi
-            err = math.hypot(ref.cx - box.cx, ref.cy - box.cy)
+            err = run.judge.position_error(box)
             failure = failure or run.judge.check(
                 fr.stamp_ns, tracker_ok, box, err, truth.iou(box) if truth is not None else None
             )
