@@ -8,9 +8,9 @@ the machine counts less):
   advance one frame period through ArduSub and the physics, render, truth);
 - ``realtime_ratio``: frame period / lockstep frame time (the issue asks >= 3 at 30 fps),
   with the world's defaults: turbulence, IMU errors, sensor noise, gain drift and motion
-  blur on.  ``s-no-turn`` turns at ~30 deg/s, so that the motion blur (~3 px) is applied
-  on every frame; ``s-no-turn-fx-off`` is the same run with the camera's exposure and gain
-  effects off, the baseline of what they cost;
+  blur on.  ``s-no-turn`` turns at ~33 deg/s (r = 500 in ALT_HOLD), so that the motion
+  blur (~3 px) is applied on every frame; ``s-no-turn-fx-off`` is the same run with the
+  camera's exposure and gain effects off, the baseline of what they cost;
 - ``baseline_jpeg_ms``: JPEG q90 encode of the same frame, what the engine does to every
   simulator frame anyway; ``render_vs_jpeg`` is the ratio, comparable across machines.
 
@@ -87,8 +87,8 @@ def _run() -> dict:
         "s-no": (SimConfig(object="s", disturbance="no"), 30),
         "s-bubble": (SimConfig(object="s", disturbance="bubble"), 30),
         "l-with": (SimConfig(object="l", disturbance="with"), 30),
-        "s-no-turn": (SimConfig(), 300),
-        "s-no-turn-fx-off": (SimConfig(exposure_ms=0.0, gain_drift=0.0), 300),
+        "s-no-turn": (SimConfig(), 500),
+        "s-no-turn-fx-off": (SimConfig(exposure_ms=0.0, gain_drift=0.0), 500),
     }
     for name, (cfg, yaw_stick) in cases.items():
         sim = Lockstep(cfg)
