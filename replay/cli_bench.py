@@ -59,7 +59,13 @@ def register(subparsers: Any) -> None:
                    help="run everything at each disturbance severity in (0, 1] (1 = the "
                    "paper's protocol) into DIR/severity-S/, and write robustness.csv and "
                    "robustness.png [off: severity 1]")  # fmt: skip
-    p.add_argument("--jobs", type=int, default=1, metavar="N", help="parallel processes [1]")
+    p.add_argument("--jobs", type=int, default=1, metavar="N",
+                   help="parallel processes, or the local Dask cluster's workers [1]")
+    p.add_argument("--engine", default="local", choices=("local", "dask"),
+                   help="local processes, or one Dask task per run [local]")
+    p.add_argument("--scheduler", metavar="ADDRESS",
+                   help="Dask scheduler, e.g. tcp://host:8786 (default: a local cluster of "
+                   "--jobs workers); --out must be on storage the workers share")  # fmt: skip
     p.add_argument("--out", default=DEFAULT_OUT, metavar="DIR",
                    help=f"folder for recordings and report [{DEFAULT_OUT}]")
     p.add_argument("--costs", default="reference", metavar="reference|measure|FILE",
@@ -237,6 +243,11 @@ def _execute(specs: list[Any], jobs: int, engine: str = "local",
         print(f"[{n}/{len(specs)} {time.perf_counter() - t0:.0f}s] {spec.name.filename}: {line}",
               file=sys.stderr, flush=True)  # fmt: skip
 
+    if engine == "dask":
+        from replay.bench_dask import run_specs_dask
+
+        run_specs_dask(specs, schedule(specs), scheduler=scheduler, workers=jobs, done=done)
+        return results, [failed[i] for i in sorted(failed)]
     if jobs == 1 or len(specs) == 1:
         for i, spec in enumerate(specs):  # in plan order: nothing to balance
             try:

@@ -189,10 +189,12 @@ def _pool(jobs: Sequence[Job], workers: int, done: Callable[[int, Outcome], None
     pool.shutdown(wait=True)
 
 
-def _dask(jobs: Sequence[Job], workers: int, scheduler: str | None,
-          done: Callable[[int, Outcome], None], timeout_s: float) -> None:  # fmt: skip
+def dask_client(scheduler: str | None, workers: int, timeout_s: float) -> tuple[Any, Any]:
+    """(client, cluster): a client of ``scheduler``, or of a new ``LocalCluster`` of
+    ``workers`` processes (then ``cluster`` is it, for the caller to close); any failure
+    to get one is a one-line ReplayError."""
     try:
-        from distributed import Client, LocalCluster, as_completed
+        from distributed import Client, LocalCluster
     except ImportError:
         msg = "--engine dask needs dask.distributed: pip install 'rovlock[cluster]'"
         raise ReplayError(msg) from None
@@ -214,6 +216,13 @@ def _dask(jobs: Sequence[Job], workers: int, scheduler: str | None,
             f"{type(exc).__name__}: {exc} (is it a Dask scheduler?)")  # fmt: skip
         msg = f"cannot reach the Dask scheduler {scheduler or '(local)'}: {detail}"
         raise ReplayError(msg.strip().splitlines()[0]) from None
+    return client, cluster
+
+
+def _dask(jobs: Sequence[Job], workers: int, scheduler: str | None,
+          done: Callable[[int, Outcome], None], timeout_s: float) -> None:  # fmt: skip
+    client, cluster = dask_client(scheduler, workers, timeout_s)
+    from distributed import as_completed  # importable: dask_client got a client
     try:
         # worker processes have their own working directory: a path relative to ours
         # would name another file there (or none), so they get it absolute
