@@ -33,13 +33,18 @@ from lockctl.engine.plumbing import (
     Thruster,
     Timing,
 )
-from lockctl.engine.recording import LiveRecorder, LiveRecording, NextName, start_recording
+from lockctl.engine.recording import (
+    LiveRecorder,
+    LiveRecording,
+    NextName,
+    open_live_recording,
+)
 from lockctl.engine.simbridge import SimBridge, SimProcess, start_sim
 from lockctl.engine.watchdog import Watchdog
 from lockctl.errors import LockctlError
 from lockctl.geometry import Box
 from lockctl.link import VehicleLink
-from lockctl.metadata import config_text, live_metadata, vehicle_params
+from lockctl.metadata import vehicle_params
 from lockctl.preflight import Preflight, checks_of, pairs_of
 from lockctl.preflight import to_json as preflight_json
 from lockctl.session import LockCore, StepOutput, event
@@ -60,6 +65,7 @@ class Engine:
         self.config = config
         self._clock, self._mono = clock, monotonic
         self._core = LockCore(tracker=config.tracker, gains=config.gains,
+                              tracker_params=config.tracker_params,
                               work_size=config.work_size, seed=config.seed,
                               truth=self._oracle)  # fmt: skip
         self._core_lock = threading.RLock()
@@ -230,22 +236,15 @@ class Engine:
         self._control.on_lock()
 
     def _start_recording(self, frame: VideoFrame) -> LiveRecording:
-        cfg, source = self.config, self.source
-        assert source is not None
-
-        gain = self.link.pilot_gain if self.link is not None else None
-
-        def metadata(path: Any) -> dict[str, Any]:
-            return live_metadata(cfg, self._core, path=path, frame=frame,
-                                 video_source=source.describe,
-                                 vehicle_params=vehicle_params(self.params, gain),
-                                 preflight=preflight_json(checks_of(self.preflight)),
-                                 sim_config=self.sim.config if self.sim else None,
-                                 started_ns=self._clock())  # fmt: skip
-
-        return start_recording(cfg.out_dir, (cfg.disturbance, cfg.object, cfg.tracker),
-                               allow_truth=self.sim is not None, metadata=metadata,
-                               config_text=config_text(cfg))  # fmt: skip
+        link, source = self.link, self.source
+        assert link is not None and source is not None
+        return open_live_recording(
+            self.config, self._core, frame, timings=self._watchdog.timings(),
+            video_source=source.describe, mode=link.status().mode,
+            params=vehicle_params(self.params, link.pilot_gain),
+            preflight=preflight_json(checks_of(self.preflight)),
+            sim_config=self.sim.config if self.sim is not None else None, clock=self._clock,
+        )  # fmt: skip
 
     def stop_lock(self) -> None:
         """Neutral, state idle, recording finished."""
