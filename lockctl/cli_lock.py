@@ -41,7 +41,10 @@ def register(subparsers: Any) -> None:
                    help="video URL: rtp://HOST:PORT, an .sdp file, or anything OpenCV opens "
                         "(default: the simulator's stream, or rtp://0.0.0.0:5600)")  # fmt: skip
     p.add_argument("--tracker", default="csrt",
-                   help="boosting, mil, medianflow, mosse, tld, kcf, csrt, or truth (sim only)")
+                   help="boosting, mil, medianflow, mosse, tld, kcf, csrt, truth (sim only), "
+                        "a plugin's name or module:attribute (rovlock trackers lists them)")
+    p.add_argument("--tracker-param", action="append", default=[], metavar="KEY=VALUE",
+                   help="a tracker parameter (repeatable; VALUE as JSON, else a string)")
     p.add_argument("--object", default="s", help="s (structure), l (ladder) or your own code")
     p.add_argument("--disturbance", default="no", help="no | bubble | with (the simulator "
                    "also applies it)")  # fmt: skip
@@ -57,7 +60,10 @@ def register(subparsers: Any) -> None:
     p.add_argument("--mode", default=None,
                    help="flight mode to set before locking (default ALT_HOLD with the sim)")
     p.add_argument("--arm", action=argparse.BooleanOptionalAction, default=None,
-                   help="arm before locking (default: yes with the sim, no with a vehicle)")
+                   help="arm before locking (default: yes with the sim, no with a vehicle); "
+                        "refused when the preflight check fails")  # fmt: skip
+    p.add_argument("--force", action="store_true",
+                   help="arm even when the preflight check fails (see rovlock vehicle --check)")
     p.add_argument("--link-timeout", type=float, default=5.0, metavar="S",
                    help="seconds to wait for the vehicle's first heartbeat (default 5)")
     p.add_argument("--status-every", type=float, default=1.0, metavar="S",
@@ -138,6 +144,7 @@ def run(args: argparse.Namespace) -> int:
     from lockctl.errors import LockctlError
     from lockctl.geometry import Box
     from lockctl.sim.config import parse_size
+    from lockctl.tracker_registry import parse_params, tracker_name
 
     sim = args.vehicle == "sim"
     check_seconds("--duration", args.duration)
@@ -170,10 +177,13 @@ def run(args: argparse.Namespace) -> int:
     except OSError as exc:
         msg = f"cannot create the recording folder {args.out}: {exc.strerror or exc}"
         raise LockctlError(msg) from None
+    # a plugin given as module:attribute is imported here and goes on by its name
+    tracker = args.tracker if args.tracker == "truth" else tracker_name(args.tracker)
     cfg = EngineConfig(vehicle=args.vehicle, video=args.video, out_dir=args.out,
-                       tracker=args.tracker, object=args.object, disturbance=args.disturbance,
+                       tracker=tracker, object=args.object, disturbance=args.disturbance,
                        gains=gains, seed=args.seed, work_size=work,
-                       signing_key=args.signing_key)  # fmt: skip
+                       signing_key=args.signing_key,
+                       tracker_params=parse_params(args.tracker_param) or None)  # fmt: skip
     engine = Engine(cfg)
     stop = threading.Event()
     caught: list[int] = []
@@ -188,7 +198,7 @@ def run(args: argparse.Namespace) -> int:
     engine.on_step = summary.on_step
     try:
         engine.start(link_timeout_s=args.link_timeout)
-        _prepare(engine, args, sim, stop)
+        _prepare(engine, args, sim, out)
         deadline = time.monotonic() + 10.0
         while engine.latest_frame() is None or (box is None and engine.truth_box() is None):
             if stop.is_set() or time.monotonic() > deadline:
@@ -232,11 +242,20 @@ def run(args: argparse.Namespace) -> int:
     return 128 + caught[0] if caught else 0
 
 
-def _prepare(engine: Any, args: argparse.Namespace, sim: bool, stop: threading.Event) -> None:
+def _prepare(engine: Any, args: argparse.Namespace, sim: bool, out: Any) -> None:
+    """Mode, the preflight check said (after the mode, so it checks that one), then arm."""
+    from lockctl import preflight
+    from lockctl.errors import LockctlError
+
     mode = args.mode or ("ALT_HOLD" if sim else None)
     if mode:
         engine.set_mode(mode)
+    checks = preflight.checks_of(engine.preflight)
+    _say(preflight.summary(checks), out)
     if args.arm if args.arm is not None else sim:
+        if preflight.worst(checks) == preflight.FAIL and not args.force:
+            msg = f"not arming: {preflight.summary(checks)} (--force arms anyway)"
+            raise LockctlError(msg)
         engine.arm()
 
 
@@ -254,6 +273,9 @@ def _result(engine: Any, s: _Summary, sim: bool, caught: list[int]) -> dict[str,
         "latency_p99_ms": _p99_ms(engine.latencies_ns),
         "stopped_by": signal.Signals(caught[0]).name if caught else None,
     }  # fmt: skip
+    from lockctl import preflight
+
+    res["preflight"] = preflight.to_json(preflight.checks_of(engine.preflight))
     if rec is not None and rec.final is None:
         res["recording_error"] = str(rec.writer.error)
     if sim:

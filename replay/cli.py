@@ -67,8 +67,9 @@ def register(subparsers: Any) -> None:
     if "report" not in subparsers.choices:
         r = subparsers.add_parser(
             "report", help="rebuild the table and box plots of a replay results folder",
-            description="Rebuild table.md, table.tex and plots/*.png from the summary and\n"
-            "per-frame results that rovlock replay saved in DIR.",
+            description="Rebuild table.md, table.tex, plots/*.png, stats.csv, comparisons.csv\n"
+            "and ranking.md from the summary and per-frame results that rovlock replay (or\n"
+            "rovlock bench) saved in DIR.",
             epilog=REPORT_EPILOG, formatter_class=argparse.RawDescriptionHelpFormatter,
         )  # fmt: skip
         r.add_argument("dir", metavar="DIR", help="a folder written by rovlock replay")
@@ -80,10 +81,13 @@ def run(args: argparse.Namespace) -> int:
 
 
 def _trackers(text: str) -> list[str]:
-    from lockctl.trackers import ALL_TRACKERS, TRACKER_NAMES
+    from lockctl.errors import LockctlError
+    from lockctl.tracker_registry import choices, resolve
+    from lockctl.trackers import TRACKER_NAMES
     from replay.errors import ReplayError
 
-    names = [t.strip().lower() for t in text.split(",") if t.strip()]
+    # module:attribute keeps its case; names are lowercase
+    names = [t.strip() if ":" in t else t.strip().lower() for t in text.split(",") if t.strip()]
     if not names:
         msg = "--trackers is empty"
         raise ReplayError(msg)
@@ -91,16 +95,24 @@ def _trackers(text: str) -> list[str]:
     for n in names:
         if n == "all":
             out.extend(TRACKER_NAMES)
-        elif n == "recorded" or n in ALL_TRACKERS:
+        elif n in ("recorded", "truth"):
             out.append(n)
         else:
-            msg = f"unknown tracker {n!r}: choose all, recorded or from {', '.join(ALL_TRACKERS)}"
-            raise ReplayError(msg)
+            try:
+                resolve(n)  # a plugin that does not load is named here, before any job
+            except LockctlError as exc:
+                msg = str(exc)
+                if msg.startswith("unknown tracker"):
+                    msg = (f"unknown tracker {n!r}: choose all, recorded, module:attribute or "
+                           f"from {', '.join(choices(True))}")  # fmt: skip
+                raise ReplayError(msg) from None
+            out.append(n)
     return list(dict.fromkeys(out))
 
 
 def _plan(args: argparse.Namespace, warn: list[str]) -> tuple[list[Any], list[Any]]:
     """(jobs, logs) for the paths and trackers; bad files named explicitly are errors."""
+    from lockctl.tracker_registry import recorded_spec
     from replay.criterion import FailCriterion
     from replay.errors import ReplayError
     from replay.runner import Job
@@ -131,6 +143,8 @@ def _plan(args: argparse.Namespace, warn: list[str]) -> tuple[list[Any], list[An
             warn.append(f"{f.name}: {note}")
         for t in trackers:
             name = log.recorded_tracker if t == "recorded" else t
+            if t == "recorded" and name != "truth":  # a plugin travels as its spec
+                name = recorded_spec(log.metadata.get("tracker"), name)
             if name == "truth" and not log.truth:
                 warn.append(f"{f.name}: no /sim/truth, tracker truth left out")
                 continue
@@ -160,18 +174,17 @@ def _prepare_out(out: Path) -> None:
         raise ReplayError(msg) from None
 
 
-def _clear_old(out: Path) -> None:
-    """Results of an earlier replay into the same folder would mix into the report:
-    only our own derived files go (never a recording)."""
-    for old in [*(out / "frames").glob("*.parquet"), *(out / "plots").glob("*.png")]:
-        old.unlink()
+def _old_results(out: Path) -> list[Path]:
+    """Results of an earlier replay into the same folder would mix into the report: they
+    are replaced by the new ones (only our own derived files, never a recording)."""
+    old = [*(out / "frames").glob("*.parquet"), *(out / "plots").glob("*.png")]
+    return [p.relative_to(out) for p in old]
 
 
 def run_replay(args: argparse.Namespace) -> int:
-    from replay import results
+    from recorder.files import StagedFiles
     from replay.engines import JobFailure, run_jobs
     from replay.errors import ReplayError
-    from replay.tables import build_summary
 
     t0 = time.monotonic()
     warn: list[str] = []
@@ -187,42 +200,54 @@ def run_replay(args: argparse.Namespace) -> int:
     outcomes = run_jobs(jobs, workers=args.jobs, engine=args.engine, scheduler=args.scheduler,
                         progress=not args.no_progress,
                         frames=[sizes.get(j.path, 1) for j in jobs])  # fmt: skip
-    rows, frames, failed, used = [], [], [], set()
-    if any(not isinstance(r, JobFailure) for r in outcomes):
-        _clear_old(out)
-    for res in outcomes:
-        if isinstance(res, JobFailure):
-            failed.append(res)
-            print(f"rovlock replay: {Path(res.job.path).name} {res.job.tracker}: {res.message}",
-                  file=sys.stderr)  # fmt: skip
-            continue
+    failed = [r for r in outcomes if isinstance(r, JobFailure)]
+    for res in failed:
+        print(f"rovlock replay: {Path(res.job.path).name} {res.job.tracker}: {res.message}",
+              file=sys.stderr)  # fmt: skip
+    done = [r for r in outcomes if not isinstance(r, JobFailure)]
+    if not done:
+        msg = "every replay job failed (see above)"
+        raise ReplayError(msg)
+    # all results written beside the folder first, then renamed into it: a disk full or a
+    # signal half-way leaves the earlier results as they were and no half-written file
+    with StagedFiles(out, what=f"the results in {out}/") as stage:
+        stage.replaces = _old_results(out)
+        summary = _write_results(stage.root, done, _meta(args, jobs, logs, warn, failed))
+    print((out / "table.md").read_text(encoding="utf-8"))
+    names = ("summary.csv", "summary.json", "table.md", "table.tex")
+    written = [out / n for n in names] + [p for p in stage.written if p.parent.name == "plots"]
+    fails = int(summary["fail"].astype(bool).sum())
+    print(f"replayed {len(done)} run(s) of {len(logs)} recording(s) at pace {args.pace} in "
+          f"{time.monotonic() - t0:.1f} s, {fails} FAIL; results in {out}/ "
+          f"({', '.join(p.name for p in written[:6])}{', ...' if len(written) > 6 else ''}, "
+          "frames/*.parquet)")  # fmt: skip
+    return 1 if failed else 0
+
+
+def _write_results(root: Path, done: list[Any], meta: dict[str, Any]) -> Any:
+    """Per-frame Parquet, the summary and the report of the runs ``done`` under ``root``."""
+    import pandas as pd
+
+    from replay import results
+    from replay.tables import build_summary
+
+    rows, frames, used = [], [], set()
+    for res in done:
         row = res.row
-        path = results.frames_path(out, row["acquisition"], row["tracker"], row["pace"])
+        path = results.frames_path(root, row["acquisition"], row["tracker"], row["pace"])
         n = 2
         while path in used:  # same acquisition name from two folders
-            path = results.frames_path(out, f"{row['acquisition']}~{n}", row["tracker"],
+            path = results.frames_path(root, f"{row['acquisition']}~{n}", row["tracker"],
                                        row["pace"])  # fmt: skip
             n += 1
         used.add(path)
         results.write_frames(res.frames, path)
         rows.append(row)
         frames.append(res.frames[[c for c in results.PLOT_COLUMNS if c in res.frames]])
-    if not rows:
-        msg = "every replay job failed (see above)"
-        raise ReplayError(msg)
     summary = build_summary(rows)
-    meta = _meta(args, jobs, logs, warn, failed)
-    written = results.write_summary(summary, out, meta)
-    import pandas as pd
-
-    written += results.write_report(out, summary, pd.concat(frames, ignore_index=True))
-    print((out / "table.md").read_text(encoding="utf-8"))
-    fails = int(summary["fail"].astype(bool).sum())
-    print(f"replayed {len(rows)} run(s) of {len(logs)} recording(s) at pace {args.pace} in "
-          f"{time.monotonic() - t0:.1f} s, {fails} FAIL; results in {out}/ "
-          f"({', '.join(p.name for p in written[:6])}{', ...' if len(written) > 6 else ''}, "
-          "frames/*.parquet)")  # fmt: skip
-    return 1 if failed else 0
+    results.write_summary(summary, root, meta)
+    results.write_report(root, summary, pd.concat(frames, ignore_index=True))
+    return summary
 
 
 def _meta(args: argparse.Namespace, jobs: list[Any], logs: list[Any], warn: list[str],

@@ -33,13 +33,20 @@ from lockctl.engine.plumbing import (
     Thruster,
     Timing,
 )
-from lockctl.engine.recording import LiveRecorder, LiveRecording, NextName, start_recording
+from lockctl.engine.recording import (
+    LiveRecorder,
+    LiveRecording,
+    NextName,
+    open_live_recording,
+)
 from lockctl.engine.simbridge import SimBridge, SimProcess, start_sim
 from lockctl.engine.watchdog import Watchdog
 from lockctl.errors import LockctlError
 from lockctl.geometry import Box
 from lockctl.link import VehicleLink
-from lockctl.metadata import config_text, live_metadata, vehicle_params
+from lockctl.metadata import vehicle_params
+from lockctl.preflight import Preflight, checks_of, pairs_of
+from lockctl.preflight import to_json as preflight_json
 from lockctl.session import LockCore, StepOutput, event
 from lockctl.video import VideoFrame, open_source
 from recorder.records import ImuRecord
@@ -58,6 +65,7 @@ class Engine:
         self.config = config
         self._clock, self._mono = clock, monotonic
         self._core = LockCore(tracker=config.tracker, gains=config.gains,
+                              tracker_params=config.tracker_params,
                               work_size=config.work_size, seed=config.seed,
                               truth=self._oracle)  # fmt: skip
         self._core_lock = threading.RLock()
@@ -89,6 +97,7 @@ class Engine:
         self.link: VehicleLink | None = None
         self.source: FrameSource | None = None
         self.params: dict[str, float] = {}
+        self.preflight: Preflight | None = None  # the link's checklist (measured at connect)
 
     # -- lifecycle ------------------------------------------------------------------------
     def start(self, *, link_timeout_s: float = 5.0) -> None:
@@ -138,6 +147,7 @@ class Engine:
         self._thruster.link = self.link
         self.link.open(timeout_s=link_timeout_s)
         self.params = self.link.read_params(timeout_s=1.5)
+        self.preflight = Preflight(self.link, signing=bool(cfg.signing_key)).measure(self.params)
         return source
 
     def close(self) -> None:
@@ -226,21 +236,15 @@ class Engine:
         self._control.on_lock()
 
     def _start_recording(self, frame: VideoFrame) -> LiveRecording:
-        cfg, source = self.config, self.source
-        assert source is not None
-
-        gain = self.link.pilot_gain if self.link is not None else None
-
-        def metadata(path: Any) -> dict[str, Any]:
-            return live_metadata(cfg, self._core, path=path, frame=frame,
-                                 video_source=source.describe,
-                                 vehicle_params=vehicle_params(self.params, gain),
-                                 sim_config=self.sim.config if self.sim else None,
-                                 started_ns=self._clock())  # fmt: skip
-
-        return start_recording(cfg.out_dir, (cfg.disturbance, cfg.object, cfg.tracker),
-                               allow_truth=self.sim is not None, metadata=metadata,
-                               config_text=config_text(cfg))  # fmt: skip
+        link, source = self.link, self.source
+        assert link is not None and source is not None
+        return open_live_recording(
+            self.config, self._core, frame, timings=self._watchdog.timings(),
+            video_source=source.describe, mode=link.status().mode,
+            params=vehicle_params(self.params, link.pilot_gain),
+            preflight=preflight_json(checks_of(self.preflight)),
+            sim_config=self.sim.config if self.sim is not None else None, clock=self._clock,
+        )  # fmt: skip
 
     def stop_lock(self) -> None:
         """Neutral, state idle, recording finished."""
@@ -367,6 +371,7 @@ class Engine:
             rec_drops=written.drops if written else 0,
             alerts=self._alerts.texts(), object=cfg.object,
             disturbance=cfg.disturbance, gains=cfg.gains,
+            preflight=pairs_of(self.preflight),
         )  # fmt: skip
 
     def next_name(self) -> str | None:
