@@ -23,18 +23,24 @@ state ``lost``; writer error -> neutral and a DISK ERROR alert; e-stop -> neutra
 disarm.  Every state but ``locked`` sends only neutral, and ``close`` sends neutral
 before it finishes the recording.
 
-Who imports whom inside the package (a test, tests/engine/test_engine_imports.py, fails
-on any cycle, lazy imports included): ``alerts`` and ``config`` import nothing of the
-package; ``plumbing`` nothing either; ``recording`` -> alerts; ``watchdog`` -> alerts,
-plumbing, recording; ``live`` -> alerts, plumbing, recording, watchdog; ``simbridge``
-nothing (``simchild`` is the simulator's process); ``engine`` -> all of them.
+Who imports whom inside the package (tests/engine/test_engine_imports.py fails on any
+cycle, lazy imports included): ``alerts``, ``config`` and ``plumbing`` import nothing of
+the package; ``api`` (the UI's typed view of the Engine) -> config; ``recording`` ->
+alerts, config; ``watchdog`` -> alerts, plumbing, recording; ``live`` -> alerts,
+plumbing, recording, watchdog; ``simbridge`` nothing (``simchild`` is the simulator's
+process); ``engine`` -> all of them.  Outside it, ``lockctl.metadata`` builds the
+session metadata (shared with the closed-loop bench).
 """
 
 from __future__ import annotations
 
 from lockctl.engine.alerts import Alert
+from lockctl.engine.api import EngineAPI
 from lockctl.engine.config import EngineConfig, EngineSnapshot, validate_config
 from lockctl.engine.engine import Engine
 from lockctl.engine.watchdog import STALL_NS
 
-__all__ = ["STALL_NS", "Alert", "Engine", "EngineConfig", "EngineSnapshot", "validate_config"]
+__all__ = [
+    "STALL_NS", "Alert", "Engine", "EngineAPI", "EngineConfig", "EngineSnapshot",
+    "validate_config",
+]  # fmt: skip

@@ -17,6 +17,8 @@ from __future__ import annotations
 
 import queue
 import threading
+from collections.abc import Callable
+from functools import partial
 from pathlib import Path
 from typing import Any
 
@@ -24,9 +26,11 @@ from textual import work
 from textual.app import App
 from textual.binding import Binding
 
+from lockctl.control import Gains
+from lockctl.engine.api import EngineAPI
+from lockctl.engine.config import EngineConfig
 from lockctl.geometry import Box
 from lockctl.tui.confirm_screen import ConfirmScreen
-from lockctl.tui.fmt import get
 from lockctl.tui.gains_screen import GainsScreen
 from lockctl.tui.graphics import DEFAULT_CELL, Detection
 from lockctl.tui.graphics import detect as detect_graphics
@@ -58,8 +62,8 @@ class RovlockApp(App[int]):
 
     def __init__(
         self,
-        config: Any,
-        engine: Any,
+        config: EngineConfig,
+        engine: EngineAPI,
         *,
         camera_fps: float = CAMERA_FPS,
         poll_hz: float = POLL_HZ,
@@ -77,17 +81,16 @@ class RovlockApp(App[int]):
         self.closed = False
         self.marks = 0
         self._stop = threading.Event()
-        self._commands: queue.Queue[tuple[str, tuple[Any, ...], dict[str, Any]] | None] = (
-            queue.Queue()
-        )
+        #: (label, the engine call) in order; None ends the command thread
+        self._commands: queue.Queue[tuple[str, Callable[[], None]] | None] = queue.Queue()
 
     @property
     def simulator(self) -> bool:
-        return str(get(self.config, "vehicle", "sim")) == "sim"
+        return self.config.vehicle == "sim"
 
     @property
     def out_dir(self) -> Path:
-        return Path(get(self.config, "out_dir", "recordings"))
+        return Path(self.config.out_dir)
 
     # ------------------------------------------------------------------ lifecycle
     def get_default_screen(self) -> MainScreen:
@@ -148,24 +151,26 @@ class RovlockApp(App[int]):
             item = self._commands.get()
             if item is None:
                 return
-            name, args, kwargs = item
-            self.post_message(CommandDone(name, self._call(name, args, kwargs)))
+            label, call = item
+            self.post_message(CommandDone(label, self._call(call)))
 
-    def _call(self, name: str, args: tuple[Any, ...], kwargs: dict[str, Any]) -> str:
+    @staticmethod
+    def _call(call: Callable[[], None]) -> str:
         try:
-            getattr(self.engine, name)(*args, **kwargs)
+            call()
         except Exception as exc:  # noqa: BLE001 - every failure is shown, one line
             return str(exc) or type(exc).__name__
         return ""
 
-    def engine_call(self, name: str, *args: Any, **kwargs: Any) -> None:
-        """Queue one engine request; the answer comes back as CommandDone."""
+    def engine_call(self, label: str, call: Callable[[], None]) -> None:
+        """Queue one engine request (``call``, e.g. ``partial(engine.start_lock, box)``);
+        the answer comes back as CommandDone(label, error)."""
         if self.closing:
             return
         if not self.started:
             self.notify("The engine is not running", severity="error")
             return
-        self._commands.put((name, args, kwargs))
+        self._commands.put((label, call))
 
     def on_command_done(self, message: CommandDone) -> None:
         if message.error:
@@ -207,7 +212,7 @@ class RovlockApp(App[int]):
 
     @work(thread=True, group="estop")
     def _estop(self) -> None:
-        self.post_message(CommandDone("estop", self._call("estop", (), {})))
+        self.post_message(CommandDone("estop", self._call(self.engine.estop)))
 
     async def action_quit(self) -> None:
         if self.closing:
@@ -235,11 +240,11 @@ class RovlockApp(App[int]):
 
     # ------------------------------------------------------------------ requests
     def request_lock(self, box: Box) -> None:
-        self.engine_call("start_lock", box)
+        self.engine_call("start_lock", partial(self.engine.start_lock, box))
 
     def preflight_checks(self) -> list[Any]:
         """The engine's preflight checklist now ([] before it connected)."""
-        pf = getattr(self.engine, "preflight", None)  # lockctl.preflight.Preflight
+        pf = self.engine.preflight  # lockctl.preflight.Preflight
         try:
             return list(pf.checks()) if pf is not None else []
         except Exception:  # noqa: BLE001 - a checklist that cannot be read is shown as none
@@ -269,46 +274,51 @@ class RovlockApp(App[int]):
 
         def answered(yes: bool | None) -> None:
             if yes:
-                self.engine_call("disarm" if armed else "arm")
+                if armed:
+                    self.engine_call("disarm", self.engine.disarm)
+                else:
+                    self.engine_call("arm", self.engine.arm)
 
         self.push_screen(ConfirmScreen(question), answered)
 
     def open_setup(self) -> None:
         snap = self.main.snapshot
         current = Experiment(
-            str(get(snap, "tracker", get(self.config, "tracker", "csrt"))),
-            str(get(snap, "object", get(self.config, "object", "s"))),
-            str(get(snap, "disturbance", get(self.config, "disturbance", "no"))),
+            snap.tracker if snap is not None else self.config.tracker,
+            snap.object if snap is not None else self.config.object,
+            snap.disturbance if snap is not None else self.config.disturbance,
         )
 
         def chosen(result: Experiment | None) -> None:
             if result is None:
                 return
             if result.tracker != current.tracker:
-                self.engine_call("set_tracker", result.tracker)
+                self.engine_call("set_tracker", partial(self.engine.set_tracker, result.tracker))
             if (result.object, result.disturbance) != (current.object, current.disturbance):
-                self.engine_call(
-                    "set_experiment", object=result.object, disturbance=result.disturbance
-                )
+                self.engine_call("set_experiment", partial(
+                    self.engine.set_experiment, object=result.object,
+                    disturbance=result.disturbance,
+                ))  # fmt: skip
 
         self.push_screen(SetupScreen(current, simulator=self.simulator), chosen)
 
     def open_gains(self) -> None:
-        gains = get(self.main.snapshot, "gains") or get(self.config, "gains")
+        snap = self.main.snapshot
+        gains: Gains | None = snap.gains if snap is not None else self.config.gains
         if gains is None:
             self.notify("No gains known yet", severity="warning")
             return
 
-        def edited(new: Any) -> None:
+        def edited(new: Gains | None) -> None:
             if new is not None:
-                self.engine_call("set_gains", new)
+                self.engine_call("set_gains", partial(self.engine.set_gains, new))
 
         self.push_screen(GainsScreen(gains), edited)
 
     def open_mode(self, current: str) -> None:
         def chosen(mode: str | None) -> None:
             if mode is not None and mode != current:
-                self.engine_call("set_mode", mode)
+                self.engine_call("set_mode", partial(self.engine.set_mode, mode))
 
         self.push_screen(ModeScreen(current), chosen)
 
@@ -317,7 +327,7 @@ class RovlockApp(App[int]):
 
     def mark(self) -> None:
         self.marks += 1
-        self.engine_call("mark", f"operator mark {self.marks}")
+        self.engine_call("mark", partial(self.engine.mark, f"operator mark {self.marks}"))
         self.notify(f"Mark {self.marks} recorded")
 
     def action_help(self) -> None:
@@ -326,7 +336,8 @@ class RovlockApp(App[int]):
 
 
 def make_app(
-    config: Any, *, engine: Any = None, graphics: str = "halfblock", **options: Any
+    config: EngineConfig, *, engine: EngineAPI | None = None, graphics: str = "halfblock",
+    **options: Any,
 ) -> RovlockApp:
     """The app for ``config`` (an EngineConfig); ``engine`` defaults to a real Engine.
 

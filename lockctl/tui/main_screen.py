@@ -8,7 +8,7 @@ requests; the app sends those to the engine off the event loop.
 
 from __future__ import annotations
 
-from typing import Any
+from typing import TYPE_CHECKING, Any, cast
 
 from textual.app import ComposeResult
 from textual.binding import Binding
@@ -16,16 +16,19 @@ from textual.containers import Horizontal, Vertical
 from textual.screen import Screen
 from textual.widgets import Footer
 
+from lockctl.engine.config import EngineSnapshot
 from lockctl.geometry import Box
 from lockctl.tui.alert_bar import AlertBar
 from lockctl.tui.camera_view import CameraView
-from lockctl.tui.fmt import get
 from lockctl.tui.graphics_view import make_camera_view
 from lockctl.tui.lock_panel import LockPanel
 from lockctl.tui.messages import BoxConfirmed
 from lockctl.tui.recording_panel import RecordingPanel
 from lockctl.tui.telemetry_panel import TelemetryPanel
 from lockctl.tui.vehicle_panel import VehiclePanel
+
+if TYPE_CHECKING:  # the app imports this screen: typed here once, not imported at run
+    from lockctl.tui.app import RovlockApp
 
 
 def _box(value: Any) -> Box | None:
@@ -45,7 +48,7 @@ class MainScreen(Screen[None]):
 
     def __init__(self, graphics: str = "halfblock", cell: tuple[int, int] = (10, 20)) -> None:
         super().__init__()
-        self.snapshot: Any = None
+        self.snapshot: EngineSnapshot | None = None
         self.local_alerts: tuple[str, ...] = ()  # alerts of the UI itself (engine failed)
         # held directly, not queried: a snapshot landing during teardown finds them too
         self.alert_bar = AlertBar(id="alerts")
@@ -69,10 +72,15 @@ class MainScreen(Screen[None]):
     def on_mount(self) -> None:
         self.camera.focus()
         # after the first refresh: the panels are mounted by then, so snapshots can land
-        self.call_after_refresh(self.app.main_mounted)  # type: ignore[attr-defined]
+        self.call_after_refresh(self.rovlock.main_mounted)
 
     # ------------------------------------------------------------------ showing
-    def show(self, snap: Any) -> None:
+    @property
+    def rovlock(self) -> RovlockApp:
+        """The app, typed once (posting's pattern: ``cast`` where a screen needs it)."""
+        return cast("RovlockApp", self.app)
+
+    def show(self, snap: EngineSnapshot) -> None:
         """One engine snapshot to every panel."""
         self.snapshot = snap
         self.vehicle.show(snap)
@@ -81,22 +89,23 @@ class MainScreen(Screen[None]):
         self.telemetry.show(snap)
         camera = self.camera
         if camera.frame_seq < 0:
-            size = get(snap, "frame_size")
-            if size and size[0] > 0 and size[1] > 0:
+            size = snap.frame_size
+            if size[0] > 0 and size[1] > 0:
                 camera.frame_size = (int(size[0]), int(size[1]))
-        camera.set_boxes(_box(get(snap, "ref_box")), _box(get(snap, "box")))
-        state = str(get(snap, "state", "idle"))
+        camera.set_boxes(_box(snap.ref_box), _box(snap.box))
+        state = snap.state
         camera.set_class(state == "locked", "-locked")
         camera.set_class(state == "lost", "-lost")
         self.show_alerts()
 
     def show_alerts(self) -> None:
-        alerts = tuple(get(self.snapshot, "alerts", ()) or ()) + self.local_alerts
+        snap = self.snapshot
+        alerts = (snap.alerts if snap is not None else ()) + self.local_alerts
         self.alert_bar.show(alerts)
 
     @property
     def state(self) -> str:
-        return str(get(self.snapshot, "state", "idle"))
+        return self.snapshot.state if self.snapshot is not None else "idle"
 
     # ------------------------------------------------------------------ requests
     def on_box_confirmed(self, message: BoxConfirmed) -> None:
@@ -104,31 +113,32 @@ class MainScreen(Screen[None]):
         if self.state == "locked":
             self.notify("Already locked: press s to stop first", severity="warning")
             return
-        self.app.request_lock(message.box)  # type: ignore[attr-defined]
+        self.rovlock.request_lock(message.box)
 
     def action_stop_lock(self) -> None:
         if self.state not in ("locked", "lost"):
             self.notify("Not locked", severity="information")
             return
-        self.app.engine_call("stop_lock")  # type: ignore[attr-defined]
+        app = self.rovlock
+        app.engine_call("stop_lock", app.engine.stop_lock)
 
     def action_arm(self) -> None:
-        self.app.ask_arm(bool(get(self.snapshot, "armed", False)))  # type: ignore[attr-defined]
+        self.rovlock.ask_arm(self.snapshot is not None and self.snapshot.armed)
 
     def action_setup(self) -> None:
         if self.state == "locked":
             self.notify("Stop the lock (s) before changing the experiment", severity="warning")
             return
-        self.app.open_setup()  # type: ignore[attr-defined]
+        self.rovlock.open_setup()
 
     def action_gains(self) -> None:
-        self.app.open_gains()  # type: ignore[attr-defined]
+        self.rovlock.open_gains()
 
     def action_recordings(self) -> None:
-        self.app.open_recordings()  # type: ignore[attr-defined]
+        self.rovlock.open_recordings()
 
     def action_mode(self) -> None:
-        self.app.open_mode(str(get(self.snapshot, "mode", "")))  # type: ignore[attr-defined]
+        self.rovlock.open_mode(self.snapshot.mode if self.snapshot is not None else "")
 
     def action_mark(self) -> None:
-        self.app.mark()  # type: ignore[attr-defined]
+        self.rovlock.mark()
