@@ -32,6 +32,7 @@ from lockctl.sim.signals import SpectralProcess, WhiteNoise, gauss_markov
 
 SAMPLE_NS = 2_500_000  # ArduSub's main loop: 400 Hz
 BIAS_BAND_HZ = (1e-4, 0.5)
+BIAS_SAMPLE_NS = 10_000_000
 
 
 class Imu:
@@ -49,12 +50,18 @@ class Imu:
         )  # fmt: skip
         self.noise = WhiteNoise(c.seed, 0x1A1, 2, SAMPLE_NS)
         self.off = not (self.yaw_noise or self.rate_noise or not self.bias.silent)
+        self._bias_key = -1
+        self._bias = np.zeros(2)
 
     def errors(self, t_ns: int) -> tuple[float, float]:
         """(heading error rad, yaw-rate error rad/s) at ``t_ns``."""
         if self.off:
             return 0.0, 0.0
-        b = self.bias.value(t_ns / 1e9)
+        key = t_ns // BIAS_SAMPLE_NS  # the biases (<= 0.5 Hz) on a 10 ms grid of time
+        if key != self._bias_key:
+            self._bias = self.bias.value(key * BIAS_SAMPLE_NS / 1e9)
+            self._bias_key = key
+        b = self._bias
         n = self.noise.at(t_ns)
         return float(b[0] + self.yaw_noise * n[0]), float(b[1] + self.rate_noise * n[1])
 

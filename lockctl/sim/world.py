@@ -37,6 +37,7 @@ VISIBLE_FRACTION = 0.5
 """The target counts as visible when at least this fraction of its box is in the frame
 and at most this fraction is hidden by the pole."""
 
+FLOW_SAMPLE_NS = 20_000_000  # the water's motion is sampled every 20 ms (band <= 2 Hz)
 _WALL_MARGIN_M = 0.35  # the vehicle's half length: its centre stays this far from walls
 
 
@@ -101,6 +102,8 @@ class World:
             config.seed, config.turbulence_mps, config.turbulence_scale_m, config.current_mps
         )
         self.tether = Tether(config.tether_length_m, config.tether_diameter_m)
+        self._flow_key = -1
+        self._flow = Flow()
         self.imu = Imu(config)
         self.camera_fx = CameraEffects(config, self.scene.intr.f)
         self._target_centre = self.scene.mesh.vertices[self.scene.mesh.target].mean(axis=0)
@@ -149,9 +152,15 @@ class World:
             self._phys_ns += self._step_ns
 
     def flow_at(self, t_ns: int) -> Flow:
-        """The water at the vehicle at ``t_ns``: the current plus the turbulence."""
-        t_s = t_ns / 1e9
-        return self.turbulence.at(t_s, self.current.at(t_s))
+        """The water at the vehicle at ``t_ns``: the current plus the turbulence, sampled
+        on a fixed 20 ms grid of the world's time (the turbulence is band-limited to 2 Hz;
+        a grid of absolute time keeps the result independent of how the world is stepped)."""
+        key = t_ns // FLOW_SAMPLE_NS
+        if key != self._flow_key:
+            t_s = key * FLOW_SAMPLE_NS / 1e9
+            self._flow = self.turbulence.at(t_s, self.current.at(t_s))
+            self._flow_key = key
+        return self._flow
 
     # -- state ----------------------------------------------------------------------------------
     @property
