@@ -201,6 +201,8 @@ def run(args: argparse.Namespace) -> int:
         _prepare(engine, args, sim, out)
         deadline = time.monotonic() + 10.0
         while engine.latest_frame() is None or (box is None and engine.truth_box() is None):
+            if (fault := _vehicle_fault(engine)) is not None:
+                raise LockctlError(fault, status=1)
             if stop.is_set() or time.monotonic() > deadline:
                 if stop.is_set():
                     break
@@ -223,15 +225,20 @@ def run(args: argparse.Namespace) -> int:
         t0 = time.monotonic()
         next_status = t0 + args.status_every if args.status_every > 0 else math.inf
         while not stop.is_set() and time.monotonic() - t0 < args.duration:
+            if (fault := _vehicle_fault(engine)) is not None:
+                break  # the engine sent neutral already; holding on for nothing helps no one
             stop.wait(min(0.05, max(0.0, next_status - time.monotonic())))
             if time.monotonic() >= next_status:
                 _say(_status(engine, time.monotonic() - t0), out)
                 next_status += args.status_every
     finally:
+        fault = _vehicle_fault(engine, at_end=True)
         engine.close()  # neutral first, then the recording finished
         for s, h in old.items():
             signal.signal(s, h)
     result = _result(engine, summary, sim, caught)
+    if fault is not None:
+        result["vehicle_error"] = fault
     if args.json:
         _say(json.dumps(result, sort_keys=True), sys.stdout)
     else:
@@ -239,7 +246,26 @@ def run(args: argparse.Namespace) -> int:
             _say(f"{k}: {v}", sys.stdout)
     if engine.recording is not None and engine.recording.final is None:
         return 1  # the recording could not be finished (the reason is in "recording_error")
+    if fault is not None:
+        return 1  # the vehicle went away (the reason is in "vehicle_error")
     return 128 + caught[0] if caught else 0
+
+
+def _vehicle_fault(engine: Any, *, at_end: bool = False) -> str | None:
+    """Why the vehicle is gone, or None: the simulator's process ended under us, or (at the
+    end of the session) the link has no heartbeat; the engine has sent neutral already."""
+    sim = engine.sim
+    code = sim.ended() if sim is not None else None
+    if code is not None:
+        how = f"killed by {signal.Signals(-code).name}" if code < 0 else f"exit status {code}"
+        return (f"the simulator process ended ({how}) during the session: the engine sent "
+                "neutral and the lock stopped")  # fmt: skip
+    if at_end and getattr(engine, "link", None) is not None and engine.link.closed is False:
+        st = engine.snapshot()
+        if not st.link_ok and st.heartbeat_age_s > 0:
+            return (f"the vehicle link was lost: no heartbeat for {st.heartbeat_age_s:.1f} s "
+                    "when the session ended (the engine sent neutral)")  # fmt: skip
+    return None
 
 
 def _prepare(engine: Any, args: argparse.Namespace, sim: bool, out: Any) -> None:
@@ -264,7 +290,8 @@ def _result(engine: Any, s: _Summary, sim: bool, caught: list[int]) -> dict[str,
     ws = rec.writer.stats if rec is not None else None
     dur = ws.duration_s if ws else 0.0
     res: dict[str, Any] = {
-        "file": str(rec.final or rec.path) if rec is not None else None,
+        # what is really on disk: the finished file, the .part a writer error left, or None
+        "file": str(kept) if (kept := rec.writer.on_disk if rec is not None else None) else None,
         "frames": ws.frames if ws else 0, "processed": s.processed,
         "fps": round(s.processed / dur, 2) if dur > 0 else 0.0,
         "fail": bool(s.fail), "fail_reason": s.fail or None,

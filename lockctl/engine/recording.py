@@ -102,7 +102,10 @@ class LiveRecorder:
     def _frame(self, rec: LiveRecording, vf: VideoFrame) -> None:
         rec.submit(frame_record(vf))
         if self.truth is not None:
-            rec.submit(self.truth(vf))
+            try:
+                rec.submit(self.truth(vf))
+            except LockctlError:
+                pass  # the simulator is gone: the frame is kept, its truth cannot be had
 
     def pin(self, pinned: bool = True) -> None:
         """Hold the frames from the current keyframe on until ``begin`` (or ``pin(False)``):

@@ -53,6 +53,7 @@ class SimProcess:
         self._proc: subprocess.Popen[bytes] | None = None
         self._lock = threading.Lock()
         self._alive = False
+        self._stopped = False
 
     def start(self, timeout_s: float = 60.0) -> None:
         """A fresh interpreter (``python -m lockctl.engine.simchild FD``): no fork of a
@@ -89,7 +90,7 @@ class SimProcess:
         with self._lock:
             if not self._alive:
                 msg = "the simulator is not running"
-                raise LockctlError(msg)
+                raise LockctlError(msg, status=1)
             try:
                 self._conn.send((name, args))
                 if not self._conn.poll(5.0):
@@ -99,7 +100,7 @@ class SimProcess:
             except (EOFError, OSError):
                 self._alive = False
                 msg = "the simulator process ended"
-                raise LockctlError(msg) from None
+                raise LockctlError(msg, status=1) from None
         if not ok:
             raise LockctlError(str(value))
         return value
@@ -113,7 +114,14 @@ class SimProcess:
     def set_disturbance(self, name: str) -> None:
         self.call("set_disturbance", name)
 
+    def ended(self) -> int | None:
+        """The child's exit status once it has ended by itself (killed: minus the signal
+        number), None while it runs (or before it started)."""
+        proc = self._proc
+        return proc.poll() if proc is not None and not self._stopped else None
+
     def stop(self) -> None:
+        self._stopped = True  # from here on its end is ours, not a fault
         if self._alive:
             try:
                 self.call("stop")
