@@ -239,6 +239,7 @@ def _result(engine: Any, s: _Summary, sim: bool, caught: list[int]) -> dict[str,
         "drops": ws.drops if ws else 0,
         "latency_p99_ms": _p99_ms(engine.latencies_ns),
         "stopped_by": signal.Signals(caught[0]).name if caught else None,
+        "video": engine.video_counters() or None,  # RTP receive counters (docs/engine.md)
     }  # fmt: skip
     if rec is not None and rec.final is None:
         res["recording_error"] = str(rec.writer.error)

@@ -100,6 +100,8 @@ class EngineSnapshot:
     object: str
     disturbance: str
     gains: Gains
+    # the RTP receive counters (lockctl.video_rtp.counters); empty for other sources
+    video_counters: dict[str, int] = field(default_factory=dict)
 
 
 @dataclass
@@ -167,6 +169,7 @@ class Engine(EngineLoops):
         self._started = self._closed = False
         self._switch: float | None = None
         self._next_name: tuple[tuple[str, ...], int, str | None] | None = None
+        self._video_at_lock: dict[str, int] = {}
         self.sim: Any = None
         self.link: VehicleLink | None = None
         self.source: Any = None
@@ -296,8 +299,8 @@ class Engine(EngineLoops):
 
                     rec.submit(camera_info(self.sim.config, frame))
                 for vf in self._gop:  # from the last keyframe on, so the file decodes
-                    rec.submit(self._frame_record(vf))
-                    self._submit_truth(rec, vf)
+                    self._submit_frame(rec, vf)
+                self._video_at_lock = self.video_counters()
             self._emit(out)
             self._alerts.pop(ALERT_TRACK, None)
             self._alerts.pop("ENGINE", None)
@@ -431,7 +434,13 @@ class Engine(EngineLoops):
             rec_frames=ws.frames if ws else 0, rec_drops=ws.drops if ws else 0,
             alerts=tuple(self._alerts.values()), object=self.config.object,
             disturbance=self.config.disturbance, gains=self.config.gains,
+            video_counters=self.video_counters(),
         )  # fmt: skip
+
+    def video_counters(self) -> dict[str, int]:
+        """The receive counters since the source opened (RTP: lockctl.video_rtp.counters)."""
+        fn = getattr(self.source, "counters", None)
+        return dict(fn()) if fn is not None else {}
 
     def next_name(self) -> str | None:
         """The file the next lock would record to (the folder is listed at most once a

@@ -90,10 +90,13 @@ class EngineLoops:
     _stats: Any
     _stepping: VideoFrame | None
     _stop: threading.Event
+    _video_at_lock: dict[str, int]
     link: VehicleLink | None
     on_step: Callable[[VideoFrame, StepOutput], None] | None
     sim: Any
     source: Any
+    _last_seq: Callable[[], int]
+    video_counters: Callable[[], dict[str, int]]
 
     # -- threads --------------------------------------------------------------------------
     def _video_loop(self) -> None:
@@ -122,8 +125,7 @@ class EngineLoops:
                     self._gop.append(vf)
                 rec = self._rec
                 if rec is not None:
-                    rec.submit(self._frame_record(vf))
-                    self._submit_truth(rec, vf)
+                    self._submit_frame(rec, vf)
 
     def _control_loop(self) -> None:
         self.realtime = _realtime_priority(self._core)
@@ -229,6 +231,15 @@ class EngineLoops:
     def _attitude_for(self, vf: VideoFrame) -> ImuRecord | None:
         return pick_attitude(list(self._atts), vf.stamp_ns)
 
+    def _submit_frame(self, rec: Recording, vf: VideoFrame) -> None:
+        """The frame as recorded, its truth, and its damage: a ``video_damage`` event for
+        every frame the link damaged (lost data, or decoded from a damaged reference)."""
+        rec.submit(self._frame_record(vf))
+        self._submit_truth(rec, vf)
+        if vf.damage:
+            rec.submit(event(vf.stamp_ns, "video_damage", vf.seq, damage=vf.damage,
+                             lost_packets=vf.lost_packets))  # fmt: skip
+
     def _frame_record(self, vf: VideoFrame) -> FrameRecord:
         return FrameRecord(vf.seq, vf.stamp_ns, vf.fmt, vf.data, vf.width, vf.height)
 
@@ -260,6 +271,10 @@ class EngineLoops:
         if rec is None:
             return
         self._last_rec = rec
+        now, then = self.video_counters(), self._video_at_lock
+        if now:  # what the link did during this recording
+            delta = {k: v - then.get(k, 0) for k, v in now.items()}
+            rec.submit(event(self._clock(), "video_counters", self._last_seq(), **delta))
         err = rec.finish()
         if err:
             self._alerts["DISK"] = f"DISK ERROR: {err}"

@@ -125,6 +125,9 @@ def session_metadata(engine: Engine, frame: VideoFrame, path: Path) -> dict[str,
     }  # fmt: skip
     if frame.fmt == "jpeg":
         meta["video"]["jpeg_quality"] = JPEG_QUALITY
+    describe = getattr(engine.source, "metadata", None)
+    if describe is not None:  # the receive path: jitter window, damage policy, counters
+        meta["video"].update(_plain(describe()))
     if sim is not None and meta["simulator"] is None:
         meta["simulator"] = {"seed": int(cfg.seed)}
     return meta

@@ -4,13 +4,15 @@ Every source yields :class:`VideoFrame`: ``(seq, stamp_ns, fmt, data, frame_bgr,
 where ``data`` is what the recorder stores and ``frame_bgr`` is the decode of
 exactly ``data``:
 
-- :class:`RtpH264Source` receives BlueOS' H.264 RTP (RFC 6184: single NAL,
-  STAP-A, FU-A) on a UDP port itself and assembles one Annex-B access unit per
-  frame; the frame is PyAV's decode of those bytes.  Depacketising by hand
-  (rather than through ffmpeg's RTP demuxer) keeps the bytes and the decode in
+- :class:`~lockctl.video_rtp.RtpH264Source` receives BlueOS' H.264 RTP (RFC 6184:
+  single NAL, STAP-A, FU-A) on a UDP port itself, orders it in a jitter buffer
+  (``lockctl.jitter``) and assembles one Annex-B access unit per frame; the frame
+  is PyAV's decode of those bytes.  Depacketising by hand (rather than through
+  ffmpeg's RTP demuxer) keeps the bytes, the loss accounting and the decode in
   our hands and SPS/PPS in-band: every IDR unit is made self-contained (SPS and
   PPS prepended when the sender left them to the SDP), so a recording that
-  starts at any keyframe decodes on its own.
+  starts at any keyframe decodes on its own.  ``rtp://HOST:PORT?latency_ms=50&
+  max_packets=512&damage=conceal`` sets the jitter window and the damage policy.
 - :class:`OpenCvSource` (a file, a device, an RTSP URL) and
   :class:`RawFrameSource` (raw pixels, e.g. the simulator's in-process camera)
   JPEG-encode each frame once at q90; the frame is ``cv2.imdecode`` of that JPEG.
@@ -23,8 +25,6 @@ from __future__ import annotations
 import base64
 import queue
 import re
-import socket
-import struct
 import time
 from collections.abc import Callable
 from pathlib import Path
@@ -34,6 +34,8 @@ import cv2
 import numpy as np
 
 from lockctl.errors import LockctlError
+from lockctl.jitter import JitterConfig
+from lockctl.video_rtp import POLICIES, RtpH264Source
 
 JPEG_QUALITY = 90
 RESIZE_METHOD = "INTER_AREA"  # recorded; replay resizes the same way
@@ -51,6 +53,8 @@ class VideoFrame(NamedTuple):
     keyframe: bool  # a recording may start here
     arrival_ns: int  # monotonic ns when the decoded frame was ready
     rtp_ts: int = -1
+    lost_packets: int = 0  # RTP packets lost next to this frame's (lockctl.video_rtp)
+    damage: str = ""  # "" | "loss" (its data incomplete) | "reference" (decoded from a damaged one)
 
 
 def decode_jpeg(data: bytes) -> np.ndarray:
@@ -179,125 +183,6 @@ class OpenCvSource(JpegSource):
             self._cap.release()
 
 
-class RtpH264Source:
-    """H.264 over RTP on a UDP port (BlueOS: port 5600, payload 96)."""
-
-    def __init__(self, port: int, *, host: str = "0.0.0.0", payload_type: int | None = None,
-                 sprop: bytes = b"", clock: Callable[[], int] = time.time_ns,
-                 monotonic: Callable[[], int] = time.monotonic_ns) -> None:  # fmt: skip
-        self.describe = f"rtp://{host}:{port}"
-        self._addr, self._pt = (host, port), payload_type
-        self._sps_pps = sprop  # Annex-B SPS+PPS from the SDP, or the last seen in-band
-        self._clock, self._mono = clock, monotonic
-        self._sock: socket.socket | None = None
-        self._decoder = H264Decoder()
-        self._seq = 0
-        self._nals: list[bytes] = []
-        self._fu: bytearray | None = None
-        self._ts: int | None = None
-        self._first_ns = 0
-        self._rtp_seq: int | None = None
-        self.lost_packets = 0
-        self.ended = False
-
-    def open(self) -> None:
-        sock = socket.socket(socket.AF_INET, socket.SOCK_DGRAM)
-        sock.setsockopt(socket.SOL_SOCKET, socket.SO_RCVBUF, 4 << 20)  # a 1080p IDR is ~200 KB
-        try:
-            sock.bind(self._addr)
-        except OSError as exc:
-            sock.close()
-            msg = f"cannot listen for video on {self.describe}: {exc.strerror or exc}"
-            raise LockctlError(msg) from None
-        self._sock = sock
-
-    def close(self) -> None:
-        if self._sock is not None:
-            self._sock.close()
-            self._sock = None
-
-    def read(self, timeout_s: float) -> VideoFrame | None:
-        """The next whole access unit, or None when none completed within the timeout."""
-        assert self._sock is not None, "open() first"
-        deadline = self._mono() + int(timeout_s * 1e9)
-        while True:
-            left = (deadline - self._mono()) / 1e9
-            if left <= 0:
-                return None
-            self._sock.settimeout(left)
-            try:
-                pkt = self._sock.recv(65536)
-            except TimeoutError:
-                return None
-            except OSError:
-                return None
-            unit = self._packet(pkt)
-            if unit is not None:
-                return unit
-
-    def _packet(self, pkt: bytes) -> VideoFrame | None:
-        if len(pkt) < 12 or pkt[0] >> 6 != 2:
-            return None
-        marker, pt = pkt[1] >> 7, pkt[1] & 0x7F
-        if self._pt is not None and pt != self._pt:
-            return None
-        seq, ts = struct.unpack_from("!HI", pkt, 2)
-        off = 12 + 4 * (pkt[0] & 0x0F)
-        if pkt[0] & 0x10:  # header extension
-            off += 4 + 4 * struct.unpack_from("!H", pkt, off + 2)[0]
-        end = len(pkt) - (pkt[-1] if pkt[0] & 0x20 else 0)
-        payload = pkt[off:end]
-        if self._rtp_seq is not None and seq != (self._rtp_seq + 1) & 0xFFFF:
-            self.lost_packets += (seq - self._rtp_seq - 1) & 0xFFFF
-        self._rtp_seq = seq
-        out = None
-        if self._ts is not None and ts != self._ts and self._nals:
-            out = self._emit()  # the marker of the previous unit was lost
-        if self._ts != ts:
-            self._ts, self._first_ns = ts, self._clock()
-        self._depacketise(payload)
-        if marker:
-            return self._emit()
-        return out
-
-    def _depacketise(self, p: bytes) -> None:
-        if not p:
-            return
-        kind = p[0] & 0x1F
-        if 1 <= kind <= 23:
-            self._nals.append(p)
-        elif kind == 24:  # STAP-A: 16-bit sizes
-            i = 1
-            while i + 2 <= len(p):
-                (n,) = struct.unpack_from("!H", p, i)
-                self._nals.append(p[i + 2 : i + 2 + n])
-                i += 2 + n
-        elif kind == 28 and len(p) > 2:  # FU-A
-            start, stop = p[1] & 0x80, p[1] & 0x40
-            if start:
-                self._fu = bytearray([(p[0] & 0xE0) | (p[1] & 0x1F)])
-            if self._fu is not None:
-                self._fu += p[2:]
-                if stop:
-                    self._nals.append(bytes(self._fu))
-                    self._fu = None
-
-    def _emit(self) -> VideoFrame | None:
-        nals, self._nals, self._fu = self._nals, [], None
-        types = [n[0] & 0x1F for n in nals if n]
-        if 7 in types and 8 in types:
-            self._sps_pps = b"".join(_START + n for n in nals if n and n[0] & 0x1F in (7, 8))
-        key = 5 in types
-        data = b"".join(_START + n for n in nals if n)
-        if key and 7 not in types and self._sps_pps:
-            data = self._sps_pps + data  # self-contained keyframe (see the module docstring)
-        img = self._decoder.decode(data)
-        self._seq += 1
-        h, w = img.shape[:2] if img is not None else (0, 0)
-        return VideoFrame(self._seq, self._first_ns, "h264", data, img, w, h, key,
-                          self._mono(), self._ts or 0)  # fmt: skip
-
-
 def parse_sdp(text: str) -> tuple[int, int | None, bytes]:
     """(port, payload type, Annex-B SPS/PPS) of the first H.264 video in an SDP text."""
     m = re.search(r"^m=video\s+(\d+)\s+RTP/AVP\s+(\d+)", text, re.M)
@@ -315,11 +200,34 @@ def parse_sdp(text: str) -> tuple[int, int | None, bytes]:
     return port, pt, sprop
 
 
+def _rtp_options(url: str, query: str) -> dict[str, Any]:
+    """``latency_ms``, ``max_packets`` and ``damage`` from an rtp:// URL's query."""
+    from urllib.parse import parse_qsl
+
+    opts = dict(parse_qsl(query, keep_blank_values=True))
+    unknown = sorted(set(opts) - {"latency_ms", "max_packets", "damage"})
+    if unknown:
+        msg = f"video URL {url!r}: unknown option {unknown[0]!r} (latency_ms, max_packets, damage)"
+        raise LockctlError(msg)
+    try:
+        jitter = JitterConfig(latency_ms=float(opts.get("latency_ms", 50.0)),
+                              max_packets=int(opts.get("max_packets", 512)))  # fmt: skip
+    except ValueError:
+        msg = f"video URL {url!r}: latency_ms and max_packets must be numbers"
+        raise LockctlError(msg) from None
+    policy = opts.get("damage", "conceal")
+    if policy not in POLICIES:
+        msg = f"video URL {url!r}: damage={policy!r}, expected one of {', '.join(POLICIES)}"
+        raise LockctlError(msg)
+    return {"jitter": jitter, "policy": policy}
+
+
 def open_source(url: str, **kw: Any) -> RtpH264Source | OpenCvSource:
     """``rtp://HOST:PORT`` or an ``.sdp`` file -> RTP H.264; anything else -> OpenCV."""
-    m = re.fullmatch(r"rtp://([^:/]*):(\d{1,5})/?", url)
+    m = re.fullmatch(r"rtp://([^:/?]*):(\d{1,5})/?(?:\?(.*))?", url)
     if m:
-        return RtpH264Source(int(m.group(2)), host=m.group(1) or "0.0.0.0", **kw)
+        opts = _rtp_options(url, m.group(3) or "")
+        return RtpH264Source(int(m.group(2)), host=m.group(1) or "0.0.0.0", **opts, **kw)
     if url.startswith("rtp://"):
         msg = f"malformed video URL {url!r}: expected rtp://HOST:PORT, e.g. rtp://0.0.0.0:5600"
         raise LockctlError(msg)

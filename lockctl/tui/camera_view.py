@@ -61,7 +61,8 @@ class CameraView(Widget, can_focus=True):
         self._strips: list[Strip] | None = None
         self._drag_from: tuple[float, float] | None = None
         self._draft_before: Box | None = None
-        self.border_title = "camera"
+        self.title_base = "camera"
+        self.border_title = self.title_base
 
     # ------------------------------------------------------------------ data in
     def show_frame(self, seq: int, frame_bgr: np.ndarray) -> None:
@@ -82,6 +83,16 @@ class CameraView(Widget, can_focus=True):
         if (ref_box, track_box) != (self.ref_box, self.track_box):
             self.ref_box, self.track_box = ref_box, track_box
             self._invalidate()
+
+    def set_video_counters(self, counters: dict[str, int] | None) -> None:
+        """The link's health in the title: RTP packets lost and frames damaged."""
+        title = self.title_base
+        if counters:
+            got, lost = int(counters.get("received", 0)), int(counters.get("lost", 0))
+            share = 100.0 * lost / (got + lost) if got + lost else 0.0
+            title += f" · lost {lost} ({share:.1f}%) · dmg {int(counters.get('damaged_units', 0))}"
+        if title != self.border_title:
+            self.border_title = title
 
     def set_message(self, *lines: str) -> None:
         """Text shown instead of the picture (no video yet, video lost)."""

@@ -109,7 +109,8 @@ class GraphicsCameraView(CameraView):
         super().__init__(id=id, classes=classes)
         self.mode = mode
         self.cell = cell
-        self.border_title = f"camera · {mode}"
+        self.title_base = f"camera · {mode}"
+        self.border_title = self.title_base
         self.image_view = image_class(id="camera-image")
         self.image_view.display = False
         self.pictures = 0  # pictures handed to textual-image (tests, bench)

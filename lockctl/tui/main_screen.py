@@ -85,6 +85,7 @@ class MainScreen(Screen[None]):
             if size and size[0] > 0 and size[1] > 0:
                 camera.frame_size = (int(size[0]), int(size[1]))
         camera.set_boxes(_box(get(snap, "ref_box")), _box(get(snap, "box")))
+        camera.set_video_counters(get(snap, "video_counters"))
         state = str(get(snap, "state", "idle"))
         camera.set_class(state == "locked", "-locked")
         camera.set_class(state == "lost", "-lost")
