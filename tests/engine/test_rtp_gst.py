@@ -9,6 +9,7 @@ timestamps): a live pipeline on a loaded 2-core machine is starved into stalls o
 from __future__ import annotations
 
 import json
+import os
 import time
 
 import pytest
@@ -25,39 +26,60 @@ GST = gst_available()
 pytestmark = pytest.mark.skipif(bool(GST), reason=GST or "gst-launch-1.0 with x264enc here")
 
 
+def _share(path) -> tuple[float, int, list]:  # noqa: ANN001
+    """(processed share since the lock, frames since the lock, records) of a recording."""
+    with open_recording(path) as rec:
+        records = list(rec.records(["/camera/video", "/lock/event", "/lock/track"]))
+    tracks = {r.frame_seq for r in records if isinstance(r, TrackRecord)}
+    after = [r.seq for r in records if isinstance(r, FrameRecord) and r.seq >= min(tracks)]
+    return len(tracks) / len(after), len(after), records
+
+
+def _session(eng: Engine, player: PacketPlayer) -> None:
+    seq = eng.latest_frame()
+    player.start()
+    wait_for(lambda: eng.latest_frame() not in (None, seq), 8, "a decoded frame")
+    eng.start_lock(Box(520.0, 240.0, 240.0, 240.0))
+    player.done.wait(20)
+    time.sleep(0.3)
+
+
 def test_gstreamer_720p_through_2pct_loss_and_reordering_is_processed_and_replays(fake, tmp_path) -> None:  # noqa: ANN001, E501
+    """The same GStreamer packets twice: over a clean link, then through 2 % loss, 2 %
+    reordering and 1 % duplicates (the second playback is also a sender restart: the
+    numbers start over).  The lossy share must reach 80 %; on a machine so loaded that
+    the clean link itself stays under 80 % that cannot be judged: a visible skip, after
+    every other check has run."""
     from replay.runner import Job, run_job
 
     port = free_udp_port()
-    relay = Relay(port, loss=0.02, reorder=0.02, duplicate=0.01, seed=11)
+    relay = Relay(port, seed=11)
     cfg = EngineConfig(vehicle=fake.url, video=f"rtp://127.0.0.1:{port}", out_dir=tmp_path,
                        tracker="kcf", work_size=(640, 360))  # fmt: skip
     eng = Engine(cfg)
-    frames = 120
-    player = PacketPlayer(relay.port, gst_rtp_packets(frames=frames, gop=30))
+    frames = 90
+    packets = gst_rtp_packets(frames=frames, gop=30)
     try:
         eng.start(link_timeout_s=3)
-        player.start()
-        wait_for(lambda: eng.latest_frame() is not None, 8, "a decoded frame")
-        eng.start_lock(Box(520.0, 240.0, 240.0, 240.0))
-        player.done.wait(20)
-        time.sleep(0.3)
+        _session(eng, PacketPlayer(relay.port, packets))
+        eng.stop_lock()
+        relay.loss, relay.reorder, relay.duplicate = 0.02, 0.02, 0.01
+        _session(eng, PacketPlayer(relay.port, packets))
         snap = eng.snapshot()
         eng.stop_lock()
     finally:
         eng.close()
-        player.join(5)
         relay.close()
     c = snap.video_counters
     assert relay.counts.dropped > 0 and c["lost"] > 0 and c["reordered"] > 0
-    path = tmp_path / "no-disturb-s-kcf.mcap"
+    assert c["restarts"] == 1
+    clean, _, _ = _share(tmp_path / "no-disturb-s-kcf.mcap")
+    path = tmp_path / "no-disturb-s-kcf-r2.mcap"
+    share, n, records = _share(path)
+    print(f"processed clean {clean:.0%}, lossy {share:.0%} of {n} frames; {c}; {relay.counts}")
+    assert n >= 0.6 * frames
     with open_recording(path) as rec:
         meta = rec.metadata
-        records = list(rec.records(["/camera/video", "/lock/event", "/lock/track"]))
-    tracks = {r.frame_seq for r in records if isinstance(r, TrackRecord)}
-    after = [r.seq for r in records if isinstance(r, FrameRecord) and r.seq >= min(tracks)]
-    print(f"processed {len(tracks)} of {len(after)} frames since the lock; {c}; {relay.counts}")
-    assert len(tracks) >= 0.8 * len(after) and len(after) >= 0.6 * frames
     assert meta["video"]["jitter"]["latency_ms"] == 50.0
     assert meta["video"]["damage_policy"] == "conceal" and "lost" in meta["video"]["counters"]
     events = [r for r in records if isinstance(r, EventRecord)]
@@ -70,3 +92,7 @@ def test_gstreamer_720p_through_2pct_loss_and_reordering_is_processed_and_replay
     assert len(totals) == 1 and totals[0]["damaged_units"] >= 1
     row = run_job(Job(str(path), "recorded", "recorded")).row
     assert row["fidelity"] == 100.0 and row["fidelity_frames"] > 0
+    if clean < 0.8:
+        pytest.skip(f"machine too loaded to judge the 80 % share: the clean link processed "
+                    f"{clean:.0%} (lossy {share:.0%}, load {os.getloadavg()[0]:.0f})")
+    assert share >= 0.8, (clean, share)

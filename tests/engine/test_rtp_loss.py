@@ -21,16 +21,19 @@ from lockctl.video_rtp import RtpH264Source
 
 
 def receive(src: RtpH264Source, sender: FfmpegRtpSender, *, limit_s: float) -> list[VideoFrame]:
+    """Every frame until the sender is done and nothing more came for 0.5 s (a loaded
+    machine may be well behind the sender)."""
     got: list[VideoFrame] = []
     deadline = time.monotonic() + limit_s
-    idle_until = None
+    quiet = 0.0
     while time.monotonic() < deadline:
         vf = src.read(0.1)
         if vf is not None:
             got.append(vf)
-        if sender.done.is_set():
-            idle_until = idle_until or time.monotonic() + 0.4  # the last packets, the window
-            if time.monotonic() > idle_until:
+            quiet = 0.0
+        elif sender.done.is_set():
+            quiet += 0.1
+            if quiet >= 0.5:
                 break
     return got
 
@@ -107,13 +110,16 @@ def test_after_a_half_second_outage_decoding_resumes_within_one_gop(link, policy
 
     sender.on_frame = on_frame
     sender.start()
-    got = receive(src, sender, limit_s=15)
-    back = sent_at[40] + 0.5  # the link returns
-    arrivals = [(vf.arrival_ns / 1e9, vf) for vf in got if vf.frame_bgr is not None]
-    before = [vf for t, vf in arrivals if t < sent_at[40]]
-    after = [t for t, vf in arrivals if t > back]
-    assert len(before) >= 35 and after, (len(before), len(after))
-    assert after[0] - back <= sender.gop / sender.fps + 0.1  # within one GOP (+ the window)
+    got = receive(src, sender, limit_s=20)
+    # frames by their index (RTP timestamps step 3000 a frame): the receiver may lag
+    ts0 = got[0].rtp_ts
+    index = {vf.seq: (vf.rtp_ts - ts0) // 3000 for vf in got}
+    decoded = [index[vf.seq] for vf in got if vf.frame_bgr is not None]
+    back = min(i for i, t in sent_at.items() if t > sent_at[40] + 0.5)  # the link returns
+    assert got[0].keyframe and sum(i < 40 for i in decoded) >= 38, decoded
+    resumed = min(i for i in decoded if i >= back)
+    assert resumed <= back + sender.gop, (back, resumed)  # within one GOP
+    assert not [i for i in decoded if 41 < i < back]  # nothing sent in the outage came
     assert relay.counts.cut > 20 and src.counters()["lost"] >= relay.counts.cut
     if policy == "drop":
         assert not any(vf.damage == "loss" for vf in got)  # clean pictures or none
