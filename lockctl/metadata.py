@@ -59,7 +59,7 @@ def vehicle_params(params: dict[str, float], pilot_gain: float | None) -> dict[s
 
 def live_metadata(cfg: EngineConfig, core: LockCore, *, path: Path, frame: VideoFrame,
                   video_source: str, vehicle_params: dict[str, float], sim_config: Any,
-                  started_ns: int,
+                  started_ns: int, preflight: dict[str, Any] | None = None,
                   video_receive: dict[str, Any] | None = None) -> dict[str, Any]:  # fmt: skip
     acq = parse_name(path.name)
     tracker = core.tracker
@@ -74,6 +74,7 @@ def live_metadata(cfg: EngineConfig, core: LockCore, *, path: Path, frame: Video
             "params": json_safe(getattr(tracker, "params", {}) or {}),
             "seeds": {k: int(v) for k, v in (getattr(tracker, "seeds", {}) or {}).items()},
             "failure": core.failure_config.to_dict(),
+            **_provenance(tracker),
         },
         "gains": cfg.gains.to_dict(),
         "control": {**json_safe(core.controller.settings()), "max_dt_s": 0.5,
@@ -86,6 +87,7 @@ def live_metadata(cfg: EngineConfig, core: LockCore, *, path: Path, frame: Video
             "autopilot": "ArduSub (rovlock simulator)" if cfg.vehicle == "sim" else "ArduSub",
             "signing": cfg.signing_key is not None,
             "params": vehicle_params,
+            "preflight": preflight,  # the checklist when the recording started
         },
         "video": {"source": video_source,
                   "format": frame.fmt, "width": int(frame.width), "height": int(frame.height)},
@@ -107,6 +109,12 @@ def live_metadata(cfg: EngineConfig, core: LockCore, *, path: Path, frame: Video
     if cfg.vehicle == "sim" and meta["simulator"] is None:
         meta["simulator"] = {"seed": int(cfg.seed)}
     return meta
+
+
+def _provenance(tracker: Any) -> dict[str, Any]:
+    """A plugin's spec, kind, distribution and version (lockctl.tracker_registry)."""
+    source = getattr(tracker, "source", None)
+    return source.provenance() if source is not None else {}
 
 
 def config_text(cfg: EngineConfig) -> str:
