@@ -41,7 +41,11 @@ def _session(eng: Engine, player: PacketPlayer) -> None:
     wait_for(lambda: eng.latest_frame() not in (None, seq), 8, "a decoded frame")
     eng.start_lock(Box(520.0, 240.0, 240.0, 240.0))
     player.done.wait(20)
-    time.sleep(0.3)
+    # until the engine has caught up (a loaded machine may be seconds behind the sender)
+    last, deadline = -1, time.monotonic() + 15
+    while time.monotonic() < deadline and eng.video_counters()["received"] != last:
+        last = eng.video_counters()["received"]
+        time.sleep(0.5)
 
 
 def test_gstreamer_720p_through_2pct_loss_and_reordering_is_processed_and_replays(fake, tmp_path) -> None:  # noqa: ANN001, E501
