@@ -148,7 +148,10 @@ class LiveRecorder:
         every frame the link damaged (lost data, or decoded from a damaged reference)."""
         rec.submit(frame_record(vf))
         if self.truth is not None:
-            rec.submit(self.truth(vf))
+            try:
+                rec.submit(self.truth(vf))
+            except LockctlError:
+                pass  # the simulator is gone: the frame is kept, its truth cannot be had
         if vf.damage:
             rec.submit(event(vf.stamp_ns, "video_damage", vf.seq, damage=vf.damage,
                              lost_packets=vf.lost_packets))  # fmt: skip
