@@ -58,6 +58,8 @@ class VideoInfo:
     width: int
     height: int
     fps: float | None = None  # None: the source does not state one
+    # RTP: the jitter window, the damage policy and the counters (lockctl.video_rtp)
+    receive: Mapping[str, Any] | None = None
 
 
 @dataclass(frozen=True)
@@ -150,7 +152,8 @@ def session_metadata(info: SessionInfo) -> dict[str, Any]:
                     "preflight": dict(v.preflight) if v.preflight is not None else None},
         "video": {"source": vid.source, "format": vid.format, "width": int(vid.width),
                   "height": int(vid.height), "fps": vid.fps,
-                  "jpeg_quality": JPEG_QUALITY if vid.format == "jpeg" else None},
+                  "jpeg_quality": JPEG_QUALITY if vid.format == "jpeg" else None,
+                  **(json_safe(dict(vid.receive)) if vid.receive else {})},
         "working_size": ({"width": int(ws[0]), "height": int(ws[1]),
                           "interpolation": RESIZE_METHOD} if ws else None),
         "simulator": (json_safe(asdict(sim))

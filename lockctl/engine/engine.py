@@ -137,6 +137,7 @@ class Engine:
         else:
             link_url, video_url = cfg.vehicle, DEFAULT_VIDEO
         self.source = source = open_source(cfg.video or video_url)
+        self._recorder.counters = self.video_counters
         source.open()
         if self.sim is not None:
             self.sim.start()
@@ -244,6 +245,7 @@ class Engine:
             params=vehicle_params(self.params, link.pilot_gain),
             preflight=preflight_json(checks_of(self.preflight)),
             sim_config=self.sim.config if self.sim is not None else None, clock=self._clock,
+            receive=getattr(source, "metadata", None),  # RTP: jitter window, policy, counters
         )  # fmt: skip
 
     def stop_lock(self) -> None:
@@ -371,8 +373,14 @@ class Engine:
             rec_drops=written.drops if written else 0,
             alerts=self._alerts.texts(), object=cfg.object,
             disturbance=cfg.disturbance, gains=cfg.gains,
+            video_counters=self.video_counters(),
             preflight=pairs_of(self.preflight),
         )  # fmt: skip
+
+    def video_counters(self) -> dict[str, int]:
+        """The receive counters since the source opened (RTP: lockctl.video_rtp.counters)."""
+        fn = getattr(self.source, "counters", None)
+        return dict(fn()) if fn is not None else {}
 
     def next_name(self) -> str | None:
         """The file the next lock would record to."""

@@ -29,7 +29,7 @@ from lockctl.metadata import (
     config_text,
     session_metadata,
 )
-from lockctl.session import LockCore, StepOutput
+from lockctl.session import LockCore, StepOutput, event
 from lockctl.video import VideoFrame
 from recorder.errors import RecorderError
 from recorder.naming import next_free_path
@@ -83,14 +83,15 @@ def start_recording(
 def open_live_recording(
     cfg: EngineConfig, core: LockCore, frame: VideoFrame, *, timings: SafetyTimings,
     video_source: str, mode: str, params: dict[str, float], preflight: dict[str, Any] | None,
-    sim_config: Any, clock: Callable[[], int],
+    sim_config: Any, clock: Callable[[], int], receive: Callable[[], dict[str, Any]] | None = None,
 ) -> LiveRecording:  # fmt: skip
     """The recording of a lock on ``frame``, its metadata built by lockctl.metadata."""
     sim = cfg.vehicle == "sim"
     vehicle = VehicleInfo(url=cfg.vehicle, mode=mode, signing=cfg.signing_key is not None,
                           autopilot="ArduSub (rovlock simulator)" if sim else "ArduSub",
                           params=params, preflight=preflight)  # fmt: skip
-    video = VideoInfo(video_source, frame.fmt, frame.width, frame.height)
+    video = VideoInfo(video_source, frame.fmt, frame.width, frame.height,
+                      receive=receive() if receive is not None else None)  # fmt: skip
 
     def metadata(path: Path) -> dict[str, Any]:
         return session_metadata(SessionInfo(
@@ -122,6 +123,10 @@ class LiveRecorder:
         self.last: LiveRecording | None = None
         #: the simulator's ground truth for a frame (None with a real vehicle)
         self.truth: Callable[[VideoFrame], Record] | None = None
+        #: the source's receive counters (RTP), for the recording's video_counters event
+        self.counters: Callable[[], dict[str, int]] | None = None
+        self._counters_at_begin: dict[str, int] = {}
+        self._last: VideoFrame | None = None
 
     @property
     def shown(self) -> LiveRecording | None:
@@ -139,12 +144,18 @@ class LiveRecorder:
                 self._frame(self.current, vf)
 
     def _frame(self, rec: LiveRecording, vf: VideoFrame) -> None:
+        """The frame as recorded, its truth, and its damage: a ``video_damage`` event for
+        every frame the link damaged (lost data, or decoded from a damaged reference)."""
         rec.submit(frame_record(vf))
         if self.truth is not None:
             try:
                 rec.submit(self.truth(vf))
             except LockctlError:
                 pass  # the simulator is gone: the frame is kept, its truth cannot be had
+        if vf.damage:
+            rec.submit(event(vf.stamp_ns, "video_damage", vf.seq, damage=vf.damage,
+                             lost_packets=vf.lost_packets))  # fmt: skip
+        self._last = vf
 
     def pin(self, pinned: bool = True) -> None:
         """Hold the frames from the current keyframe on until ``begin`` (or ``pin(False)``):
@@ -159,6 +170,7 @@ class LiveRecorder:
         self._alerts.clear(Alert.DISK_ERROR)  # a recording that opens: the disk works again
         with self._lock:
             self.current = rec
+            self._counters_at_begin = self.counters() if self.counters is not None else {}
             for r in first:
                 rec.submit(r)
             for vf in self._gop:
@@ -195,6 +207,11 @@ class LiveRecorder:
         if rec is None:
             return
         self.last = rec
+        now = self.counters() if self.counters is not None else {}
+        then, last = self._counters_at_begin, self._last
+        if now and last is not None:  # what the link did during this recording
+            delta = {k: v - then.get(k, 0) for k, v in now.items()}
+            rec.submit(event(last.stamp_ns, "video_counters", last.seq, **delta))
         err = rec.finish()
         if err:
             self._alerts.raise_(Alert.DISK_ERROR, err)
