@@ -364,7 +364,9 @@ class Engine:
             frame_seq=frame.seq if frame else -1,
             frame_size=(frame.width, frame.height) if frame else (0, 0),
             ref_box=core.ref_box, box=core.box, deviation=core.deviation, command=core.command,
-            recording=rec.path.name if rec is not None else self.next_name(),
+            # while recording its name; else the name the next lock will really use (not the
+            # file just finished, whose figures the rec_* fields still show)
+            recording=cur.path.name if (cur := self._recorder.current) else self.next_name(),
             rec_duration_s=written.duration_s if written else 0.0,
             rec_bytes=written.bytes if written else 0,
             rec_frames=written.frames if written else 0,
@@ -376,8 +378,9 @@ class Engine:
 
     def next_name(self) -> str | None:
         """The file the next lock would record to."""
-        cfg = self.config
-        return self._names.get(cfg.out_dir, cfg.disturbance, cfg.object, cfg.tracker)
+        cfg, last = self.config, self._recorder.last
+        return self._names.get(cfg.out_dir, cfg.disturbance, cfg.object, cfg.tracker,
+                               after=last.path.name if last is not None else "")  # fmt: skip
 
     @property
     def state(self) -> str:

@@ -208,13 +208,16 @@ class NextName:
         self._mono = mono
         self._cached: tuple[tuple[str, ...], int, str | None] | None = None
 
-    def get(self, out_dir: Path, disturbance: str, object: str, tracker: str) -> str | None:
-        now, key = self._mono(), (str(out_dir), disturbance, object, tracker)
+    def get(self, out_dir: Path, disturbance: str, object: str, tracker: str, *,
+            after: str = "") -> str | None:  # fmt: skip
+        """``after``: the last file recorded; a new one makes the cached name stale at once
+        (it is that very file's name)."""
+        now, key = self._mono(), (str(out_dir), disturbance, object, tracker, after)
         cached = self._cached
         if cached is not None and cached[0] == key and now - cached[1] < _SEC:
             return cached[2]
         try:
-            name: str | None = next_free_path(*key).name
+            name: str | None = next_free_path(*key[:4]).name
         except Exception:  # noqa: BLE001 - a missing folder shows as no name
             name = None
         self._cached = (key, now, name)

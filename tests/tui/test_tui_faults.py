@@ -85,3 +85,39 @@ def test_live_with_an_unreadable_key_is_one_line_before_the_ui(tmp_path: Path) -
     assert res.stderr.strip().splitlines() == [
         f"rovlock live: error: signing key {tmp_path / 'missing.key'}: No such file or directory"
     ]
+
+
+def _panel_text(app) -> str:  # noqa: ANN001
+    from lockctl.tui.recording_panel import RecordingPanel
+
+    return RecordingPanel.render_snapshot(app.main.snapshot).plain
+
+
+async def test_after_a_lock_the_panel_shows_the_name_the_next_lock_uses(tmp_path: Path) -> None:
+    """The real app on the real Engine and simulator: lock, stop, and the recording panel's
+    "next" is the -r2 the next lock writes, not the file just finished."""
+    app = live_app(tmp_path, "--tracker", "mosse")
+    out = tmp_path / "rec"
+    async with app.run_test(size=(100, 30)) as pilot:
+        main = app.main
+        await wait_for(pilot, lambda: main.camera.frame_seq >= 0 or main.local_alerts,
+                       timeout=40, what="first frame")  # fmt: skip
+        assert not main.local_alerts, main.local_alerts
+        assert "next no-disturb-s-mosse.mcap" in _panel_text(app)
+        await pilot.press("c", "enter")
+        await wait_for(pilot, lambda: main.state in ("locked", "lost"), timeout=15, what="lock")
+        await wait_for(pilot, lambda: main.snapshot.rec_frames >= 5, timeout=15, what="frames")
+        assert "REC" in _panel_text(app) and "no-disturb-s-mosse.mcap" in _panel_text(app)
+        await pilot.press("s")
+        await wait_for(pilot, lambda: (out / "no-disturb-s-mosse.mcap").exists(), timeout=15,
+                       what="file finished")  # fmt: skip
+        await wait_for(pilot, lambda: main.snapshot.recording == "no-disturb-s-mosse-r2.mcap",
+                       timeout=5, what="the next name")  # fmt: skip
+        assert "next no-disturb-s-mosse-r2.mcap" in _panel_text(app)
+        await pilot.press("c", "enter")  # and the next lock really writes that name
+        await wait_for(pilot, lambda: main.state in ("locked", "lost"), timeout=15, what="relock")
+        assert main.snapshot.recording == "no-disturb-s-mosse-r2.mcap"
+        await pilot.press("q")
+        await wait_for(pilot, lambda: not app.is_running, timeout=20, what="exit")
+    assert sorted(p.name for p in out.iterdir()) == ["no-disturb-s-mosse-r2.mcap",
+                                                     "no-disturb-s-mosse.mcap"]  # fmt: skip
