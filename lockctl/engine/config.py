@@ -2,7 +2,7 @@
 
 from __future__ import annotations
 
-from dataclasses import dataclass
+from dataclasses import dataclass, field
 from pathlib import Path
 from typing import Any
 
@@ -59,6 +59,8 @@ class EngineSnapshot:
     object: str
     disturbance: str
     gains: Gains
+    # the RTP receive counters (lockctl.video_rtp.counters); empty for other sources
+    video_counters: dict[str, int] = field(default_factory=dict)
     preflight: tuple[tuple[str, str], ...] = ()  # (item, ok|warn|fail), lockctl.preflight
 
 

@@ -137,6 +137,7 @@ class Engine:
         else:
             link_url, video_url = cfg.vehicle, DEFAULT_VIDEO
         self.source = source = open_source(cfg.video or video_url)
+        self._recorder.counters = self.video_counters
         source.open()
         if self.sim is not None:
             self.sim.start()
@@ -244,6 +245,7 @@ class Engine:
             params=vehicle_params(self.params, link.pilot_gain),
             preflight=preflight_json(checks_of(self.preflight)),
             sim_config=self.sim.config if self.sim is not None else None, clock=self._clock,
+            receive=getattr(source, "metadata", None),  # RTP: jitter window, policy, counters
         )  # fmt: skip
 
     def stop_lock(self) -> None:
@@ -364,20 +366,29 @@ class Engine:
             frame_seq=frame.seq if frame else -1,
             frame_size=(frame.width, frame.height) if frame else (0, 0),
             ref_box=core.ref_box, box=core.box, deviation=core.deviation, command=core.command,
-            recording=rec.path.name if rec is not None else self.next_name(),
+            # while recording its name; else the name the next lock will really use (not the
+            # file just finished, whose figures the rec_* fields still show)
+            recording=cur.path.name if (cur := self._recorder.current) else self.next_name(),
             rec_duration_s=written.duration_s if written else 0.0,
             rec_bytes=written.bytes if written else 0,
             rec_frames=written.frames if written else 0,
             rec_drops=written.drops if written else 0,
             alerts=self._alerts.texts(), object=cfg.object,
             disturbance=cfg.disturbance, gains=cfg.gains,
+            video_counters=self.video_counters(),
             preflight=pairs_of(self.preflight),
         )  # fmt: skip
 
+    def video_counters(self) -> dict[str, int]:
+        """The receive counters since the source opened (RTP: lockctl.video_rtp.counters)."""
+        fn = getattr(self.source, "counters", None)
+        return dict(fn()) if fn is not None else {}
+
     def next_name(self) -> str | None:
         """The file the next lock would record to."""
-        cfg = self.config
-        return self._names.get(cfg.out_dir, cfg.disturbance, cfg.object, cfg.tracker)
+        cfg, last = self.config, self._recorder.last
+        return self._names.get(cfg.out_dir, cfg.disturbance, cfg.object, cfg.tracker,
+                               after=last.path.name if last is not None else "")  # fmt: skip
 
     @property
     def state(self) -> str:

@@ -93,6 +93,7 @@ class MainScreen(Screen[None]):
             if size[0] > 0 and size[1] > 0:
                 camera.frame_size = (int(size[0]), int(size[1]))
         camera.set_boxes(_box(snap.ref_box), _box(snap.box))
+        camera.set_video_counters(snap.video_counters)
         state = snap.state
         camera.set_class(state == "locked", "-locked")
         camera.set_class(state == "lost", "-lost")
