@@ -222,8 +222,30 @@ def _rtp_options(url: str, query: str) -> dict[str, Any]:
     return {"jitter": jitter, "policy": policy}
 
 
-def open_source(url: str, **kw: Any) -> RtpH264Source | OpenCvSource:
-    """``rtp://HOST:PORT`` or an ``.sdp`` file -> RTP H.264; anything else -> OpenCV."""
+AV_SUFFIXES = (".h264", ".264", ".mp4", ".mkv", ".mov", ".avi", ".mjpeg", ".mjpg", ".ts")
+
+
+def _av_source(url: str, **kw: Any) -> Any:
+    from urllib.parse import parse_qsl, urlsplit
+
+    from lockctl.video_av import AvSource
+
+    parts = urlsplit(url)
+    opts = dict(parse_qsl(parts.query)) if url.startswith(("rtsp://", "rtsps://")) else {}
+    unknown = sorted(set(opts) - {"transport"})
+    if unknown:
+        msg = f"video URL {url!r}: unknown option {unknown[0]!r} (transport=tcp|udp)"
+        raise LockctlError(msg)
+    bare = parts._replace(query="").geturl() if opts else url
+    return AvSource(bare, rtsp_transport=opts.get("transport", "tcp"), **kw)
+
+
+def open_source(url: str, **kw: Any) -> Any:
+    """``rtp://HOST:PORT`` or an ``.sdp`` file -> RTP H.264; ``rtsp://`` and H.264/MJPEG
+    files -> PyAV's demuxer (``lockctl.video_av``: packets kept as they came); anything
+    else (a device number, other files) -> OpenCV."""
+    if url.startswith(("rtsp://", "rtsps://")) or url.lower().endswith(AV_SUFFIXES):
+        return _av_source(url, **kw)
     m = re.fullmatch(r"rtp://([^:/?]*):(\d{1,5})/?(?:\?(.*))?", url)
     if m:
         opts = _rtp_options(url, m.group(3) or "")

@@ -107,6 +107,8 @@ def test_working_size_resize_is_deterministic() -> None:
 
 
 def test_a_video_file_through_opencv_is_paced_and_jpeg_recorded(tmp_path) -> None:  # noqa: ANN001
+    """What is not routed to PyAV's demuxer (here by its name) goes through OpenCV: raw
+    pixels, JPEG-encoded once (H.264 and MJPEG files: tests/engine/test_video_av.py)."""
     import cv2
 
     path = tmp_path / "clip.avi"
@@ -116,6 +118,7 @@ def test_a_video_file_through_opencv_is_paced_and_jpeg_recorded(tmp_path) -> Non
     for _ in range(10):
         out.write(rng.integers(0, 255, (120, 160, 3), dtype=np.uint8))
     out.release()
+    path = path.rename(tmp_path / "clip.video")
     src = open_source(str(path))
     assert isinstance(src, OpenCvSource)
     src.open()
