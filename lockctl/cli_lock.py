@@ -38,8 +38,10 @@ def register(subparsers: Any) -> None:
                    help="'sim' (built-in simulator, default) or a pymavlink URL, e.g. "
                         "udpin:0.0.0.0:14550")  # fmt: skip
     p.add_argument("--video", default=None,
-                   help="video URL: rtp://HOST:PORT, an .sdp file, or anything OpenCV opens "
-                        "(default: the simulator's stream, or rtp://0.0.0.0:5600)")  # fmt: skip
+                   help="video URL: rtp://HOST:PORT[?latency_ms=50&damage=conceal|drop], an "
+                        ".sdp file, rtsp://HOST/PATH[?transport=tcp|udp], an H.264 or MJPEG "
+                        "file, or anything OpenCV opens (default: the simulator's stream, or "
+                        "rtp://0.0.0.0:5600)")  # fmt: skip
     p.add_argument("--tracker", default="csrt",
                    help="boosting, mil, medianflow, mosse, tld, kcf, csrt, truth (sim only), "
                         "a plugin's name or module:attribute (rovlock trackers lists them)")
