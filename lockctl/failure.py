@@ -1,6 +1,6 @@
 """Track-failure detection layered on top of the tracker's own flag.
 
-The flag alone cannot be trusted (measured, see ../shared/DESIGN.md): Boosting and
+The flag alone cannot be trusted (measured, see docs/core.md): Boosting and
 MIL never report failure, TLD reports ok while its box shrinks to a fraction of
 the target, MedianFlow and TLD report ok with a box past the frame edge.  So each
 processed frame is checked, in this order, and the first reason wins:

@@ -4,7 +4,7 @@ Every tracker comes from ``cv2.legacy`` (opencv-contrib): the legacy API returns
 float boxes, while the new ``cv2.TrackerX`` API rounds them to whole pixels, and
 Boosting, MedianFlow, MOSSE and TLD exist only there.
 
-What the wrapper adds, from measured behaviour (see ../shared/DESIGN.md):
+What the wrapper adds, from measured behaviour (docs/core.md has the figures):
 
 - the box is validated before ``init`` (an initial box partly outside the frame
   crashes MIL with ``std::bad_alloc`` and asserts in TLD and Boosting);

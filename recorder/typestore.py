@@ -62,7 +62,7 @@ FOXGLOVE_TYPES = (
     "foxglove_msgs/msg/CompressedVideo",
 )
 
-#: every type a recording uses, by topic (DESIGN's recording table)
+#: every type a recording uses, by topic (the recording table of docs/recorder.md)
 TOPIC_TYPES: dict[str, str] = {
     "/camera/image/compressed": "sensor_msgs/msg/CompressedImage",
     "/camera/video": "foxglove_msgs/msg/CompressedVideo",

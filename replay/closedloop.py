@@ -64,7 +64,7 @@ from replay.errors import ReplayError
 
 #: virtual time 0 is stamped as 2026-01-01T00:00:00Z, so recordings are deterministic
 BENCH_EPOCH_NS = 1_767_225_600 * 10**9
-#: median update ms per tracker at 640x480, ~120 px target (DESIGN, measured here)
+#: median update ms per tracker at 640x480, ~120 px target (docs/bench.md, measured here)
 REFERENCE_COSTS_MS: dict[str, float] = {
     "boosting": 60.0, "mil": 33.0, "medianflow": 1.3, "mosse": 0.6, "tld": 8.0,
     "kcf": 3.8, "csrt": 36.0, "truth": 0.0,

@@ -1,7 +1,7 @@
 """Test recordings for the export and dataset tests (not a test module).
 
 ``write_recording`` writes a finished recording with SessionWriter and the writer
-fixtures of tests/recorder, with every topic of DESIGN's recording table present (a few
+fixtures of tests/recorder, with every topic of docs/recorder.md's recording table present (a few
 H.264 frames on /camera/video beside the JPEG frames), a lock start and stop, and an
 injected clock so log times are known.
 """
@@ -27,7 +27,7 @@ from recorder.writer import SessionWriter  # noqa: E402
 
 T0 = 1_700_000_000_000_000_000
 DT = 33_333_333
-#: every topic of DESIGN's recording table
+#: every topic of the recording table of docs/recorder.md
 ALL_TOPICS = frozenset(TOPIC_TYPES)
 
 

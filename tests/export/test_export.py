@@ -32,7 +32,7 @@ NOETIC_MD5 = {
 
 @pytest.fixture(scope="module")
 def recording(tmp_path_factory: pytest.TempPathFactory) -> Path:
-    """Every topic of DESIGN's table, both camera topics."""
+    """Every topic of docs/recorder.md's table, both camera topics."""
     return write_recording(tmp_path_factory.mktemp("rec"), frames=40)
 
 
