@@ -52,12 +52,10 @@ from recorder.errors import DamagedError, RecorderError
 from recorder.integrity import ChunkDamaged, Damage, chunk_records
 from recorder.opening import AttachmentData, Opened
 from recorder.scan import MAGIC, Scan
-from recorder.typestore import METADATA_NAME, get_typestore
+from recorder.typestore import CAMERA_TOPICS, METADATA_NAME, get_typestore
 
 __all__ = ["CAMERA_TOPICS", "AttachmentData", "Damage", "RawMessage", "Recording",
            "jpeg_size", "open_recording", "rpy_from_quaternion"]  # fmt: skip
-
-CAMERA_TOPICS = ("/camera/image/compressed", "/camera/video")
 
 
 class Recording(Opened):

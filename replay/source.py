@@ -29,9 +29,9 @@ import numpy as np
 from lockctl.geometry import Box
 from recorder import records as R
 from recorder.errors import RecorderError
+from recorder.typestore import CAMERA_TOPICS
 from replay.errors import DamagedError, ReplayError
 
-CAMERA_TOPICS = ("/camera/image/compressed", "/camera/video")
 SIDE_TOPICS = ("/lock/event", "/lock/track", "/lock/deviation", "/sim/truth")
 RECORDING_SUFFIXES = (".mcap", ".mcap.part")
 #: events after which the operator no longer locks: a segment ends there

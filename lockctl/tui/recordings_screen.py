@@ -20,8 +20,7 @@ from textual.screen import Screen
 from textual.widgets import DataTable, Footer, Static
 
 from lockctl.tui.fmt import DASH, duration, size_bytes
-
-CAMERA_TOPICS = ("/camera/image/compressed", "/camera/video")
+from recorder.typestore import CAMERA_TOPICS
 
 
 class Summary(NamedTuple):
