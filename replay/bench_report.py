@@ -37,9 +37,10 @@ SIM_HEADER = """
 Simulator figures (rovlock's own pool scene, not the paper's pool): per cell the
 median true displacement of the vehicle from where it was at the lock (m), the median
 true yaw error (rad), both over every frame after the lock (after a loss too: the
-vehicle drifts), and the frames per second the tracker processed in virtual time
-(each update charged its compute cost, see costs.json).  `truth` is the simulator's
-oracle tracker: the controller alone.
+vehicle drifts; over several runs the median of the runs' medians, displacement with its
+95 % bootstrap interval, failed runs included), and the frames per second the tracker
+processed in virtual time (each update charged its compute cost, see costs.json).
+`truth` is the simulator's oracle tracker: the controller alone.
 """
 
 

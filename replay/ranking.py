@@ -37,7 +37,7 @@ CI]. See stats.csv and comparisons.csv for every figure.
 
 **Repeats needed.** With n pairs the smallest two-sided p an exact paired test can give
 is 2/2^n, so no difference can be significant at 5 % with fewer than {alone} pairs even
-alone; with {trackers} trackers ({comparisons} comparisons per experiment and metric)
+alone; with {trackers} trackers ({comparisons} comparison(s) per experiment and metric)
 Holm's correction needs **{need} pairs**: at least {need} repeats for a difference within
 one experiment, and for the overall ranking at least {need_all} repeats of each of the
 {experiments} experiments ({need} pairs over all). Fewer pairs are left where runs failed.
