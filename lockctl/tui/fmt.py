@@ -3,14 +3,8 @@
 from __future__ import annotations
 
 import math
-from typing import Any
 
 DASH = "–"
-
-
-def get(obj: Any, name: str, default: Any = None) -> Any:
-    """An attribute of a snapshot, tolerant of engines that lack a field."""
-    return getattr(obj, name, default) if obj is not None else default
 
 
 def num(value: float | None, fmt: str = "+.1f", unit: str = "") -> str:

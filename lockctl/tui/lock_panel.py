@@ -2,11 +2,10 @@
 
 from __future__ import annotations
 
-from typing import Any
-
 from rich.text import Text
 
-from lockctl.tui.fmt import get, num
+from lockctl.engine.config import EngineSnapshot
+from lockctl.tui.fmt import num
 from lockctl.tui.snapshot_panel import SnapshotPanel
 
 STATE_STYLES = {
@@ -23,15 +22,15 @@ class LockPanel(SnapshotPanel):
     TITLE = "lock"
 
     @staticmethod
-    def render_snapshot(snap: Any) -> Text:
+    def render_snapshot(snap: EngineSnapshot) -> Text:
         t = Text(no_wrap=True, overflow="ellipsis")
-        state = str(get(snap, "state", "idle"))
+        state = snap.state
         t.append(f" {state.upper()} ", style=STATE_STYLES.get(state, "bold"))
         t.append("  tracker ")
-        t.append(str(get(snap, "tracker", "?")), style="bold cyan")
+        t.append(snap.tracker, style="bold cyan")
         t.append("\n")
-        t.append(f"{num(get(snap, 'processed_fps'), '.1f')} fps")
-        t.append(f"  latency {num(get(snap, 'latency_ms'), '.0f', ' ms')}")
+        t.append(f"{num(snap.processed_fps, '.1f')} fps")
+        t.append(f"  latency {num(snap.latency_ms, '.0f', ' ms')}")
         # object and disturbance are in the recording's name, one panel down: two lines
         # here keep the side column inside 14 rows, what 80x24 leaves under an alert
         return t

@@ -2,11 +2,10 @@
 
 from __future__ import annotations
 
-from typing import Any
-
 from rich.text import Text
 
-from lockctl.tui.fmt import duration, get, size_bytes
+from lockctl.engine.config import EngineSnapshot
+from lockctl.tui.fmt import duration, size_bytes
 from lockctl.tui.snapshot_panel import SnapshotPanel
 
 
@@ -16,11 +15,11 @@ class RecordingPanel(SnapshotPanel):
     TITLE = "recording"
 
     @staticmethod
-    def render_snapshot(snap: Any) -> Text:
+    def render_snapshot(snap: EngineSnapshot) -> Text:
         t = Text(no_wrap=True, overflow="ellipsis")
-        state = str(get(snap, "state", "idle"))
+        state = snap.state
         recording = state in ("locked", "lost")
-        name = get(snap, "recording") or "–"
+        name = snap.recording or "–"
         if recording:
             t.append(" ● REC ", style="bold white on red")
             t.append(" ")
@@ -28,9 +27,9 @@ class RecordingPanel(SnapshotPanel):
             t.append("next ", style="dim")
         t.append(str(name), style="bold")
         t.append("\n")
-        drops = int(get(snap, "rec_drops", 0) or 0)
-        t.append(f"{duration(get(snap, 'rec_duration_s', 0.0))}  ")
-        t.append(f"{size_bytes(get(snap, 'rec_bytes', 0))}  ")
-        t.append(f"{int(get(snap, 'rec_frames', 0) or 0)} fr  ")
+        drops = snap.rec_drops
+        t.append(f"{duration(snap.rec_duration_s)}  ")
+        t.append(f"{size_bytes(snap.rec_bytes)}  ")
+        t.append(f"{snap.rec_frames} fr  ")
         t.append(f"{drops} drops", style="bold red" if drops else "")
         return t

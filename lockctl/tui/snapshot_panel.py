@@ -2,10 +2,12 @@
 
 from __future__ import annotations
 
-from typing import Any, ClassVar
+from typing import ClassVar
 
 from rich.text import Text
 from textual.widgets import Static
+
+from lockctl.engine.config import EngineSnapshot
 
 
 class SnapshotPanel(Static):
@@ -19,12 +21,12 @@ class SnapshotPanel(Static):
         self.border_title = self.TITLE
         self._last: str = ""
 
-    def show(self, snap: Any) -> None:
+    def show(self, snap: EngineSnapshot) -> None:
         text = self.render_snapshot(snap)
         if text.plain != self._last:
             self._last = text.plain
             self.update(text)
 
     @staticmethod
-    def render_snapshot(snap: Any) -> Text:
+    def render_snapshot(snap: EngineSnapshot) -> Text:
         raise NotImplementedError

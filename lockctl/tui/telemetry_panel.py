@@ -15,7 +15,8 @@ from typing import Any
 from rich.text import Text
 from textual.widget import Widget
 
-from lockctl.tui.fmt import DASH, degrees, get, num
+from lockctl.engine.config import EngineSnapshot
+from lockctl.tui.fmt import DASH, degrees, num
 
 BARS = "▁▂▃▄▅▆▇█"
 HISTORY = 240  # frames kept per series (8 s at 30 fps); the width decides what shows
@@ -63,26 +64,26 @@ class TelemetryPanel(Widget):
         super().__init__(id=id, classes=classes)
         self.border_title = "deviation → command"
         self.last_seq: int = -1
-        self._snap: Any = None
+        self._snap: EngineSnapshot | None = None
         self._shown: tuple[Any, Any] = (None, None)
         self._dev: dict[str, deque[float]] = {a[1]: deque(maxlen=HISTORY) for a in AXES}
         self._cmd: dict[str, deque[float]] = {a[4]: deque(maxlen=HISTORY) for a in AXES}
 
-    def show(self, snap: Any) -> None:
-        raw = get(snap, "frame_seq")
+    def show(self, snap: EngineSnapshot) -> None:
+        raw = snap.frame_seq
         seq = int(raw) if raw is not None else -1
-        shown = (get(snap, "deviation"), get(snap, "command"))
+        shown = (snap.deviation, snap.command)
         if seq == self.last_seq and shown == self._shown:
             return  # nothing new: no repaint (a static engine costs no CPU)
         self._shown = shown
         if seq != self.last_seq and seq >= 0:
             self.last_seq = seq
-            dev = get(snap, "deviation")
-            cmd = get(snap, "command")
+            dev = snap.deviation
+            cmd = snap.command
             for _, field, _, _, cfield, neutral in AXES:
-                value = get(dev, field)
+                value = getattr(dev, field) if dev is not None else None
                 self._dev[field].append(float(value) if value is not None else math.nan)
-                c = get(cmd, cfield)
+                c = getattr(cmd, cfield) if cmd is not None else None
                 self._cmd[cfield].append(float(c) - neutral if c is not None else math.nan)
         self._snap = snap
         self.refresh()
@@ -99,11 +100,12 @@ class TelemetryPanel(Widget):
         width = max(self.content_size.width, 20)
         half = width // 2
         spark_w = max(0, half - 17)
-        dev = get(self._snap, "deviation")
-        cmd = get(self._snap, "command")
+        snap = self._snap  # None until the first snapshot
+        dev = snap.deviation if snap is not None else None
+        cmd = snap.command if snap is not None else None
         t = Text(no_wrap=True, overflow="crop")
         for i, (label, field, unit, clabel, cfield, neutral) in enumerate(AXES):
-            value = get(dev, field)
+            value = getattr(dev, field) if dev is not None else None
             if unit == "rad":
                 shown = degrees(value, "+6.1f") if value is not None else DASH
             else:
@@ -112,7 +114,7 @@ class TelemetryPanel(Widget):
             t.append(left, style="bold")
             t.append(sparkline(list(self._dev[field]), spark_w), style="cyan")
             t.append(" " * max(0, half - len(left) - spark_w))
-            c = get(cmd, cfield)
+            c = getattr(cmd, cfield) if cmd is not None else None
             sat = c is not None and (abs(c - neutral) >= (500 if neutral else 1000))
             right = f"{clabel:<7} {num(c, '5.0f'):>5} "
             t.append(right, style="bold red" if sat else "bold")

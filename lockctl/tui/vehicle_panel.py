@@ -3,11 +3,10 @@ and a warning line when the preflight check has a warn or fail item (``p`` lists
 
 from __future__ import annotations
 
-from typing import Any
-
 from rich.text import Text
 
-from lockctl.tui.fmt import degrees, get, num
+from lockctl.engine.config import EngineSnapshot
+from lockctl.tui.fmt import degrees, num
 from lockctl.tui.snapshot_panel import SnapshotPanel
 
 
@@ -17,23 +16,23 @@ class VehiclePanel(SnapshotPanel):
     TITLE = "vehicle"
 
     @staticmethod
-    def render_snapshot(snap: Any) -> Text:
+    def render_snapshot(snap: EngineSnapshot) -> Text:
         t = Text(no_wrap=True, overflow="ellipsis")
-        t.append(str(get(snap, "vehicle", "not connected")), style="bold")
+        t.append(snap.vehicle, style="bold")
         t.append("\n")
-        link_ok = bool(get(snap, "link_ok", False))
-        age = get(snap, "heartbeat_age_s")
+        link_ok = snap.link_ok
+        age = snap.heartbeat_age_s
         t.append("link ")
         link_style = "bold green" if link_ok else "bold white on red"
         t.append("OK" if link_ok else "LOST", style=link_style)
         t.append(f"  hb {num(age, '.1f', ' s')}")
         t.append("\n")
-        armed = bool(get(snap, "armed", False))
+        armed = snap.armed
         t.append("ARMED" if armed else "disarmed", style="bold yellow" if armed else "dim")
-        t.append(f"  {get(snap, 'mode', '') or '?'}")
+        t.append(f"  {snap.mode or '?'}")
         t.append("\n")
-        t.append(f"yaw {degrees(get(snap, 'yaw'))}  depth {num(get(snap, 'depth'), '.2f', ' m')}")
-        line = preflight_line(get(snap, "preflight", ()) or ())
+        t.append(f"yaw {degrees(snap.yaw)}  depth {num(snap.depth, '.2f', ' m')}")
+        line = preflight_line(snap.preflight or ())
         if line is not None:
             t.append("\n")
             t.append_text(line)
