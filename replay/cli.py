@@ -42,7 +42,11 @@ def register(subparsers: Any) -> None:
         p.add_argument("paths", nargs="+", metavar="PATH", help="recording files or folders")
         p.add_argument("--trackers", default="all",
                        help="all (the seven), recorded (each file's own), or names, e.g. "
-                       "csrt,kcf (truth: the simulator's oracle) [all]")  # fmt: skip
+                       "csrt,kcf (truth: the simulator's oracle; a plugin's name or "
+                       "module:attribute, see rovlock trackers) [all]")  # fmt: skip
+        p.add_argument("--tracker-param", action="append", default=[], metavar="KEY=VALUE",
+                       help="a parameter of each tracker named in --trackers (not recorded: "
+                       "it keeps the recorded ones); repeatable, VALUE as JSON [none]")
         p.add_argument("--pace", default="recorded", choices=("recorded", "every", "realtime"),
                        help="frames processed: as live, every frame, or as the tracker's "
                        "measured speed allows [recorded]")  # fmt: skip
@@ -112,13 +116,18 @@ def _trackers(text: str) -> list[str]:
 
 def _plan(args: argparse.Namespace, warn: list[str]) -> tuple[list[Any], list[Any]]:
     """(jobs, logs) for the paths and trackers; bad files named explicitly are errors."""
-    from lockctl.tracker_registry import recorded_spec
+    from lockctl.errors import LockctlError
+    from lockctl.tracker_registry import parse_params, recorded_spec
     from replay.criterion import FailCriterion
     from replay.errors import ReplayError
     from replay.runner import Job
     from replay.source import find_recordings, load_session_cached
 
     trackers = _trackers(args.trackers)
+    try:
+        given = tuple(sorted(parse_params(getattr(args, "tracker_param", None)).items()))
+    except LockctlError as exc:
+        raise ReplayError(str(exc)) from None
     files, notes = find_recordings(args.paths)
     warn.extend(notes)
     explicit = {Path(p).resolve() for p in args.paths if Path(p).is_file()}
@@ -151,7 +160,7 @@ def _plan(args: argparse.Namespace, warn: list[str]) -> tuple[list[Any], list[An
             if not name:
                 warn.append(f"{f.name}: no recorded tracker named in the file")
                 continue
-            job = Job(str(f), name, args.pace, crit)
+            job = Job(str(f), name, args.pace, crit, () if t == "recorded" else given)
             if job not in jobs:
                 jobs.append(job)
     if not jobs:
@@ -259,6 +268,7 @@ def _meta(args: argparse.Namespace, jobs: list[Any], logs: list[Any], warn: list
     return {
         "rovlock": __version__, "opencv": cv2.__version__, "created_ns": time.time_ns(),
         "pace": args.pace, "trackers": sorted({j.tracker for j in jobs}),
+        "tracker_params": dict(next((j.params for j in jobs if j.params), ())),
         "engine": args.engine, "jobs": args.jobs, "scheduler": args.scheduler,
         "criterion": jobs[0].criterion.to_dict() if jobs else {},
         "recordings": [str(log.path) for log in logs], "notes": warn,

@@ -64,6 +64,8 @@ class Job:
     tracker: str  # a name of lockctl.trackers.ALL_TRACKERS, or "recorded"
     pace: str = "recorded"
     criterion: FailCriterion = field(default_factory=FailCriterion)
+    #: ``--tracker-param`` (key, value) pairs: the tracker's parameters instead of the recorded
+    params: tuple[tuple[str, Any], ...] = ()
 
 
 class RunResult(NamedTuple):
@@ -230,10 +232,12 @@ class Runner:
                              seed=seg.seed)  # fmt: skip
         return ref or seg.roi
 
-    @staticmethod
-    def _params(run: _SegmentRun) -> dict[str, Any] | None:
-        """The recorded parameters that differ from OpenCV's defaults (the recorded tracker
-        only).  Defaults are left out: some legacy trackers (MIL) cannot ``read`` params."""
+    def _params(self, run: _SegmentRun) -> dict[str, Any] | None:
+        """The parameters given (``--tracker-param``), else the recorded parameters that
+        differ from OpenCV's defaults (the recorded tracker only).  Defaults are left out:
+        some legacy trackers (MIL) cannot ``read`` params."""
+        if self.job.params:
+            return dict(self.job.params)
         if not run.recorded or not run.seg.params:
             return None
         from lockctl.trackers import default_params

@@ -148,8 +148,9 @@ def test_lock_records_a_plugin_and_contains_its_exception(plugin_env, tmp_path) 
     assert after and all((r.x, r.y, r.z, r.r) == tuple(NEUTRAL) for r in after)
 
 
+@pytest.mark.timeout(600)  # two benches and five replays (about 90 s on an idle 2-core box)
 def test_bench_replay_and_dask_with_plugins(plugin_env, tmp_path) -> None:  # noqa: ANN001
-    tiny = ["--objects", "s", "--disturbances", "no", "--duration", "1.5", "--jobs", "1"]
+    tiny = ["--objects", "s", "--disturbances", "no", "--duration", "1.2", "--jobs", "1"]
     trackers = "ncc,mosse,faulty_trackers:NaNBox,faulty_trackers:Slow"
     a, b = tmp_path / "a", tmp_path / "b"
     assert main(["bench", "--trackers", trackers, *tiny, "--out", str(a)]) == 0
@@ -162,9 +163,9 @@ def test_bench_replay_and_dask_with_plugins(plugin_env, tmp_path) -> None:  # no
     assert rows["nanbox"]["fail"] and rows["nanbox"]["fail_reason"] == "malformed"
     assert not rows["ncc"]["fail"] and not rows["slow"]["fail"]
     # a tracker slower than a frame (33 ms) takes the newest frame when it is free: one
-    # update per charged cost over the second after the lock, not every frame
-    per_s = 1000.0 / (costs["costs_ms"]["slow"] + costs["overhead_ms"])
-    assert per_s - 3 <= rows["slow"]["processed"] <= per_s + 2 < 25
+    # update per charged cost over the 0.7 s after the lock, not every frame
+    per_run = 700.0 / (costs["costs_ms"]["slow"] + costs["overhead_ms"])
+    assert per_run - 3 <= rows["slow"]["processed"] <= per_run + 2 < 18
     assert main(["bench", "--trackers", trackers, *tiny, "--out", str(b),
                  "--costs", str(a / "costs.json")]) == 0  # fmt: skip
     assert (a / "table.md").read_text() == (b / "table.md").read_text()
@@ -185,6 +186,17 @@ def test_bench_replay_and_dask_with_plugins(plugin_env, tmp_path) -> None:  # no
     assert dask.returncode == 0, dask.stderr
     got = deterministic_part(pd.read_csv(tmp_path / "dask" / "summary.csv"))
     pd.testing.assert_frame_equal(got, deterministic_part(summary))
+
+    # --tracker-param: the named tracker with other parameters; a bad one is one line
+    res = _run(["replay", recs[0], "--trackers", "ncc", "--tracker-param", "scales=0",
+                "--jobs", "1", "--out", "p0", "--no-progress"], plugin_env, tmp_path)  # fmt: skip
+    assert res.returncode == 0, res.stderr
+    assert json.loads((tmp_path / "p0" / "replay.json").read_text())["tracker_params"] == {
+        "scales": 0}  # fmt: skip
+    p0 = pd.read_csv(tmp_path / "p0" / "summary.csv").iloc[0]
+    assert p0["processed"] > 0 and "could not start" not in str(p0["note"])
+    assert main(["replay", recs[0], "--trackers", "ncc", "--tracker-param", "scales",
+                 "--out", str(tmp_path / "p1")]) == 2  # fmt: skip
 
     # where the plugin is not installed: one line naming the spec and the distribution
     bare = {k: v for k, v in plugin_env.items() if k != "PYTHONPATH"}
