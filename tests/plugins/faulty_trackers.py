@@ -87,3 +87,10 @@ class Seeded(_Base):
 
     def seed(self, n: int) -> None:
         self.seeded = n
+
+
+class RaisesAtOnce(Raising):
+    """Raises on its first update: a lock under any load reaches it."""
+
+    name = "raisesnow"
+    good = 0

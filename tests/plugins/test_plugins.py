@@ -128,15 +128,15 @@ def test_lock_records_a_plugin_and_contains_its_exception(plugin_env, tmp_path) 
         "rovlock-ncc", "0.1.0", 2)  # fmt: skip
     assert tracks and all(t.tracker == "ncc" for t in tracks)
 
-    # a module:attribute plugin that raises on its third update: lost, neutral, recorded
-    res = _run(["lock", "--tracker", "faulty_trackers:Raising", *common], plugin_env,
+    # a module:attribute plugin that raises on its first update: lost, neutral, recorded
+    res = _run(["lock", "--tracker", "faulty_trackers:RaisesAtOnce", *common], plugin_env,
                tmp_path, LOCK_S)  # fmt: skip
     assert res.returncode == 0, res.stderr
     summary = json.loads(res.stdout)
     assert summary["fail"] is True and summary["fail_reason"] == "exception"
-    path = tmp_path / "no-disturb-s-raiser.mcap"
+    path = tmp_path / "no-disturb-s-raisesnow.mcap"
     with open_recording(path) as rec:
-        assert rec.metadata["tracker"]["spec"] == "faulty_trackers:Raising"
+        assert rec.metadata["tracker"]["spec"] == "faulty_trackers:RaisesAtOnce"
         recs = list(rec.records(["/lock/event", "/lock/command", "/lock/track"]))
     lost = [r for r in recs if isinstance(r, EventRecord) and r.kind == "track_lost"]
     assert len(lost) == 1
