@@ -49,6 +49,8 @@ def test_signal_mid_session_sends_neutral_and_finishes_the_file(fake, camera, tm
     summary = json.loads(out)
     assert summary["stopped_by"] == sig.name and summary["fail"] is False
     assert summary["frames"] > 0 and summary["processed"] > 0
+    video = summary["video"]  # the RTP receive counters (a clean loopback link)
+    assert video["received"] > 0 and video["units"] > 0 and video["lost"] == 0
     path = Path(summary["file"])
     assert path == tmp_path / "no-disturb-l-kcf.mcap" and path.exists()
     assert not (tmp_path / "no-disturb-l-kcf.mcap.part").exists()
