@@ -15,8 +15,8 @@ packet as the camera made it:
 
 Files are paced at their frame rate.  RTSP: ``rtsp_transport`` tcp (default) or udp; an
 unreachable or wrong URL is one LockctlError within ``open_timeout_s``; a stream that
-breaks (the server restarts) is reopened every ``retry_s`` until it answers, and frames
-resume at its first keyframe.
+breaks (the server restarts, or nothing comes for 1 s) is reopened every ``retry_s`` until
+it answers, and frames resume at its first keyframe.
 """
 
 from __future__ import annotations
@@ -31,6 +31,7 @@ import numpy as np
 from lockctl.errors import LockctlError
 
 _START = b"\x00\x00\x00\x01"
+READ_TIMEOUT_S = 1.0  # a live stream silent this long is broken: reopen it
 
 
 def _nal_types(data: bytes) -> set[int]:
@@ -78,8 +79,10 @@ class AvSource:
 
         opts = {"rtsp_transport": self._transport} if self._live else {}
         try:
+            # a read blocks at most READ_TIMEOUT_S: the engine's close joins the video
+            # thread within 2 s, and closing the container under a read would crash
             container = av.open(self._url, options=opts,
-                                timeout=(self._open_timeout, self._open_timeout))  # fmt: skip
+                                timeout=(self._open_timeout, READ_TIMEOUT_S))  # fmt: skip
         except (av.error.FFmpegError, OSError) as exc:
             msg = f"cannot open video {self._url!r}: {_reason(exc)}"
             raise LockctlError(msg) from None
