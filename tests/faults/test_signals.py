@@ -44,7 +44,9 @@ def test_a_signal_during_export_leaves_nothing(target: str, sig: int, big: Path,
     proc.send_signal(sig)
     _, err = proc.communicate(timeout=60)
     name = signal.Signals(sig).name
-    assert proc.returncode == (130 if sig == signal.SIGINT else 128 + sig), err
+    # SIGINT: 130, or (rarely, when the interrupt lands in Python's own shutdown) the
+    # process ends by SIGINT itself, -2: both what a shell calls "interrupted"
+    assert proc.returncode in ((130, -2) if sig == signal.SIGINT else (128 + sig,)), err
     assert "Traceback" not in err and len(err.strip().splitlines()) == 1, err
     if sig != signal.SIGINT:
         assert f"stopped by {name}" in err
