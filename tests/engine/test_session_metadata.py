@@ -53,6 +53,11 @@ def test_live_and_bench_metadata_have_the_same_keys(fake, camera, tmp_path) -> N
         validate_metadata(meta)
     assert set(live) == set(bench)
     for section in FIXED:
+        if section == "video":  # beside the builder's keys, the source's own receive details
+            source = eng.source
+            receive = set(source.metadata()) if hasattr(source, "metadata") else set()
+            assert set(live[section]) - receive == set(bench[section]), section
+            continue
         assert set(live[section]) == set(bench[section]), section
     assert set(live["gains"]["x"]) == set(bench["gains"]["x"]) == {"kp", "ki"}
     # what differs is the values, each where the session kind has one
