@@ -83,3 +83,27 @@ def chunk_keys(path: Path, ci) -> set[tuple[int, int, bytes]]:  # noqa: ANN001
 def mid_chunk(path: Path) -> int:
     """The number of the chunk ``spots`` damages (the middle one)."""
     return len(chunks(path)) // 2
+
+
+def bad_cdr(src: Path, dst: Path, topic: str) -> Path:
+    """A copy whose first ``topic`` message has a CDR string length far past its end, with
+    the chunk's CRC made right again: bytes a CRC cannot catch (a writer's bug, a foreign
+    tool) must still not decode into a wrong record."""
+    import struct
+    import zlib
+
+    from recorder.reader import open_recording
+
+    with open_recording(src) as rec:
+        m = next(rec.raw([topic]))
+    data = bytearray(src.read_bytes())
+    raw = bytes(data)
+    ci = next(c for c in chunks(src)  # the chunk that holds it (chunks may touch in time)
+              if raw.find(m.data, c.chunk_start_offset, c.chunk_start_offset + c.chunk_length) > 0)
+    start, end = ci.chunk_start_offset, ci.chunk_start_offset + ci.chunk_length
+    at = raw.find(m.data, start, end)
+    data[at + 4 + 8 : at + 4 + 12] = struct.pack("<I", 0x7FFFFFFF)  # the frame_id length
+    records = start + 9 + 8 * 3 + 4 + 4 + 8  # chunk head, empty compression, records length
+    data[start + 33 : start + 37] = struct.pack("<I", zlib.crc32(bytes(data[records:end])))
+    dst.write_bytes(bytes(data))
+    return dst
