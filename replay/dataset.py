@@ -444,6 +444,13 @@ def check_dataset(folder: str | os.PathLike[str]) -> tuple[list[Problem], int]:
     for p in recordings:
         rel = _rel(folder, p)
         problems.extend(Problem(rel, w) for w in _check_file(folder, p, entries.get(rel), sha256))
+    first: dict[str, str] = {}
+    for p in recordings:  # a copy under another name is not another acquisition
+        rel, digest = _rel(folder, p), sha256(p)
+        if digest in first:
+            problems.append(Problem(rel, f"the same bytes as {first[digest]}: a copy under "
+                                    "another name, not another acquisition"))  # fmt: skip
+        first.setdefault(digest, rel)
     problems.extend(Problem(rel, w) for rel, w in
                     check_croissant(folder, sorted(on_disk), sha256=sha256))  # fmt: skip
     problems.extend(Problem(LAYOUT_FILE, w) for w in check_layout(folder, entries))
