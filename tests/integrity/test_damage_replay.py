@@ -46,6 +46,10 @@ def test_replay_marks_a_damaged_run_and_leaves_the_damaged_frames_out(
     mid = chunks(src)[n]
     inside = frames["stamp_ns"].between(mid.message_start_time, mid.message_end_time)
     assert row["frames"] < good["frames"] and not frames[inside]["processed"].any()
+    (tmp_path / "bad" / "table.md").unlink()  # rovlock report keeps the mark
+    assert main(["report", str(tmp_path / "bad")]) == 0
+    assert f"chunk {n} at byte" in (tmp_path / "bad" / "table.md").read_text()
+    capsys.readouterr()
 
 
 def test_a_damaged_lock_start_is_never_nothing_was_locked(
