@@ -21,7 +21,8 @@ test: $(STAMP)
 	$(BIN)/python -m pytest -n 2 -q
 
 lint: $(STAMP)
-	$(BIN)/ruff check lockctl recorder replay tests bench
+	$(BIN)/ruff check lockctl recorder replay tests bench examples
+	$(BIN)/ruff format --check lockctl recorder replay tests bench examples
 	$(BIN)/mypy lockctl recorder replay
 
 bench: $(STAMP)

@@ -24,27 +24,52 @@ import time
 from pathlib import Path
 
 BIN = Path(sys.executable).parent
-SWEEP = ["--trackers", "mosse,kcf,medianflow,truth", "--objects", "s",
-         "--disturbances", "no,bubble,with"]  # fmt: skip
-CONFIGS = {"local_1": ["--jobs", "1"], "local_2": ["--jobs", "2"],
-           "dask_2": ["--engine", "dask", "--jobs", "2"]}  # fmt: skip
+SWEEP = [
+    "--trackers",
+    "mosse,kcf,medianflow,truth",
+    "--objects",
+    "s",
+    "--disturbances",
+    "no,bubble,with",
+]
+CONFIGS = {
+    "local_1": ["--jobs", "1"],
+    "local_2": ["--jobs", "2"],
+    "dask_2": ["--engine", "dask", "--jobs", "2"],
+}
 
 
 def _one(name: str, extra: list[str], duration: float, root: Path) -> dict[str, object]:
     out = root / name
     t0 = time.perf_counter()
-    res = subprocess.run([str(BIN / "rovlock"), "bench", *SWEEP, "--duration", f"{duration:g}",
-                          *extra, "--out", str(out)], capture_output=True, text=True)  # fmt: skip
+    res = subprocess.run(
+        [
+            str(BIN / "rovlock"),
+            "bench",
+            *SWEEP,
+            "--duration",
+            f"{duration:g}",
+            *extra,
+            "--out",
+            str(out),
+        ],
+        capture_output=True,
+        text=True,
+    )
     total = time.perf_counter() - t0
     if res.returncode != 0:
         msg = f"{name}: rovlock bench exit {res.returncode}: {res.stderr.strip()[-400:]}"
         raise RuntimeError(msg)
     wall = json.loads((out / "wall.json").read_text())
     runs = wall["runs"]
-    return {"runs": len(runs), "bench_wall_s": wall["total_wall_s"],
-            "command_wall_s": round(total, 1),
-            "sum_run_wall_s": round(sum(r["wall_s"] for r in runs), 1),
-            "table": (out / "table.md").read_bytes(), "summary": (out / "summary.csv").read_bytes()}
+    return {
+        "runs": len(runs),
+        "bench_wall_s": wall["total_wall_s"],
+        "command_wall_s": round(total, 1),
+        "sum_run_wall_s": round(sum(r["wall_s"] for r in runs), 1),
+        "table": (out / "table.md").read_bytes(),
+        "summary": (out / "summary.csv").read_bytes(),
+    }
 
 
 def run(duration: float = 5.0, out: Path | None = None) -> dict[str, object]:
@@ -55,16 +80,24 @@ def run(duration: float = 5.0, out: Path | None = None) -> dict[str, object]:
         if out is None:
             shutil.rmtree(root, ignore_errors=True)
     base = got["local_1"]
-    identical = all(g["table"] == base["table"] and g["summary"] == base["summary"]
-                    for g in got.values())  # fmt: skip
-    figures: dict[str, object] = {"duration_s": duration, "runs": base["runs"],
-                                  "cpus": os.cpu_count(), "load_avg_1min": os.getloadavg()[0],
-                                  "identical_tables": identical}  # fmt: skip
+    identical = all(
+        g["table"] == base["table"] and g["summary"] == base["summary"] for g in got.values()
+    )
+    figures: dict[str, object] = {
+        "duration_s": duration,
+        "runs": base["runs"],
+        "cpus": os.cpu_count(),
+        "load_avg_1min": os.getloadavg()[0],
+        "identical_tables": identical,
+    }
     for name, g in got.items():
         figures[name] = {k: v for k, v in g.items() if k not in ("table", "summary")}
         if name != "local_1":
-            figures[f"speedup_{name}"] = round(float(base["bench_wall_s"])  # type: ignore[arg-type]
-                                               / float(g["bench_wall_s"]), 2)  # type: ignore[arg-type]
+            figures[f"speedup_{name}"] = round(
+                float(base["bench_wall_s"])  # type: ignore[arg-type]
+                / float(g["bench_wall_s"]),
+                2,
+            )  # type: ignore[arg-type]
     return figures
 
 

@@ -91,8 +91,15 @@ def run() -> dict:
         sim2.render()
     render_ms = (time.perf_counter() - t0) / 30 * 1e3
     with tempfile.TemporaryDirectory() as tmp:
-        spec = RunSpec(tracker="truth", object="s", disturbance="no", seed=0, out_dir=tmp,
-                       duration_s=SECONDS, cost_ms=0.0)  # fmt: skip
+        spec = RunSpec(
+            tracker="truth",
+            object="s",
+            disturbance="no",
+            seed=0,
+            out_dir=tmp,
+            duration_s=SECONDS,
+            cost_ms=0.0,
+        )
         t0 = time.perf_counter()
         out = run_closed_loop(spec)
         wall = time.perf_counter() - t0

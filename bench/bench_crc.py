@@ -65,8 +65,16 @@ def run(frames: int = 90, repeats: int = 5, tracker: str = "mosse") -> dict:
 
     cv2.setNumThreads(1)
     with tempfile.TemporaryDirectory() as tmp:
-        path = make_recording(Path(tmp), tracker, n=frames, skip_every=0, width=1920,
-                              height=1080, truth=False, chunk_bytes=4 << 20)  # fmt: skip
+        path = make_recording(
+            Path(tmp),
+            tracker,
+            n=frames,
+            skip_every=0,
+            width=1920,
+            height=1080,
+            truth=False,
+            chunk_bytes=4 << 20,
+        )
         size = path.stat().st_size
         _read(path)
         _replay(path, tracker)  # warm: imports, page cache
@@ -92,14 +100,19 @@ def run(frames: int = 90, repeats: int = 5, tracker: str = "mosse") -> dict:
     c_on, c_off = min(cpus[True]), min(cpus[False])
     return {
         "recording": f"1920x1080 JPEG, {frames} frames, {size / 1e6:.1f} MB",
-        "tracker": tracker, "crc32_gb_s": round(size / crc_s / 1e9, 2),
-        "read_on_ms": round(r_on * 1e3, 1), "read_off_ms": round(r_off * 1e3, 1),
-        "read_on_mb_s": round(size / r_on / 1e6), "read_cost": round(r_on / r_off - 1, 3),
-        "replay_on_s": round(w_on, 3), "replay_off_s": round(w_off, 3),
+        "tracker": tracker,
+        "crc32_gb_s": round(size / crc_s / 1e9, 2),
+        "read_on_ms": round(r_on * 1e3, 1),
+        "read_off_ms": round(r_off * 1e3, 1),
+        "read_on_mb_s": round(size / r_on / 1e6),
+        "read_cost": round(r_on / r_off - 1, 3),
+        "replay_on_s": round(w_on, 3),
+        "replay_off_s": round(w_off, 3),
         "replay_fps_on": round(frames / w_on, 1),
-        "replay_cost": round(w_on / w_off - 1, 3), "replay_cost_target": 0.10,
+        "replay_cost": round(w_on / w_off - 1, 3),
+        "replay_cost_target": 0.10,
         "replay_cpu_cost": round(c_on / c_off - 1, 3),
-    }  # fmt: skip
+    }
 
 
 if __name__ == "__main__":

@@ -35,7 +35,7 @@ def _pct(values: list[int], q: float) -> float:
     return v[min(len(v) - 1, int(q * len(v)))] / 1e6
 
 
-def _recentre(engine, home, seconds: float = 3.0) -> None:  # noqa: ANN001
+def _recentre(engine, home, seconds: float = 3.0) -> None:
     """Let the oracle steer the vehicle back to where the target was framed at the start
     (a tracker that lost the target leaves the vehicle adrift)."""
     engine.set_tracker("truth")
@@ -46,7 +46,7 @@ def _recentre(engine, home, seconds: float = 3.0) -> None:  # noqa: ANN001
     engine.stop_lock()
 
 
-def _lock_for(engine, tracker: str, seconds: float, home) -> dict:  # noqa: ANN001
+def _lock_for(engine, tracker: str, seconds: float, home) -> dict:
     _recentre(engine, home)
     engine.set_tracker(tracker)
     deadline = time.monotonic() + 10
@@ -121,13 +121,17 @@ def main(argv: list[str] | None = None) -> int:
     p.add_argument("--trackers", default=",".join(TRACKERS))
     args = p.parse_args(argv)
     res = run(args.seconds, tuple(t for t in args.trackers.split(",") if t))
-    print(f"{'tracker':11s} {'fps':>5s} {'update':>7s} {'wait50':>7s} {'added50':>8s} "
-          f"{'added99':>8s} {'total99':>8s} {'ratio':>6s} end")  # fmt: skip
+    print(
+        f"{'tracker':11s} {'fps':>5s} {'update':>7s} {'wait50':>7s} {'added50':>8s} "
+        f"{'added99':>8s} {'total99':>8s} {'ratio':>6s} end"
+    )
     for name, r in res["trackers"].items():
-        print(f"{name:11s} {r['processed_fps']:5.1f} {r['update_ms_median'] or 0:7.2f} "
-              f"{r['wait_ms_p50']:7.2f} {r['added_ms_p50']:8.3f} {r['added_ms_p99']:8.3f} "
-              f"{r['total_ms_p99']:8.2f} {r['ratio_added_p99'] or 0:6.2f} "
-              f"{r['ended_state']} after {r['seconds_locked']:.1f} s")  # fmt: skip
+        print(
+            f"{name:11s} {r['processed_fps']:5.1f} {r['update_ms_median'] or 0:7.2f} "
+            f"{r['wait_ms_p50']:7.2f} {r['added_ms_p50']:8.3f} {r['added_ms_p99']:8.3f} "
+            f"{r['total_ms_p99']:8.2f} {r['ratio_added_p99'] or 0:6.2f} "
+            f"{r['ended_state']} after {r['seconds_locked']:.1f} s"
+        )
     print(json.dumps({k: v for k, v in res.items() if k != "trackers"}))
     return 0
 

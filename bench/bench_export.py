@@ -48,17 +48,23 @@ def write_recording(folder: Path) -> Path:
     path = folder / "no-disturb-s-csrt.mcap"
     meta = {
         "schema_version": "1.0",
-        "acquisition": {"name": path.name, "disturbance": "no", "object": "s",
-                        "tracker": "csrt", "repeat": 1},
+        "acquisition": {
+            "name": path.name,
+            "disturbance": "no",
+            "object": "s",
+            "tracker": "csrt",
+            "repeat": 1,
+        },
         "tracker": {"name": "csrt", "params": {}, "seeds": {}},
         "gains": {a: {"kp": 1.0, "ki": 0.1} for a in "xyzr"},
         "software": {"rovlock": "bench", "opencv": cv2.__version__},
-    }  # fmt: skip
+    }
     jpegs = _frames(30)
     clock = iter(range(T0, T0 + 10**15, 10_000)).__next__
     ref = (280.0, 200.0, 120.0, 100.0)
-    with SessionWriter(path, metadata=meta, clock=clock, queue_size=1 << 20,
-                       queue_bytes=1 << 34) as w:  # fmt: skip
+    with SessionWriter(
+        path, metadata=meta, clock=clock, queue_size=1 << 20, queue_bytes=1 << 34
+    ) as w:
         w.submit(R.CameraInfoRecord(T0, 640, 480, (500.0, 0, 320, 0, 500.0, 240, 0, 0, 1)))
         w.submit(R.EventRecord(T0, "lock_start", 0, json.dumps({"roi": list(ref)})))
         for seq in range(SECONDS * FPS):
@@ -69,8 +75,11 @@ def write_recording(folder: Path) -> Path:
             w.submit(R.FrameRecord(seq, stamp, "jpeg", jpegs[seq % 30], 640, 480))
             w.submit(R.TrackRecord(stamp, seq, "csrt", True, True, "", box, box, 30_000_000))
             w.submit(R.DeviationRecord(stamp, seq, ref, box, 1.0, 2.0, 0.0, 1.5, 1.5, 0.0, stamp))
-            w.submit(R.CommandRecord(stamp, seq, 0, 10, 500, 0, (0.0,) * 4, (0.0,) * 4,
-                                     (False,) * 4, "locked", False))  # fmt: skip
+            w.submit(
+                R.CommandRecord(
+                    stamp, seq, 0, 10, 500, 0, (0.0,) * 4, (0.0,) * 4, (False,) * 4, "locked", False
+                )
+            )
             w.submit(R.MavlinkRecord(stamp, True, "MANUAL_CONTROL", bytes(23)))
     return path
 
@@ -79,11 +88,19 @@ def _rosbags_convert(src: Path, dst: Path, target: str) -> None:
     from rosbags.convert.converter import convert
 
     convert(
-        srcs=[src], dst=dst, dst_storage="sqlite3" if target == "rosbag2-sqlite3" else "mcap",
-        dst_version=9, compress=None, compress_mode="file", default_typestore=None,
-        typestore=None, exclude_topics=(), include_topics=(), exclude_msgtypes=(),
+        srcs=[src],
+        dst=dst,
+        dst_storage="sqlite3" if target == "rosbag2-sqlite3" else "mcap",
+        dst_version=9,
+        compress=None,
+        compress_mode="file",
+        default_typestore=None,
+        typestore=None,
+        exclude_topics=(),
+        include_topics=(),
+        exclude_msgtypes=(),
         include_msgtypes=(),
-    )  # fmt: skip
+    )
 
 
 def run() -> dict:

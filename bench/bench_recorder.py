@@ -110,8 +110,9 @@ def bench_live(folder: Path, jpegs: list[bytes]) -> dict:
 
 def bench_sustained(folder: Path, jpegs: list[bytes]) -> dict:
     path = folder / "no-disturb-s-csrt-r2.mcap"
-    writer = SessionWriter(path, metadata=sample_metadata(path.name), queue_size=1 << 16,
-                           queue_bytes=1 << 31).open()  # fmt: skip
+    writer = SessionWriter(
+        path, metadata=sample_metadata(path.name), queue_size=1 << 16, queue_bytes=1 << 31
+    ).open()
     batches = [_records(s, s * 33_333_333, jpegs[s % len(jpegs)]) for s in range(SUSTAINED_FRAMES)]
     t0 = time.perf_counter()
     cpu0 = time.process_time()
@@ -164,9 +165,14 @@ def _read_recording(folder: Path) -> Path:
     path = folder / "no-disturb-s-csrt-r3.mcap"
     jpegs = [make_jpeg(i, 640, 480) for i in range(30)]
     clock = iter(range(10**18, 10**18 + 10**15, 1000)).__next__
-    with SessionWriter(path, metadata=sample_metadata(path.name), clock=clock,
-                       queue_size=1 << 20, queue_bytes=1 << 31,
-                       chunk_bytes=1 << 20) as writer:  # fmt: skip
+    with SessionWriter(
+        path,
+        metadata=sample_metadata(path.name),
+        clock=clock,
+        queue_size=1 << 20,
+        queue_bytes=1 << 31,
+        chunk_bytes=1 << 20,
+    ) as writer:
         for seq in range(READ_FRAMES):
             for r in frame_records(seq, seq * 33_333_333, jpegs[seq % 30], 640, 480):
                 writer.submit(r)

@@ -122,8 +122,9 @@ def run(frames: int = 240, repeats: int = 5, jobs: int = 6, tracker: str = "moss
 
     cv2.setNumThreads(1)
     with tempfile.TemporaryDirectory() as tmp:
-        path = make_recording(Path(tmp), tracker, n=frames, skip_every=0, width=640,
-                              height=480, truth=True)  # fmt: skip
+        path = make_recording(
+            Path(tmp), tracker, n=frames, skip_every=0, width=640, height=480, truth=True
+        )
         _replay(path, tracker, 0)  # warm caches (imports, page cache)
         bares, reps, aheads = [], [], []
         for _ in range(repeats):  # interleaved, so a change of machine load hits all
@@ -149,20 +150,28 @@ def run(frames: int = 240, repeats: int = 5, jobs: int = 6, tracker: str = "moss
         one_warm, one_cold = min(w for w, _ in ones), min(c for _, c in ones)
         two_warm, two_cold = min(w for w, _ in twos), min(c for _, c in twos)
     return {
-        "tracker": tracker, "frame_size": "640x480", "frames": bare[0],
-        "bare_fps": round(bare_fps, 1), "replay_fps": round(rep_fps, 1),
+        "tracker": tracker,
+        "frame_size": "640x480",
+        "frames": bare[0],
+        "bare_fps": round(bare_fps, 1),
+        "replay_fps": round(rep_fps, 1),
         "replay_ratio": round(rep_fps / bare_fps, 3),
-        "overhead": round(1.0 - rep_fps / bare_fps, 3), "overhead_target": 0.15,
-        "cpu_ratio": round(cpu_ratio, 3), "read_ahead_cpu_ratio": round(cpu_ahead, 3),
+        "overhead": round(1.0 - rep_fps / bare_fps, 3),
+        "overhead_target": 0.15,
+        "cpu_ratio": round(cpu_ratio, 3),
+        "read_ahead_cpu_ratio": round(cpu_ahead, 3),
         **parts,
         # the same overhead from its parts, each timed alone (steadier under load)
         "overhead_from_parts": round(sum(parts.values()) / 1e3 / bare[1], 3),
         "read_ahead_fps": round(ahead_fps, 1),
         "read_ahead_ratio": round(ahead_fps / bare_fps, 3),
-        "jobs": jobs, "pool1_s": round(one_warm, 3), "pool2_s": round(two_warm, 3),
-        "speedup": round(one_warm / two_warm, 3), "speedup_target": 1.7,
+        "jobs": jobs,
+        "pool1_s": round(one_warm, 3),
+        "pool2_s": round(two_warm, 3),
+        "speedup": round(one_warm / two_warm, 3),
+        "speedup_target": 1.7,
         "speedup_cold": round(one_cold / two_cold, 3),
-    }  # fmt: skip
+    }
 
 
 if __name__ == "__main__":

@@ -29,10 +29,10 @@ import numpy as np
 
 sys.path.insert(0, str(Path(__file__).resolve().parents[1]))
 
-from lockctl.jitter import JitterBuffer, Out, parse_rtp  # noqa: E402
-from lockctl.sim.rtp import RtpPacketizer  # noqa: E402
-from lockctl.video import H264Decoder  # noqa: E402
-from lockctl.video_rtp import H264Depacketizer  # noqa: E402
+from lockctl.jitter import JitterBuffer, Out, parse_rtp
+from lockctl.sim.rtp import RtpPacketizer
+from lockctl.video import H264Decoder
+from lockctl.video_rtp import H264Depacketizer
 
 SIZES = {"720p": (1280, 720, 3000), "1080p": (1920, 1080, 6000)}
 FPS = 30
@@ -47,18 +47,23 @@ def encode(size: str, frames: int) -> list[bytes]:
     ctx = av.CodecContext.create("libx264", "w")
     ctx.width, ctx.height, ctx.pix_fmt = w, h, "yuv420p"
     ctx.time_base, ctx.framerate = Fraction(1, FPS), Fraction(FPS)
-    ctx.options = {"preset": "ultrafast", "tune": "zerolatency",
-                   "x264-params": f"keyint={FPS}:min-keyint={FPS}:scenecut=0:threads=1:"
-                   f"bitrate={kbps}:vbv-maxrate={kbps}:vbv-bufsize={kbps // 2}"}  # fmt: skip
+    ctx.options = {
+        "preset": "ultrafast",
+        "tune": "zerolatency",
+        "x264-params": f"keyint={FPS}:min-keyint={FPS}:scenecut=0:threads=1:"
+        f"bitrate={kbps}:vbv-maxrate={kbps}:vbv-bufsize={kbps // 2}",
+    }
     rng = np.random.default_rng(5)
     tile = rng.integers(40, 220, (h // 8 + 2, w // 8 + 6, 3), dtype=np.uint8)
-    tex = tile.repeat(8, 0).repeat(8, 1) + rng.integers(0, 12, (h // 8 * 8 + 16,
-                                                                w // 8 * 8 + 48, 3), np.uint8)
+    tex = tile.repeat(8, 0).repeat(8, 1) + rng.integers(
+        0, 12, (h // 8 * 8 + 16, w // 8 * 8 + 48, 3), np.uint8
+    )
     units: list[bytes] = []
     for i in range(frames):
         img = np.ascontiguousarray(tex[:h, (2 * i) % 32 : (2 * i) % 32 + w])
-        frame = av.VideoFrame.from_ndarray(cv2.cvtColor(img, cv2.COLOR_BGR2YUV_I420),
-                                           format="yuv420p")  # fmt: skip
+        frame = av.VideoFrame.from_ndarray(
+            cv2.cvtColor(img, cv2.COLOR_BGR2YUV_I420), format="yuv420p"
+        )
         frame.pts = i
         units += [bytes(p) for p in ctx.encode(frame)]
     units += [bytes(p) for p in ctx.encode(None)]
@@ -109,13 +114,24 @@ def receive(packets: list[tuple[int, bytes]], policy: str) -> dict[str, float]:
     take(jb.poll(1 << 62))
     cpu = time.process_time() - cpu0
     s = jb.stats
-    return {"decoded": decoded, "damaged": damaged, "units": units, "decode_s": decode_s,
-            "cpu_s": cpu, "lost": s.lost, "reordered": s.reordered, "late": s.late,
-            "dropped_units": dp.stats.dropped_units}  # fmt: skip
+    return {
+        "decoded": decoded,
+        "damaged": damaged,
+        "units": units,
+        "decode_s": decode_s,
+        "cpu_s": cpu,
+        "lost": s.lost,
+        "reordered": s.reordered,
+        "late": s.late,
+        "dropped_units": dp.stats.dropped_units,
+    }
 
 
-def run(frames: int = 60, sizes: tuple[str, ...] = ("720p", "1080p"),
-        rates: tuple[float, ...] = (0.0, 0.01, 0.02, 0.05)) -> dict:  # fmt: skip
+def run(
+    frames: int = 60,
+    sizes: tuple[str, ...] = ("720p", "1080p"),
+    rates: tuple[float, ...] = (0.0, 0.01, 0.02, 0.05),
+) -> dict:
     rows = []
     for size in sizes:
         units = encode(size, frames)
@@ -126,25 +142,38 @@ def run(frames: int = 60, sizes: tuple[str, ...] = ("720p", "1080p"),
             n = len(units)
             cpu_ms = 1e3 * r["cpu_s"] / n
             base_cpu = base_cpu or cpu_ms
-            rows.append({
-                "size": size, "loss_reorder_pct": 100 * rate, "policy": "conceal",
-                "frames": n, "packets": sent,
-                "decoded_pct": round(100 * r["decoded"] / n, 1),
-                "damaged_pct": round(100 * r["damaged"] / n, 1),
-                "dropped_units": r["dropped_units"], "lost": r["lost"],
-                "reordered": r["reordered"], "late": r["late"],
-                "decode_ms_per_frame": round(1e3 * r["decode_s"] / max(1, r["units"]), 2),
-                "receive_cpu_ms_per_frame": round(cpu_ms, 2),
-                "cpu_ratio_vs_clean": round(cpu_ms / base_cpu, 2),
-                "core_share_at_30fps_pct": round(cpu_ms * FPS / 10, 1),
-            })  # fmt: skip
+            rows.append(
+                {
+                    "size": size,
+                    "loss_reorder_pct": 100 * rate,
+                    "policy": "conceal",
+                    "frames": n,
+                    "packets": sent,
+                    "decoded_pct": round(100 * r["decoded"] / n, 1),
+                    "damaged_pct": round(100 * r["damaged"] / n, 1),
+                    "dropped_units": r["dropped_units"],
+                    "lost": r["lost"],
+                    "reordered": r["reordered"],
+                    "late": r["late"],
+                    "decode_ms_per_frame": round(1e3 * r["decode_s"] / max(1, r["units"]), 2),
+                    "receive_cpu_ms_per_frame": round(cpu_ms, 2),
+                    "cpu_ratio_vs_clean": round(cpu_ms / base_cpu, 2),
+                    "core_share_at_30fps_pct": round(cpu_ms * FPS / 10, 1),
+                }
+            )
         if 0.02 in rates:  # the other policy at 2 %, for comparison
             packets, _ = impaired(units, 0.02, seed=1)
             r = receive(packets, "drop")
-            rows.append({"size": size, "loss_reorder_pct": 2.0, "policy": "drop",
-                         "frames": len(units),
-                         "decoded_pct": round(100 * r["decoded"] / len(units), 1),
-                         "dropped_units": r["dropped_units"]})  # fmt: skip
+            rows.append(
+                {
+                    "size": size,
+                    "loss_reorder_pct": 2.0,
+                    "policy": "drop",
+                    "frames": len(units),
+                    "decoded_pct": round(100 * r["decoded"] / len(units), 1),
+                    "dropped_units": r["dropped_units"],
+                }
+            )
     return {"rows": rows}
 
 
@@ -154,8 +183,9 @@ def main(argv: list[str] | None = None) -> int:
     p.add_argument("--sizes", default="720p,1080p")
     p.add_argument("--rates", default="0,1,2,5", help="loss = reordering, percent")
     a = p.parse_args(argv)
-    res = run(a.frames, tuple(a.sizes.split(",")),
-              tuple(float(x) / 100 for x in a.rates.split(",")))  # fmt: skip
+    res = run(
+        a.frames, tuple(a.sizes.split(",")), tuple(float(x) / 100 for x in a.rates.split(","))
+    )
     for row in res["rows"]:
         print(json.dumps(row))
     return 0

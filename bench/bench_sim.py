@@ -33,7 +33,7 @@ from lockctl.sim.world import World
 FRAMES = 90
 
 
-def _cpu_ms(fn, n: int) -> float:  # noqa: ANN001
+def _cpu_ms(fn, n: int) -> float:
     times = []
     for _ in range(n):
         t0 = time.process_time()
@@ -42,7 +42,7 @@ def _cpu_ms(fn, n: int) -> float:  # noqa: ANN001
     return statistics.median(times)
 
 
-def _wall_ms(fn, n: int) -> float:  # noqa: ANN001
+def _wall_ms(fn, n: int) -> float:
     t0 = time.perf_counter()
     for _ in range(n):
         fn()

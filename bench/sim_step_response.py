@@ -33,10 +33,15 @@ PERIOD_NS = 50_000_000  # MANUAL_CONTROL at 20 Hz, as the SITL probe
 GAIN = 0.5  # JS_GAIN_DEFAULT
 #: ArduSub SITL (ArduPilot 90700977c5, frame vectored), /work/shared/ardusub-sitl-reference.md
 SITL = {
-    ("yaw", "ALT_HOLD", 300): 16.1, ("yaw", "ALT_HOLD", 500): 33.6, ("yaw", "ALT_HOLD", 1000): 69.1,
-    ("yaw", "MANUAL", 300): 23.5, ("yaw", "MANUAL", 500): 38.8, ("yaw", "MANUAL", 1000): 77.4,
-    ("heave", "MANUAL", 300): 0.24, ("heave", "MANUAL", 0): 0.66,
-}  # fmt: skip
+    ("yaw", "ALT_HOLD", 300): 16.1,
+    ("yaw", "ALT_HOLD", 500): 33.6,
+    ("yaw", "ALT_HOLD", 1000): 69.1,
+    ("yaw", "MANUAL", 300): 23.5,
+    ("yaw", "MANUAL", 500): 38.8,
+    ("yaw", "MANUAL", 1000): 77.4,
+    ("heave", "MANUAL", 300): 0.24,
+    ("heave", "MANUAL", 0): 0.66,
+}
 
 
 def _open_water(sim: Lockstep) -> None:
@@ -62,6 +67,7 @@ def simulate(axis: str, mode: str, stick: int, seed: int = 0) -> float:
 
 def _integrate(axis: AxisParams, force: float, seconds: float, dt: float = 1e-4) -> tuple:
     """(velocity at the end, mean velocity) of (m + m_a) dv/dt = F - (d_l + d_q |v|) v, RK4."""
+
     def acc(v: float) -> float:
         return (force - (axis.d_lin + axis.d_quad * abs(v)) * v) / axis.mass
 
@@ -82,8 +88,9 @@ def predict(axis: str, mode: str, stick: int, buoyancy_n: float = 0.2) -> float:
     if axis == "yaw":
         if mode == "MANUAL":  # norm_input: PWM 1500 + 0.4 gain r, no dead zone
             effort = 0.4 * GAIN * stick / 400.0
-            return math.degrees(_integrate(STANDARD.yaw, effort * STANDARD.yaw.max_effort,
-                                           PROBE_S)[0])  # fmt: skip
+            return math.degrees(
+                _integrate(STANDARD.yaw, effort * STANDARD.yaw.max_effort, PROBE_S)[0]
+            )
         # ArduSub's rate loop holds its demand (the vehicle has the torque for it)
         return yaw_control_in(0.4 * GAIN * stick / 400.0) * 4.5 / 100.0
     thr = 0.8 * GAIN  # throttle PWM 1500 + (z - 500) 0.8 gain
@@ -92,9 +99,16 @@ def predict(axis: str, mode: str, stick: int, buoyancy_n: float = 0.2) -> float:
     return _integrate(STANDARD.heave, force, PROBE_S)[1]
 
 
-CASES = (("yaw", "MANUAL", 300), ("yaw", "MANUAL", 500), ("yaw", "MANUAL", 1000),
-         ("yaw", "ALT_HOLD", 300), ("yaw", "ALT_HOLD", 500), ("yaw", "ALT_HOLD", 1000),
-         ("heave", "MANUAL", 300), ("heave", "MANUAL", 0))  # fmt: skip
+CASES = (
+    ("yaw", "MANUAL", 300),
+    ("yaw", "MANUAL", 500),
+    ("yaw", "MANUAL", 1000),
+    ("yaw", "ALT_HOLD", 300),
+    ("yaw", "ALT_HOLD", 500),
+    ("yaw", "ALT_HOLD", 1000),
+    ("heave", "MANUAL", 300),
+    ("heave", "MANUAL", 0),
+)
 
 
 def run(seeds: tuple[int, ...] = (0, 1, 2)) -> list[dict[str, Any]]:
@@ -104,14 +118,20 @@ def run(seeds: tuple[int, ...] = (0, 1, 2)) -> list[dict[str, Any]]:
         pred = predict(axis, mode, stick)
         sitl = SITL[(axis, mode, stick)]
         sim = sum(sims) / len(sims)
-        rows.append({
-            "axis": axis, "mode": mode, "stick": stick,
-            "unit": "deg/s" if axis == "yaw" else "m/s down",
-            "sim": round(sim, 3), "sim_seeds": [round(s, 3) for s in sims],
-            "predicted": round(pred, 3), "sitl": sitl,
-            "sim_vs_sitl": round(sim / sitl - 1.0, 3),
-            "sim_vs_predicted": round(sim / pred - 1.0, 3) if pred else None,
-        })  # fmt: skip
+        rows.append(
+            {
+                "axis": axis,
+                "mode": mode,
+                "stick": stick,
+                "unit": "deg/s" if axis == "yaw" else "m/s down",
+                "sim": round(sim, 3),
+                "sim_seeds": [round(s, 3) for s in sims],
+                "predicted": round(pred, 3),
+                "sitl": sitl,
+                "sim_vs_sitl": round(sim / sitl - 1.0, 3),
+                "sim_vs_predicted": round(sim / pred - 1.0, 3) if pred else None,
+            }
+        )
     return rows
 
 

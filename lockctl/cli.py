@@ -160,7 +160,7 @@ def _main(argv: Sequence[str] | None) -> int:
     except _known_errors() as exc:
         print(f"rovlock {args.command}: error: {exc}", file=sys.stderr)
         return int(getattr(exc, "status", 2))
-    except Exception as exc:  # noqa: BLE001 - last resort: one line, not a traceback
+    except Exception as exc:
         if os.environ.get("ROVLOCK_DEBUG"):
             raise
         print(

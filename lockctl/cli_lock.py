@@ -30,46 +30,88 @@ EPILOG = """example:
 
 def register(subparsers: Any) -> None:
     p = subparsers.add_parser(
-        "lock", help="run one headless locking session and record it",
-        description=__doc__.split("\n\n")[1] if __doc__ else None, epilog=EPILOG,
+        "lock",
+        help="run one headless locking session and record it",
+        description=__doc__.split("\n\n")[1] if __doc__ else None,
+        epilog=EPILOG,
         formatter_class=argparse.RawDescriptionHelpFormatter,
-    )  # fmt: skip
-    p.add_argument("--vehicle", default="sim",
-                   help="'sim' (built-in simulator, default) or a pymavlink URL, e.g. "
-                        "udpin:0.0.0.0:14550")  # fmt: skip
-    p.add_argument("--video", default=None,
-                   help="video URL: rtp://HOST:PORT[?latency_ms=50&damage=conceal|drop], an "
-                        ".sdp file, rtsp://HOST/PATH[?transport=tcp|udp], an H.264 or MJPEG "
-                        "file, or anything OpenCV opens (default: the simulator's stream, or "
-                        "rtp://0.0.0.0:5600)")  # fmt: skip
-    p.add_argument("--tracker", default="csrt",
-                   help="boosting, mil, medianflow, mosse, tld, kcf, csrt, truth (sim only), "
-                        "a plugin's name or module:attribute (rovlock trackers lists them)")
-    p.add_argument("--tracker-param", action="append", default=[], metavar="KEY=VALUE",
-                   help="a tracker parameter (repeatable; VALUE as JSON, else a string)")
+    )
+    p.add_argument(
+        "--vehicle",
+        default="sim",
+        help="'sim' (built-in simulator, default) or a pymavlink URL, e.g. udpin:0.0.0.0:14550",
+    )
+    p.add_argument(
+        "--video",
+        default=None,
+        help="video URL: rtp://HOST:PORT[?latency_ms=50&damage=conceal|drop], an "
+        ".sdp file, rtsp://HOST/PATH[?transport=tcp|udp], an H.264 or MJPEG "
+        "file, or anything OpenCV opens (default: the simulator's stream, or "
+        "rtp://0.0.0.0:5600)",
+    )
+    p.add_argument(
+        "--tracker",
+        default="csrt",
+        help="boosting, mil, medianflow, mosse, tld, kcf, csrt, truth (sim only), "
+        "a plugin's name or module:attribute (rovlock trackers lists them)",
+    )
+    p.add_argument(
+        "--tracker-param",
+        action="append",
+        default=[],
+        metavar="KEY=VALUE",
+        help="a tracker parameter (repeatable; VALUE as JSON, else a string)",
+    )
     p.add_argument("--object", default="s", help="s (structure), l (ladder) or your own code")
-    p.add_argument("--disturbance", default="no", help="no | bubble | with (the simulator "
-                   "also applies it)")  # fmt: skip
+    p.add_argument(
+        "--disturbance", default="no", help="no | bubble | with (the simulator also applies it)"
+    )
     p.add_argument("--duration", type=float, default=30.0, help="seconds locked (default 30)")
-    p.add_argument("--roi", "--box", dest="roi", default=None, metavar="x,y,w,h|auto",
-                   help="the box to lock on, camera pixels; 'auto' (or 'truth'): the "
-                        "simulator's true target box (the default with the simulator)")  # fmt: skip
+    p.add_argument(
+        "--roi",
+        "--box",
+        dest="roi",
+        default=None,
+        metavar="x,y,w,h|auto",
+        help="the box to lock on, camera pixels; 'auto' (or 'truth'): the "
+        "simulator's true target box (the default with the simulator)",
+    )
     p.add_argument("--gains", type=Path, default=None, help="PI gains JSON file")
     p.add_argument("--seed", type=int, default=0, help="simulator and tracker seed")
     p.add_argument("--out", type=Path, default=Path("recordings"), help="recording folder")
     p.add_argument("--work-size", default=None, metavar="WxH", help="tracker working size")
     p.add_argument("--signing-key", type=Path, default=None, help="MAVLink 2 signing key file")
-    p.add_argument("--mode", default=None,
-                   help="flight mode to set before locking (default ALT_HOLD with the sim)")
-    p.add_argument("--arm", action=argparse.BooleanOptionalAction, default=None,
-                   help="arm before locking (default: yes with the sim, no with a vehicle); "
-                        "refused when the preflight check fails")  # fmt: skip
-    p.add_argument("--force", action="store_true",
-                   help="arm even when the preflight check fails (see rovlock vehicle --check)")
-    p.add_argument("--link-timeout", type=float, default=5.0, metavar="S",
-                   help="seconds to wait for the vehicle's first heartbeat (default 5)")
-    p.add_argument("--status-every", type=float, default=1.0, metavar="S",
-                   help="seconds between status lines (0: none)")
+    p.add_argument(
+        "--mode",
+        default=None,
+        help="flight mode to set before locking (default ALT_HOLD with the sim)",
+    )
+    p.add_argument(
+        "--arm",
+        action=argparse.BooleanOptionalAction,
+        default=None,
+        help="arm before locking (default: yes with the sim, no with a vehicle); "
+        "refused when the preflight check fails",
+    )
+    p.add_argument(
+        "--force",
+        action="store_true",
+        help="arm even when the preflight check fails (see rovlock vehicle --check)",
+    )
+    p.add_argument(
+        "--link-timeout",
+        type=float,
+        default=5.0,
+        metavar="S",
+        help="seconds to wait for the vehicle's first heartbeat (default 5)",
+    )
+    p.add_argument(
+        "--status-every",
+        type=float,
+        default=1.0,
+        metavar="S",
+        help="seconds between status lines (0: none)",
+    )
     p.add_argument("--json", action="store_true", help="print the summary as one JSON object")
     p.set_defaults(func=run)
 
@@ -123,9 +165,11 @@ def _status(engine: Any, t: float) -> str:
     d = f"dX={dev.dx:+.1f} dY={dev.dy:+.1f} dS={dev.ds:+.1f} dYaw={dev.dyaw:+.3f}" if dev else "-"
     c = s.command
     alerts = ",".join(s.alerts) or "-"
-    return (f"t={t:5.1f}s {s.state:7s} frame={s.frame_seq} fps={s.processed_fps:.0f} "
-            f"lat={s.latency_ms:.2f}ms box={box} {d} cmd={c.x},{c.y},{c.z},{c.r} "
-            f"rec={s.rec_frames}f/{s.rec_bytes / 1e6:.1f}MB alerts={alerts}")  # fmt: skip
+    return (
+        f"t={t:5.1f}s {s.state:7s} frame={s.frame_seq} fps={s.processed_fps:.0f} "
+        f"lat={s.latency_ms:.2f}ms box={box} {d} cmd={c.x},{c.y},{c.z},{c.r} "
+        f"rec={s.rec_frames}f/{s.rec_bytes / 1e6:.1f}MB alerts={alerts}"
+    )
 
 
 def check_seconds(option: str, value: float, *, zero_ok: bool = False) -> float:
@@ -181,11 +225,19 @@ def run(args: argparse.Namespace) -> int:
         raise LockctlError(msg) from None
     # a plugin given as module:attribute is imported here and goes on by its name
     tracker = args.tracker if args.tracker == "truth" else tracker_name(args.tracker)
-    cfg = EngineConfig(vehicle=args.vehicle, video=args.video, out_dir=args.out,
-                       tracker=tracker, object=args.object, disturbance=args.disturbance,
-                       gains=gains, seed=args.seed, work_size=work,
-                       signing_key=args.signing_key,
-                       tracker_params=parse_params(args.tracker_param) or None)  # fmt: skip
+    cfg = EngineConfig(
+        vehicle=args.vehicle,
+        video=args.video,
+        out_dir=args.out,
+        tracker=tracker,
+        object=args.object,
+        disturbance=args.disturbance,
+        gains=gains,
+        seed=args.seed,
+        work_size=work,
+        signing_key=args.signing_key,
+        tracker_params=parse_params(args.tracker_param) or None,
+    )
     engine = Engine(cfg)
     stop = threading.Event()
     caught: list[int] = []
@@ -222,8 +274,11 @@ def run(args: argparse.Namespace) -> int:
                 summary.ref_pose = truth_pose(engine.sim.truth())
             engine.start_lock(target)
             rec = engine.recording
-            _say(f"locked on {','.join(f'{v:.0f}' for v in target)} with {args.tracker}, "
-                 f"recording {rec.path if rec is not None else '-'}", out)  # fmt: skip
+            _say(
+                f"locked on {','.join(f'{v:.0f}' for v in target)} with {args.tracker}, "
+                f"recording {rec.path if rec is not None else '-'}",
+                out,
+            )
         t0 = time.monotonic()
         next_status = t0 + args.status_every if args.status_every > 0 else math.inf
         while not stop.is_set() and time.monotonic() - t0 < args.duration:
@@ -260,13 +315,17 @@ def _vehicle_fault(engine: Any, *, at_end: bool = False) -> str | None:
     code = sim.ended() if sim is not None else None
     if code is not None:
         how = f"killed by {signal.Signals(-code).name}" if code < 0 else f"exit status {code}"
-        return (f"the simulator process ended ({how}) during the session: the engine sent "
-                "neutral and the lock stopped")  # fmt: skip
+        return (
+            f"the simulator process ended ({how}) during the session: the engine sent "
+            "neutral and the lock stopped"
+        )
     if at_end and getattr(engine, "link", None) is not None and engine.link.closed is False:
         st = engine.snapshot()
         if not st.link_ok and st.heartbeat_age_s > 0:
-            return (f"the vehicle link was lost: no heartbeat for {st.heartbeat_age_s:.1f} s "
-                    "when the session ended (the engine sent neutral)")  # fmt: skip
+            return (
+                f"the vehicle link was lost: no heartbeat for {st.heartbeat_age_s:.1f} s "
+                "when the session ended (the engine sent neutral)"
+            )
     return None
 
 
@@ -294,15 +353,18 @@ def _result(engine: Any, s: _Summary, sim: bool, caught: list[int]) -> dict[str,
     res: dict[str, Any] = {
         # what is really on disk: the finished file, the .part a writer error left, or None
         "file": str(kept) if (kept := rec.writer.on_disk if rec is not None else None) else None,
-        "frames": ws.frames if ws else 0, "processed": s.processed,
+        "frames": ws.frames if ws else 0,
+        "processed": s.processed,
         "fps": round(s.processed / dur, 2) if dur > 0 else 0.0,
-        "fail": bool(s.fail), "fail_reason": s.fail or None,
-        "median_position_error_px": _med(s.pos_px), "median_yaw_error_rad": _med(s.yaw),
+        "fail": bool(s.fail),
+        "fail_reason": s.fail or None,
+        "median_position_error_px": _med(s.pos_px),
+        "median_yaw_error_rad": _med(s.yaw),
         "drops": ws.drops if ws else 0,
         "latency_p99_ms": _p99_ms(engine.latencies_ns),
         "stopped_by": signal.Signals(caught[0]).name if caught else None,
         "video": engine.video_counters() or None,  # RTP receive counters (docs/engine.md)
-    }  # fmt: skip
+    }
     from lockctl import preflight
 
     res["preflight"] = preflight.to_json(preflight.checks_of(engine.preflight))

@@ -53,12 +53,18 @@ def run(args: argparse.Namespace) -> int:
                 for i in infos
             ],
             "plugins": [
-                {"name": p.name, "spec": p.name, "entry_point": p.spec,
-                 "distribution": p.distribution, "version": p.version, "loads": p.loads,
-                 **({"error": p.error} if p.error else {})}
+                {
+                    "name": p.name,
+                    "spec": p.name,
+                    "entry_point": p.spec,
+                    "distribution": p.distribution,
+                    "version": p.version,
+                    "loads": p.loads,
+                    **({"error": p.error} if p.error else {}),
+                }
                 for p in plugins
             ],
-        }  # fmt: skip
+        }
         print(json.dumps(doc, indent=2))
     else:
         print(f"OpenCV {cv2.__version__}")

@@ -24,27 +24,47 @@ EPILOG = """example:
 
 def register(subparsers: Any) -> None:
     p = subparsers.add_parser(
-        "vehicle", help="check the vehicle link; arm, disarm or change mode",
-        description=__doc__.split("\n\n")[1] if __doc__ else None, epilog=EPILOG,
+        "vehicle",
+        help="check the vehicle link; arm, disarm or change mode",
+        description=__doc__.split("\n\n")[1] if __doc__ else None,
+        epilog=EPILOG,
         formatter_class=argparse.RawDescriptionHelpFormatter,
-    )  # fmt: skip
-    p.add_argument("--vehicle", default="udpin:0.0.0.0:14550",
-                   help="pymavlink URL (default %(default)s, where BlueOS and rovlock sim "
-                        "send)")  # fmt: skip
+    )
+    p.add_argument(
+        "--vehicle",
+        default="udpin:0.0.0.0:14550",
+        help="pymavlink URL (default %(default)s, where BlueOS and rovlock sim send)",
+    )
     act = p.add_argument_group("actions (at most one of --arm/--disarm, and/or --mode)")
     act.add_argument("--arm", action="store_true", help="arm the vehicle")
     act.add_argument("--disarm", action="store_true", help="disarm the vehicle")
-    act.add_argument("--mode", default=None, help="set the mode: MANUAL, STABILIZE, ALT_HOLD, "
-                     "POSHOLD, ... or a number")  # fmt: skip
-    act.add_argument("--check", action="store_true",
-                     help="the preflight checklist (failsafes, gain, mode, signing, link); "
-                          "exit 1 on any fail, and --arm is then refused")  # fmt: skip
-    act.add_argument("--set", action="append", default=[], metavar="NAME=VALUE",
-                     help="set an ArduSub parameter (repeatable), checked against ArduSub's "
-                          "documented range and read back, e.g. FS_PILOT_TIMEOUT=1.0")  # fmt: skip
+    act.add_argument(
+        "--mode",
+        default=None,
+        help="set the mode: MANUAL, STABILIZE, ALT_HOLD, POSHOLD, ... or a number",
+    )
+    act.add_argument(
+        "--check",
+        action="store_true",
+        help="the preflight checklist (failsafes, gain, mode, signing, link); "
+        "exit 1 on any fail, and --arm is then refused",
+    )
+    act.add_argument(
+        "--set",
+        action="append",
+        default=[],
+        metavar="NAME=VALUE",
+        help="set an ArduSub parameter (repeatable), checked against ArduSub's "
+        "documented range and read back, e.g. FS_PILOT_TIMEOUT=1.0",
+    )
     p.add_argument("--timeout", type=float, default=5.0, help="seconds to wait for a heartbeat")
-    p.add_argument("--watch", type=float, default=2.5, metavar="S",
-                   help="seconds to watch the link for its heartbeat rate (default 2.5)")
+    p.add_argument(
+        "--watch",
+        type=float,
+        default=2.5,
+        metavar="S",
+        help="seconds to watch the link for its heartbeat rate (default 2.5)",
+    )
     p.add_argument("--signing-key", default=None, help="MAVLink 2 signing key file")
     p.add_argument("--json", action="store_true", help="print one JSON object")
     p.set_defaults(func=run)
@@ -74,13 +94,21 @@ def _report(link: Any, asked: dict[str, float]) -> dict[str, Any]:
         return round(v, 4) if math.isfinite(v) else None
 
     return {
-        "url": st.url, "sysid": st.sysid, "type": vtype, "autopilot": autopilot,
-        "mode": st.mode, "armed": st.armed, "yaw_rad": num(st.yaw),
+        "url": st.url,
+        "sysid": st.sysid,
+        "type": vtype,
+        "autopilot": autopilot,
+        "mode": st.mode,
+        "armed": st.armed,
+        "yaw_rad": num(st.yaw),
         "yaw_deg": num(math.degrees(st.yaw)) if math.isfinite(st.yaw) else None,
-        "depth_m": num(st.depth), "heartbeat_hz": round(st.heartbeat_hz, 2),
-        "heartbeat_age_s": round(st.heartbeat_age_s, 3), "other_gcs": st.other_gcs,
-        "params": params, "other_params": others,
-    }  # fmt: skip
+        "depth_m": num(st.depth),
+        "heartbeat_hz": round(st.heartbeat_hz, 2),
+        "heartbeat_age_s": round(st.heartbeat_age_s, 3),
+        "other_gcs": st.other_gcs,
+        "params": params,
+        "other_params": others,
+    }
 
 
 def run(args: argparse.Namespace) -> int:
@@ -135,8 +163,13 @@ def _run(args: argparse.Namespace) -> int:
             _act(actions, "disarm", link.disarm)
         if args.arm:
             if checks is not None and preflight.worst(checks) == preflight.FAIL:
-                actions.append({"action": "arm", "ok": False,
-                                "answer": "refused: " + preflight.summary(checks)})  # fmt: skip
+                actions.append(
+                    {
+                        "action": "arm",
+                        "ok": False,
+                        "answer": "refused: " + preflight.summary(checks),
+                    }
+                )
             else:
                 _act(actions, "arm", link.arm)
         want = True if args.arm else False if args.disarm else None
@@ -166,8 +199,14 @@ def _set_params(link: Any, wanted: list[tuple[str, float]], actions: list[dict[s
     for name, value in wanted:
         try:
             got = link.set_param(name, value)
-            actions.append({"action": "set", "name": name, "ok": True,
-                            "answer": f"{name} = {got:g} (read back)"})  # fmt: skip
+            actions.append(
+                {
+                    "action": "set",
+                    "name": name,
+                    "ok": True,
+                    "answer": f"{name} = {got:g} (read back)",
+                }
+            )
         except LockctlError as exc:
             actions.append({"action": "set", "name": name, "ok": False, "answer": str(exc)})
 

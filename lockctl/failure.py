@@ -116,7 +116,7 @@ class FailureDetector:
         self._last = ref
 
     def check(self, tracker_ok: bool, box: Box) -> str:
-        """"" when the frame is fine, else the reason (one of ``REASONS``)."""
+        """ "" when the frame is fine, else the reason (one of ``REASONS``)."""
         if self._ref is None or self._last is None:
             msg = "FailureDetector.check() before reset(ref_box)"
             raise LockctlError(msg)

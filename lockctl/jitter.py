@@ -56,8 +56,9 @@ def parse_rtp(pkt: bytes, arrival_ns: int, wall_ns: int) -> RtpPacket | None:
     end = len(pkt) - (pkt[-1] if pkt[0] & 0x20 else 0)
     if off > end:
         return None
-    return RtpPacket(seq, ts, ssrc, pkt[1] & 0x7F, bool(pkt[1] >> 7), pkt[off:end],
-                     arrival_ns, wall_ns)  # fmt: skip
+    return RtpPacket(
+        seq, ts, ssrc, pkt[1] & 0x7F, bool(pkt[1] >> 7), pkt[off:end], arrival_ns, wall_ns
+    )
 
 
 @dataclass(frozen=True)

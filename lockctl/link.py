@@ -30,9 +30,15 @@ from lockctl.link_params import PARAM_NAMES, ParamCache
 from recorder.records import ImuRecord, MavlinkRecord
 
 __all__ = [
-    "MODES", "MODE_NAMES", "NEUTRAL", "PARAM_NAMES", "LinkStatus", "VehicleLink", "mav",
+    "MODES",
+    "MODE_NAMES",
+    "NEUTRAL",
+    "PARAM_NAMES",
+    "LinkStatus",
+    "VehicleLink",
+    "mav",
     "mode_number",
-]  # fmt: skip
+]
 load_signing_key = link_base.load_signing_key  # re-exported: the simulator reads keys the same way
 
 
@@ -92,9 +98,13 @@ class VehicleLink:
         """Connect, start the threads, wait for the vehicle's first heartbeat."""
         try:
             self._conn = link_base.mavutil.mavlink_connection(
-                self._device, baud=self._baud, source_system=self._sysid,
-                source_component=self._compid, retries=1, reconnect_delay=0.2,
-            )  # fmt: skip
+                self._device,
+                baud=self._baud,
+                source_system=self._sysid,
+                source_component=self._compid,
+                retries=1,
+                reconnect_delay=0.2,
+            )
         except (OSError, ValueError) as exc:
             msg = f"cannot open vehicle link {self.url}: {getattr(exc, 'strerror', None) or exc}"
             raise LockctlError(msg) from None
@@ -111,8 +121,10 @@ class VehicleLink:
             raise LockctlError(msg)
         if self.vehicle_signs and self._key is None:
             self.close()
-            msg = (f"the vehicle at {self.url} signs its MAVLink and ignores unsigned commands:"
-                   " give its signing key")  # fmt: skip
+            msg = (
+                f"the vehicle at {self.url} signs its MAVLink and ignores unsigned commands:"
+                " give its signing key"
+            )
             raise LockctlError(msg)
         self._request_streams()
 
@@ -199,8 +211,10 @@ class VehicleLink:
             if self._hb is not None and self._hb.custom_mode == num:
                 return
             time.sleep(0.02)
-        msg = (f"mode {MODE_NAMES.get(num, num)}: not in the heartbeat within {timeout_s:g} s"
-               f"{self._hint()}")  # fmt: skip
+        msg = (
+            f"mode {MODE_NAMES.get(num, num)}: not in the heartbeat within {timeout_s:g} s"
+            f"{self._hint()}"
+        )
         raise LockctlError(msg)
 
     def command_long(self, command: int, *params: float, timeout_s: float = 3.0) -> int | None:
@@ -223,8 +237,9 @@ class VehicleLink:
         self, names: tuple[str, ...] = PARAM_NAMES, timeout_s: float = 2.0, settle_s: float = 0.3
     ) -> dict[str, float]:
         """PARAM_REQUEST_READ each name; return what answered within the timeout."""
-        return link_params.read(self, names, timeout_s=timeout_s, settle_s=settle_s,
-                                monotonic=self._mono)  # fmt: skip
+        return link_params.read(
+            self, names, timeout_s=timeout_s, settle_s=settle_s, monotonic=self._mono
+        )
 
     def set_param(self, name: str, value: float, timeout_s: float = 3.0) -> float:
         """PARAM_SET inside ArduSub's documented range; the value read back (see link_params)."""
@@ -252,16 +267,20 @@ class VehicleLink:
     def _request_streams(self) -> None:
         """SET_MESSAGE_INTERVAL for ATTITUDE and VFR_HUD; older firmware: REQUEST_DATA_STREAM."""
         res = self.command_long(
-            mav.MAV_CMD_SET_MESSAGE_INTERVAL, mav.MAVLINK_MSG_ID_ATTITUDE,
-            1e6 / self._attitude_hz, timeout_s=1.0,
-        )  # fmt: skip
+            mav.MAV_CMD_SET_MESSAGE_INTERVAL,
+            mav.MAVLINK_MSG_ID_ATTITUDE,
+            1e6 / self._attitude_hz,
+            timeout_s=1.0,
+        )
         if res == mav.MAV_RESULT_ACCEPTED:
             self.command_long(
                 mav.MAV_CMD_SET_MESSAGE_INTERVAL, mav.MAVLINK_MSG_ID_VFR_HUD, 2e5, timeout_s=0.5
             )
             return
-        for stream, hz in ((mav.MAV_DATA_STREAM_EXTRA1, self._attitude_hz),
-                           (mav.MAV_DATA_STREAM_EXTRA2, 5)):  # fmt: skip
+        for stream, hz in (
+            (mav.MAV_DATA_STREAM_EXTRA1, self._attitude_hz),
+            (mav.MAV_DATA_STREAM_EXTRA2, 5),
+        ):
             msg = self._conn.mav.request_data_stream_encode(*self._target, stream, int(hz), 1)
             self.send_msg(msg)
 
@@ -299,19 +318,25 @@ class VehicleLink:
         num = int(hb.custom_mode) if hb is not None else -1
         params = self.param_cache.values()
         return LinkStatus(
-            url=self.url, connected=self._hb_ns != 0, link_ok=self.link_ok(),
+            url=self.url,
+            connected=self._hb_ns != 0,
+            link_ok=self.link_ok(),
             heartbeat_age_s=(now - self._hb_ns) / 1e9 if self._hb_ns else float("inf"),
             heartbeat_hz=rate,
             armed=bool(hb and hb.base_mode & mav.MAV_MODE_FLAG_SAFETY_ARMED),
-            mode=MODE_NAMES.get(num, str(num)) if hb is not None else "?", mode_number=num,
+            mode=MODE_NAMES.get(num, str(num)) if hb is not None else "?",
+            mode_number=num,
             vehicle_type=int(hb.type) if hb is not None else -1,
-            autopilot=int(hb.autopilot) if hb is not None else -1, sysid=self._target[0],
-            yaw=att.yaw if att else float("nan"), roll=att.roll if att else float("nan"),
-            pitch=att.pitch if att else float("nan"), depth=self._depth,
+            autopilot=int(hb.autopilot) if hb is not None else -1,
+            sysid=self._target[0],
+            yaw=att.yaw if att else float("nan"),
+            roll=att.roll if att else float("nan"),
+            pitch=att.pitch if att else float("nan"),
+            depth=self._depth,
             attitude_stamp_ns=att.stamp_ns if att else 0,
             other_gcs=self.other_gcs(),
             params=params,
-        )  # fmt: skip
+        )
 
     # -- threads ---------------------------------------------------------------------------
     def send_msg(self, msg: Any) -> None:
@@ -329,8 +354,11 @@ class VehicleLink:
             now = self._mono()
             if now >= next_hb:
                 next_hb = now + 1_000_000_000
-                self.send_msg(self._conn.mav.heartbeat_encode(
-                    mav.MAV_TYPE_GCS, mav.MAV_AUTOPILOT_INVALID, 0, 0, mav.MAV_STATE_ACTIVE))
+                self.send_msg(
+                    self._conn.mav.heartbeat_encode(
+                        mav.MAV_TYPE_GCS, mav.MAV_AUTOPILOT_INVALID, 0, 0, mav.MAV_STATE_ACTIVE
+                    )
+                )
             if now - self._last_manual_ns >= self._manual_period:
                 # repeat without refreshing the TTL: only the caller can keep thrust alive
                 self._transmit(NEUTRAL if now - self._cmd_set_ns > self._ttl else self._cmd)
@@ -367,12 +395,22 @@ class VehicleLink:
                 self._hb_times.append(now)
                 self._state.notify_all()
             if not self._was_ok:
-                self._event("link_restored" if self._ever_ok else "link_up",
-                            {"sysid": src[0], "compid": src[1]})  # fmt: skip
+                self._event(
+                    "link_restored" if self._ever_ok else "link_up",
+                    {"sysid": src[0], "compid": src[1]},
+                )
                 self._was_ok = self._ever_ok = True
         elif kind == "ATTITUDE":
-            att = ImuRecord(stamp, msg.roll, msg.pitch, msg.yaw, msg.rollspeed,
-                            msg.pitchspeed, msg.yawspeed, int(msg.time_boot_ms))  # fmt: skip
+            att = ImuRecord(
+                stamp,
+                msg.roll,
+                msg.pitch,
+                msg.yaw,
+                msg.rollspeed,
+                msg.pitchspeed,
+                msg.yawspeed,
+                int(msg.time_boot_ms),
+            )
             self._att = att
             if self._on_attitude is not None:
                 self._on_attitude(att)
@@ -397,8 +435,14 @@ class VehicleLink:
             # we never receive our own frames, so this is another pilot on the same vehicle
             now = self._mono()
             if now - self._other_gcs_ns > 5_000_000_000:
-                self._event("info", {"warning": "another ground station sends MANUAL_CONTROL",
-                                     "sysid": src[0], "compid": src[1]})  # fmt: skip
+                self._event(
+                    "info",
+                    {
+                        "warning": "another ground station sends MANUAL_CONTROL",
+                        "sysid": src[0],
+                        "compid": src[1],
+                    },
+                )
             self._other_gcs_ns = now
 
     def _check_lost(self) -> None:
@@ -409,4 +453,3 @@ class VehicleLink:
     def _event(self, kind: str, detail: dict[str, Any]) -> None:
         if self._on_event is not None:
             self._on_event(kind, detail)
-

@@ -14,7 +14,7 @@ from lockctl.errors import LockctlError
 
 # MAVLink 2 (signing, MANUAL_CONTROL extensions); must be set before the dialect loads.
 os.environ.setdefault("MAVLINK20", "1")
-from pymavlink import mavutil  # noqa: E402
+from pymavlink import mavutil
 
 if getattr(mavutil.mavlink, "WIRE_PROTOCOL_VERSION", "1.0") != "2.0":
     mavutil.set_dialect("ardupilotmega")
@@ -22,9 +22,18 @@ mav = mavutil.mavlink
 
 NEUTRAL: tuple[int, int, int, int] = (0, 0, 500, 0)
 MODES: dict[str, int] = {
-    "STABILIZE": 0, "ACRO": 1, "ALT_HOLD": 2, "AUTO": 3, "GUIDED": 4, "CIRCLE": 7,
-    "SURFACE": 9, "POSHOLD": 16, "MANUAL": 19, "MOTOR_DETECT": 20, "SURFTRAK": 21,
-}  # fmt: skip
+    "STABILIZE": 0,
+    "ACRO": 1,
+    "ALT_HOLD": 2,
+    "AUTO": 3,
+    "GUIDED": 4,
+    "CIRCLE": 7,
+    "SURFACE": 9,
+    "POSHOLD": 16,
+    "MANUAL": 19,
+    "MOTOR_DETECT": 20,
+    "SURFTRAK": 21,
+}
 MODE_NAMES = {v: k for k, v in MODES.items()}
 _URL_HELP = "expected udpin:HOST:PORT, udpout:HOST:PORT, tcp:HOST:PORT or serial:DEVICE[:BAUD]"
 _HOSTPORT = re.compile(r"^(udpin|udpout|udp|udpbcast|tcp|tcpin):([A-Za-z0-9_.\-]+):(\d{1,5})$")

@@ -22,12 +22,30 @@ from lockctl.errors import LockctlError
 #: read back on connect, for the preflight check and the session record (ArduSub names;
 #: the ones a vehicle does not have simply stay absent)
 PARAM_NAMES = (
-    "FS_PILOT_TIMEOUT", "FS_PILOT_INPUT", "FS_GCS_ENABLE", "FS_GCS_TIMEOUT", "FS_LEAK_ENABLE",
-    "FS_PRESS_ENABLE", "FS_TEMP_ENABLE", "FS_EKF_ACTION", "FS_BATT_ENABLE", "FS_TERRAIN_ENAB",
-    "FS_CRASH_CHECK", "JS_GAIN_DEFAULT", "JS_GAIN_MAX", "JS_GAIN_MIN", "JS_GAIN_STEPS",
-    "JS_THR_GAIN", "BATT_MONITOR", "BATT_FS_LOW_ACT", "BATT_FS_CRT_ACT", "BATT_LOW_VOLT",
-    "BATT_LOW_MAH", "SYSID_MYGCS", "MAV_GCS_SYSID",
-)  # fmt: skip
+    "FS_PILOT_TIMEOUT",
+    "FS_PILOT_INPUT",
+    "FS_GCS_ENABLE",
+    "FS_GCS_TIMEOUT",
+    "FS_LEAK_ENABLE",
+    "FS_PRESS_ENABLE",
+    "FS_TEMP_ENABLE",
+    "FS_EKF_ACTION",
+    "FS_BATT_ENABLE",
+    "FS_TERRAIN_ENAB",
+    "FS_CRASH_CHECK",
+    "JS_GAIN_DEFAULT",
+    "JS_GAIN_MAX",
+    "JS_GAIN_MIN",
+    "JS_GAIN_STEPS",
+    "JS_THR_GAIN",
+    "BATT_MONITOR",
+    "BATT_FS_LOW_ACT",
+    "BATT_FS_CRT_ACT",
+    "BATT_LOW_VOLT",
+    "BATT_LOW_MAH",
+    "SYSID_MYGCS",
+    "MAV_GCS_SYSID",
+)
 
 MAV_PARAM_TYPE_REAL32 = 9
 _SUB = "ArduSub/Parameters.cpp"
@@ -106,8 +124,10 @@ def check_value(name: str, value: float) -> None:
     """Refuse a name rovlock does not set, or a value outside ArduSub's documented range."""
     rng = RANGES.get(name)
     if rng is None:
-        msg = (f"--set {name}: not a parameter rovlock sets (it sets {', '.join(RANGES)});"
-               " use a ground station for others")  # fmt: skip
+        msg = (
+            f"--set {name}: not a parameter rovlock sets (it sets {', '.join(RANGES)});"
+            " use a ground station for others"
+        )
         raise LockctlError(msg)
     if not rng.allows(value):
         msg = f"--set {name}={value:g}: outside ArduSub's documented range ({rng.describe()})"
@@ -167,9 +187,13 @@ def request(link: _Link, name: str) -> None:
 
 
 def read(
-    link: _Link, names: tuple[str, ...], *, timeout_s: float, settle_s: float,
+    link: _Link,
+    names: tuple[str, ...],
+    *,
+    timeout_s: float,
+    settle_s: float,
     monotonic: Callable[[], int] = time.monotonic_ns,
-) -> dict[str, float]:  # fmt: skip
+) -> dict[str, float]:
     """Ask for every name not yet known; return what answered within the timeout."""
     cache = link.param_cache
     for name in names:

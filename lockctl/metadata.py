@@ -91,19 +91,24 @@ def _version(dist: str) -> str:
 
 def software() -> dict[str, Any]:
     return {
-        "rovlock": _version("rovlock"), "opencv": cv2.__version__,
-        "python": platform.python_version(), "numpy": _version("numpy"),
-        "mcap": _version("mcap"), "rosbags": _version("rosbags"),
-        "pymavlink": _version("pymavlink"), "av": _version("av"),
+        "rovlock": _version("rovlock"),
+        "opencv": cv2.__version__,
+        "python": platform.python_version(),
+        "numpy": _version("numpy"),
+        "mcap": _version("mcap"),
+        "rosbags": _version("rosbags"),
+        "pymavlink": _version("pymavlink"),
+        "av": _version("av"),
         "platform": f"{platform.system()} {platform.machine()}",
         "cv2_num_threads": int(cv2.getNumThreads()),
-    }  # fmt: skip
+    }
 
 
 def json_safe(value: Any) -> Any:
     """JSON-safe copy (numpy scalars, tuples, paths)."""
-    return json.loads(json.dumps(value, default=lambda v: v.item() if hasattr(v, "item")
-                                 else str(v)))  # fmt: skip
+    return json.loads(
+        json.dumps(value, default=lambda v: v.item() if hasattr(v, "item") else str(v))
+    )
 
 
 def vehicle_params(params: Mapping[str, float], pilot_gain: float | None) -> dict[str, float]:
@@ -139,29 +144,49 @@ def session_metadata(info: SessionInfo) -> dict[str, Any]:
     v, vid, ws, sim = info.vehicle, info.video, info.working_size, info.simulator
     return {
         "schema_version": SCHEMA_VERSION,
-        "acquisition": {"name": info.path.name, "disturbance": acq.disturbance,
-                        "object": acq.object, "tracker": acq.tracker, "repeat": acq.repeat},
+        "acquisition": {
+            "name": info.path.name,
+            "disturbance": acq.disturbance,
+            "object": acq.object,
+            "tracker": acq.tracker,
+            "repeat": acq.repeat,
+        },
         "object": {"code": info.object},
         "disturbance": {"kind": info.disturbance, "severity": info.severity},
         "tracker": _tracker(info.core),
         "gains": info.gains.to_dict(),
         "control": {**json_safe(info.core.controller.settings()), **info.timings._asdict()},
         "software": software(),
-        "vehicle": {"url": v.url, "sysid": SYSID, "autopilot": v.autopilot, "mode": v.mode,
-                    "signing": v.signing, "params": dict(v.params),
-                    "preflight": dict(v.preflight) if v.preflight is not None else None},
-        "video": {"source": vid.source, "format": vid.format, "width": int(vid.width),
-                  "height": int(vid.height), "fps": vid.fps,
-                  "jpeg_quality": JPEG_QUALITY if vid.format == "jpeg" else None,
-                  **(json_safe(dict(vid.receive)) if vid.receive else {})},
-        "working_size": ({"width": int(ws[0]), "height": int(ws[1]),
-                          "interpolation": RESIZE_METHOD} if ws else None),
-        "simulator": (json_safe(asdict(sim))
-                      if is_dataclass(sim) and not isinstance(sim, type) else None),
+        "vehicle": {
+            "url": v.url,
+            "sysid": SYSID,
+            "autopilot": v.autopilot,
+            "mode": v.mode,
+            "signing": v.signing,
+            "params": dict(v.params),
+            "preflight": dict(v.preflight) if v.preflight is not None else None,
+        },
+        "video": {
+            "source": vid.source,
+            "format": vid.format,
+            "width": int(vid.width),
+            "height": int(vid.height),
+            "fps": vid.fps,
+            "jpeg_quality": JPEG_QUALITY if vid.format == "jpeg" else None,
+            **(json_safe(dict(vid.receive)) if vid.receive else {}),
+        },
+        "working_size": (
+            {"width": int(ws[0]), "height": int(ws[1]), "interpolation": RESIZE_METHOD}
+            if ws
+            else None
+        ),
+        "simulator": (
+            json_safe(asdict(sim)) if is_dataclass(sim) and not isinstance(sim, type) else None
+        ),
         "started_ns": int(info.started_ns),
         "host": info.host,
         "bench": dict(info.bench) if info.bench is not None else None,
-    }  # fmt: skip
+    }
 
 
 def config_text(title: str, fields: Mapping[str, Any], gains: Gains) -> str:

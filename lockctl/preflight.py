@@ -74,11 +74,19 @@ class Measured:
 def evaluate(params: Mapping[str, float], m: Measured) -> list[Check]:
     """The checklist, in a fixed order (see the module docstring)."""
     return [
-        _pilot_input(params), _pilot_timeout(params), _gcs_failsafe(params),
-        _leak(params), _battery(params), _js_gain(params, m.pilot_gain), _gcs_sysid(params),
-        _mode(m.mode), _other_gcs(m.other_gcs), _signing(m.signing, m.vehicle_signs),
-        _heartbeat(m.heartbeat_hz, m.link_ok), _round_trip(m.round_trips_s),
-    ]  # fmt: skip
+        _pilot_input(params),
+        _pilot_timeout(params),
+        _gcs_failsafe(params),
+        _leak(params),
+        _battery(params),
+        _js_gain(params, m.pilot_gain),
+        _gcs_sysid(params),
+        _mode(m.mode),
+        _other_gcs(m.other_gcs),
+        _signing(m.signing, m.vehicle_signs),
+        _heartbeat(m.heartbeat_hz, m.link_ok),
+        _round_trip(m.round_trips_s),
+    ]
 
 
 def worst(checks: Sequence[Check]) -> str:
@@ -109,14 +117,18 @@ class Preflight:
         self.round_trips_s: list[float] = []
 
     def measure(
-        self, params: Mapping[str, float] | None = None, *, samples: int = 5,
+        self,
+        params: Mapping[str, float] | None = None,
+        *,
+        samples: int = 5,
         timeout_s: float = 0.5,
-    ) -> Preflight:  # fmt: skip
+    ) -> Preflight:
         """``params``: what the caller has just read (else they are read here).  Returns self."""
         from lockctl.link_params import PARAM_NAMES
 
-        self.params = dict(params if params is not None else self.link.read_params(
-            PARAM_NAMES, timeout_s=1.5))  # fmt: skip
+        self.params = dict(
+            params if params is not None else self.link.read_params(PARAM_NAMES, timeout_s=1.5)
+        )
         rtts: list[float] = []
         for _ in range(samples):
             ts1 = self.link.send_timesync()
@@ -132,10 +144,16 @@ class Preflight:
         link = self.link
         st = link.status()
         params = {**self.params, **{k: v for k, v in st.params.items() if k in self.params}}
-        m = Measured(mode=st.mode, heartbeat_hz=st.heartbeat_hz, link_ok=st.link_ok,
-                     round_trips_s=self.round_trips_s, other_gcs=st.other_gcs,
-                     signing=self.signing, vehicle_signs=bool(link.vehicle_signs),
-                     pilot_gain=link.pilot_gain)  # fmt: skip
+        m = Measured(
+            mode=st.mode,
+            heartbeat_hz=st.heartbeat_hz,
+            link_ok=st.link_ok,
+            round_trips_s=self.round_trips_s,
+            other_gcs=st.other_gcs,
+            signing=self.signing,
+            vehicle_signs=bool(link.vehicle_signs),
+            pilot_gain=link.pilot_gain,
+        )
         return evaluate(params, m)
 
 
@@ -168,11 +186,20 @@ def _pilot_input(p: Mapping[str, float]) -> Check:
     if v is None:
         return Check(name, WARN, None, "not reported: cannot tell what a dead topside leaves on")
     if v == 0:
-        return Check(name, FAIL, 0, "pilot-input failsafe off: a killed or hung topside leaves "
-                     "the last thrust on until someone disarms")  # fmt: skip
+        return Check(
+            name,
+            FAIL,
+            0,
+            "pilot-input failsafe off: a killed or hung topside leaves "
+            "the last thrust on until someone disarms",
+        )
     if v == 1:
-        return Check(name, WARN, 1, "warn only: sticks go neutral after FS_PILOT_TIMEOUT but "
-                     "the vehicle stays armed")  # fmt: skip
+        return Check(
+            name,
+            WARN,
+            1,
+            "warn only: sticks go neutral after FS_PILOT_TIMEOUT but the vehicle stays armed",
+        )
     return Check(name, OK, v, "disarms when MANUAL_CONTROL stops for FS_PILOT_TIMEOUT")
 
 
@@ -185,12 +212,19 @@ def _pilot_timeout(p: Mapping[str, float]) -> Check:
     if action == 0:
         return Check(name, WARN, v, "no effect while FS_PILOT_INPUT is 0")
     if v > PILOT_TIMEOUT_WARN_S:
-        why = (f"a dead topside leaves the last thrust on for {v:g} s before the vehicle {then}"
-               f" (warn above {PILOT_TIMEOUT_WARN_S:g} s)")  # fmt: skip
+        why = (
+            f"a dead topside leaves the last thrust on for {v:g} s before the vehicle {then}"
+            f" (warn above {PILOT_TIMEOUT_WARN_S:g} s)"
+        )
         return Check(name, WARN, v, why)
     if v < PILOT_TIMEOUT_LOW_S:
-        return Check(name, WARN, v, f"under {PILOT_TIMEOUT_LOW_S:g} s a short link stall "
-                     f"already {'disarms' if action == 2 else 'cuts the thrust'}")  # fmt: skip
+        return Check(
+            name,
+            WARN,
+            v,
+            f"under {PILOT_TIMEOUT_LOW_S:g} s a short link stall "
+            f"already {'disarms' if action == 2 else 'cuts the thrust'}",
+        )
     return Check(name, OK, v, f"a stale thrust lasts at most {v:g} s, then the vehicle {then}")
 
 
@@ -205,11 +239,20 @@ def _gcs_failsafe(p: Mapping[str, float]) -> Check:
     act = _GCS_ACTIONS.get(int(v), str(v))
     value = f"{int(v)} ({act})" + (f", FS_GCS_TIMEOUT {t:g} s" if t is not None else "")
     if v in (0, 1):
-        return Check(name, WARN, value, f"GCS failsafe {act}: losing the topside's heartbeat "
-                     "does not stop the vehicle")  # fmt: skip
+        return Check(
+            name,
+            WARN,
+            value,
+            f"GCS failsafe {act}: losing the topside's heartbeat does not stop the vehicle",
+        )
     if t is not None and t < GCS_TIMEOUT_LOW_S:
-        return Check(name, WARN, value, f"FS_GCS_TIMEOUT under {GCS_TIMEOUT_LOW_S:g} s: one or "
-                     "two lost 1 Hz heartbeats trip it")  # fmt: skip
+        return Check(
+            name,
+            WARN,
+            value,
+            f"FS_GCS_TIMEOUT under {GCS_TIMEOUT_LOW_S:g} s: one or "
+            "two lost 1 Hz heartbeats trip it",
+        )
     after = f" after {t:g} s" if t is not None else ""
     return Check(name, OK, value, f"no topside heartbeat{after}: {act}")
 
@@ -234,11 +277,19 @@ def _battery(p: Mapping[str, float]) -> Check:
     volt, mah = p.get("BATT_LOW_VOLT", 0), p.get("BATT_LOW_MAH", 0)
     value = f"BATT_FS_LOW_ACT {low:g}, BATT_FS_CRT_ACT {crit:g}, BATT_LOW_VOLT {volt:g} V"
     if not low and not crit:
-        return Check(name, WARN, value, "no action on a low battery: a flat pack ends the lock "
-                     "by a brown-out")  # fmt: skip
+        return Check(
+            name,
+            WARN,
+            value,
+            "no action on a low battery: a flat pack ends the lock by a brown-out",
+        )
     if not volt and not mah:
-        return Check(name, WARN, value, "an action but no threshold (BATT_LOW_VOLT and "
-                     "BATT_LOW_MAH 0): it never triggers")  # fmt: skip
+        return Check(
+            name,
+            WARN,
+            value,
+            "an action but no threshold (BATT_LOW_VOLT and BATT_LOW_MAH 0): it never triggers",
+        )
     return Check(name, OK, value, "a low battery disarms or surfaces the vehicle")
 
 
@@ -249,9 +300,14 @@ def _js_gain(p: Mapping[str, float], live: float | None) -> Check:
         return Check(name, WARN, None, "not reported: the scale of every command is unknown")
     src = "PilotGain" if live is not None else "JS_GAIN_DEFAULT"
     if abs(g - JS_GAIN_EXPECTED) > JS_GAIN_TOLERANCE:
-        return Check(name, WARN, round(g, 3), f"{src} {g:g}: every command is scaled "
-                     f"{g / JS_GAIN_EXPECTED:.2f}x against the {JS_GAIN_EXPECTED:g} the gains "
-                     "were tuned at")  # fmt: skip
+        return Check(
+            name,
+            WARN,
+            round(g, 3),
+            f"{src} {g:g}: every command is scaled "
+            f"{g / JS_GAIN_EXPECTED:.2f}x against the {JS_GAIN_EXPECTED:g} the gains "
+            "were tuned at",
+        )
     return Check(name, OK, round(g, 3), f"{src} {g:g}, the gain rovlock's PI gains assume")
 
 
@@ -262,8 +318,13 @@ def _gcs_sysid(p: Mapping[str, float]) -> Check:
         why = f"not reported: the vehicle may ignore sysid {ROVLOCK_SYSID}"
         return Check(name, WARN, None, why)
     if int(v) != ROVLOCK_SYSID:
-        return Check(name, FAIL, int(v), f"the vehicle takes MANUAL_CONTROL only from sysid "
-                     f"{int(v)}; rovlock is {ROVLOCK_SYSID}")  # fmt: skip
+        return Check(
+            name,
+            FAIL,
+            int(v),
+            f"the vehicle takes MANUAL_CONTROL only from sysid "
+            f"{int(v)}; rovlock is {ROVLOCK_SYSID}",
+        )
     return Check(name, OK, int(v), "the vehicle takes rovlock's MANUAL_CONTROL")
 
 
@@ -272,15 +333,21 @@ def _mode(mode: str) -> Check:
         how = "to the thrusters" if mode == "MANUAL" else "as demands over its own holds"
         return Check("mode", OK, mode, f"{mode} takes rovlock's commands {how}")
     if mode in ODD_MODES:
-        return Check("mode", WARN, mode, f"{mode} takes the sticks in a way the gains were not "
-                     "tuned for")  # fmt: skip
+        return Check(
+            "mode", WARN, mode, f"{mode} takes the sticks in a way the gains were not tuned for"
+        )
     return Check("mode", FAIL, mode, f"{mode}: ArduSub ignores or overrides pilot input")
 
 
 def _other_gcs(seen: bool) -> Check:
     if seen:
-        return Check("other_gcs", FAIL, True, "another ground station sends MANUAL_CONTROL: "
-                     "two pilots' commands interleave at the vehicle")  # fmt: skip
+        return Check(
+            "other_gcs",
+            FAIL,
+            True,
+            "another ground station sends MANUAL_CONTROL: "
+            "two pilots' commands interleave at the vehicle",
+        )
     return Check("other_gcs", OK, False, "no other MANUAL_CONTROL seen on the link")
 
 
@@ -289,10 +356,19 @@ def _signing(ours: bool, theirs: bool) -> Check:
     if ours and theirs:
         return Check("signing", OK, value, "MAVLink 2 signing: only key holders command it")
     if ours:
-        return Check("signing", WARN, value, "rovlock signs but the vehicle's messages come "
-                     "unsigned: its port may take unsigned commands")  # fmt: skip
-    return Check("signing", WARN, value, "no MAVLink signing: anyone on the tether network can "
-                 "command the vehicle")  # fmt: skip
+        return Check(
+            "signing",
+            WARN,
+            value,
+            "rovlock signs but the vehicle's messages come "
+            "unsigned: its port may take unsigned commands",
+        )
+    return Check(
+        "signing",
+        WARN,
+        value,
+        "no MAVLink signing: anyone on the tether network can command the vehicle",
+    )
 
 
 def _heartbeat(hz: float, link_ok: bool) -> Check:
@@ -301,8 +377,12 @@ def _heartbeat(hz: float, link_ok: bool) -> Check:
     if hz <= 0:
         return Check("heartbeat", WARN, None, "one heartbeat seen: the rate is not measured yet")
     if hz < HEARTBEAT_MIN_HZ:
-        return Check("heartbeat", WARN, round(hz, 2), f"{hz:.2f} Hz against ArduSub's 1 Hz: "
-                     "heartbeats are being lost")  # fmt: skip
+        return Check(
+            "heartbeat",
+            WARN,
+            round(hz, 2),
+            f"{hz:.2f} Hz against ArduSub's 1 Hz: heartbeats are being lost",
+        )
     return Check("heartbeat", OK, round(hz, 2), f"{hz:.2f} Hz (ArduSub sends 1 Hz)")
 
 
@@ -312,9 +392,18 @@ def _round_trip(rtts: Sequence[float]) -> Check:
     med = statistics.median(rtts)
     value = round(med * 1000, 2)  # ms
     if med > ROUND_TRIP_FAIL_S:
-        return Check("round_trip", FAIL, value, f"{med * 1000:.0f} ms: a command arrives more "
-                     "than 7 camera frames late; the loops would oscillate")  # fmt: skip
+        return Check(
+            "round_trip",
+            FAIL,
+            value,
+            f"{med * 1000:.0f} ms: a command arrives more "
+            "than 7 camera frames late; the loops would oscillate",
+        )
     if med > ROUND_TRIP_WARN_S:
-        return Check("round_trip", WARN, value, f"{med * 1000:.0f} ms: every command lags "
-                     "more than 1.5 camera frames")  # fmt: skip
+        return Check(
+            "round_trip",
+            WARN,
+            value,
+            f"{med * 1000:.0f} ms: every command lags more than 1.5 camera frames",
+        )
     return Check("round_trip", OK, value, f"{med * 1000:.1f} ms median of {len(rtts)} TIMESYNC")

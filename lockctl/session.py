@@ -237,18 +237,26 @@ class LockCore:
         cmd = self._command_record(frame.stamp_ns, frame.seq, NEUTRAL, _ZERO4, _ZERO4, _NOSAT)
         return self._out(frame.seq, "", 0, (ev, cmd), (ev,))
 
-    def _probe(self, work: np.ndarray, box: Box, scale: tuple[float, float],
-               *, quiet: bool = False) -> Box | None:  # fmt: skip
+    def _probe(
+        self, work: np.ndarray, box: Box, scale: tuple[float, float], *, quiet: bool = False
+    ) -> Box | None:
         try:
-            return lock_reference(self.tracker_name, work, box, scale,
-                                  params=self.tracker_params or None, seed=self.seed)  # fmt: skip
+            return lock_reference(
+                self.tracker_name,
+                work,
+                box,
+                scale,
+                params=self.tracker_params or None,
+                seed=self.seed,
+            )
         except LockctlError:
             if not quiet:
                 raise
             return None  # the real init reports its own error; the reference falls back
 
-    def _probe_box(self, work: np.ndarray, box: Box, scale: tuple[float, float],
-                   size: tuple[int, int]) -> tuple[Box, Box]:  # fmt: skip
+    def _probe_box(
+        self, work: np.ndarray, box: Box, scale: tuple[float, float], size: tuple[int, int]
+    ) -> tuple[Box, Box]:
         """MOSSE fails from its very first update for some box sizes (measured: e.g. 76-80,
         102-108, 126-128 px at 640x480).  Probe a throwaway instance on the lock frame and,
         if it fails, grow or shrink the box about its centre by a few pixels until it holds;
@@ -261,8 +269,10 @@ class LockCore:
             first = self._probe(work, cand, scale)
             if first is not None:
                 return cand, first
-        msg = (f"{self.tracker_name} fails on its first update with this box "
-               f"({_fmt(box)}) and sizes near it: draw another box")  # fmt: skip
+        msg = (
+            f"{self.tracker_name} fails on its first update with this box "
+            f"({_fmt(box)}) and sizes near it: draw another box"
+        )
         raise LockctlError(msg)
 
     def lock_detail(self, box: Box, attitude: ImuRecord | None) -> dict[str, Any]:
@@ -324,14 +334,30 @@ class LockCore:
         ok = reason == ""
         used = raw_box if ok else (self.box or raw_box)
         stamp, seq = frame.stamp_ns, frame.seq
-        track = TrackRecord(stamp, seq, self.tracker_name, bool(raw_ok), ok, reason,
-                            _b4(used), _b4(raw_box), int(update_ns))  # fmt: skip
+        track = TrackRecord(
+            stamp,
+            seq,
+            self.tracker_name,
+            bool(raw_ok),
+            ok,
+            reason,
+            _b4(used),
+            _b4(raw_box),
+            int(update_ns),
+        )
         if not ok:
             # the failsafe: neutral on this very frame, no thrust until the operator relocks
             why = {"error": self.tracker.error} if self.tracker.error else {}
             self._drop_track("lost")
-            ev = event(now_ns, "track_lost", seq, reason=reason, box=list(raw_box),
-                       first_update=self._steps == 1, **why)  # fmt: skip
+            ev = event(
+                now_ns,
+                "track_lost",
+                seq,
+                reason=reason,
+                box=list(raw_box),
+                first_update=self._steps == 1,
+                **why,
+            )
             cmd = self._command_record(stamp, seq, NEUTRAL, _ZERO4, _ZERO4, _NOSAT)
             return self._out(seq, reason, update_ns, (track, ev, cmd), (ev,), box=used)
         yaw = attitude.yaw if attitude is not None else self.ref_yaw
@@ -341,9 +367,19 @@ class LockCore:
         self._last_stamp = stamp
         command, p, i, sat = _parts(self.controller.update(dev, dt))
         self.box, self.deviation, self.command = used, dev, command
-        devrec = DeviationRecord(stamp, seq, _b4(self.track_ref), _b4(used), dev.dx, dev.dy,
-                                 dev.ds, yaw, self.ref_yaw, dev.dyaw,
-                                 attitude.stamp_ns if attitude is not None else 0)  # fmt: skip
+        devrec = DeviationRecord(
+            stamp,
+            seq,
+            _b4(self.track_ref),
+            _b4(used),
+            dev.dx,
+            dev.dy,
+            dev.ds,
+            yaw,
+            self.ref_yaw,
+            dev.dyaw,
+            attitude.stamp_ns if attitude is not None else 0,
+        )
         cmd = self._command_record(stamp, seq, command, p, i, sat)
         return self._out(seq, "", update_ns, (track, devrec, cmd), ())
 
@@ -357,24 +393,53 @@ class LockCore:
         self.command = NEUTRAL
         self.controller.reset()
 
-    def _command_record(self, stamp: int, seq: int, cmd: ManualControl, p: tuple, i: tuple,
-                        sat: tuple) -> CommandRecord:  # fmt: skip
+    def _command_record(
+        self, stamp: int, seq: int, cmd: ManualControl, p: tuple, i: tuple, sat: tuple
+    ) -> CommandRecord:
         neutral = tuple(cmd) == tuple(NEUTRAL)
-        return CommandRecord(stamp, seq, int(cmd[0]), int(cmd[1]), int(cmd[2]), int(cmd[3]),
-                             _b4(p), _b4(i), (bool(sat[0]), bool(sat[1]), bool(sat[2]),
-                             bool(sat[3])), self.state, neutral)  # fmt: skip
+        return CommandRecord(
+            stamp,
+            seq,
+            int(cmd[0]),
+            int(cmd[1]),
+            int(cmd[2]),
+            int(cmd[3]),
+            _b4(p),
+            _b4(i),
+            (bool(sat[0]), bool(sat[1]), bool(sat[2]), bool(sat[3])),
+            self.state,
+            neutral,
+        )
 
-    def _neutral_out(self, stamp: int, seq: int, evs: tuple[EventRecord, ...],
-                     *, with_command: bool = True) -> StepOutput:  # fmt: skip
+    def _neutral_out(
+        self, stamp: int, seq: int, evs: tuple[EventRecord, ...], *, with_command: bool = True
+    ) -> StepOutput:
         recs: tuple[Record, ...] = evs
         if with_command and seq >= 0:
             recs = (*evs, self._command_record(stamp, seq, NEUTRAL, _ZERO4, _ZERO4, _NOSAT))
         return self._out(seq, "", 0, recs, evs)
 
-    def _out(self, seq: int, failure: str, update_ns: int, recs: tuple[Record, ...],
-             evs: tuple[EventRecord, ...], box: Box | None = None) -> StepOutput:  # fmt: skip
-        return StepOutput(self.state, self.command, seq, box or self.box, self.ref_box,
-                          self.deviation, failure, int(update_ns), recs, evs)  # fmt: skip
+    def _out(
+        self,
+        seq: int,
+        failure: str,
+        update_ns: int,
+        recs: tuple[Record, ...],
+        evs: tuple[EventRecord, ...],
+        box: Box | None = None,
+    ) -> StepOutput:
+        return StepOutput(
+            self.state,
+            self.command,
+            seq,
+            box or self.box,
+            self.ref_box,
+            self.deviation,
+            failure,
+            int(update_ns),
+            recs,
+            evs,
+        )
 
 
 def lock_reference(

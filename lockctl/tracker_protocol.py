@@ -130,9 +130,16 @@ class Tracker:
     name, an entry point's name or ``module:attribute``), ``source`` the
     ``lockctl.tracker_registry.TrackerSource`` it came from (None for the oracle)."""
 
-    def __init__(self, impl: Any, *, name: str, spec: str = "", source: Any = None,
-                 params: dict[str, Any] | None = None,
-                 seed: int | None = None) -> None:  # fmt: skip
+    def __init__(
+        self,
+        impl: Any,
+        *,
+        name: str,
+        spec: str = "",
+        source: Any = None,
+        params: dict[str, Any] | None = None,
+        seed: int | None = None,
+    ) -> None:
         self.impl = impl
         self.name = name
         self.spec = spec or name

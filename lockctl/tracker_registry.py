@@ -55,8 +55,12 @@ class TrackerSource:
         says it all, and the built-ins' recordings stay as they were)."""
         if self.kind == BUILTIN:
             return {}
-        return {"spec": self.spec, "kind": self.kind, "distribution": self.distribution,
-                "version": self.version}  # fmt: skip
+        return {
+            "spec": self.spec,
+            "kind": self.kind,
+            "distribution": self.distribution,
+            "version": self.version,
+        }
 
 
 class PluginInfo(NamedTuple):
@@ -86,8 +90,10 @@ def _dist(ep: md.EntryPoint) -> tuple[str, str]:
 
 def check_name(name: Any, where: str) -> str:
     if not isinstance(name, str) or not NAME_RE.fullmatch(name):
-        msg = (f"tracker name {name!r} ({where}) must be lowercase letters and digits, start "
-               "with a letter, at most 32 characters and not rN")  # fmt: skip
+        msg = (
+            f"tracker name {name!r} ({where}) must be lowercase letters and digits, start "
+            "with a letter, at most 32 characters and not rN"
+        )
         raise LockctlError(msg)
     if name in ALL_TRACKERS:
         msg = f"tracker name {name!r} ({where}) is a built-in's name: choose another"
@@ -163,8 +169,9 @@ def resolve(spec: str) -> TrackerSource:
     if spec in TRACKER_NAMES:
         import cv2
 
-        src = TrackerSource(spec, spec, BUILTIN, "rovlock", f"opencv {cv2.__version__}",
-                            builtin_factory(spec))  # fmt: skip
+        src = TrackerSource(
+            spec, spec, BUILTIN, "rovlock", f"opencv {cv2.__version__}", builtin_factory(spec)
+        )
     elif spec == "truth":
         msg = "tracker truth is the simulator's oracle: create it with its truth function"
         raise LockctlError(msg)
@@ -269,8 +276,10 @@ def resolve_recorded(meta_tracker: Any, fallback: str = "") -> TrackerSource:
         trk = meta_tracker if isinstance(meta_tracker, dict) else {}
         dist = trk.get("distribution") or "no distribution recorded"
         version = trk.get("version") or ""
-        msg = (f"the recorded tracker {spec!r} (from {dist} {version}".rstrip() +
-               f") is not usable here: {exc}")  # fmt: skip
+        msg = (
+            f"the recorded tracker {spec!r} (from {dist} {version}".rstrip()
+            + f") is not usable here: {exc}"
+        )
         raise LockctlError(msg) from None
 
 

@@ -44,9 +44,19 @@ from lockctl.errors import LockctlError
 from lockctl.geometry import Box
 from lockctl.tracker_protocol import Tracker, as_bgr, one_line, validate_box
 
-__all__ = ["ALL_TRACKERS", "TRACKER_NAMES", "FIXED_SCALE", "OpenCVTracker", "Tracker",
-           "TruthTracker", "as_bgr", "create_tracker", "default_params", "tracker_info",
-           "validate_box"]  # fmt: skip
+__all__ = [
+    "ALL_TRACKERS",
+    "TRACKER_NAMES",
+    "FIXED_SCALE",
+    "OpenCVTracker",
+    "Tracker",
+    "TruthTracker",
+    "as_bgr",
+    "create_tracker",
+    "default_params",
+    "tracker_info",
+    "validate_box",
+]
 
 TRACKER_NAMES: tuple[str, ...] = ("boosting", "mil", "medianflow", "mosse", "tld", "kcf", "csrt")
 ALL_TRACKERS: tuple[str, ...] = TRACKER_NAMES + ("truth",)
@@ -208,8 +218,9 @@ class OpenCVTracker:
         # KCF's 0/1 flags): a value that did not take would be recorded as used, but isn't
         ignored = [k for k, v in self._overrides.items() if not _same(v, self._params.get(k))]
         if ignored:
-            said = ", ".join(f"{k}={self._overrides[k]!r} (reads back {self._params.get(k)!r})"
-                             for k in ignored)  # fmt: skip
+            said = ", ".join(
+                f"{k}={self._overrides[k]!r} (reads back {self._params.get(k)!r})" for k in ignored
+            )
             msg = f"tracker {name}: OpenCV did not take parameter(s) {said}"
             raise LockctlError(msg)
         self._cv: Any = None
@@ -349,8 +360,14 @@ def create_tracker(
     seeder = getattr(impl, "seed", None)
     if callable(seeder):
         _call(src.name, "seed()", lambda: seeder(seed))
-    return Tracker(impl, name=src.name, spec=src.spec, source=src, params=params,
-                   seed=seed if callable(seeder) else None)  # fmt: skip
+    return Tracker(
+        impl,
+        name=src.name,
+        spec=src.spec,
+        source=src,
+        params=params,
+        seed=seed if callable(seeder) else None,
+    )
 
 
 def _call(name: str, what: str, fn: Callable[[], Any]) -> Any:

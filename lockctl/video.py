@@ -124,9 +124,14 @@ class JpegSource:
 class RawFrameSource(JpegSource):
     """Raw BGR frames from a queue of ``(frame_bgr, stamp_ns)`` (the in-process camera)."""
 
-    def __init__(self, frames: queue.Queue, *, describe: str = "raw frames",
-                 clock: Callable[[], int] = time.time_ns,
-                 monotonic: Callable[[], int] = time.monotonic_ns) -> None:  # fmt: skip
+    def __init__(
+        self,
+        frames: queue.Queue,
+        *,
+        describe: str = "raw frames",
+        clock: Callable[[], int] = time.time_ns,
+        monotonic: Callable[[], int] = time.monotonic_ns,
+    ) -> None:
         super().__init__(clock, monotonic)
         self._q, self.describe = frames, describe
 
@@ -141,8 +146,13 @@ class RawFrameSource(JpegSource):
 class OpenCvSource(JpegSource):
     """Anything cv2.VideoCapture opens; files are paced at their frame rate."""
 
-    def __init__(self, url: str, *, clock: Callable[[], int] = time.time_ns,
-                 monotonic: Callable[[], int] = time.monotonic_ns) -> None:  # fmt: skip
+    def __init__(
+        self,
+        url: str,
+        *,
+        clock: Callable[[], int] = time.time_ns,
+        monotonic: Callable[[], int] = time.monotonic_ns,
+    ) -> None:
         super().__init__(clock, monotonic)
         self.describe = url
         self._url = url
@@ -210,8 +220,10 @@ def _rtp_options(url: str, query: str) -> dict[str, Any]:
         msg = f"video URL {url!r}: unknown option {unknown[0]!r} (latency_ms, max_packets, damage)"
         raise LockctlError(msg)
     try:
-        jitter = JitterConfig(latency_ms=float(opts.get("latency_ms", 50.0)),
-                              max_packets=int(opts.get("max_packets", 512)))  # fmt: skip
+        jitter = JitterConfig(
+            latency_ms=float(opts.get("latency_ms", 50.0)),
+            max_packets=int(opts.get("max_packets", 512)),
+        )
     except ValueError:
         msg = f"video URL {url!r}: latency_ms and max_packets must be numbers"
         raise LockctlError(msg) from None

@@ -43,9 +43,16 @@ def _nal_types(data: bytes) -> set[int]:
 class AvSource:
     """A file or RTSP stream through PyAV's demuxer (see the module docstring)."""
 
-    def __init__(self, url: str, *, rtsp_transport: str = "tcp", open_timeout_s: float = 5.0,
-                 retry_s: float = 0.5, clock: Callable[[], int] = time.time_ns,
-                 monotonic: Callable[[], int] = time.monotonic_ns) -> None:  # fmt: skip
+    def __init__(
+        self,
+        url: str,
+        *,
+        rtsp_transport: str = "tcp",
+        open_timeout_s: float = 5.0,
+        retry_s: float = 0.5,
+        clock: Callable[[], int] = time.time_ns,
+        monotonic: Callable[[], int] = time.monotonic_ns,
+    ) -> None:
         if rtsp_transport not in ("tcp", "udp"):
             msg = f"RTSP transport {rtsp_transport!r}: tcp or udp"
             raise LockctlError(msg)
@@ -81,8 +88,9 @@ class AvSource:
         try:
             # a read blocks at most READ_TIMEOUT_S: the engine's close joins the video
             # thread within 2 s, and closing the container under a read would crash
-            container = av.open(self._url, options=opts,
-                                timeout=(self._open_timeout, READ_TIMEOUT_S))  # fmt: skip
+            container = av.open(
+                self._url, options=opts, timeout=(self._open_timeout, READ_TIMEOUT_S)
+            )
         except (av.error.FFmpegError, OSError) as exc:
             msg = f"cannot open video {self._url!r}: {_reason(exc)}"
             raise LockctlError(msg) from None
@@ -197,8 +205,9 @@ class AvSource:
         if 7 in types and 8 in types:
             from lockctl.sim.rtp import split_annexb
 
-            self._sps_pps = b"".join(_START + n for n in split_annexb(data)
-                                     if n and n[0] & 0x1F in (7, 8))  # fmt: skip
+            self._sps_pps = b"".join(
+                _START + n for n in split_annexb(data) if n and n[0] & 0x1F in (7, 8)
+            )
         elif key and self._sps_pps:
             data = self._sps_pps + data  # a recording may start at any keyframe
         if self._need_key and not key:

@@ -184,18 +184,34 @@ class H264Depacketizer:
 def counters(jitter: JitterBuffer, depay: H264Depacketizer) -> dict[str, int]:
     """The receive counters as shown in the snapshot, the summary and the metadata."""
     j, u = jitter.stats, depay.stats
-    return {"received": j.received, "lost": j.lost, "reordered": j.reordered, "late": j.late,
-            "duplicate": j.duplicate, "restarts": j.restarts, "units": u.units,
-            "damaged_units": u.damaged_units, "dropped_units": u.dropped_units}  # fmt: skip
+    return {
+        "received": j.received,
+        "lost": j.lost,
+        "reordered": j.reordered,
+        "late": j.late,
+        "duplicate": j.duplicate,
+        "restarts": j.restarts,
+        "units": u.units,
+        "damaged_units": u.damaged_units,
+        "dropped_units": u.dropped_units,
+    }
 
 
 class RtpH264Source:
     """H.264 over RTP on a UDP port (BlueOS: port 5600, payload 96)."""
 
-    def __init__(self, port: int, *, host: str = "0.0.0.0", payload_type: int | None = None,
-                 sprop: bytes = b"", jitter: JitterConfig | None = None,
-                 policy: str = "conceal", clock: Callable[[], int] = time.time_ns,
-                 monotonic: Callable[[], int] = time.monotonic_ns) -> None:  # fmt: skip
+    def __init__(
+        self,
+        port: int,
+        *,
+        host: str = "0.0.0.0",
+        payload_type: int | None = None,
+        sprop: bytes = b"",
+        jitter: JitterConfig | None = None,
+        policy: str = "conceal",
+        clock: Callable[[], int] = time.time_ns,
+        monotonic: Callable[[], int] = time.monotonic_ns,
+    ) -> None:
         from lockctl.video import H264Decoder
 
         self.describe = f"rtp://{host}:{port}"
@@ -218,8 +234,11 @@ class RtpH264Source:
 
     def metadata(self) -> dict[str, Any]:
         """What the session metadata records about the receive path (``video``)."""
-        return {"jitter": self.jitter.config.to_dict(), "damage_policy": self.depay.policy,
-                "counters": self.counters()}  # fmt: skip
+        return {
+            "jitter": self.jitter.config.to_dict(),
+            "damage_policy": self.depay.policy,
+            "counters": self.counters(),
+        }
 
     def open(self) -> None:
         sock = socket.socket(socket.AF_INET, socket.SOCK_DGRAM)
@@ -271,6 +290,17 @@ class RtpH264Source:
         img = self._decoder.decode(unit.data)
         self._seq += 1
         h, w = img.shape[:2] if img is not None else (0, 0)
-        return VideoFrame(self._seq, unit.wall_ns, "h264", unit.data, img, w, h, unit.keyframe,
-                          self._mono(), unit.rtp_ts, unit.lost_packets,
-                          unit.damage)  # fmt: skip
+        return VideoFrame(
+            self._seq,
+            unit.wall_ns,
+            "h264",
+            unit.data,
+            img,
+            w,
+            h,
+            unit.keyframe,
+            self._mono(),
+            unit.rtp_ts,
+            unit.lost_packets,
+            unit.damage,
+        )

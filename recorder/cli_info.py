@@ -47,7 +47,9 @@ def run(args: argparse.Namespace) -> int:
     damaged = summary["damaged"]
     if damaged:
         more = f" (+{len(damaged) - 1} more, see above)" if len(damaged) > 1 else ""
-        print(f"rovlock info: error: {args.file} is damaged: {damaged[0]['text']}{more}",
-              file=sys.stderr)  # fmt: skip
+        print(
+            f"rovlock info: error: {args.file} is damaged: {damaged[0]['text']}{more}",
+            file=sys.stderr,
+        )
         return 1
     return 0

@@ -231,11 +231,19 @@ class Converter:
         )
         ts = self._serialize
         return [
-            ("/lock/deviation", "rovlock_msgs/msg/Deviation", ts(msg, self._Deviation.__msgtype__),
-             r.stamp_ns),
-            ("/lock/annotations", "foxglove_msgs/msg/ImageAnnotations",
-             ts(annotations, self._ImageAnnotations.__msgtype__), r.stamp_ns),
-        ]  # fmt: skip
+            (
+                "/lock/deviation",
+                "rovlock_msgs/msg/Deviation",
+                ts(msg, self._Deviation.__msgtype__),
+                r.stamp_ns,
+            ),
+            (
+                "/lock/annotations",
+                "foxglove_msgs/msg/ImageAnnotations",
+                ts(annotations, self._ImageAnnotations.__msgtype__),
+                r.stamp_ns,
+            ),
+        ]
 
     def _loop(self, stamp: Any, box: R.BoxT, color: Any) -> Any:
         x, y, w, h = (float(v) for v in box)

@@ -92,10 +92,12 @@ def parse_records(
         topic_type = channels.get(cid)
         if topic_type is None:
             continue
-        out.append(RawMessage(topic_type[0], topic_type[1], log_time, publish_time, seq,
-                              raw[body + 22 : pos]))  # fmt: skip
+        out.append(
+            RawMessage(
+                topic_type[0], topic_type[1], log_time, publish_time, seq, raw[body + 22 : pos]
+            )
+        )
     return out
-
 
 
 # -- message -> record (the inverse of recorder.convert) ------------------------------------
@@ -112,9 +114,13 @@ def _frame_h264(rec: Any, m: RawMessage, msg: Any) -> R.FrameRecord:
 
 def _camera_info(rec: Any, m: RawMessage, msg: Any) -> R.CameraInfoRecord:
     return R.CameraInfoRecord(
-        _ns(msg.header.stamp), int(msg.width), int(msg.height),
-        tuple(float(v) for v in msg.k), tuple(float(v) for v in msg.d), str(msg.distortion_model),
-    )  # fmt: skip
+        _ns(msg.header.stamp),
+        int(msg.width),
+        int(msg.height),
+        tuple(float(v) for v in msg.k),
+        tuple(float(v) for v in msg.d),
+        str(msg.distortion_model),
+    )
 
 
 def _imu(rec: Any, m: RawMessage, msg: Any) -> R.ImuRecord:
@@ -131,17 +137,32 @@ def _mavlink(rec: Any, m: RawMessage, msg: Any) -> R.MavlinkRecord:
 
 def _track(rec: Any, m: RawMessage, msg: Any) -> R.TrackRecord:
     return R.TrackRecord(
-        _ns(msg.header.stamp), int(msg.frame_seq), str(msg.tracker), bool(msg.tracker_ok),
-        bool(msg.ok), str(msg.failure), _box(msg.box), _box(msg.raw_box), int(msg.update_ns),
-    )  # fmt: skip
+        _ns(msg.header.stamp),
+        int(msg.frame_seq),
+        str(msg.tracker),
+        bool(msg.tracker_ok),
+        bool(msg.ok),
+        str(msg.failure),
+        _box(msg.box),
+        _box(msg.raw_box),
+        int(msg.update_ns),
+    )
 
 
 def _deviation(rec: Any, m: RawMessage, msg: Any) -> R.DeviationRecord:
     return R.DeviationRecord(
-        _ns(msg.header.stamp), int(msg.frame_seq), _box(msg.ref_box), _box(msg.box),
-        float(msg.dx), float(msg.dy), float(msg.ds), float(msg.yaw), float(msg.ref_yaw),
-        float(msg.dyaw), _ns(msg.attitude_stamp),
-    )  # fmt: skip
+        _ns(msg.header.stamp),
+        int(msg.frame_seq),
+        _box(msg.ref_box),
+        _box(msg.box),
+        float(msg.dx),
+        float(msg.dy),
+        float(msg.ds),
+        float(msg.yaw),
+        float(msg.ref_yaw),
+        float(msg.dyaw),
+        _ns(msg.attitude_stamp),
+    )
 
 
 def _command(rec: Any, m: RawMessage, msg: Any) -> R.CommandRecord:
@@ -149,10 +170,18 @@ def _command(rec: Any, m: RawMessage, msg: Any) -> R.CommandRecord:
         return tuple(kind(v) for v in values)
 
     return R.CommandRecord(
-        _ns(msg.header.stamp), int(msg.frame_seq), int(msg.x), int(msg.y), int(msg.z),
-        int(msg.r), four(msg.p, float), four(msg.i, float), four(msg.saturated, bool),
-        str(msg.state), bool(msg.neutral),
-    )  # fmt: skip
+        _ns(msg.header.stamp),
+        int(msg.frame_seq),
+        int(msg.x),
+        int(msg.y),
+        int(msg.z),
+        int(msg.r),
+        four(msg.p, float),
+        four(msg.i, float),
+        four(msg.saturated, bool),
+        str(msg.state),
+        bool(msg.neutral),
+    )
 
 
 def _event(rec: Any, m: RawMessage, msg: Any) -> R.EventRecord:
@@ -161,10 +190,18 @@ def _event(rec: Any, m: RawMessage, msg: Any) -> R.EventRecord:
 
 def _truth(rec: Any, m: RawMessage, msg: Any) -> R.TruthRecord:
     return R.TruthRecord(
-        _ns(msg.header.stamp), int(msg.frame_seq), float(msg.x), float(msg.y), float(msg.z),
-        float(msg.roll), float(msg.pitch), float(msg.yaw), bool(msg.visible), _box(msg.box),
+        _ns(msg.header.stamp),
+        int(msg.frame_seq),
+        float(msg.x),
+        float(msg.y),
+        float(msg.z),
+        float(msg.roll),
+        float(msg.pitch),
+        float(msg.yaw),
+        bool(msg.visible),
+        _box(msg.box),
         str(msg.phase),
-    )  # fmt: skip
+    )
 
 
 BUILDERS: dict[str, Callable[[Any, RawMessage, Any], R.Record]] = {

@@ -41,7 +41,7 @@ def describe(exc: OSError) -> str:
 
 def open_exclusive(path: Path) -> BinaryIO:
     """Create ``path`` for binary writing; FileExistsError when it exists (atomic)."""
-    return open(path, "xb")  # noqa: SIM115 - the caller owns and closes it
+    return open(path, "xb")
 
 
 @overload

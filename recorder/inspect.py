@@ -50,9 +50,13 @@ def summarize(rec: Recording) -> dict[str, Any]:
             if ev is None:
                 continue
             events.append(
-                {"t_ns": m.log_time, "kind": str(ev.kind), "frame_seq": int(ev.frame_seq),
-                 "detail": _detail(str(ev.detail))}
-            )  # fmt: skip
+                {
+                    "t_ns": m.log_time,
+                    "kind": str(ev.kind),
+                    "frame_seq": int(ev.frame_seq),
+                    "detail": _detail(str(ev.detail)),
+                }
+            )
         elif m.topic == "/lock/track":
             tr = _decoded(rec, m)
             if tr is None:
@@ -69,8 +73,11 @@ def summarize(rec: Recording) -> dict[str, Any]:
         span = (last.get(topic, 0) - first.get(topic, 0)) / 1e9
         rate = (n - 1) / span if n > 1 and span > 0 else 0.0
         topics[topic] = {"type": typename, "count": n, "rate_hz": round(rate, 3)}
-    drops = sum(int(e["detail"].get("dropped", 0)) for e in events
-                if e["kind"] == "drop" and isinstance(e["detail"], dict))  # fmt: skip
+    drops = sum(
+        int(e["detail"].get("dropped", 0))
+        for e in events
+        if e["kind"] == "drop" and isinstance(e["detail"], dict)
+    )
     stats = rec.all_metadata.get("rovlock.stats")
     out: dict[str, Any] = {
         "file": str(rec.path),
@@ -140,10 +147,14 @@ def _segments(events: list[dict[str, Any]], start: int, end: int) -> list[dict[s
                 segments.append(current)
             d = e["detail"] if isinstance(e["detail"], dict) else {}
             current = {
-                "start_s": round((e["t_ns"] - start) / 1e9, 3), "start_ns": e["t_ns"],
-                "start_frame": e["frame_seq"], "roi": d.get("roi"), "tracker": d.get("tracker"),
-                "params": d.get("params"), "seeds": d.get("seeds"),
-            }  # fmt: skip
+                "start_s": round((e["t_ns"] - start) / 1e9, 3),
+                "start_ns": e["t_ns"],
+                "start_frame": e["frame_seq"],
+                "roi": d.get("roi"),
+                "tracker": d.get("tracker"),
+                "params": d.get("params"),
+                "seeds": d.get("seeds"),
+            }
         elif e["kind"] in SEGMENT_END and current is not None:
             _close(current, e, e["kind"], start)
             segments.append(current)
@@ -172,8 +183,10 @@ def format_text(s: dict[str, Any]) -> str:
     for d in s["damaged"]:
         lines.append(f"  DAMAGED      {d['text']}")
     if s["damaged"]:
-        lines.append(f"               the damaged parts are left out below; salvage the rest "
-                     f"with: rovlock recover {s['file']} -o OUT.mcap")  # fmt: skip
+        lines.append(
+            f"               the damaged parts are left out below; salvage the rest "
+            f"with: rovlock recover {s['file']} -o OUT.mcap"
+        )
     if s["recovered"]:
         r = s["recovered"]
         lines.append(f"  recovered from {r.get('source')} ({r.get('stopped') or 'complete'})")

@@ -53,8 +53,13 @@ def check_name(path: os.PathLike[str], metadata: dict[str, Any]) -> None:
     acq = parse_name(name)
     validate_metadata(metadata)
     said = metadata["acquisition"]
-    named = {"name": name, "disturbance": acq.disturbance, "object": acq.object,
-             "tracker": acq.tracker, "repeat": acq.repeat}  # fmt: skip
+    named = {
+        "name": name,
+        "disturbance": acq.disturbance,
+        "object": acq.object,
+        "tracker": acq.tracker,
+        "repeat": acq.repeat,
+    }
     for key, value in named.items():
         if said.get(key) != value:
             msg = (
@@ -70,8 +75,9 @@ class McapOut:
     def __init__(self, fh: Any, *, chunk_bytes: int, converter: Any) -> None:
         self.fh = fh
         self.converter = converter
-        self.mcap = Writer(fh, chunk_size=chunk_bytes, compression=CompressionType.NONE,
-                           index_types=IndexType.ALL)  # fmt: skip
+        self.mcap = Writer(
+            fh, chunk_size=chunk_bytes, compression=CompressionType.NONE, index_types=IndexType.ALL
+        )
         self._channels: dict[str, int] = {}
         self._schemas: dict[str, int] = {}
         self._sequences: dict[int, int] = {}
@@ -81,8 +87,13 @@ class McapOut:
         file cut right after this describes itself."""
         self.mcap.start(profile="ros2", library=library)
         self.mcap.add_metadata(SESSION_METADATA, metadata_to_mcap(metadata))
-        self.mcap.add_attachment(create_time=now, log_time=now, name=CONFIG_ATTACHMENT,
-                                 media_type="text/plain", data=config_text.encode())  # fmt: skip
+        self.mcap.add_attachment(
+            create_time=now,
+            log_time=now,
+            name=CONFIG_ATTACHMENT,
+            media_type="text/plain",
+            data=config_text.encode(),
+        )
         self.flush()
 
     def add(self, messages: Any, log_time: int, frame_seq: int | None) -> None:

@@ -65,8 +65,10 @@ def _check(disturbance: str, object: str, tracker: str, repeat: int, allow_truth
         msg = "tracker 'truth' (the simulator's oracle) is valid for simulator recordings only"
         raise RecorderError(msg)
     if not isinstance(tracker, str) or not _TRACKER_RE.fullmatch(tracker):
-        msg = (f"tracker {tracker!r} is not one of {', '.join(TRACKERS)}, truth in simulation, "
-               "or a plugin's name (lowercase letters and digits)")  # fmt: skip
+        msg = (
+            f"tracker {tracker!r} is not one of {', '.join(TRACKERS)}, truth in simulation, "
+            "or a plugin's name (lowercase letters and digits)"
+        )
         raise RecorderError(msg)
     if isinstance(repeat, bool) or not isinstance(repeat, int) or repeat < 1:
         msg = f"repeat {repeat!r} is not a whole number >= 1"
@@ -153,8 +155,10 @@ def _reason(name: str) -> str:
     if not _OBJECT_RE.fullmatch(obj):
         return f"object {obj!r} is not s, l or a lowercase alphanumeric code of 1-32 characters"
     if not _TRACKER_RE.fullmatch(tracker):
-        return (f"tracker {tracker!r} is not one of {', '.join(TRACKERS)}, truth in simulation, "
-                "or a plugin's name (lowercase letters and digits)")  # fmt: skip
+        return (
+            f"tracker {tracker!r} is not one of {', '.join(TRACKERS)}, truth in simulation, "
+            "or a plugin's name (lowercase letters and digits)"
+        )
     if len(more) > 1:
         return f"unexpected {'-'.join(more)!r} after the tracker (only -rN may follow)"
     if more:
@@ -261,8 +265,12 @@ def create_part(
         if not path.exists():
             hint = "an unfinished recording? see rovlock recover"
             taken = None if next_free else f"{part} exists already ({hint})"
-            fh = create_exclusive(part, taken=taken, opener=opener,
-                                  cannot=f"cannot record {path.name} in {path.parent}")  # fmt: skip
+            fh = create_exclusive(
+                part,
+                taken=taken,
+                opener=opener,
+                cannot=f"cannot record {path.name} in {path.parent}",
+            )
             if fh is not None and path.exists():  # finished by another between check and create
                 fh.close()
                 part.unlink(missing_ok=True)

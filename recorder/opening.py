@@ -37,13 +37,14 @@ class AttachmentData(NamedTuple):
     create_time: int
     data: bytes
 
+
 class Opened:
     """An open recording file: see the module docstring (``Recording`` reads it)."""
 
     def __init__(self, path: Path) -> None:
         self.path = path
         self.size = path.stat().st_size
-        self._fh: Any = open(path, "rb")  # noqa: SIM115 - closed by close()
+        self._fh: Any = open(path, "rb")
         self._channels: dict[int, tuple[str, str]] = {}  # id -> (topic, typename)
         self.channel_metadata: dict[str, dict[str, str]] = {}
         self.schemas: dict[str, str] = {}  # typename -> ros2msg text
@@ -77,6 +78,7 @@ class Opened:
     @property
     def damaged(self) -> bool:
         return bool(self.damage)
+
     # -- opening ------------------------------------------------------------------------
     def _open(self) -> None:
         start, why = check_footer(self._fh, self.size)

@@ -54,8 +54,16 @@ from recorder.opening import AttachmentData, Opened
 from recorder.scan import MAGIC, Scan
 from recorder.typestore import CAMERA_TOPICS, METADATA_NAME, get_typestore
 
-__all__ = ["CAMERA_TOPICS", "AttachmentData", "Damage", "RawMessage", "Recording",
-           "jpeg_size", "open_recording", "rpy_from_quaternion"]  # fmt: skip
+__all__ = [
+    "CAMERA_TOPICS",
+    "AttachmentData",
+    "Damage",
+    "RawMessage",
+    "Recording",
+    "jpeg_size",
+    "open_recording",
+    "rpy_from_quaternion",
+]
 
 
 class Recording(Opened):
@@ -131,8 +139,14 @@ class Recording(Opened):
                 raise ChunkDamaged(msg)
             return out
         except ChunkDamaged as exc:
-            d = Damage("chunk", ci.chunk_start_offset, ci.message_start_time,
-                       ci.message_end_time, str(exc), chunk=n)  # fmt: skip
+            d = Damage(
+                "chunk",
+                ci.chunk_start_offset,
+                ci.message_start_time,
+                ci.message_end_time,
+                str(exc),
+                chunk=n,
+            )
             self._damaged(d, skip=skip)
             return []
 
@@ -205,8 +219,10 @@ class Recording(Opened):
                 msg = self.deserialize(m.data, m.typename)
             except Exception as exc:  # noqa: BLE001 - bad bytes in a message: one line
                 why = f"a {m.typename} does not decode ({exc})"
-                self._damaged(Damage("message", -1, m.log_time, m.log_time, why, name=m.topic),
-                              skip=skip_damaged)  # fmt: skip
+                self._damaged(
+                    Damage("message", -1, m.log_time, m.log_time, why, name=m.topic),
+                    skip=skip_damaged,
+                )
                 continue
             yield build(self, m, msg)
 
@@ -237,7 +253,7 @@ class Recording(Opened):
             for name, text in self.schemas.items():
                 try:
                     self._store.register(get_types_from_msg(text, name))
-                except Exception:  # noqa: BLE001, S112 - a schema we cannot parse: skip it
+                except Exception:  # noqa: BLE001 - a schema we cannot parse: skip it
                     continue
         return self._store
 

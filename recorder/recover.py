@@ -72,8 +72,7 @@ class RecoveryReport:
             f"{self.source.name}: {state}; salvaged {self.messages} messages on "
             f"{len(self.topics)} topics ({span:.1f} s), {self.metadata} metadata, "
             f"{self.attachments} attachments; {self.salvaged_bytes} of {self.source_bytes} "
-            f"bytes used -> {self.output}"
-            + "".join(f"; skipped damaged {d}" for d in self.skipped)
+            f"bytes used -> {self.output}" + "".join(f"; skipped damaged {d}" for d in self.skipped)
         )
 
 
@@ -96,8 +95,11 @@ def recover(
     report = RecoveryReport(source=src, output=out, source_bytes=size)
     # not OUT.part: for the default output that is the source itself
     tmp = out.with_name(out.name + RECOVERING_SUFFIX)
-    fh = create_exclusive(tmp, cannot=f"cannot write {tmp}",
-                          taken=f"{tmp} exists already; remove it or choose another output with -o")
+    fh = create_exclusive(
+        tmp,
+        cannot=f"cannot write {tmp}",
+        taken=f"{tmp} exists already; remove it or choose another output with -o",
+    )
     try:
         with fh, open(src, "rb") as inp:
             _Salvage(inp, fh, report).run()
@@ -187,19 +189,26 @@ class _Salvage:
             raise RecorderError(msg)
         if not self.has_session:
             # without it no rovlock command can read the result: write nothing, say why
-            where = f"stopped at byte {scan.salvaged_bytes}: {scan.stopped}" if scan.stopped \
+            where = (
+                f"stopped at byte {scan.salvaged_bytes}: {scan.stopped}"
+                if scan.stopped
                 else "it has none"
-            msg = (f"{rep.source.name}: its {METADATA_NAME} metadata cannot be salvaged "
-                   f"({where}); {rep.messages} messages before it; no file written, nothing "
-                   "rovlock could read")  # fmt: skip
+            )
+            msg = (
+                f"{rep.source.name}: its {METADATA_NAME} metadata cannot be salvaged "
+                f"({where}); {rep.messages} messages before it; no file written, nothing "
+                "rovlock could read"
+            )
             raise DamagedError(msg)
         self._finish()
 
     def _start(self, header: Header) -> None:
         self.writer = Writer(
-            self.out, chunk_size=4 * 1024 * 1024, compression=CompressionType.NONE,
+            self.out,
+            chunk_size=4 * 1024 * 1024,
+            compression=CompressionType.NONE,
             index_types=IndexType.ALL,
-        )  # fmt: skip
+        )
         self.writer.start(profile=header.profile, library=header.library)
 
     def _copy(self, rec: Any) -> None:

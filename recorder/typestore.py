@@ -137,7 +137,7 @@ def get_typestore() -> Typestore:
     for typename, text in iter_msg_texts():
         try:
             types.update(get_types_from_msg(text, typename))
-        except Exception as exc:  # rosbags raises its own parse errors
+        except Exception as exc:  # noqa: BLE001 - rosbags' parse errors have no common base
             msg = f"cannot parse {msg_file(typename)}: {exc}"
             raise RecorderError(msg) from None
     store.register(types)

@@ -59,9 +59,18 @@ from recorder.naming import create_part
 from recorder.records import EventRecord, FrameRecord, Record
 from recorder.typestore import metadata_from_mcap, metadata_to_mcap
 
-__all__ = ["CONFIG_ATTACHMENT", "PART_SUFFIX", "SESSION_METADATA", "STATS_METADATA",
-           "SessionWriter", "WriterStats", "decode_metadata", "encode_metadata",
-           "part_path_for", "publish"]  # fmt: skip
+__all__ = [
+    "CONFIG_ATTACHMENT",
+    "PART_SUFFIX",
+    "SESSION_METADATA",
+    "STATS_METADATA",
+    "SessionWriter",
+    "WriterStats",
+    "decode_metadata",
+    "encode_metadata",
+    "part_path_for",
+    "publish",
+]
 
 _STOP = object()
 _SMALL_RECORD_BYTES = 256  # queue accounting for records without a payload
@@ -146,7 +155,8 @@ class SessionWriter:
             msg = f"cannot record {self.path.name}: folder {folder} does not exist"
             raise RecorderError(msg)
         self._fh, self.path, self._metadata = create_part(
-            self.path, self._metadata, opener=self._opener, next_free=self._next_free)
+            self.path, self._metadata, opener=self._opener, next_free=self._next_free
+        )
         self.part_path = part_path_for(self.path)
         try:
             if self._converter is None:
@@ -154,8 +164,12 @@ class SessionWriter:
 
                 self._converter = Converter()
             self._out = McapOut(self._fh, chunk_bytes=self._chunk_bytes, converter=self._converter)
-            self._out.start(library=library(), metadata=self._metadata,
-                            config_text=self._config_text, now=self._clock())  # fmt: skip
+            self._out.start(
+                library=library(),
+                metadata=self._metadata,
+                config_text=self._config_text,
+                now=self._clock(),
+            )
             self._bytes = self._fh.tell()
         except OSError as exc:
             self._close_quietly()
@@ -286,8 +300,10 @@ class SessionWriter:
         """What stopped the recording and what is left of it, as it really is on disk."""
         head = f"recording stopped, disk error on {self.part_path}: {describe(exc)}"
         if self.part_path.exists() and self._records:
-            return (f"{head}; {self._records} records kept, salvage them with: "
-                    f"rovlock recover {self.part_path}")  # fmt: skip
+            return (
+                f"{head}; {self._records} records kept, salvage them with: "
+                f"rovlock recover {self.part_path}"
+            )
         if self.part_path.exists():
             return f"{head}; nothing was recorded in it"
         return f"{head}; the file is gone (removed, or its folder), nothing was kept"
@@ -325,8 +341,12 @@ class SessionWriter:
             self._drops_by_type[name] = self._drops_by_type.get(name, 0) + 1
             self._drops_reported += 1  # reported here, not again by _report_drops
             total = self._drops
-        detail = {"dropped": 1, "total": total, "by_type": {name: 1},
-                  "reason": f"cannot record a {name}: {type(exc).__name__}: {exc}"}  # fmt: skip
+        detail = {
+            "dropped": 1,
+            "total": total,
+            "by_type": {name: 1},
+            "reason": f"cannot record a {name}: {type(exc).__name__}: {exc}",
+        }
         # at the rejected record's log time, so file order stays log-time order
         event = EventRecord(log_time, "drop", -1, json.dumps(detail, sort_keys=True))
         self._write(log_time, event)
@@ -393,6 +413,12 @@ class SessionWriter:
 
     def _final_stats(self) -> dict[str, Any]:
         st = self.stats
-        return {"records": st.records, "frames": st.frames, "drops": st.drops,
-                "drops_by_type": dict(self._drops_by_type), "first_log_time_ns": self._first_log,
-                "last_log_time_ns": self._last_log, "finished_ns": self._clock()}  # fmt: skip
+        return {
+            "records": st.records,
+            "frames": st.frames,
+            "drops": st.drops,
+            "drops_by_type": dict(self._drops_by_type),
+            "first_log_time_ns": self._first_log,
+            "last_log_time_ns": self._last_log,
+            "finished_ns": self._clock(),
+        }

@@ -47,10 +47,16 @@ def run_bench_task(spec: Any) -> Any:
     return outcome
 
 
-def run_specs_dask(specs: Sequence[Any], order: Sequence[int], *, scheduler: str | None,
-                   workers: int, done: Callable[[int, Any, BaseException | None], None],
-                   connect_timeout_s: float = 10.0,
-                   worker_wait_s: float = WORKER_WAIT_S) -> None:  # fmt: skip
+def run_specs_dask(
+    specs: Sequence[Any],
+    order: Sequence[int],
+    *,
+    scheduler: str | None,
+    workers: int,
+    done: Callable[[int, Any, BaseException | None], None],
+    connect_timeout_s: float = 10.0,
+    worker_wait_s: float = WORKER_WAIT_S,
+) -> None:
     """Run ``specs`` on the cluster, submitted in ``order`` (longest first, as priorities);
     ``done(i, outcome, error)`` once per spec, as each completes."""
     from distributed import wait
@@ -62,9 +68,13 @@ def run_specs_dask(specs: Sequence[Any], order: Sequence[int], *, scheduler: str
         shipped = [replace(s, out_dir=os.path.abspath(s.out_dir)) for s in specs]
         futures = {}
         for rank, i in enumerate(order):
-            fut = client.submit(run_bench_task, shipped[i], pure=False,
-                                priority=len(order) - rank, key=f"bench-{i}-{os.getpid()}-"
-                                f"{time.time_ns()}")  # fmt: skip
+            fut = client.submit(
+                run_bench_task,
+                shipped[i],
+                pure=False,
+                priority=len(order) - rank,
+                key=f"bench-{i}-{os.getpid()}-{time.time_ns()}",
+            )
             futures[fut] = i
         pending = set(futures)
         no_workers_since: float | None = None

@@ -58,8 +58,7 @@ def sim_table(summary: pd.DataFrame) -> str:
         return SIM_HEADER + "\n(no runs)\n"
     exps = sorted(summary["experiment"].astype(str).unique(), key=experiment_sort_key)
     trks = sorted(summary["tracker"].astype(str).unique(), key=tracker_sort_key)
-    lines = [SIM_HEADER, "| experiment | " + " | ".join(trks) + " |",
-             "|---|" + "---|" * len(trks)]  # fmt: skip
+    lines = [SIM_HEADER, "| experiment | " + " | ".join(trks) + " |", "|---|" + "---|" * len(trks)]
 
     def cell(sel: pd.DataFrame) -> str:
         if sel.empty:
@@ -67,8 +66,11 @@ def sim_table(summary: pd.DataFrame) -> str:
         pos_v = pd.to_numeric(sel["true_position_error_m"], errors="coerce").to_numpy(float)
         pos = float(np.nanmedian(pos_v)) if np.isfinite(pos_v).any() else math.nan
         ci = bootstrap_median_ci(pos_v)  # as stats.csv: over every run
-        pos_text = _f(pos, 3) + (f" [{_f(ci.low, 3)}, {_f(ci.high, 3)}]" if len(sel) > 1
-                                 and math.isfinite(ci.low) else "")  # fmt: skip
+        pos_text = _f(pos, 3) + (
+            f" [{_f(ci.low, 3)}, {_f(ci.high, 3)}]"
+            if len(sel) > 1 and math.isfinite(ci.low)
+            else ""
+        )
         yaw = pd.to_numeric(sel["true_yaw_error_rad"], errors="coerce").median()
         fps = pd.to_numeric(sel["processed_fps"], errors="coerce").median()
         fails = int(sel["fail"].astype(bool).sum())
@@ -77,15 +79,18 @@ def sim_table(summary: pd.DataFrame) -> str:
 
     for exp in exps:
         sel = summary[summary["experiment"] == exp]
-        lines.append(f"| {exp} | " + " | ".join(cell(sel[sel["tracker"] == t]) for t in trks)
-                     + " |")  # fmt: skip
-    lines.append("| **all** | " + " | ".join(cell(summary[summary["tracker"] == t])
-                                            for t in trks) + " |")  # fmt: skip
+        lines.append(
+            f"| {exp} | " + " | ".join(cell(sel[sel["tracker"] == t]) for t in trks) + " |"
+        )
+    lines.append(
+        "| **all** | " + " | ".join(cell(summary[summary["tracker"] == t]) for t in trks) + " |"
+    )
     return "\n".join(lines) + "\n"
 
 
-def write_bench_report(out: Path, rows: list[dict[str, Any]], frames: list[pd.DataFrame],
-                       meta: dict[str, Any]) -> list[Path]:  # fmt: skip
+def write_bench_report(
+    out: Path, rows: list[dict[str, Any]], frames: list[pd.DataFrame], meta: dict[str, Any]
+) -> list[Path]:
     from replay.results import write_report, write_summary
     from replay.tables import build_summary
 
@@ -101,9 +106,12 @@ def write_bench_report(out: Path, rows: list[dict[str, Any]], frames: list[pd.Da
 
 # -- the cost model --------------------------------------------------------------------------
 def reference_costs() -> dict[str, Any]:
-    return {"source": "reference: median update ms at 640x480, ~120 px target, measured on "
-            "the project's 2-core machines (docs/bench.md)",
-            "costs_ms": dict(REFERENCE_COSTS_MS), "overhead_ms": OVERHEAD_MS}  # fmt: skip
+    return {
+        "source": "reference: median update ms at 640x480, ~120 px target, measured on "
+        "the project's 2-core machines (docs/bench.md)",
+        "costs_ms": dict(REFERENCE_COSTS_MS),
+        "overhead_ms": OVERHEAD_MS,
+    }
 
 
 def load_costs(path: Path) -> dict[str, Any]:
@@ -123,14 +131,17 @@ def load_costs(path: Path) -> dict[str, Any]:
         isinstance(v, int | float) and not isinstance(v, bool) and math.isfinite(v) and v >= 0
         for v in costs.values()
     ):
-        msg = f"costs file {path} needs \"costs_ms\": {{tracker: milliseconds >= 0}}"
+        msg = f'costs file {path} needs "costs_ms": {{tracker: milliseconds >= 0}}'
         raise ReplayError(msg)
     overhead = doc.get("overhead_ms", OVERHEAD_MS)
     if isinstance(overhead, bool) or not isinstance(overhead, int | float) or overhead < 0:
         msg = f"costs file {path}: overhead_ms must be a number >= 0"
         raise ReplayError(msg)
-    return {"source": f"file {path}", "costs_ms": {k: float(v) for k, v in costs.items()},
-            "overhead_ms": float(overhead)}  # fmt: skip
+    return {
+        "source": f"file {path}",
+        "costs_ms": {k: float(v) for k, v in costs.items()},
+        "overhead_ms": float(overhead),
+    }
 
 
 def measure_costs(trackers: list[str], n_frames: int = 40) -> dict[str, Any]:
@@ -172,7 +183,10 @@ def measure_costs(trackers: list[str], n_frames: int = 40) -> dict[str, Any]:
             costs[name] = round(statistics.median(times[3:] or times), 3)
     finally:
         cv2.setNumThreads(threads)
-    return {"source": f"measured on {platform.node()} at "
-            f"{time.strftime('%Y-%m-%dT%H:%M:%SZ', time.gmtime())}: median of {n_frames} "
-            "updates on simulator frames, cv2.setNumThreads(1)",
-            "costs_ms": costs, "overhead_ms": OVERHEAD_MS}  # fmt: skip
+    return {
+        "source": f"measured on {platform.node()} at "
+        f"{time.strftime('%Y-%m-%dT%H:%M:%SZ', time.gmtime())}: median of {n_frames} "
+        "updates on simulator frames, cv2.setNumThreads(1)",
+        "costs_ms": costs,
+        "overhead_ms": OVERHEAD_MS,
+    }

@@ -23,39 +23,65 @@ from replay import metrics as M
 PACE = "closedloop"
 
 
-def frame_row(spec: Any, k: int, st: int, truth: Any, lock_pose: tuple, yaw: float,
-               core: Any) -> dict[str, Any]:  # fmt: skip
+def frame_row(
+    spec: Any, k: int, st: int, truth: Any, lock_pose: tuple, yaw: float, core: Any
+) -> dict[str, Any]:
     x0, y0, z0, yaw0 = lock_pose
     tb = truth.box
     return {
-        "frame_seq": k, "stamp_ns": st, "processed": False, "tracker_ok": False,
-        "failure": "", "x": math.nan, "y": math.nan, "w": math.nan, "h": math.nan,
+        "frame_seq": k,
+        "stamp_ns": st,
+        "processed": False,
+        "tracker_ok": False,
+        "failure": "",
+        "x": math.nan,
+        "y": math.nan,
+        "w": math.nan,
+        "h": math.nan,
         "position_error_px": math.nan,
         "yaw_error_rad": wrap_pi(yaw - core.ref_yaw),
-        "iou_truth": math.nan, "centre_error_truth_px": math.nan,
+        "iou_truth": math.nan,
+        "centre_error_truth_px": math.nan,
         "truth_visible": bool(truth.visible),
-        **dict(zip(("truth_x", "truth_y", "truth_w", "truth_h"),
-                   tuple(tb) if tb is not None else (math.nan,) * 4, strict=True)),
-        "true_position_error_m": math.sqrt((truth.x - x0) ** 2 + (truth.y - y0) ** 2
-                                           + (truth.z - z0) ** 2),
+        **dict(
+            zip(
+                ("truth_x", "truth_y", "truth_w", "truth_h"),
+                tuple(tb) if tb is not None else (math.nan,) * 4,
+                strict=True,
+            )
+        ),
+        "true_position_error_m": math.sqrt(
+            (truth.x - x0) ** 2 + (truth.y - y0) ** 2 + (truth.z - z0) ** 2
+        ),
         "true_yaw_error_rad": abs(wrap_pi(truth.yaw - yaw0)),
-        "phase": truth.phase, "state": core.state,
-    }  # fmt: skip
+        "phase": truth.phase,
+        "state": core.state,
+    }
 
 
 def frame_table(spec: Any, rows: list[dict[str, Any]]) -> pd.DataFrame:
     df = pd.DataFrame(rows)
     name = spec.name
-    ident = {"recording": name.filename, "acquisition": name.stem,
-             "experiment": f"{spec.disturbance}-disturb-{spec.object}",
-             "tracker": spec.tracker, "pace": PACE}  # fmt: skip
+    ident = {
+        "recording": name.filename,
+        "acquisition": name.stem,
+        "experiment": f"{spec.disturbance}-disturb-{spec.object}",
+        "tracker": spec.tracker,
+        "pace": PACE,
+    }
     for k, v in reversed(ident.items()):
         df.insert(0, k, v)
     return df
 
 
-def summary_row(spec: Any, df: pd.DataFrame, fail: tuple[int, str] | None, lock_k: int,
-             n_frames: int, fps: float) -> dict[str, Any]:  # fmt: skip
+def summary_row(
+    spec: Any,
+    df: pd.DataFrame,
+    fail: tuple[int, str] | None,
+    lock_k: int,
+    n_frames: int,
+    fps: float,
+) -> dict[str, Any]:
     name = spec.name
     proc = df[df["processed"]] if len(df) else df
     pos = proc["position_error_px"].to_numpy(float)
@@ -64,27 +90,41 @@ def summary_row(spec: Any, df: pd.DataFrame, fail: tuple[int, str] | None, lock_
     true_yaw = df["true_yaw_error_rad"].to_numpy(float)
     lost = df[df["state"] != "locked"]
     return {
-        "recording": name.filename, "acquisition": name.stem,
+        "recording": name.filename,
+        "acquisition": name.stem,
         "experiment": f"{spec.disturbance}-disturb-{spec.object}",
-        "disturbance": spec.disturbance, "object": spec.object, "repeat": spec.repeat,
-        "recorded_tracker": spec.tracker, "tracker": spec.tracker, "pace": PACE,
-        "segments": 1, "frames": int(len(df)), "processed": int(len(proc)),
+        "disturbance": spec.disturbance,
+        "object": spec.object,
+        "repeat": spec.repeat,
+        "recorded_tracker": spec.tracker,
+        "tracker": spec.tracker,
+        "pace": PACE,
+        "segments": 1,
+        "frames": int(len(df)),
+        "processed": int(len(proc)),
         "median_position_error_px": M.nan_stat(pos, "median"),
         "mean_position_error_px": M.nan_stat(pos, "mean"),
         "p95_position_error_px": M.nan_stat(pos, "p95"),
-        "median_yaw_error_rad": M.nan_stat(np.abs(proc["yaw_error_rad"].to_numpy(float)),
-                                           "median"),
-        "fail": fail is not None, "first_failed_frame": fail[0] if fail else None,
-        "fail_reason": fail[1] if fail else "", "failures": int(fail is not None),
+        "median_yaw_error_rad": M.nan_stat(np.abs(proc["yaw_error_rad"].to_numpy(float)), "median"),
+        "fail": fail is not None,
+        "first_failed_frame": fail[0] if fail else None,
+        "fail_reason": fail[1] if fail else "",
+        "failures": int(fail is not None),
         "failures_per_100": M.failures_per_100(int(fail is not None), int(len(proc))),
-        "reinit": False, "reference": "truth",
+        "reinit": False,
+        "reference": "truth",
         "success_auc": M.success_auc(proc["iou_truth"].to_numpy(float)),
         "precision_20px": M.precision_at(proc["centre_error_truth_px"].to_numpy(float)),
-        "fidelity": math.nan, "fidelity_frames": 0, "truncated": False, "note": "",
-        "seed": spec.seed, "duration_s": spec.duration_s, "cost_ms": spec.cost_ms,
+        "fidelity": math.nan,
+        "fidelity_frames": 0,
+        "truncated": False,
+        "note": "",
+        "seed": spec.seed,
+        "duration_s": spec.duration_s,
+        "cost_ms": spec.cost_ms,
         "processed_fps": len(proc) / locked_s if locked_s > 0 else math.nan,
         "true_position_error_m": M.nan_stat(true_pos, "median"),
         "true_position_error_m_max": float(np.nanmax(true_pos)) if true_pos.size else math.nan,
         "true_yaw_error_rad": M.nan_stat(true_yaw, "median"),
         "lost_at_s": (int(lost["frame_seq"].iloc[0]) - lock_k) / fps if len(lost) else math.nan,
-    }  # fmt: skip
+    }

@@ -33,49 +33,89 @@ def register(subparsers: Any) -> None:
     """Add ``replay`` and ``report`` (idempotent: COMMANDS names this module twice)."""
     if "replay" not in subparsers.choices:
         p = subparsers.add_parser(
-            "replay", help="re-run trackers on recordings and report like the paper",
+            "replay",
+            help="re-run trackers on recordings and report like the paper",
             description="Re-run one or more trackers on recorded lock sessions, each lock\n"
             "segment from its recorded reference box, on the frames decoded as live; write\n"
             "per-frame Parquet, summary.csv/json, the paper's table and box plots.",
-            epilog=REPLAY_EPILOG, formatter_class=argparse.RawDescriptionHelpFormatter,
-        )  # fmt: skip
+            epilog=REPLAY_EPILOG,
+            formatter_class=argparse.RawDescriptionHelpFormatter,
+        )
         p.add_argument("paths", nargs="+", metavar="PATH", help="recording files or folders")
-        p.add_argument("--trackers", default="all",
-                       help="all (the seven), recorded (each file's own), or names, e.g. "
-                       "csrt,kcf (truth: the simulator's oracle; a plugin's name or "
-                       "module:attribute, see rovlock trackers) [all]")  # fmt: skip
-        p.add_argument("--tracker-param", action="append", default=[], metavar="KEY=VALUE",
-                       help="a parameter of each tracker named in --trackers (not recorded: "
-                       "it keeps the recorded ones); repeatable, VALUE as JSON [none]")
-        p.add_argument("--pace", default="recorded", choices=("recorded", "every", "realtime"),
-                       help="frames processed: as live, every frame, or as the tracker's "
-                       "measured speed allows [recorded]")  # fmt: skip
-        p.add_argument("--jobs", type=int, default=os.cpu_count() or 1,
-                       help="parallel jobs (processes or Dask workers) [CPU count]")
-        p.add_argument("--engine", default="local", choices=("local", "dask"),
-                       help="local process pool, or a Dask distributed cluster [local]")
-        p.add_argument("--scheduler", metavar="ADDRESS",
-                       help="Dask scheduler address, e.g. tcp://host:8786 (default: a local "
-                       "cluster of --jobs workers)")  # fmt: skip
-        p.add_argument("--out", default=DEFAULT_OUT, metavar="DIR",
-                       help=f"results folder [{DEFAULT_OUT}]")
-        p.add_argument("--reinit", action="store_true",
-                       help="VOT-style: re-initialise after a failure and count failures")
-        p.add_argument("--error-bound", type=float, default=None, metavar="F",
-                       help="FAIL when the position error stays above F x frame diagonal "
-                       "[0.25]")  # fmt: skip
-        p.add_argument("--hold", type=float, default=None, metavar="S",
-                       help="... for longer than S seconds of recorded time [3]")
+        p.add_argument(
+            "--trackers",
+            default="all",
+            help="all (the seven), recorded (each file's own), or names, e.g. "
+            "csrt,kcf (truth: the simulator's oracle; a plugin's name or "
+            "module:attribute, see rovlock trackers) [all]",
+        )
+        p.add_argument(
+            "--tracker-param",
+            action="append",
+            default=[],
+            metavar="KEY=VALUE",
+            help="a parameter of each tracker named in --trackers (not recorded: "
+            "it keeps the recorded ones); repeatable, VALUE as JSON [none]",
+        )
+        p.add_argument(
+            "--pace",
+            default="recorded",
+            choices=("recorded", "every", "realtime"),
+            help="frames processed: as live, every frame, or as the tracker's "
+            "measured speed allows [recorded]",
+        )
+        p.add_argument(
+            "--jobs",
+            type=int,
+            default=os.cpu_count() or 1,
+            help="parallel jobs (processes or Dask workers) [CPU count]",
+        )
+        p.add_argument(
+            "--engine",
+            default="local",
+            choices=("local", "dask"),
+            help="local process pool, or a Dask distributed cluster [local]",
+        )
+        p.add_argument(
+            "--scheduler",
+            metavar="ADDRESS",
+            help="Dask scheduler address, e.g. tcp://host:8786 (default: a local "
+            "cluster of --jobs workers)",
+        )
+        p.add_argument(
+            "--out", default=DEFAULT_OUT, metavar="DIR", help=f"results folder [{DEFAULT_OUT}]"
+        )
+        p.add_argument(
+            "--reinit",
+            action="store_true",
+            help="VOT-style: re-initialise after a failure and count failures",
+        )
+        p.add_argument(
+            "--error-bound",
+            type=float,
+            default=None,
+            metavar="F",
+            help="FAIL when the position error stays above F x frame diagonal [0.25]",
+        )
+        p.add_argument(
+            "--hold",
+            type=float,
+            default=None,
+            metavar="S",
+            help="... for longer than S seconds of recorded time [3]",
+        )
         p.add_argument("--no-progress", action="store_true", help="no progress bar")
         p.set_defaults(func=run_replay)
     if "report" not in subparsers.choices:
         r = subparsers.add_parser(
-            "report", help="rebuild the table and box plots of a replay results folder",
+            "report",
+            help="rebuild the table and box plots of a replay results folder",
             description="Rebuild table.md, table.tex, plots/*.png, stats.csv, comparisons.csv\n"
             "and ranking.md from the summary and per-frame results that rovlock replay (or\n"
             "rovlock bench) saved in DIR.",
-            epilog=REPORT_EPILOG, formatter_class=argparse.RawDescriptionHelpFormatter,
-        )  # fmt: skip
+            epilog=REPORT_EPILOG,
+            formatter_class=argparse.RawDescriptionHelpFormatter,
+        )
         r.add_argument("dir", metavar="DIR", help="a folder written by rovlock replay")
         r.set_defaults(func=run_report)
 
@@ -107,8 +147,10 @@ def _trackers(text: str) -> list[str]:
             except LockctlError as exc:
                 msg = str(exc)
                 if msg.startswith("unknown tracker"):
-                    msg = (f"unknown tracker {n!r}: choose all, recorded, module:attribute or "
-                           f"from {', '.join(choices(True))}")  # fmt: skip
+                    msg = (
+                        f"unknown tracker {n!r}: choose all, recorded, module:attribute or "
+                        f"from {', '.join(choices(True))}"
+                    )
                 raise ReplayError(msg) from None
             out.append(n)
     return list(dict.fromkeys(out))
@@ -206,13 +248,20 @@ def run_replay(args: argparse.Namespace) -> int:
     for w in warn:
         print(f"rovlock replay: note: {w}", file=sys.stderr)
     sizes = {str(log.path): log.frames for log in logs}
-    outcomes = run_jobs(jobs, workers=args.jobs, engine=args.engine, scheduler=args.scheduler,
-                        progress=not args.no_progress,
-                        frames=[sizes.get(j.path, 1) for j in jobs])  # fmt: skip
+    outcomes = run_jobs(
+        jobs,
+        workers=args.jobs,
+        engine=args.engine,
+        scheduler=args.scheduler,
+        progress=not args.no_progress,
+        frames=[sizes.get(j.path, 1) for j in jobs],
+    )
     failed = [r for r in outcomes if isinstance(r, JobFailure)]
     for res in failed:
-        print(f"rovlock replay: {Path(res.job.path).name} {res.job.tracker}: {res.message}",
-              file=sys.stderr)  # fmt: skip
+        print(
+            f"rovlock replay: {Path(res.job.path).name} {res.job.tracker}: {res.message}",
+            file=sys.stderr,
+        )
     done = [r for r in outcomes if not isinstance(r, JobFailure)]
     if not done:
         msg = "every replay job failed (see above)"
@@ -226,10 +275,12 @@ def run_replay(args: argparse.Namespace) -> int:
     names = ("summary.csv", "summary.json", "table.md", "table.tex")
     written = [out / n for n in names] + [p for p in stage.written if p.parent.name == "plots"]
     fails = int(summary["fail"].astype(bool).sum())
-    print(f"replayed {len(done)} run(s) of {len(logs)} recording(s) at pace {args.pace} in "
-          f"{time.monotonic() - t0:.1f} s, {fails} FAIL; results in {out}/ "
-          f"({', '.join(p.name for p in written[:6])}{', ...' if len(written) > 6 else ''}, "
-          "frames/*.parquet)")  # fmt: skip
+    print(
+        f"replayed {len(done)} run(s) of {len(logs)} recording(s) at pace {args.pace} in "
+        f"{time.monotonic() - t0:.1f} s, {fails} FAIL; results in {out}/ "
+        f"({', '.join(p.name for p in written[:6])}{', ...' if len(written) > 6 else ''}, "
+        "frames/*.parquet)"
+    )
     return 1 if failed else 0
 
 
@@ -246,8 +297,9 @@ def _write_results(root: Path, done: list[Any], meta: dict[str, Any]) -> Any:
         path = results.frames_path(root, row["acquisition"], row["tracker"], row["pace"])
         n = 2
         while path in used:  # same acquisition name from two folders
-            path = results.frames_path(root, f"{row['acquisition']}~{n}", row["tracker"],
-                                       row["pace"])  # fmt: skip
+            path = results.frames_path(
+                root, f"{row['acquisition']}~{n}", row["tracker"], row["pace"]
+            )
             n += 1
         used.add(path)
         results.write_frames(res.frames, path)
@@ -259,22 +311,30 @@ def _write_results(root: Path, done: list[Any], meta: dict[str, Any]) -> Any:
     return summary
 
 
-def _meta(args: argparse.Namespace, jobs: list[Any], logs: list[Any], warn: list[str],
-          failed: list[Any]) -> dict[str, Any]:  # fmt: skip
+def _meta(
+    args: argparse.Namespace, jobs: list[Any], logs: list[Any], warn: list[str], failed: list[Any]
+) -> dict[str, Any]:
     import cv2
 
     from lockctl import __version__
 
     return {
-        "rovlock": __version__, "opencv": cv2.__version__, "created_ns": time.time_ns(),
-        "pace": args.pace, "trackers": sorted({j.tracker for j in jobs}),
+        "rovlock": __version__,
+        "opencv": cv2.__version__,
+        "created_ns": time.time_ns(),
+        "pace": args.pace,
+        "trackers": sorted({j.tracker for j in jobs}),
         "tracker_params": dict(next((j.params for j in jobs if j.params), ())),
-        "engine": args.engine, "jobs": args.jobs, "scheduler": args.scheduler,
+        "engine": args.engine,
+        "jobs": args.jobs,
+        "scheduler": args.scheduler,
         "criterion": jobs[0].criterion.to_dict() if jobs else {},
-        "recordings": [str(log.path) for log in logs], "notes": warn,
-        "failed_jobs": [{"recording": j.job.path, "tracker": j.job.tracker, "error": j.message}
-                        for j in failed],
-    }  # fmt: skip
+        "recordings": [str(log.path) for log in logs],
+        "notes": warn,
+        "failed_jobs": [
+            {"recording": j.job.path, "tracker": j.job.tracker, "error": j.message} for j in failed
+        ],
+    }
 
 
 def run_report(args: argparse.Namespace) -> int:

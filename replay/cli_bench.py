@@ -37,42 +37,85 @@ _RENDER_MS = 6.0  # render + JPEG encode and decode of one frame (bench/bench_si
 
 def register(subparsers: Any) -> None:
     p = subparsers.add_parser(
-        "bench", help="run the paper's experiment closed loop in the simulator and report",
+        "bench",
+        help="run the paper's experiment closed loop in the simulator and report",
         description="Lock the simulated BlueROV2 with each tracker on each object under each "
         "disturbance series, in lockstep virtual time; record every run as a dataset in the "
         "paper's naming scheme and report the paper's table, the simulator's true errors and "
         "each tracker's processed fps. The truth oracle runs as an extra row.",
-        epilog=EPILOG, formatter_class=argparse.RawDescriptionHelpFormatter,
-    )  # fmt: skip
-    p.add_argument("--trackers", default="all",
-                   help="all (the seven and truth) or names, e.g. csrt,kcf,truth [all]")
+        epilog=EPILOG,
+        formatter_class=argparse.RawDescriptionHelpFormatter,
+    )
+    p.add_argument(
+        "--trackers",
+        default="all",
+        help="all (the seven and truth) or names, e.g. csrt,kcf,truth [all]",
+    )
     p.add_argument("--objects", default="s,l", help="s (structure), l (ladder) [s,l]")
-    p.add_argument("--disturbances", default="no,bubble,with",
-                   help="no, bubble, with [no,bubble,with]")
-    p.add_argument("--duration", type=float, default=60.0, metavar="S",
-                   help="virtual seconds per run [60]")
-    p.add_argument("--seeds", default=None, metavar="N,...",
-                   help="simulator (and tracker) seeds; the i-th seed is repeat -r(i+1) [0]")
-    p.add_argument("--repeats", type=int, default=None, metavar="N",
-                   help="N repeats: seeds 0..N-1 (instead of --seeds)")
-    p.add_argument("--severities", metavar="S,...",
-                   help="run everything at each disturbance severity in (0, 1] (1 = the "
-                   "paper's protocol) into DIR/severity-S/, and write robustness.csv and "
-                   "robustness.png [off: severity 1]")  # fmt: skip
-    p.add_argument("--jobs", type=int, default=1, metavar="N",
-                   help="parallel processes, or the local Dask cluster's workers [1]")
-    p.add_argument("--engine", default="local", choices=("local", "dask"),
-                   help="local processes, or one Dask task per run [local]")
-    p.add_argument("--scheduler", metavar="ADDRESS",
-                   help="Dask scheduler, e.g. tcp://host:8786 (default: a local cluster of "
-                   "--jobs workers); --out must be on storage the workers share")  # fmt: skip
-    p.add_argument("--out", default=DEFAULT_OUT, metavar="DIR",
-                   help=f"folder for recordings and report [{DEFAULT_OUT}]")
-    p.add_argument("--costs", default="reference", metavar="reference|measure|FILE",
-                   help="compute cost per update: the reference table, measured here now, "
-                   "or a costs.json of an earlier bench [reference]")  # fmt: skip
-    p.add_argument("--mode", default="MANUAL", choices=("MANUAL", "STABILIZE", "ALT_HOLD"),
-                   help="ArduSub mode while locking [MANUAL: the PI loops do all four axes]")
+    p.add_argument(
+        "--disturbances", default="no,bubble,with", help="no, bubble, with [no,bubble,with]"
+    )
+    p.add_argument(
+        "--duration", type=float, default=60.0, metavar="S", help="virtual seconds per run [60]"
+    )
+    p.add_argument(
+        "--seeds",
+        default=None,
+        metavar="N,...",
+        help="simulator (and tracker) seeds; the i-th seed is repeat -r(i+1) [0]",
+    )
+    p.add_argument(
+        "--repeats",
+        type=int,
+        default=None,
+        metavar="N",
+        help="N repeats: seeds 0..N-1 (instead of --seeds)",
+    )
+    p.add_argument(
+        "--severities",
+        metavar="S,...",
+        help="run everything at each disturbance severity in (0, 1] (1 = the "
+        "paper's protocol) into DIR/severity-S/, and write robustness.csv and "
+        "robustness.png [off: severity 1]",
+    )
+    p.add_argument(
+        "--jobs",
+        type=int,
+        default=1,
+        metavar="N",
+        help="parallel processes, or the local Dask cluster's workers [1]",
+    )
+    p.add_argument(
+        "--engine",
+        default="local",
+        choices=("local", "dask"),
+        help="local processes, or one Dask task per run [local]",
+    )
+    p.add_argument(
+        "--scheduler",
+        metavar="ADDRESS",
+        help="Dask scheduler, e.g. tcp://host:8786 (default: a local cluster of "
+        "--jobs workers); --out must be on storage the workers share",
+    )
+    p.add_argument(
+        "--out",
+        default=DEFAULT_OUT,
+        metavar="DIR",
+        help=f"folder for recordings and report [{DEFAULT_OUT}]",
+    )
+    p.add_argument(
+        "--costs",
+        default="reference",
+        metavar="reference|measure|FILE",
+        help="compute cost per update: the reference table, measured here now, "
+        "or a costs.json of an earlier bench [reference]",
+    )
+    p.add_argument(
+        "--mode",
+        default="MANUAL",
+        choices=("MANUAL", "STABILIZE", "ALT_HOLD"),
+        help="ArduSub mode while locking [MANUAL: the PI loops do all four axes]",
+    )
     p.add_argument("--gains", type=Path, metavar="FILE", help="PI gains JSON [DEFAULT_GAINS]")
     p.add_argument("--json", action="store_true", help="print the summary rows as JSON")
     p.set_defaults(func=run)
@@ -109,8 +152,10 @@ def _trackers(text: str) -> tuple[list[str], dict[str, str]]:
         except LockctlError as exc:
             msg = str(exc)
             if msg.startswith("unknown tracker"):
-                msg = (f"unknown tracker {item}: choose from {', '.join(choices(True))} or "
-                       "module:attribute")  # fmt: skip
+                msg = (
+                    f"unknown tracker {item}: choose from {', '.join(choices(True))} or "
+                    "module:attribute"
+                )
             raise ReplayError(msg) from None
         names.append(src.name)
         if src.kind != BUILTIN:
@@ -158,8 +203,9 @@ def plan(args: argparse.Namespace) -> tuple[list[Any], dict[str, Any]]:
     from replay.closedloop import RunSpec
     from replay.errors import ReplayError
 
-    names, spec_of = (list(ALL_TRACKERS), {}) if args.trackers == "all" else _trackers(
-        args.trackers)  # fmt: skip
+    names, spec_of = (
+        (list(ALL_TRACKERS), {}) if args.trackers == "all" else _trackers(args.trackers)
+    )
     objects = _list(args.objects, ("s", "l"), "object")
     disturbances = _list(args.disturbances, ("no", "bubble", "with"), "disturbance")
     seeds = _seeds_of(args)
@@ -187,12 +233,16 @@ def plan(args: argparse.Namespace) -> tuple[list[Any], dict[str, Any]]:
         costs = load_costs(Path(args.costs))
     plugins = [n for n in names if n in spec_of and n not in costs["costs_ms"]]
     if plugins:  # a plugin has no reference cost: measured now, kept in costs.json
-        print(f"rovlock bench: measuring the cost of {', '.join(plugins)} on this machine ...",
-              file=sys.stderr)  # fmt: skip
+        print(
+            f"rovlock bench: measuring the cost of {', '.join(plugins)} on this machine ...",
+            file=sys.stderr,
+        )
         extra = measure_costs(plugins)
-        costs = {**costs, "costs_ms": {**costs["costs_ms"], **extra["costs_ms"]},
-                 "measured": {**costs.get("measured", {}), **{
-                     n: extra["source"] for n in plugins}}}  # fmt: skip
+        costs = {
+            **costs,
+            "costs_ms": {**costs["costs_ms"], **extra["costs_ms"]},
+            "measured": {**costs.get("measured", {}), **{n: extra["source"] for n in plugins}},
+        }
     missing = [n for n in names if n not in costs["costs_ms"]]
     if missing:
         msg = f"the cost model has no cost for {', '.join(missing)}"
@@ -203,20 +253,32 @@ def plan(args: argparse.Namespace) -> tuple[list[Any], dict[str, Any]]:
         for dist in disturbances:
             for name in names:
                 for i, seed in enumerate(seeds):
-                    specs.append(RunSpec(
-                        tracker=name, object=obj, disturbance=dist, seed=seed,
-                        out_dir=str(out), duration_s=float(args.duration), repeat=i + 1,
-                        cost_ms=float(costs["costs_ms"][name]),
-                        overhead_ms=float(costs["overhead_ms"]), mode=args.mode, gains=gains,
-                        severity=float(getattr(args, "severity", 1.0)),
-                        tracker_spec=spec_of.get(name, ""),
-                    ))  # fmt: skip
-    taken = [s.path for s in specs if s.path.exists() or s.path.with_name(
-        s.path.name + ".part").exists()]  # fmt: skip
+                    specs.append(
+                        RunSpec(
+                            tracker=name,
+                            object=obj,
+                            disturbance=dist,
+                            seed=seed,
+                            out_dir=str(out),
+                            duration_s=float(args.duration),
+                            repeat=i + 1,
+                            cost_ms=float(costs["costs_ms"][name]),
+                            overhead_ms=float(costs["overhead_ms"]),
+                            mode=args.mode,
+                            gains=gains,
+                            severity=float(getattr(args, "severity", 1.0)),
+                            tracker_spec=spec_of.get(name, ""),
+                        )
+                    )
+    taken = [
+        s.path for s in specs if s.path.exists() or s.path.with_name(s.path.name + ".part").exists()
+    ]
     if taken:
         more = f" and {len(taken) - 1} more" if len(taken) > 1 else ""
-        msg = (f"{taken[0]}{more} exist already; recordings are never overwritten "
-               "(choose another --out)")  # fmt: skip
+        msg = (
+            f"{taken[0]}{more} exist already; recordings are never overwritten "
+            "(choose another --out)"
+        )
         raise ReplayError(msg)
     return specs, costs
 
@@ -257,8 +319,9 @@ def schedule(specs: list[Any]) -> list[int]:
     return sorted(range(len(specs)), key=key)
 
 
-def _execute(specs: list[Any], jobs: int, engine: str = "local",
-             scheduler: str | None = None) -> tuple[list[Any], list[str]]:  # fmt: skip
+def _execute(
+    specs: list[Any], jobs: int, engine: str = "local", scheduler: str | None = None
+) -> tuple[list[Any], list[str]]:
     """Run every spec, longest first; results in plan order (None where a run failed) and
     the errors."""
     from replay.closedloop import run_closed_loop
@@ -278,11 +341,17 @@ def _execute(specs: list[Any], jobs: int, engine: str = "local",
         else:
             results[i] = outcome
             row = outcome.row
-            line = (f"FAIL ({row['fail_reason']} at frame {row['first_failed_frame']})"
-                    if row["fail"] else "ok")  # fmt: skip
+            line = (
+                f"FAIL ({row['fail_reason']} at frame {row['first_failed_frame']})"
+                if row["fail"]
+                else "ok"
+            )
             line += f", {row['processed']} frames processed, {outcome.wall['wall_s']:.1f} s"
-        print(f"[{n}/{len(specs)} {time.perf_counter() - t0:.0f}s] {spec.name.filename}: {line}",
-              file=sys.stderr, flush=True)  # fmt: skip
+        print(
+            f"[{n}/{len(specs)} {time.perf_counter() - t0:.0f}s] {spec.name.filename}: {line}",
+            file=sys.stderr,
+            flush=True,
+        )
 
     if engine == "dask":
         from replay.bench_dask import run_specs_dask
@@ -325,35 +394,47 @@ def run(args: argparse.Namespace) -> int:
     _prepare(out)
     (out / "costs.json").write_text(json.dumps(costs, indent=1) + "\n", encoding="utf-8")
     t0 = time.perf_counter()
-    results, errors = _execute(specs, args.jobs, getattr(args, "engine", "local"),
-                               getattr(args, "scheduler", None))  # fmt: skip
+    results, errors = _execute(
+        specs, args.jobs, getattr(args, "engine", "local"), getattr(args, "scheduler", None)
+    )
     good = [r for r in results if r is not None]
     for spec, r in zip(specs, results, strict=True):
         if r is not None:
             write_frames(r.frames, frames_path(out, spec.name.stem, spec.tracker, PACE))
     meta = {
-        "kind": "bench", "pace": PACE, "trackers": sorted({s.tracker for s in specs}),
-        "objects": args.objects, "disturbances": args.disturbances,
+        "kind": "bench",
+        "pace": PACE,
+        "trackers": sorted({s.tracker for s in specs}),
+        "objects": args.objects,
+        "disturbances": args.disturbances,
         "seeds": ",".join(str(s) for s in dict.fromkeys(s.seed for s in specs)),
-        "duration_s": args.duration, "mode": args.mode, "costs": costs,
+        "duration_s": args.duration,
+        "mode": args.mode,
+        "costs": costs,
         "severity": float(getattr(args, "severity", 1.0)),
-        "gains": specs[0].gains, "criterion": json_safe(specs[0].criterion.to_dict()),
+        "gains": specs[0].gains,
+        "criterion": json_safe(specs[0].criterion.to_dict()),
         "recordings": [s.name.filename for s, r in zip(specs, results, strict=True) if r],
         "errors": errors,
-    }  # fmt: skip
+    }
     write_bench_report(out, [r.row for r in good], [r.frames for r in good], meta)
     index_note = _index(out)
-    wall = {"jobs": args.jobs, "engine": getattr(args, "engine", "local"),
-            "scheduler": getattr(args, "scheduler", None),
-            "total_wall_s": round(time.perf_counter() - t0, 1),
-            "runs": [r.wall for r in good]}  # fmt: skip
+    wall = {
+        "jobs": args.jobs,
+        "engine": getattr(args, "engine", "local"),
+        "scheduler": getattr(args, "scheduler", None),
+        "total_wall_s": round(time.perf_counter() - t0, 1),
+        "runs": [r.wall for r in good],
+    }
     (out / "wall.json").write_text(json.dumps(wall, indent=1) + "\n", encoding="utf-8")
     if args.json:
         print(_rows_json(good))
     else:
         print((out / "table.md").read_text(encoding="utf-8"), end="")
-        print(f"\n{len(good)} runs recorded in {out}/ ({wall['total_wall_s']:.0f} s wall; "
-              f"timings in {out / 'wall.json'}){index_note}")  # fmt: skip
+        print(
+            f"\n{len(good)} runs recorded in {out}/ ({wall['total_wall_s']:.0f} s wall; "
+            f"timings in {out / 'wall.json'}){index_note}"
+        )
     for e in errors:
         print(f"rovlock bench: error: {e}", file=sys.stderr)
     return 1 if errors else 0

@@ -39,9 +39,12 @@ def register(subparsers: argparse._SubParsersAction) -> None:
         formatter_class=argparse.RawDescriptionHelpFormatter,
     )
     p.add_argument(
-        "paths", nargs="+", type=Path, metavar="PATH",
+        "paths",
+        nargs="+",
+        type=Path,
+        metavar="PATH",
         help="recordings (.mcap), or folders of them",
-    )  # fmt: skip
+    )
     p.add_argument(
         "--to",
         required=True,
@@ -56,9 +59,10 @@ def register(subparsers: argparse._SubParsersAction) -> None:
         help="output path (one PATH) or output folder (several PATHs)",
     )
     p.add_argument(
-        "--salvage", action="store_true",
+        "--salvage",
+        action="store_true",
         help="export a damaged recording without its damaged chunks (they are named)",
-    )  # fmt: skip
+    )
     p.set_defaults(func=run)
 
 

@@ -66,9 +66,15 @@ from replay.errors import ReplayError
 BENCH_EPOCH_NS = 1_767_225_600 * 10**9
 #: median update ms per tracker at 640x480, ~120 px target (docs/bench.md, measured here)
 REFERENCE_COSTS_MS: dict[str, float] = {
-    "boosting": 60.0, "mil": 33.0, "medianflow": 1.3, "mosse": 0.6, "tld": 8.0,
-    "kcf": 3.8, "csrt": 36.0, "truth": 0.0,
-}  # fmt: skip
+    "boosting": 60.0,
+    "mil": 33.0,
+    "medianflow": 1.3,
+    "mosse": 0.6,
+    "tld": 8.0,
+    "kcf": 3.8,
+    "csrt": 36.0,
+    "truth": 0.0,
+}
 OVERHEAD_MS = 1.0
 _RETRY_S = 30.0
 
@@ -122,21 +128,40 @@ class _VirtualClock:
 def _metadata(spec: RunSpec, core: LockCore, cfg: SimConfig, gains: Gains) -> dict:
     """The one session-metadata builder of lockctl.metadata, as the live engine uses it."""
     # MANUAL_CONTROL goes out at every frame; no link to lose, no stream to stall here
-    timings = SafetyTimings(max_dt_s=MAX_DT_S, manual_control_hz=float(cfg.fps),
-                            command_ttl_s=None, video_stall_s=None, link_lost_s=None)  # fmt: skip
-    return session_metadata(SessionInfo(
-        path=spec.path, object=spec.object, disturbance=spec.disturbance,
-        severity=spec.severity, core=core,
-        gains=gains, timings=timings,
-        vehicle=VehicleInfo(url="sim", autopilot="ArduSub (rovlock simulator, lockstep)",
-                            mode=spec.mode),
-        video=VideoInfo("rovlock simulator (lockstep)", "jpeg", cfg.width, cfg.height,
-                        float(cfg.fps)),
-        started_ns=BENCH_EPOCH_NS, host="lockstep", simulator=cfg,
-        bench={"cost_ms": spec.cost_ms, "overhead_ms": spec.overhead_ms, "lock_s": spec.lock_s,
-               "duration_s": spec.duration_s,
-               "cost_model": "fixed virtual time per tracker update (replay/closedloop.py)"},
-    ))  # fmt: skip
+    timings = SafetyTimings(
+        max_dt_s=MAX_DT_S,
+        manual_control_hz=float(cfg.fps),
+        command_ttl_s=None,
+        video_stall_s=None,
+        link_lost_s=None,
+    )
+    return session_metadata(
+        SessionInfo(
+            path=spec.path,
+            object=spec.object,
+            disturbance=spec.disturbance,
+            severity=spec.severity,
+            core=core,
+            gains=gains,
+            timings=timings,
+            vehicle=VehicleInfo(
+                url="sim", autopilot="ArduSub (rovlock simulator, lockstep)", mode=spec.mode
+            ),
+            video=VideoInfo(
+                "rovlock simulator (lockstep)", "jpeg", cfg.width, cfg.height, float(cfg.fps)
+            ),
+            started_ns=BENCH_EPOCH_NS,
+            host="lockstep",
+            simulator=cfg,
+            bench={
+                "cost_ms": spec.cost_ms,
+                "overhead_ms": spec.overhead_ms,
+                "lock_s": spec.lock_s,
+                "duration_s": spec.duration_s,
+                "cost_model": "fixed virtual time per tracker update (replay/closedloop.py)",
+            },
+        )
+    )
 
 
 class _Recorder:
@@ -183,8 +208,9 @@ def _run(spec: RunSpec) -> RunOutcome:
     from recorder.writer import SessionWriter
 
     wall0 = time.perf_counter()
-    cfg = SimConfig(object=spec.object, disturbance=spec.disturbance, seed=spec.seed,
-                    severity=spec.severity)  # fmt: skip
+    cfg = SimConfig(
+        object=spec.object, disturbance=spec.disturbance, seed=spec.seed, severity=spec.severity
+    )
     sim = Lockstep(cfg)
     sim.set_mode(spec.mode)
     sim.arm()
@@ -194,9 +220,14 @@ def _run(spec: RunSpec) -> RunOutcome:
 
         gains = DEFAULT_GAINS
     ctl = Controller(gains)
-    core = LockCore(tracker=spec.tracker_spec or spec.tracker, gains=gains, seed=spec.seed,
-                    controller=ctl,
-                    failure=FailureConfig(), truth=lambda: sim.truth().box)  # fmt: skip
+    core = LockCore(
+        tracker=spec.tracker_spec or spec.tracker,
+        gains=gains,
+        seed=spec.seed,
+        controller=ctl,
+        failure=FailureConfig(),
+        truth=lambda: sim.truth().box,
+    )
     period = cfg.frame_period_ns
     n_frames = max(1, round(spec.duration_s * cfg.fps))
     lock_k = min(round(spec.lock_s * cfg.fps), n_frames - 1)
@@ -210,8 +241,14 @@ def _run(spec: RunSpec) -> RunOutcome:
     judge = FailureJudge(cfg.width, cfg.height, spec.criterion, FailureConfig().to_dict())
     rows: list[dict[str, Any]] = []
     update_ms: list[float] = []
-    state: dict[str, Any] = {"busy_until": None, "pending": None, "newest": None,
-                             "cmd": NEUTRAL, "fail": None, "ref": None}  # fmt: skip
+    state: dict[str, Any] = {
+        "busy_until": None,
+        "pending": None,
+        "newest": None,
+        "cmd": NEUTRAL,
+        "fail": None,
+        "ref": None,
+    }
     lock_pose: tuple[float, float, float, float] | None = None
 
     def stamp(t_ns: int) -> int:
@@ -246,8 +283,13 @@ def _run(spec: RunSpec) -> RunOutcome:
                 visible = tb is not None and item["truth"].visible
                 # a plugin's own fault (exception, malformed) is the reason, as live
                 own = track.failure if track.failure in PLUGIN_REASONS else ""
-                reason = own or judge.check(item["stamp"], bool(track.tracker_ok), raw, err,
-                                            row["iou_truth"] if visible else None)  # fmt: skip
+                reason = own or judge.check(
+                    item["stamp"],
+                    bool(track.tracker_ok),
+                    raw,
+                    err,
+                    row["iou_truth"] if visible else None,
+                )
                 if reason:
                     state["fail"] = (item["seq"], reason)
                     row["failure"] = reason
@@ -302,8 +344,10 @@ def _run(spec: RunSpec) -> RunOutcome:
                 lock_pose = (truth.x, truth.y, truth.z, truth.yaw)
                 try:
                     writer = SessionWriter(
-                        path, metadata=_metadata(spec, core, cfg, gains),
-                        config_text=_config_text(spec, gains), clock=clock,
+                        path,
+                        metadata=_metadata(spec, core, cfg, gains),
+                        config_text=_config_text(spec, gains),
+                        clock=clock,
                     ).open()
                 except RecorderError as exc:
                     raise ReplayError(str(exc)) from None
@@ -319,8 +363,7 @@ def _run(spec: RunSpec) -> RunOutcome:
                 rec.put_all(out.records)
                 row["processed"] = False
             else:
-                item = {"seq": k, "stamp": st, "data": data, "att": att, "truth": truth,
-                        "row": row}  # fmt: skip
+                item = {"seq": k, "stamp": st, "data": data, "att": att, "truth": truth, "row": row}
                 state["newest"] = item
                 if state["busy_until"] is None:
                     start(rec, item)
@@ -344,19 +387,39 @@ def _run(spec: RunSpec) -> RunOutcome:
     row = summary_row(spec, frames, state["fail"], lock_k, n_frames, cfg.fps)
     upd = np.asarray(update_ms, float)
     wall = {
-        "recording": spec.name.filename, "tracker": spec.tracker, "wall_s": round(wall_s, 3),
+        "recording": spec.name.filename,
+        "tracker": spec.tracker,
+        "wall_s": round(wall_s, 3),
         "update_ms_median": round(float(np.median(upd)), 3) if upd.size else None,
         "update_ms_mean": round(float(upd.mean()), 3) if upd.size else None,
         "real_fps": round(1000.0 / float(np.median(upd)), 1) if upd.size and upd.any() else None,
         "virtual_s_per_wall_s": round(spec.duration_s / wall_s, 2) if wall_s > 0 else None,
-        "writer": {"records": writer.stats.records, "bytes": writer.stats.bytes,
-                   "drops": writer.stats.drops} if writer is not None else None,
-    }  # fmt: skip
+        "writer": {
+            "records": writer.stats.records,
+            "bytes": writer.stats.bytes,
+            "drops": writer.stats.drops,
+        }
+        if writer is not None
+        else None,
+    }
     return RunOutcome(row, frames, wall)
 
 
 def _config_text(spec: RunSpec, gains: Gains) -> str:
-    keys = ("tracker", "object", "disturbance", "seed", "duration_s", "cost_ms", "overhead_ms",
-            "lock_s", "mode", "severity")  # fmt: skip
-    return config_text("rovlock bench run (closed loop, lockstep virtual time)",
-                       {k: getattr(spec, k) for k in keys}, gains)
+    keys = (
+        "tracker",
+        "object",
+        "disturbance",
+        "seed",
+        "duration_s",
+        "cost_ms",
+        "overhead_ms",
+        "lock_s",
+        "mode",
+        "severity",
+    )
+    return config_text(
+        "rovlock bench run (closed loop, lockstep virtual time)",
+        {k: getattr(spec, k) for k in keys},
+        gains,
+    )

@@ -106,7 +106,7 @@ class FailureJudge:
         position_error: float,
         truth_iou: float | None = None,
     ) -> str:
-        """"" when the frame is fine, else the failure reason."""
+        """ "" when the frame is fine, else the failure reason."""
         reason = ""
         if self._detector is not None:
             reason = self._detector.check(tracker_ok, box) or ""

@@ -50,11 +50,31 @@ DATASHEET_MARK = "<!-- written by rovlock dataset index: rerun it rather than ed
 KNOWN_SCHEMA_VERSIONS = ("1.0",)
 
 MANIFEST_COLUMNS = (
-    "file", "acquisition", "experiment", "disturbance", "object", "tracker", "repeat",
-    "simulator", "schema_version", "sha256", "bytes", "start_ns", "duration_s", "frames",
-    "camera_topic", "lock_segments", "processed_frames", "fail", "fail_reason",
-    "first_failed_frame", "median_position_error_px", "median_yaw_error_rad", "drops", "note",
-)  # fmt: skip
+    "file",
+    "acquisition",
+    "experiment",
+    "disturbance",
+    "object",
+    "tracker",
+    "repeat",
+    "simulator",
+    "schema_version",
+    "sha256",
+    "bytes",
+    "start_ns",
+    "duration_s",
+    "frames",
+    "camera_topic",
+    "lock_segments",
+    "processed_frames",
+    "fail",
+    "fail_reason",
+    "first_failed_frame",
+    "median_position_error_px",
+    "median_yaw_error_rad",
+    "drops",
+    "note",
+)
 
 
 class Problem(NamedTuple):
@@ -107,7 +127,7 @@ def _rel(folder: Path, path: Path) -> str:
 
 # -- one recording ----------------------------------------------------------------------------
 def name_mismatch(path: Path, metadata: dict[str, Any]) -> str:
-    """"" when the file's name says the experiment its session metadata says, else what
+    """ "" when the file's name says the experiment its session metadata says, else what
     differs (a recording copied or renamed under another experiment's name).  The repeat
     number is not compared: the writer may take the next free ``-rN`` at creation."""
     from recorder.errors import RecorderError
@@ -120,14 +140,18 @@ def name_mismatch(path: Path, metadata: dict[str, Any]) -> str:
         named = parse_name(path.name)
     except RecorderError:
         return ""  # a name outside the scheme is reported as that
-    diffs = [f"{k} {getattr(named, k)!r} (recorded: {acq[k]!r})"
-             for k in ("disturbance", "object", "tracker")
-             if k in acq and str(acq[k]) != str(getattr(named, k))]  # fmt: skip
+    diffs = [
+        f"{k} {getattr(named, k)!r} (recorded: {acq[k]!r})"
+        for k in ("disturbance", "object", "tracker")
+        if k in acq and str(acq[k]) != str(getattr(named, k))
+    ]
     if not diffs:
         return ""
     recorded = f" {acq['name']}" if acq.get("name") else ""
-    return (f"the name does not match its session metadata (recorded as{recorded}): "
-            f"the name says {', '.join(diffs)}")  # fmt: skip
+    return (
+        f"the name does not match its session metadata (recorded as{recorded}): "
+        f"the name says {', '.join(diffs)}"
+    )
 
 
 def _frame_size(rec: Any, camera: str) -> tuple[int, int]:
@@ -210,8 +234,13 @@ def summarize(folder: Path, path: Path) -> dict[str, Any]:
     notes: list[str] = []
     try:
         acq = parse_name(path.name)
-        row.update(disturbance=acq.disturbance, object=acq.object, tracker=acq.tracker,
-                   repeat=acq.repeat, experiment=f"{acq.disturbance}-disturb-{acq.object}")
+        row.update(
+            disturbance=acq.disturbance,
+            object=acq.object,
+            tracker=acq.tracker,
+            repeat=acq.repeat,
+            experiment=f"{acq.disturbance}-disturb-{acq.object}",
+        )
     except RecorderError as exc:
         notes.append(str(exc))
     from replay.source import open_source
@@ -223,8 +252,10 @@ def summarize(folder: Path, path: Path) -> dict[str, Any]:
                 raise ReplayError(msg)
             mismatch = name_mismatch(path, rec.metadata)
             if mismatch:  # a manifest would publish it under a false name
-                msg = (f"{rel}: {mismatch}; index refuses it (give it back its recorded "
-                       "name, or remove it)")  # fmt: skip
+                msg = (
+                    f"{rel}: {mismatch}; index refuses it (give it back its recorded "
+                    "name, or remove it)"
+                )
                 raise ReplayError(msg, status=1)
             notes.extend(f"DAMAGED {d.describe(rec.start_ns)}" for d in rec.verify())
             camera = next((t for t in CAMERA_TOPICS if t in rec.topics), "")
@@ -233,10 +264,12 @@ def summarize(folder: Path, path: Path) -> dict[str, Any]:
             row.update(
                 simulator="/sim/truth" in rec.topics,
                 schema_version=str(rec.metadata.get("schema_version", "")),
-                start_ns=rec.start_ns, duration_s=(rec.end_ns - rec.start_ns) / 1e9,
-                camera_topic=camera, frames=rec.topics.get(camera, ("", 0))[1] if camera else 0,
+                start_ns=rec.start_ns,
+                duration_s=(rec.end_ns - rec.start_ns) / 1e9,
+                camera_topic=camera,
+                frames=rec.topics.get(camera, ("", 0))[1] if camera else 0,
                 drops=int(stats.get("drops", 0) or 0),
-            )  # fmt: skip
+            )
     except RecorderError as exc:
         msg = f"{rel}: {exc}"
         raise ReplayError(msg) from None
@@ -333,11 +366,14 @@ def index_dataset(
         writer.writeheader()
         writer.writerows({k: "" if r[k] is None else r[k] for k in MANIFEST_COLUMNS} for r in rows)
         staged_csv = stage.write_text(MANIFEST_CSV, buf.getvalue())
-        card, warnings = build_croissant(folder, manifest, info or PublishInfo(),
-                                         manifest_csv=staged_csv)  # fmt: skip
+        card, warnings = build_croissant(
+            folder, manifest, info or PublishInfo(), manifest_csv=staged_csv
+        )
         stage.write_text(CROISSANT_FILE, json.dumps(card, indent=2) + "\n")
-        layout = build_layout({r["camera_topic"] for r in rows if r.get("camera_topic")},
-                              simulator=any(r.get("simulator") for r in rows))  # fmt: skip
+        layout = build_layout(
+            {r["camera_topic"] for r in rows if r.get("camera_topic")},
+            simulator=any(r.get("simulator") for r in rows),
+        )
         stage.write_text(LAYOUT_FILE, json.dumps(layout, indent=2) + "\n")
         stage.write_text(DATASHEET, render(manifest, card))
     manifest["leftovers"] = [_rel(folder, p) for p in parts]
@@ -347,9 +383,11 @@ def index_dataset(
 
 # -- check ------------------------------------------------------------------------------------
 def _check_file(
-    folder: Path, path: Path, entry: dict[str, Any] | None,
+    folder: Path,
+    path: Path,
+    entry: dict[str, Any] | None,
     sha256: Callable[[Path], str] = sha256_file,
-) -> Iterator[str]:  # fmt: skip
+) -> Iterator[str]:
     from recorder.errors import RecorderError
     from recorder.naming import parse_name
     from recorder.typestore import TOPIC_TYPES, msgdef, validate_metadata
@@ -413,8 +451,12 @@ def check_dataset(folder: str | os.PathLike[str]) -> tuple[list[Problem], int]:
     try:
         manifest = read_manifest(folder)
         if manifest.get("manifest_version") != MANIFEST_VERSION:
-            problems.append(Problem(MANIFEST_JSON, f"manifest version "
-                                    f"{manifest.get('manifest_version')!r} is not known"))
+            problems.append(
+                Problem(
+                    MANIFEST_JSON,
+                    f"manifest version {manifest.get('manifest_version')!r} is not known",
+                )
+            )
         for e in manifest["recordings"]:
             if isinstance(e, dict) and isinstance(e.get("file"), str):
                 entries[e["file"]] = e
@@ -447,11 +489,16 @@ def check_dataset(folder: str | os.PathLike[str]) -> tuple[list[Problem], int]:
     for p in recordings:  # a copy under another name is not another acquisition
         rel, digest = _rel(folder, p), sha256(p)
         if digest in first:
-            problems.append(Problem(rel, f"the same bytes as {first[digest]}: a copy under "
-                                    "another name, not another acquisition"))  # fmt: skip
+            problems.append(
+                Problem(
+                    rel,
+                    f"the same bytes as {first[digest]}: a copy under "
+                    "another name, not another acquisition",
+                )
+            )
         first.setdefault(digest, rel)
-    problems.extend(Problem(rel, w) for rel, w in
-                    check_croissant(folder, sorted(on_disk), sha256=sha256))  # fmt: skip
+    problems.extend(
+        Problem(rel, w) for rel, w in check_croissant(folder, sorted(on_disk), sha256=sha256)
+    )
     problems.extend(Problem(LAYOUT_FILE, w) for w in check_layout(folder, entries))
     return problems, len(recordings)
-

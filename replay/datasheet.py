@@ -47,12 +47,19 @@ MANIFEST_NOTES = (
 def _results_table(rows: list[dict[str, Any]]) -> str:
     from replay.tables import build_summary, paper_table, to_markdown
 
-    summary = build_summary([
-        {**r, "recording": r["file"], "pace": "live",
-         "experiment": r.get("experiment") or r["acquisition"],
-         "tracker": r.get("tracker") or "?", "fail": bool(r.get("fail"))}
-        for r in rows
-    ])  # fmt: skip
+    summary = build_summary(
+        [
+            {
+                **r,
+                "recording": r["file"],
+                "pace": "live",
+                "experiment": r.get("experiment") or r["acquisition"],
+                "tracker": r.get("tracker") or "?",
+                "fail": bool(r.get("fail")),
+            }
+            for r in rows
+        ]
+    )
     for col in ("median_position_error_px", "median_yaw_error_rad"):
         summary[col] = summary[col].astype(float)
     return to_markdown(paper_table(summary))
@@ -189,8 +196,8 @@ def _body(manifest: dict[str, Any], card: dict[str, Any]) -> str:
         f" version {manifest['schema_version']}.",
         "",
         "Each recording is one session of rovlock locking a BlueROV2 (ArduSub) on a target",
-        "with one of the seven OpenCV trackers of Safa et al., \"Benchmarking Online Object",
-        "Trackers for Underwater Robot Position Locking Applications\": the operator draws a",
+        'with one of the seven OpenCV trackers of Safa et al., "Benchmarking Online Object',
+        'Trackers for Underwater Robot Position Locking Applications": the operator draws a',
         "box, the tracker follows the target in the camera image, and four PI loops turn the",
         "box deviations (dX -> sway, dY -> heave, dS -> surge, dYaw -> yaw) into",
         "MANUAL_CONTROL commands, while the vehicle is disturbed (none, bubbles, or pushes).",

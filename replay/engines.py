@@ -82,9 +82,13 @@ class Progress:
             from rich.progress import Progress as RichProgress
 
             self._bar = RichProgress(
-                TextColumn("{task.description}"), BarColumn(), MofNCompleteColumn(),
-                TimeElapsedColumn(), console=Console(stderr=True), transient=False,
-            )  # fmt: skip
+                TextColumn("{task.description}"),
+                BarColumn(),
+                MofNCompleteColumn(),
+                TimeElapsedColumn(),
+                console=Console(stderr=True),
+                transient=False,
+            )
             self._bar.start()
             self._task = self._bar.add_task(label, total=total)
 
@@ -204,25 +208,39 @@ def dask_client(scheduler: str | None, workers: int, timeout_s: float) -> tuple[
             _probe(scheduler, timeout_s)
             client = Client(scheduler, timeout=f"{timeout_s}s")
         else:
-            cluster = LocalCluster(n_workers=workers, threads_per_worker=1, processes=True,
-                                   host="127.0.0.1", dashboard_address=None)  # fmt: skip
+            cluster = LocalCluster(
+                n_workers=workers,
+                threads_per_worker=1,
+                processes=True,
+                host="127.0.0.1",
+                dashboard_address=None,
+            )
             client = Client(cluster)
     except Exception as exc:  # noqa: BLE001 - any way of not getting a client: one line
         if cluster is not None:
             cluster.close()
         # OSError / ValueError say it themselves; anything else (a worker's address answers
         # the handshake, then fails the client's calls with TypeError) needs its type
-        detail = str(exc) if isinstance(exc, OSError | ValueError) else (
-            f"{type(exc).__name__}: {exc} (is it a Dask scheduler?)")  # fmt: skip
+        detail = (
+            str(exc)
+            if isinstance(exc, OSError | ValueError)
+            else (f"{type(exc).__name__}: {exc} (is it a Dask scheduler?)")
+        )
         msg = f"cannot reach the Dask scheduler {scheduler or '(local)'}: {detail}"
         raise ReplayError(msg.strip().splitlines()[0]) from None
     return client, cluster
 
 
-def _dask(jobs: Sequence[Job], workers: int, scheduler: str | None,
-          done: Callable[[int, Outcome], None], timeout_s: float) -> None:  # fmt: skip
+def _dask(
+    jobs: Sequence[Job],
+    workers: int,
+    scheduler: str | None,
+    done: Callable[[int, Outcome], None],
+    timeout_s: float,
+) -> None:
     client, cluster = dask_client(scheduler, workers, timeout_s)
     from distributed import as_completed  # importable: dask_client got a client
+
     try:
         # worker processes have their own working directory: a path relative to ours
         # would name another file there (or none), so they get it absolute

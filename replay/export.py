@@ -346,8 +346,10 @@ def check_damage(recording: Any, source: Path, *, salvage: bool) -> tuple[str, .
     lines = tuple(d.describe(recording.start_ns) for d in damage)
     if damage and not salvage:
         more = f" (+{len(damage) - 1} more)" if len(damage) > 1 else ""
-        msg = (f"{source} is damaged: {lines[0]}{more}; export refuses it (rovlock info "
-               f"{source} lists the damage; --salvage exports what is intact)")  # fmt: skip
+        msg = (
+            f"{source} is damaged: {lines[0]}{more}; export refuses it (rovlock info "
+            f"{source} lists the damage; --salvage exports what is intact)"
+        )
         raise DamagedError(msg)
     return lines
 
@@ -358,9 +360,6 @@ def _remove(path: Path) -> None:
         shutil.rmtree(path, ignore_errors=True)
     else:
         path.unlink(missing_ok=True)
-
-
-
 
 
 def config_text(recording: Any) -> str:

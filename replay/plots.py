@@ -42,8 +42,11 @@ def plot_experiment(
         y = np.abs(pd.to_numeric(sel["yaw_error_rad"], errors="coerce").to_numpy(float))
         pos.append(p[np.isfinite(p)])
         yaw.append(y[np.isfinite(y)])
-        mark = failed.get(trk, "") if isinstance(failed, Mapping) else (
-            "FAIL" if trk in failed else "")  # fmt: skip
+        mark = (
+            failed.get(trk, "")
+            if isinstance(failed, Mapping)
+            else ("FAIL" if trk in failed else "")
+        )
         labels.append(f"{trk} ({mark})" if mark else trk)
     fig, axes = plt.subplots(1, 2, figsize=(max(6.0, 1.3 * len(trackers) + 3.0) * 1.6, 4.2))
     for ax, data, title, unit in (

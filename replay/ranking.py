@@ -65,23 +65,31 @@ def beats(comp: pd.DataFrame, scope: str) -> dict[str, set[str]]:
     pos = {(r.tracker_a, r.tracker_b): r for r in sel[sel["metric"] == POSITION].itertuples()}
     for pair, f in fails.items():
         p = pos.get(pair)
-        winner = f.better if f.significant else (p.better if p is not None and p.significant
-                                                 else "")  # fmt: skip
+        winner = (
+            f.better if f.significant else (p.better if p is not None and p.significant else "")
+        )
         if winner:
             loser = pair[1] if winner == pair[0] else pair[0]
             out.setdefault(str(winner), set()).add(str(loser))
     return out
 
 
-def _scope_table(stats: pd.DataFrame, comp: pd.DataFrame, scope: str,
-                 metrics: list[tuple[str, str, str]]) -> list[str]:  # fmt: skip
+def _scope_table(
+    stats: pd.DataFrame, comp: pd.DataFrame, scope: str, metrics: list[tuple[str, str, str]]
+) -> list[str]:
     rows = stats[stats["experiment"] == scope]
     trks = rows["tracker"].astype(str).tolist()
     won = beats(comp, scope)
     rank = {t: 1 + sum(t in won.get(o, set()) for o in trks) for t in trks}
-    order = sorted(range(len(rows)), key=lambda i: (
-        rank[trks[i]], rows["fail_rate"].iloc[i],
-        _nan_last(rows[POSITION].iloc[i]) if POSITION in rows else 0.0, i))  # fmt: skip
+    order = sorted(
+        range(len(rows)),
+        key=lambda i: (
+            rank[trks[i]],
+            rows["fail_rate"].iloc[i],
+            _nan_last(rows[POSITION].iloc[i]) if POSITION in rows else 0.0,
+            i,
+        ),
+    )
     head = ["rank", "tracker", "fails/runs", "fail rate"]
     head += [label for _, _, label in metrics] + ["beats", "tied with"]
     lines = ["| " + " | ".join(head) + " |", "|" + "---|" * len(head)]
@@ -90,11 +98,16 @@ def _scope_table(stats: pd.DataFrame, comp: pd.DataFrame, scope: str,
         t = trks[i]
         beaten_by = {o for o in trks if t in won.get(o, set())}
         ties = [o for o in trks if o != t and o not in won.get(t, set()) and o not in beaten_by]
-        cells = [str(rank[t]), t, f"{int(r['fails'])}/{int(r['runs'])}",
-                 interval_text(r["fail_rate"], r["fail_rate_ci_low"], r["fail_rate_ci_high"], 2)]
+        cells = [
+            str(rank[t]),
+            t,
+            f"{int(r['fails'])}/{int(r['runs'])}",
+            interval_text(r["fail_rate"], r["fail_rate_ci_low"], r["fail_rate_ci_high"], 2),
+        ]
         for col, _, _ in metrics:
-            cells.append(interval_text(r[col], r[f"{col}_ci_low"], r[f"{col}_ci_high"],
-                                       DIGITS.get(col, 3)))  # fmt: skip
+            cells.append(
+                interval_text(r[col], r[f"{col}_ci_low"], r[f"{col}_ci_high"], DIGITS.get(col, 3))
+            )
         cells.append(", ".join(sorted(won.get(t, set()), key=trks.index)) or "-")
         cells.append(", ".join(ties) or "-")
         lines.append("| " + " | ".join(cells) + " |")
@@ -119,18 +132,28 @@ def ranking_markdown(summary: pd.DataFrame, stats: pd.DataFrame, comp: pd.DataFr
     m = max(1, n_trk * (n_trk - 1) // 2)
     need = S.min_pairs_for(ALPHA, m)
     closed = "pace" in summary and (summary["pace"].astype(str) == "closedloop").all()
-    unit = ("runs with the same seed see the same world (one recording per tracker and seed)"
-            if closed else "every tracker is replayed on the same recordings (the unit is "
-            "the recording)")  # fmt: skip
+    unit = (
+        "runs with the same seed see the same world (one recording per tracker and seed)"
+        if closed
+        else "every tracker is replayed on the same recordings (the unit is the recording)"
+    )
     per_cell = stats[stats["experiment"] != ALL]["runs"]
     few = per_cell.max() < need
     verdict = (": too few for a difference within one experiment" if few else "") + (
-        ", and for the overall ranking" if per_cell.max() * len(exps) < need else "")
+        ", and for the overall ranking" if per_cell.max() * len(exps) < need else ""
+    )
     lo, hi = int(per_cell.min()), int(per_cell.max())
     text = HEADER.format(
-        verdict=verdict, unit=unit, alpha=ALPHA, alone=S.min_pairs_for(ALPHA), trackers=n_trk,
-        comparisons=m, need=need, need_all=math.ceil(need / max(1, len(exps))),
-        experiments=len(exps), repeats=f"{lo} repeats" if lo == hi else f"{lo}-{hi} repeats",
+        verdict=verdict,
+        unit=unit,
+        alpha=ALPHA,
+        alone=S.min_pairs_for(ALPHA),
+        trackers=n_trk,
+        comparisons=m,
+        need=need,
+        need_all=math.ceil(need / max(1, len(exps))),
+        experiments=len(exps),
+        repeats=f"{lo} repeats" if lo == hi else f"{lo}-{hi} repeats",
     )
     out = [text]
     for scope in scopes_:
@@ -139,8 +162,9 @@ def ranking_markdown(summary: pd.DataFrame, stats: pd.DataFrame, comp: pd.DataFr
     return "\n".join(out) + "\n"
 
 
-def write_ranking(out_dir: Path, summary: pd.DataFrame, stats: pd.DataFrame,
-                  comp: pd.DataFrame) -> Path:  # fmt: skip
+def write_ranking(
+    out_dir: Path, summary: pd.DataFrame, stats: pd.DataFrame, comp: pd.DataFrame
+) -> Path:
     path = out_dir / "ranking.md"
     path.write_text(ranking_markdown(summary, stats, comp), encoding="utf-8")
     return path

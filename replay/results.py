@@ -63,10 +63,7 @@ def write_summary(summary: pd.DataFrame, out_dir: Path, meta: dict[str, Any]) ->
     csv = out_dir / "summary.csv"
     js = out_dir / "summary.json"
     summary.to_csv(csv, index=False)
-    rows = [
-        {k: _jsonable(v) for k, v in row.items()}
-        for row in summary.to_dict(orient="records")
-    ]
+    rows = [{k: _jsonable(v) for k, v in row.items()} for row in summary.to_dict(orient="records")]
     js.write_text(json.dumps(rows, indent=1) + "\n", encoding="utf-8")
     meta = {**meta, "timing_columns": list(TIMING_COLUMNS)}
     (out_dir / "replay.json").write_text(json.dumps(meta, indent=1) + "\n", encoding="utf-8")

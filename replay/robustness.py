@@ -31,15 +31,33 @@ import pandas as pd
 from replay.errors import ReplayError
 
 COLUMNS = (
-    "severity", "experiment", "tracker", "runs", "fails", "fail_rate", "fail_rate_low",
-    "fail_rate_high", "median_position_error_px", "median_position_error_px_low",
-    "median_position_error_px_high", "median_yaw_error_rad", "median_yaw_error_rad_low",
-    "median_yaw_error_rad_high", "true_position_error_m", "true_position_error_m_low",
-    "true_position_error_m_high", "true_yaw_error_rad", "true_yaw_error_rad_low",
+    "severity",
+    "experiment",
+    "tracker",
+    "runs",
+    "fails",
+    "fail_rate",
+    "fail_rate_low",
+    "fail_rate_high",
+    "median_position_error_px",
+    "median_position_error_px_low",
+    "median_position_error_px_high",
+    "median_yaw_error_rad",
+    "median_yaw_error_rad_low",
+    "median_yaw_error_rad_high",
+    "true_position_error_m",
+    "true_position_error_m_low",
+    "true_position_error_m_high",
+    "true_yaw_error_rad",
+    "true_yaw_error_rad_low",
     "true_yaw_error_rad_high",
-)  # fmt: skip
-_MEDIANS = ("median_position_error_px", "median_yaw_error_rad", "true_position_error_m",
-            "true_yaw_error_rad")  # fmt: skip
+)
+_MEDIANS = (
+    "median_position_error_px",
+    "median_yaw_error_rad",
+    "true_position_error_m",
+    "true_yaw_error_rad",
+)
 
 
 def parse_severities(text: str) -> list[float]:
@@ -48,8 +66,7 @@ def parse_severities(text: str) -> list[float]:
         values = [float(t) for t in text.split(",") if t.strip()]
     except ValueError:
         values = []
-    if (not values or len(set(values)) != len(values)
-            or not all(0.0 < v <= 1.0 for v in values)):  # fmt: skip
+    if not values or len(set(values)) != len(values) or not all(0.0 < v <= 1.0 for v in values):
         msg = f"--severities {text!r} must be distinct numbers in (0, 1], e.g. 0.25,0.5,1"
         raise ReplayError(msg)
     return values
@@ -75,8 +92,10 @@ def run_severities(args: argparse.Namespace, run_one: Callable[[argparse.Namespa
     out.mkdir(parents=True, exist_ok=True)
     table.to_csv(out / "robustness.csv", index=False, float_format="%.6g")
     plot_robustness(table, out / "robustness.png")
-    print(f"robustness: {out / 'robustness.csv'}, {out / 'robustness.png'} "
-          f"({len(severities)} severities)")  # fmt: skip
+    print(
+        f"robustness: {out / 'robustness.csv'}, {out / 'robustness.png'} "
+        f"({len(severities)} severities)"
+    )
     return status
 
 
@@ -94,10 +113,15 @@ def robustness_table(out: Path, severities: list[float]) -> pd.DataFrame:
             fails = int(sel["fail"].astype(bool).sum())
             rate = wilson_interval(fails, len(sel))
             row: dict[str, Any] = {
-                "severity": severity, "experiment": exp, "tracker": trk, "runs": len(sel),
-                "fails": fails, "fail_rate": rate.estimate, "fail_rate_low": rate.low,
+                "severity": severity,
+                "experiment": exp,
+                "tracker": trk,
+                "runs": len(sel),
+                "fails": fails,
+                "fail_rate": rate.estimate,
+                "fail_rate_low": rate.low,
                 "fail_rate_high": rate.high,
-            }  # fmt: skip
+            }
             for col in _MEDIANS:
                 values = pd.to_numeric(sel[col], errors="coerce").to_numpy(float)
                 ci = bootstrap_median_ci(values)
@@ -130,8 +154,14 @@ def plot_robustness(table: pd.DataFrame, path: Path) -> Path:
         for trk, t in sel.groupby("tracker", sort=False):
             t = t.sort_values("severity")
             line = ax.plot(t["severity"], t["fail_rate"], marker="o", label=str(trk))[0]
-            ax.fill_between(t["severity"], t["fail_rate_low"], t["fail_rate_high"],
-                            color=line.get_color(), alpha=0.12, linewidth=0)  # fmt: skip
+            ax.fill_between(
+                t["severity"],
+                t["fail_rate_low"],
+                t["fail_rate_high"],
+                color=line.get_color(),
+                alpha=0.12,
+                linewidth=0,
+            )
         ax.set_title(exp)
         ax.set_xlabel("severity")
         ax.set_ylabel("fail rate")
@@ -140,10 +170,9 @@ def plot_robustness(table: pd.DataFrame, path: Path) -> Path:
         ax.grid(alpha=0.3)
         if not sel.empty:
             ax.legend(fontsize=7)
-    for ax in axes.ravel()[len(exps):]:
+    for ax in axes.ravel()[len(exps) :]:
         ax.set_visible(False)
     fig.tight_layout()
     fig.savefig(path, dpi=90)
     plt.close(fig)
     return path
-

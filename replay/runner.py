@@ -79,10 +79,36 @@ def _image(af: AheadFrame) -> np.ndarray | None:
 
 
 #: per-frame columns as the loop collects them (one tuple a frame, columns at the end)
-ROW_NAMES = ("segment", "frame_seq", "stamp_ns", "processed", "counted", "reinit",
-             "tracker_ok", "ok", "failure", "x", "y", "w", "h", "ref_x", "ref_y", "ref_w",
-             "ref_h", "live_x", "live_y", "live_w", "live_h", "live_ok", "truth_x", "truth_y",
-             "truth_w", "truth_h", "yaw_error_rad", "update_ms")  # fmt: skip
+ROW_NAMES = (
+    "segment",
+    "frame_seq",
+    "stamp_ns",
+    "processed",
+    "counted",
+    "reinit",
+    "tracker_ok",
+    "ok",
+    "failure",
+    "x",
+    "y",
+    "w",
+    "h",
+    "ref_x",
+    "ref_y",
+    "ref_w",
+    "ref_h",
+    "live_x",
+    "live_y",
+    "live_w",
+    "live_h",
+    "live_ok",
+    "truth_x",
+    "truth_y",
+    "truth_w",
+    "truth_h",
+    "yaw_error_rad",
+    "update_ms",
+)
 
 
 class _SegmentRun:
@@ -165,8 +191,10 @@ class Runner:
                 seg = pending.pop(0)  # a later segment starting by now supersedes
             if seg is not None:
                 if seg.start_seq != fr.seq:  # its init frame is not in the file (dropped)
-                    self.notes.append(f"segment {seg.index}: init frame {seg.start_seq} "
-                                      f"missing, started on frame {fr.seq}")  # fmt: skip
+                    self.notes.append(
+                        f"segment {seg.index}: init frame {seg.start_seq} "
+                        f"missing, started on frame {fr.seq}"
+                    )
                 cur = _SegmentRun(seg, self.spec, self.name == seg.tracker)
                 self._init(cur, fr, _image(af), seg.roi)
             elif cur is not None and cur.seg.contains(fr.seq, fr.stamp_ns):
@@ -228,8 +256,9 @@ class Runner:
             return seg.ref_box or seg.roi
         if not fixed_scale(run.name):
             return seg.roi
-        ref = lock_reference(run.name, work, seg.roi, run.scale, params=self._params(run),
-                             seed=seg.seed)  # fmt: skip
+        ref = lock_reference(
+            run.name, work, seg.roi, run.scale, params=self._params(run), seed=seg.seed
+        )
         return ref or seg.roi
 
     def _params(self, run: _SegmentRun) -> dict[str, Any] | None:
@@ -257,8 +286,9 @@ class Runner:
         log = self.log
         if self.pace == "recorded":
             return seq in log.tracks or any(s.start_seq == seq for s in log.segments)
-        return any(s.start_seq <= seq and (s.end_seq is None or seq < s.end_seq)
-                   for s in log.segments)  # fmt: skip
+        return any(
+            s.start_seq <= seq and (s.end_seq is None or seq < s.end_seq) for s in log.segments
+        )
 
     def _frame(self, run: _SegmentRun, af: AheadFrame) -> None:
         fr, next_stamp = af.frame, af.next_stamp
@@ -317,14 +347,26 @@ class Runner:
         # a box to show: processed, re-initialised, or held while tracking goes on
         held = not processed and not reinit and (run.stopped or run.wait >= 0 or box is None)
         counted = processed or (self.pace == "realtime" and not held and not reinit)
-        self.rows.append((
-            run.seg.index, seq, fr.stamp_ns, processed, counted, reinit, tracker_ok, ok, failure,
-            *(NAN4 if held or box is None else box), *run.ref,
-            *(live.raw_box if live is not None else NAN4),
-            bool(live.ok) if live is not None else False,
-            *(truth if truth is not None else NAN4),
-            self.log.yaw_error(seq, fr.stamp_ns, run.seg.ref_yaw), update_ms,
-        ))  # fmt: skip
+        self.rows.append(
+            (
+                run.seg.index,
+                seq,
+                fr.stamp_ns,
+                processed,
+                counted,
+                reinit,
+                tracker_ok,
+                ok,
+                failure,
+                *(NAN4 if held or box is None else box),
+                *run.ref,
+                *(live.raw_box if live is not None else NAN4),
+                bool(live.ok) if live is not None else False,
+                *(truth if truth is not None else NAN4),
+                self.log.yaw_error(seq, fr.stamp_ns, run.seg.ref_yaw),
+                update_ms,
+            )
+        )
 
     def _due(self, run: _SegmentRun, fr: R.FrameRecord, next_stamp: int | None) -> bool:
         if self.pace == "every":
@@ -337,10 +379,14 @@ class Runner:
     # -- results ------------------------------------------------------------------------
     def _ident(self) -> dict[str, Any]:
         log = self.log
-        return {"recording": log.name, "acquisition": log.acquisition,
-                "experiment": log.acq_fields["experiment"],
-                "recorded_tracker": log.recorded_tracker, "tracker": self.name,
-                "pace": self.job.pace}  # fmt: skip
+        return {
+            "recording": log.name,
+            "acquisition": log.acquisition,
+            "experiment": log.acq_fields["experiment"],
+            "recorded_tracker": log.recorded_tracker,
+            "tracker": self.name,
+            "pace": self.job.pace,
+        }
 
     def _columns(self) -> dict[str, np.ndarray]:
         """The per-frame columns as numpy arrays, with the derived metrics."""
@@ -350,8 +396,9 @@ class Runner:
         for name, col in zip(ROW_NAMES, raw, strict=True):
             kind = _KINDS.get(name, float)
             c[name] = np.array(col, dtype=kind)
-        box, ref, live, truth = (np.stack([c[p + k] for k in "xywh"], axis=1)
-                                 for p in ("", "ref_", "live_", "truth_"))  # fmt: skip
+        box, ref, live, truth = (
+            np.stack([c[p + k] for k in "xywh"], axis=1) for p in ("", "ref_", "live_", "truth_")
+        )
         c_ref, c_box = M.centres(ref), M.centres(box)
         c["dx"] = c_ref[:, 0] - c_box[:, 0]
         c["dy"] = c_ref[:, 1] - c_box[:, 1]
@@ -380,34 +427,46 @@ class Runner:
             sel = counted & cols["live_ok"]
             reference, ious, errs = "live", cols["iou_live"][sel], cols["centre_error_live_px"][sel]
         both = proc & ~np.isnan(cols["live_x"])
-        fid, fid_n = M.fidelity(np.stack([cols[k][both] for k in "xywh"], axis=1),
-                                np.stack([cols["live_" + k][both] for k in "xywh"], axis=1))
+        fid, fid_n = M.fidelity(
+            np.stack([cols[k][both] for k in "xywh"], axis=1),
+            np.stack([cols["live_" + k][both] for k in "xywh"], axis=1),
+        )
         upd = cols["update_ms"][proc]
         upd = upd[np.isfinite(upd)]
         n_proc = int(proc.sum())
         fields = log.acq_fields
         pos = cols["position_error_px"][counted]
         return {
-            **self._ident(), "disturbance": fields["disturbance"], "object": fields["object"],
-            "repeat": fields["repeat"], "segments": len(log.segments), "frames": int(len(proc)),
+            **self._ident(),
+            "disturbance": fields["disturbance"],
+            "object": fields["object"],
+            "repeat": fields["repeat"],
+            "segments": len(log.segments),
+            "frames": int(len(proc)),
             "processed": n_proc,
             "median_position_error_px": M.nan_stat(pos, "median"),
             "mean_position_error_px": M.nan_stat(pos, "mean"),
             "p95_position_error_px": M.nan_stat(pos, "p95"),
             "median_yaw_error_rad": M.nan_stat(np.abs(cols["yaw_error_rad"][counted]), "median"),
-            "fail": first is not None, "first_failed_frame": first[0] if first else None,
-            "fail_reason": first[1] if first else "", "failures": len(self.failures),
+            "fail": first is not None,
+            "first_failed_frame": first[0] if first else None,
+            "fail_reason": first[1] if first else "",
+            "failures": len(self.failures),
             "failures_per_100": M.failures_per_100(len(self.failures), n_proc),
-            "reinit": self.job.criterion.reinit, "reference": reference,
+            "reinit": self.job.criterion.reinit,
+            "reference": reference,
             "success_auc": M.success_auc(ious),
             "precision_20px": M.precision_at(errs),
-            "fidelity": fid, "fidelity_frames": fid_n, "truncated": log.truncated,
+            "fidelity": fid,
+            "fidelity_frames": fid_n,
+            "truncated": log.truncated,
             "damaged": damaged_text(self.notes),
             "note": "; ".join(dict.fromkeys(self.notes)),
             "fps": len(upd) / (upd.sum() / 1e3) if upd.size and upd.sum() > 0 else math.nan,
             "update_ms_median": M.nan_stat(upd, "median"),
-            "update_ms_mean": M.nan_stat(upd, "mean"), "wall_s": wall_s,
-        }  # fmt: skip
+            "update_ms_mean": M.nan_stat(upd, "mean"),
+            "wall_s": wall_s,
+        }
 
 
 def run_job(

@@ -108,8 +108,10 @@ class SessionLog:
                     except Exception as exc:  # noqa: BLE001 - corrupt data: say so
                         self.notes.append(f"attitude stopped early: {_reason(exc)}")
             imu.sort()
-            self._imu = (np.array([t for t, _ in imu], dtype=np.int64),
-                         np.array([y for _, y in imu], dtype=float))  # fmt: skip
+            self._imu = (
+                np.array([t for t, _ in imu], dtype=np.int64),
+                np.array([y for _, y in imu], dtype=float),
+            )
         return self._imu
 
     @property
@@ -143,10 +145,18 @@ class SessionLog:
                 parsed = parse_name(self.acquisition + ".mcap")
                 dist, obj, rep = parsed.disturbance, parsed.object, parsed.repeat
             except RecorderError:
-                return {"disturbance": "", "object": "", "repeat": 1,
-                        "experiment": self.acquisition}  # fmt: skip
-        return {"disturbance": dist, "object": obj, "repeat": int(rep or 1),
-                "experiment": f"{dist}-disturb-{obj}"}  # fmt: skip
+                return {
+                    "disturbance": "",
+                    "object": "",
+                    "repeat": 1,
+                    "experiment": self.acquisition,
+                }
+        return {
+            "disturbance": dist,
+            "object": obj,
+            "repeat": int(rep or 1),
+            "experiment": f"{dist}-disturb-{obj}",
+        }
 
     def yaw_error(self, seq: int, stamp_ns: int, ref_yaw: float) -> float:
         """The recorded yaw deviation at a frame: the live one where it was computed,
@@ -285,16 +295,21 @@ def _segments(
             ref_box = Box(*(float(v) for v in d["ref_box"])) if d.get("ref_box") else None
         except (TypeError, ValueError):
             ref_box = None
-        out.append(Segment(
-            index=len(out), start_seq=int(ev.frame_seq), end_seq=end, end_stamp=end_stamp,
-            roi=box,
-            tracker=str(d.get("tracker") or meta_trk.get("name") or ""),
-            params=dict((d["params"] if "params" in d else meta_trk.get("params")) or {}),
-            seed=_seed(d["seeds"] if "seeds" in d else meta_trk.get("seeds")),
-            ref_yaw=float(ref_yaw),
-            working_size=(int(dws[0]), int(dws[1])) if isinstance(dws, list | tuple) else dws,
-            ref_box=ref_box,
-        ))  # fmt: skip
+        out.append(
+            Segment(
+                index=len(out),
+                start_seq=int(ev.frame_seq),
+                end_seq=end,
+                end_stamp=end_stamp,
+                roi=box,
+                tracker=str(d.get("tracker") or meta_trk.get("name") or ""),
+                params=dict((d["params"] if "params" in d else meta_trk.get("params")) or {}),
+                seed=_seed(d["seeds"] if "seeds" in d else meta_trk.get("seeds")),
+                ref_yaw=float(ref_yaw),
+                working_size=(int(dws[0]), int(dws[1])) if isinstance(dws, list | tuple) else dws,
+                ref_box=ref_box,
+            )
+        )
     return out
 
 
@@ -336,17 +351,28 @@ def load_session(path: str | Path) -> SessionLog:
         notes.append("no lock_start event: nothing was locked in this recording")
     notes.extend(f"{DAMAGED_NOTE} {d}: left out" for d in damage)
     if truncated:
-        notes.append("truncated recording: replayed what could be read"
-                     + (f" ({stopped})" if stopped else ""))  # fmt: skip
+        notes.append(
+            "truncated recording: replayed what could be read"
+            + (f" ({stopped})" if stopped else "")
+        )
     trk = metadata.get("tracker") or {}
     failure = trk.get("failure") if isinstance(trk, dict) else None
     return SessionLog(
-        path=path, metadata=metadata, truncated=truncated, stopped=stopped,
-        camera_topic=camera, frames=int(frames), segments=segments, tracks=tracks,
-        deviations=deviations, truth=truth, damage=damage,
+        path=path,
+        metadata=metadata,
+        truncated=truncated,
+        stopped=stopped,
+        camera_topic=camera,
+        frames=int(frames),
+        segments=segments,
+        tracks=tracks,
+        deviations=deviations,
+        truth=truth,
+        damage=damage,
         has_imu="/vehicle/imu" in topics,
-        failure_config=failure if isinstance(failure, dict) else None, notes=notes,
-    )  # fmt: skip
+        failure_config=failure if isinstance(failure, dict) else None,
+        notes=notes,
+    )
 
 
 def iter_frames(log: SessionLog, notes: list[str] | None = None) -> Generator[R.FrameRecord]:
@@ -361,8 +387,9 @@ def iter_frames(log: SessionLog, notes: list[str] | None = None) -> Generator[R.
         except Exception as exc:  # noqa: BLE001 - corrupt data: keep what was read, say so
             out.append(f"frames stopped early: {_reason(exc)}")
         finally:  # frames of damaged chunks were left out: the run says which
-            out.extend(f"{DAMAGED_NOTE} {d}: left out" for d in damage_lines(rec)
-                       if d not in log.damage)  # fmt: skip
+            out.extend(
+                f"{DAMAGED_NOTE} {d}: left out" for d in damage_lines(rec) if d not in log.damage
+            )
 
 
 def damage_lines(rec: Any) -> list[str]:
@@ -372,8 +399,11 @@ def damage_lines(rec: Any) -> list[str]:
 
 def damaged_text(notes: list[str]) -> str:
     """The ``damaged`` column of a run: its damage notes, without the prefix."""
-    lines = [n[len(DAMAGED_NOTE) :].strip().removesuffix(": left out") for n in notes
-             if n.startswith(DAMAGED_NOTE)]  # fmt: skip
+    lines = [
+        n[len(DAMAGED_NOTE) :].strip().removesuffix(": left out")
+        for n in notes
+        if n.startswith(DAMAGED_NOTE)
+    ]
     return "; ".join(dict.fromkeys(lines))
 
 

@@ -31,6 +31,7 @@ from statistics import NormalDist
 from typing import NamedTuple
 
 import numpy as np
+from numpy.typing import ArrayLike
 
 BOOTSTRAP_SEED = 20260101
 RESAMPLES = 10_000
@@ -57,10 +58,14 @@ def _finite(values: Sequence[float] | np.ndarray) -> np.ndarray:
     return a[np.isfinite(a)]
 
 
-def bootstrap_median_ci(values: Sequence[float] | np.ndarray, *,
-                        strata: Sequence[object] | None = None,
-                        confidence: float = CONFIDENCE, resamples: int = RESAMPLES,
-                        seed: int = BOOTSTRAP_SEED) -> Interval:  # fmt: skip
+def bootstrap_median_ci(
+    values: Sequence[float] | np.ndarray,
+    *,
+    strata: Sequence[object] | None = None,
+    confidence: float = CONFIDENCE,
+    resamples: int = RESAMPLES,
+    seed: int = BOOTSTRAP_SEED,
+) -> Interval:
     """The median of ``values`` and its percentile-bootstrap interval (module doc).
 
     Non-finite values are left out (with their strata); no value left: NaN x 3.
@@ -124,7 +129,7 @@ def sign_test(a: Sequence[float], b: Sequence[float]) -> TestResult:
     return TestResult(float(min(pos, d.size - pos)), _binom_two_sided(pos, d.size), d.size)
 
 
-def mcnemar_exact(a_fail: Sequence[bool], b_fail: Sequence[bool]) -> TestResult:
+def mcnemar_exact(a_fail: ArrayLike, b_fail: ArrayLike) -> TestResult:
     """Exact McNemar test of paired failures: the binomial test on the discordant pairs
     (only ``a`` failed: b01; only ``b`` failed: b10); statistic = the smaller count."""
     x = np.asarray(a_fail, dtype=bool)

@@ -13,8 +13,9 @@ from replay.plots import safe_name
 from replay.stats_report import ALL
 
 
-def plot_intervals(stats: pd.DataFrame, scope: str, metrics: list[tuple[str, str, str]],
-                   path: Path) -> Path:  # fmt: skip
+def plot_intervals(
+    stats: pd.DataFrame, scope: str, metrics: list[tuple[str, str, str]], path: Path
+) -> Path:
     """One PNG: a panel per metric and one for the failure rate, trackers along x."""
     import matplotlib
 
@@ -25,8 +26,9 @@ def plot_intervals(stats: pd.DataFrame, scope: str, metrics: list[tuple[str, str
     trks = rows["tracker"].astype(str).tolist()
     x = np.arange(len(trks))
     panels = [(col, label) for col, _, label in metrics] + [("fail_rate", "failure rate")]
-    fig, axes = plt.subplots(1, len(panels), figsize=(max(3.2, 0.55 * len(trks) + 1.6)
-                                                      * len(panels), 3.8), squeeze=False)
+    fig, axes = plt.subplots(
+        1, len(panels), figsize=(max(3.2, 0.55 * len(trks) + 1.6) * len(panels), 3.8), squeeze=False
+    )
     title = "all experiments" if scope == ALL else scope
     for ax, (col, label) in zip(axes[0], panels, strict=True):
         est = pd.to_numeric(rows[col], errors="coerce").to_numpy(float)
@@ -36,19 +38,34 @@ def plot_intervals(stats: pd.DataFrame, scope: str, metrics: list[tuple[str, str
         yerr = np.vstack([np.where(ok, est - lo, 0.0), np.where(ok, hi - est, 0.0)])
         ax.errorbar(x[ok], est[ok], yerr=yerr[:, ok], fmt="o", capsize=4, color="tab:blue")
         for xi in x[~ok]:  # every run failed: no error figure
-            ax.annotate("FAIL", (xi, 0.0), ha="center", va="bottom", color="tab:red",
-                        xycoords=("data", "axes fraction"), fontsize=8)  # fmt: skip
+            ax.annotate(
+                "FAIL",
+                (xi, 0.0),
+                ha="center",
+                va="bottom",
+                color="tab:red",
+                xycoords=("data", "axes fraction"),
+                fontsize=8,
+            )
         ax.set_xticks(x, trks, rotation=30)
         ax.set_xlim(-0.6, len(trks) - 0.4)
         if col == "fail_rate":
             ax.set_ylim(-0.03, 1.03)
             n = rows["runs"].to_numpy(int)
             for xi, ni, k in zip(x, n, rows["fails"].to_numpy(int), strict=True):
-                ax.annotate(f"{k}/{ni}", (xi, 1.0), ha="center", va="top", fontsize=7,
-                            xycoords=("data", "axes fraction"))  # fmt: skip
+                ax.annotate(
+                    f"{k}/{ni}",
+                    (xi, 1.0),
+                    ha="center",
+                    va="top",
+                    fontsize=7,
+                    xycoords=("data", "axes fraction"),
+                )
         ax.set_title(f"{title}: {label}", fontsize=9)
-        ax.set_ylabel(f"{label}, median, 95 % CI" if col != "fail_rate"
-                      else "failure rate, 95 % Wilson CI", fontsize=8)  # fmt: skip
+        ax.set_ylabel(
+            f"{label}, median, 95 % CI" if col != "fail_rate" else "failure rate, 95 % Wilson CI",
+            fontsize=8,
+        )
         ax.grid(axis="y", alpha=0.3)
     fig.tight_layout()
     path.parent.mkdir(parents=True, exist_ok=True)
@@ -57,8 +74,9 @@ def plot_intervals(stats: pd.DataFrame, scope: str, metrics: list[tuple[str, str
     return path
 
 
-def write_interval_plots(out_dir: Path, stats: pd.DataFrame,
-                         metrics: list[tuple[str, str, str]]) -> list[Path]:  # fmt: skip
+def write_interval_plots(
+    out_dir: Path, stats: pd.DataFrame, metrics: list[tuple[str, str, str]]
+) -> list[Path]:
     if stats.empty:
         return []
     written = []
@@ -66,4 +84,3 @@ def write_interval_plots(out_dir: Path, stats: pd.DataFrame,
         path = out_dir / "plots" / f"{safe_name(scope)}-intervals.png"
         written.append(plot_intervals(stats, scope, metrics, path))
     return written
-

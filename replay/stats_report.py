@@ -40,10 +40,24 @@ METRICS: tuple[tuple[str, str, str], ...] = (
 )
 FAIL = "fail"
 COMPARISON_COLUMNS = (
-    "scope", "metric", "tracker_a", "tracker_b", "pairs", "median_a", "median_b",
-    "median_difference", "a_better", "b_better", "equal", "test", "statistic", "p_value",
-    "p_holm", "significant", "better",
-)  # fmt: skip
+    "scope",
+    "metric",
+    "tracker_a",
+    "tracker_b",
+    "pairs",
+    "median_a",
+    "median_b",
+    "median_difference",
+    "a_better",
+    "b_better",
+    "equal",
+    "test",
+    "statistic",
+    "p_value",
+    "p_holm",
+    "significant",
+    "better",
+)
 
 
 class Scope(NamedTuple):
@@ -105,15 +119,25 @@ def cell_stats(summary: pd.DataFrame) -> pd.DataFrame:
             fails = int(rows["_fail"].sum())
             rate = S.wilson_interval(fails, len(rows))
             rec: dict[str, Any] = {
-                "experiment": scope.name, "tracker": trk, "runs": len(rows), "fails": fails,
-                "fail_rate": rate.estimate, "fail_rate_ci_low": rate.low,
+                "experiment": scope.name,
+                "tracker": trk,
+                "runs": len(rows),
+                "fails": fails,
+                "fail_rate": rate.estimate,
+                "fail_rate_ci_low": rate.low,
                 "fail_rate_ci_high": rate.high,
-            }  # fmt: skip
+            }
             for col, which, _ in metrics:
                 v, exps = _values(rows, col, which)
                 iv = S.bootstrap_median_ci(v, strata=exps if scope.name == ALL else None)
-                rec.update({col: iv.estimate, f"{col}_ci_low": iv.low,
-                            f"{col}_ci_high": iv.high, f"{col}_n": int(np.isfinite(v).sum())})
+                rec.update(
+                    {
+                        col: iv.estimate,
+                        f"{col}_ci_low": iv.low,
+                        f"{col}_ci_high": iv.high,
+                        f"{col}_n": int(np.isfinite(v).sum()),
+                    }
+                )
             records.append(rec)
     return pd.DataFrame(records)
 
@@ -131,12 +155,18 @@ def _compare(pairs: pd.DataFrame, col: str, which: str) -> dict[str, Any]:
     if col == FAIL:
         fa, fb = pairs["_fail_a"].to_numpy(bool), pairs["_fail_b"].to_numpy(bool)
         res = S.mcnemar_exact(fa, fb)
-        return {"pairs": len(pairs), "median_a": float(fa.mean()) if len(fa) else math.nan,
-                "median_b": float(fb.mean()) if len(fb) else math.nan,
-                "median_difference": float((fa.astype(float) - fb).mean()) if len(fa)
-                else math.nan, "a_better": int((~fa & fb).sum()),
-                "b_better": int((fa & ~fb).sum()), "equal": int((fa == fb).sum()),
-                "test": "mcnemar_exact", "statistic": res.statistic, "p_value": res.p_value}
+        return {
+            "pairs": len(pairs),
+            "median_a": float(fa.mean()) if len(fa) else math.nan,
+            "median_b": float(fb.mean()) if len(fb) else math.nan,
+            "median_difference": float((fa.astype(float) - fb).mean()) if len(fa) else math.nan,
+            "a_better": int((~fa & fb).sum()),
+            "b_better": int((fa & ~fb).sum()),
+            "equal": int((fa == fb).sum()),
+            "test": "mcnemar_exact",
+            "statistic": res.statistic,
+            "p_value": res.p_value,
+        }
     if which == "good":
         pairs = pairs[~pairs["_fail_a"] & ~pairs["_fail_b"]]
     x = pd.to_numeric(pairs[f"{col}_a"], errors="coerce").to_numpy(float)
@@ -144,11 +174,19 @@ def _compare(pairs: pd.DataFrame, col: str, which: str) -> dict[str, Any]:
     ok = np.isfinite(x) & np.isfinite(y)
     x, y = x[ok], y[ok]
     res = S.wilcoxon_signed_rank(x, y)
-    med = (lambda v: float(np.median(v)) if v.size else math.nan)  # noqa: E731
-    return {"pairs": int(x.size), "median_a": med(x), "median_b": med(y),
-            "median_difference": med(x - y), "a_better": int((x < y).sum()),
-            "b_better": int((x > y).sum()), "equal": int((x == y).sum()),
-            "test": "wilcoxon_exact", "statistic": res.statistic, "p_value": res.p_value}
+    med = lambda v: float(np.median(v)) if v.size else math.nan  # noqa: E731
+    return {
+        "pairs": int(x.size),
+        "median_a": med(x),
+        "median_b": med(y),
+        "median_difference": med(x - y),
+        "a_better": int((x < y).sum()),
+        "b_better": int((x > y).sum()),
+        "equal": int((x == y).sum()),
+        "test": "wilcoxon_exact",
+        "statistic": res.statistic,
+        "p_value": res.p_value,
+    }
 
 
 def comparisons(summary: pd.DataFrame, alpha: float = ALPHA) -> pd.DataFrame:
@@ -162,8 +200,15 @@ def comparisons(summary: pd.DataFrame, alpha: float = ALPHA) -> pd.DataFrame:
         for a, b in itertools.combinations(trks, 2):
             pairs = _paired(scope.rows, a, b, scope.name, cols)  # once for every metric
             for col, which in metrics:
-                families[col].append({"scope": scope.name, "metric": col, "tracker_a": a,
-                                      "tracker_b": b, **_compare(pairs, col, which)})
+                families[col].append(
+                    {
+                        "scope": scope.name,
+                        "metric": col,
+                        "tracker_a": a,
+                        "tracker_b": b,
+                        **_compare(pairs, col, which),
+                    }
+                )
         for family in families.values():
             adjusted = S.holm([r["p_value"] for r in family])
             for rec, p in zip(family, adjusted, strict=True):
@@ -193,8 +238,7 @@ def write_stats(out_dir: Path, summary: pd.DataFrame, *, plots: bool = True) -> 
     from replay.stats_plots import write_interval_plots
 
     stats = cell_stats(summary) if len(summary) else pd.DataFrame()
-    comp = comparisons(summary) if len(summary) else pd.DataFrame(
-        columns=list(COMPARISON_COLUMNS))  # fmt: skip
+    comp = comparisons(summary) if len(summary) else pd.DataFrame(columns=list(COMPARISON_COLUMNS))
     out_dir.mkdir(parents=True, exist_ok=True)
     paths = [out_dir / "stats.csv", out_dir / "comparisons.csv"]
     stats.to_csv(paths[0], index=False)

@@ -245,8 +245,11 @@ def _cell_text(cell: Cell | None, *, tex: bool = False) -> tuple[str, str, str]:
     if cell.all_failed:
         return ("FAIL", "FAIL", f"{cell.failed}/{cell.runs}" if cell.runs > 1 else "")
     note = f"{cell.failed}/{cell.runs} FAIL" if cell.failed or cell.runs > 1 else ""
-    return (_with_ci(cell.position_px, cell.position_ci, 1, cell.runs),
-            _with_ci(cell.yaw_rad, cell.yaw_ci, 3, cell.runs), note)  # fmt: skip
+    return (
+        _with_ci(cell.position_px, cell.position_ci, 1, cell.runs),
+        _with_ci(cell.yaw_rad, cell.yaw_ci, 3, cell.runs),
+        note,
+    )
 
 
 def to_markdown(table: PaperTable) -> str:
@@ -255,9 +258,14 @@ def to_markdown(table: PaperTable) -> str:
         "Median position error (px) / median yaw error (rad) per experiment and tracker;",
         "FAIL where the tracker lost the target (rovlock's failure criterion, see",
         "replay/criterion.py). Average: mean over the runs that did not fail.",
-        *([] if all(c.runs < 2 for c in table.cells.values()) else [
-            "Cells of several runs: the median of the per-run medians over the runs that did",
-            "not fail [95 % bootstrap interval] (failed/runs; stats.csv, ranking.md)."]),
+        *(
+            []
+            if all(c.runs < 2 for c in table.cells.values())
+            else [
+                "Cells of several runs: the median of the per-run medians over the runs that did",
+                "not fail [95 % bootstrap interval] (failed/runs; stats.csv, ranking.md).",
+            ]
+        ),
         "",
         "| experiment | " + " | ".join(table.trackers) + " |",
         "|---|" + "---|" * len(table.trackers),
@@ -323,8 +331,10 @@ def to_latex(table: PaperTable) -> str:
     out += [r"\hline", r"\end{tabular}"]
     partial = [*table.cells.values(), *table.average.values()]
     if any(c.failed and not c.all_failed for c in partial):
-        out.append(r"\\[2pt]{\footnotesize $^\dagger$ some runs of the cell failed; median"
-                   r" over the others.}")
+        out.append(
+            r"\\[2pt]{\footnotesize $^\dagger$ some runs of the cell failed; median"
+            r" over the others.}"
+        )
     out.append(r"\end{table}")
     return "\n".join(out) + "\n"
 
@@ -344,12 +354,17 @@ def damaged_lines(summary: pd.DataFrame) -> str:
     others (their damaged frames were left out, the tracker jumped over them)."""
     if "damaged" not in summary:
         return ""
-    runs = [(str(r["acquisition"]), str(r["tracker"]), str(r["damaged"]))
-            for r in summary.to_dict(orient="records")
-            if isinstance(r.get("damaged"), str) and r["damaged"]]  # fmt: skip
+    runs = [
+        (str(r["acquisition"]), str(r["tracker"]), str(r["damaged"]))
+        for r in summary.to_dict(orient="records")
+        if isinstance(r.get("damaged"), str) and r["damaged"]
+    ]
     if not runs:
         return ""
-    lines = ["", "DAMAGED recordings: their damaged parts were left out, the results are over "
-             "the intact frames only:"]  # fmt: skip
+    lines = [
+        "",
+        "DAMAGED recordings: their damaged parts were left out, the results are over "
+        "the intact frames only:",
+    ]
     lines += [f"- {acq} ({trk}): {what}" for acq, trk, what in runs]
     return "\n".join(lines) + "\n"

@@ -41,6 +41,11 @@ from lockctl.engine.engine import Engine
 from lockctl.engine.watchdog import STALL_NS
 
 __all__ = [
-    "STALL_NS", "Alert", "Engine", "EngineAPI", "EngineConfig", "EngineSnapshot",
+    "STALL_NS",
+    "Alert",
+    "Engine",
+    "EngineAPI",
+    "EngineConfig",
+    "EngineSnapshot",
     "validate_config",
-]  # fmt: skip
+]

@@ -13,6 +13,7 @@ from lockctl.geometry import Box
 from lockctl.link import parse_url
 from lockctl.tracker_registry import choices, is_known
 from lockctl.video import open_source
+from recorder.errors import RecorderError
 from recorder.naming import AcquisitionName
 
 
@@ -82,7 +83,7 @@ def check_tracker(name: str, vehicle: str) -> None:
 def check_experiment(disturbance: str, object: str, tracker: str) -> None:
     try:
         AcquisitionName(disturbance, object, tracker)
-    except Exception as exc:  # RecorderError: say it as ours
+    except RecorderError as exc:  # say it as ours
         raise LockctlError(str(exc)) from None
 
 

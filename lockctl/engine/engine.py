@@ -59,15 +59,24 @@ DEFAULT_VIDEO = "rtp://0.0.0.0:5600"  # BlueOS's camera stream
 class Engine:
     """The live session engine (the API the terminal UI drives; see docs/engine.md)."""
 
-    def __init__(self, config: EngineConfig, *, clock: Callable[[], int] = time.time_ns,
-                 monotonic: Callable[[], int] = time.monotonic_ns) -> None:  # fmt: skip
+    def __init__(
+        self,
+        config: EngineConfig,
+        *,
+        clock: Callable[[], int] = time.time_ns,
+        monotonic: Callable[[], int] = time.monotonic_ns,
+    ) -> None:
         validate_config(config)
         self.config = config
         self._clock, self._mono = clock, monotonic
-        self._core = LockCore(tracker=config.tracker, gains=config.gains,
-                              tracker_params=config.tracker_params,
-                              work_size=config.work_size, seed=config.seed,
-                              truth=self._oracle)  # fmt: skip
+        self._core = LockCore(
+            tracker=config.tracker,
+            gains=config.gains,
+            tracker_params=config.tracker_params,
+            work_size=config.work_size,
+            seed=config.seed,
+            truth=self._oracle,
+        )
         self._core_lock = threading.RLock()
         self._stop = threading.Event()
         self._alerts = Alerts()
@@ -76,18 +85,37 @@ class Engine:
         self._thruster = Thruster(monotonic)
         self._attitudes = Attitudes()
         self._recorder = LiveRecorder(self._alerts)
-        self._watchdog = Watchdog(core=self._core, core_lock=self._core_lock,
-                                  thruster=self._thruster, mailbox=self._mailbox,
-                                  recorder=self._recorder, alerts=self._alerts,
-                                  clock=clock, mono=monotonic)  # fmt: skip
-        self._pump = VideoPump(mailbox=self._mailbox, recorder=self._recorder,
-                               alerts=self._alerts, stats=self._stats, stop=self._stop)  # fmt: skip
-        self._control = ControlLoop(core=self._core, core_lock=self._core_lock,
-                                    mailbox=self._mailbox, thruster=self._thruster,
-                                    watchdog=self._watchdog, recorder=self._recorder,
-                                    attitudes=self._attitudes, alerts=self._alerts,
-                                    stats=self._stats, stop=self._stop, clock=clock,
-                                    mono=monotonic)  # fmt: skip
+        self._watchdog = Watchdog(
+            core=self._core,
+            core_lock=self._core_lock,
+            thruster=self._thruster,
+            mailbox=self._mailbox,
+            recorder=self._recorder,
+            alerts=self._alerts,
+            clock=clock,
+            mono=monotonic,
+        )
+        self._pump = VideoPump(
+            mailbox=self._mailbox,
+            recorder=self._recorder,
+            alerts=self._alerts,
+            stats=self._stats,
+            stop=self._stop,
+        )
+        self._control = ControlLoop(
+            core=self._core,
+            core_lock=self._core_lock,
+            mailbox=self._mailbox,
+            thruster=self._thruster,
+            watchdog=self._watchdog,
+            recorder=self._recorder,
+            attitudes=self._attitudes,
+            alerts=self._alerts,
+            stats=self._stats,
+            stop=self._stop,
+            clock=clock,
+            mono=monotonic,
+        )
         self._bridge: SimBridge | None = None
         self._threads: list[threading.Thread] = []
         self._started = self._closed = False
@@ -119,8 +147,10 @@ class Engine:
         if self._closed:  # close() came from another thread while the parts were opening
             self._close_parts()
             return
-        for name, run in (("video", lambda: self._pump.run(source)),
-                          ("control", self._control.run)):  # fmt: skip
+        for name, run in (
+            ("video", lambda: self._pump.run(source)),
+            ("control", self._control.run),
+        ):
             t = threading.Thread(target=run, name=f"rovlock-{name}", daemon=True)
             t.start()
             self._threads.append(t)
@@ -129,9 +159,9 @@ class Engine:
         cfg = self.config
         if cfg.vehicle == "sim":
             key = str(cfg.signing_key) if cfg.signing_key else None
-            self.sim, link_url, video_url = start_sim(object=cfg.object, seed=cfg.seed,
-                                                      disturbance=cfg.disturbance,
-                                                      signing_key=key)  # fmt: skip
+            self.sim, link_url, video_url = start_sim(
+                object=cfg.object, seed=cfg.seed, disturbance=cfg.disturbance, signing_key=key
+            )
             self._bridge = SimBridge(self.sim)
             self._recorder.truth = self._bridge.truth_record
         else:
@@ -142,9 +172,12 @@ class Engine:
         if self.sim is not None:
             self.sim.start()
         self.link = VehicleLink(
-            link_url, signing_key=cfg.signing_key, on_record=self._recorder.submit,
-            on_attitude=self._on_attitude, on_event=self._on_link_event,
-        )  # fmt: skip
+            link_url,
+            signing_key=cfg.signing_key,
+            on_record=self._recorder.submit,
+            on_attitude=self._on_attitude,
+            on_event=self._on_link_event,
+        )
         self._thruster.link = self.link
         self.link.open(timeout_s=link_timeout_s)
         self.params = self.link.read_params(timeout_s=1.5)
@@ -240,13 +273,18 @@ class Engine:
         link, source = self.link, self.source
         assert link is not None and source is not None
         return open_live_recording(
-            self.config, self._core, frame, timings=self._watchdog.timings(),
-            video_source=source.describe, mode=link.status().mode,
+            self.config,
+            self._core,
+            frame,
+            timings=self._watchdog.timings(),
+            video_source=source.describe,
+            mode=link.status().mode,
             params=vehicle_params(self.params, link.pilot_gain),
             preflight=preflight_json(checks_of(self.preflight)),
-            sim_config=self.sim.config if self.sim is not None else None, clock=self._clock,
+            sim_config=self.sim.config if self.sim is not None else None,
+            clock=self._clock,
             receive=getattr(source, "metadata", None),  # RTP: jitter window, policy, counters
-        )  # fmt: skip
+        )
 
     def stop_lock(self) -> None:
         """Neutral, state idle, recording finished."""
@@ -320,8 +358,10 @@ class Engine:
                 raise LockctlError(msg)
             check_experiment(disturbance, object, self.config.tracker)
             if self.sim is not None and object != self.config.object:
-                msg = (f"the simulator's scene is fixed at start (object {self.config.object}):"
-                       " restart it to change the object")  # fmt: skip
+                msg = (
+                    f"the simulator's scene is fixed at start (object {self.config.object}):"
+                    " restart it to change the object"
+                )
                 raise LockctlError(msg)
             if self.sim is not None and disturbance != self.config.disturbance:
                 self.sim.set_disturbance(disturbance)
@@ -357,15 +397,21 @@ class Engine:
         return EngineSnapshot(
             state=core.state,
             vehicle="built-in simulator" if cfg.vehicle == "sim" else cfg.vehicle,
-            link_ok=bool(link and link.link_ok), armed=bool(link and link.armed),
-            mode=link.mode if link else "?", yaw=link.yaw if link else float("nan"),
+            link_ok=bool(link and link.link_ok),
+            armed=bool(link and link.armed),
+            mode=link.mode if link else "?",
+            yaw=link.yaw if link else float("nan"),
             depth=link.depth if link else float("nan"),
             heartbeat_age_s=link.heartbeat_age_s if link else float("inf"),
-            tracker=cfg.tracker, processed_fps=fps,
+            tracker=cfg.tracker,
+            processed_fps=fps,
             latency_ms=timings[-1].total_ns / 1e6 if timings else 0.0,
             frame_seq=frame.seq if frame else -1,
             frame_size=(frame.width, frame.height) if frame else (0, 0),
-            ref_box=core.ref_box, box=core.box, deviation=core.deviation, command=core.command,
+            ref_box=core.ref_box,
+            box=core.box,
+            deviation=core.deviation,
+            command=core.command,
             # while recording its name; else the name the next lock will really use (not the
             # file just finished, whose figures the rec_* fields still show)
             recording=cur.path.name if (cur := self._recorder.current) else self.next_name(),
@@ -373,11 +419,13 @@ class Engine:
             rec_bytes=written.bytes if written else 0,
             rec_frames=written.frames if written else 0,
             rec_drops=written.drops if written else 0,
-            alerts=self._alerts.texts(), object=cfg.object,
-            disturbance=cfg.disturbance, gains=cfg.gains,
+            alerts=self._alerts.texts(),
+            object=cfg.object,
+            disturbance=cfg.disturbance,
+            gains=cfg.gains,
             video_counters=self.video_counters(),
             preflight=pairs_of(self.preflight),
-        )  # fmt: skip
+        )
 
     def video_counters(self) -> dict[str, int]:
         """The receive counters since the source opened (RTP: lockctl.video_rtp.counters)."""
@@ -387,8 +435,13 @@ class Engine:
     def next_name(self) -> str | None:
         """The file the next lock would record to."""
         cfg, last = self.config, self._recorder.last
-        return self._names.get(cfg.out_dir, cfg.disturbance, cfg.object, cfg.tracker,
-                               after=last.path.name if last is not None else "")  # fmt: skip
+        return self._names.get(
+            cfg.out_dir,
+            cfg.disturbance,
+            cfg.object,
+            cfg.tracker,
+            after=last.path.name if last is not None else "",
+        )
 
     @property
     def state(self) -> str:

@@ -41,8 +41,15 @@ class VideoPump:
     """source -> mailbox -> recorder.  Owns the VIDEO ERROR alert: raised when a read
     fails, cleared by the next decoded frame."""
 
-    def __init__(self, *, mailbox: Mailbox, recorder: LiveRecorder, alerts: Alerts,
-                 stats: Stats, stop: threading.Event) -> None:  # fmt: skip
+    def __init__(
+        self,
+        *,
+        mailbox: Mailbox,
+        recorder: LiveRecorder,
+        alerts: Alerts,
+        stats: Stats,
+        stop: threading.Event,
+    ) -> None:
         self._mailbox, self._recorder, self._alerts = mailbox, recorder, alerts
         self._stats, self._stop = stats, stop
 
@@ -67,10 +74,22 @@ class ControlLoop:
     """mailbox -> LockCore -> link.  Owns the TRACK LOST and ENGINE ERROR alerts: raised
     by a failed or broken step, cleared by the next lock (``on_lock``)."""
 
-    def __init__(self, *, core: LockCore, core_lock: threading.RLock, mailbox: Mailbox,
-                 thruster: Thruster, watchdog: Watchdog, recorder: LiveRecorder,
-                 attitudes: Attitudes, alerts: Alerts, stats: Stats, stop: threading.Event,
-                 clock: Callable[[], int], mono: Callable[[], int]) -> None:  # fmt: skip
+    def __init__(
+        self,
+        *,
+        core: LockCore,
+        core_lock: threading.RLock,
+        mailbox: Mailbox,
+        thruster: Thruster,
+        watchdog: Watchdog,
+        recorder: LiveRecorder,
+        attitudes: Attitudes,
+        alerts: Alerts,
+        stats: Stats,
+        stop: threading.Event,
+        clock: Callable[[], int],
+        mono: Callable[[], int],
+    ) -> None:
         self._core, self._core_lock = core, core_lock
         self._mailbox, self._thruster, self._watchdog = mailbox, thruster, watchdog
         self._recorder, self._attitudes, self._alerts = recorder, attitudes, alerts

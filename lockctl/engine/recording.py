@@ -39,8 +39,17 @@ from recorder.writer import SessionWriter
 _SEC = 1_000_000_000
 GOP_LIMIT = 600  # frames kept since the last keyframe (20 s at 30 fps)
 CONFIG_TITLE = "rovlock lock session configuration"
-CONFIG_FIELDS = ("vehicle", "video", "out_dir", "tracker", "object", "disturbance", "seed",
-                 "work_size", "signing_key")  # fmt: skip
+CONFIG_FIELDS = (
+    "vehicle",
+    "video",
+    "out_dir",
+    "tracker",
+    "object",
+    "disturbance",
+    "seed",
+    "work_size",
+    "signing_key",
+)
 
 
 class LiveRecording:
@@ -63,17 +72,22 @@ class LiveRecording:
 
 
 def start_recording(
-    out_dir: Path, name: tuple[str, str, str], *, allow_truth: bool,
-    metadata: Callable[[Path], dict[str, Any]], config_text: str,
-) -> LiveRecording:  # fmt: skip
+    out_dir: Path,
+    name: tuple[str, str, str],
+    *,
+    allow_truth: bool,
+    metadata: Callable[[Path], dict[str, Any]],
+    config_text: str,
+) -> LiveRecording:
     """Name the file by the scheme (next free repeat of ``name`` = disturbance, object,
     tracker) and open its writer; ``metadata`` is built for the chosen path."""
     try:
         path = next_free_path(out_dir, *name, allow_truth=allow_truth)
         # next_free: a session started at the same moment into the same folder may take
         # this name first; the writer then creates the next free -rN atomically
-        writer = SessionWriter(path, metadata=metadata(path), config_text=config_text,
-                               next_free=True)
+        writer = SessionWriter(
+            path, metadata=metadata(path), config_text=config_text, next_free=True
+        )
         writer.open()
     except RecorderError as exc:
         raise LockctlError(str(exc)) from None
@@ -81,30 +95,64 @@ def start_recording(
 
 
 def open_live_recording(
-    cfg: EngineConfig, core: LockCore, frame: VideoFrame, *, timings: SafetyTimings,
-    video_source: str, mode: str, params: dict[str, float], preflight: dict[str, Any] | None,
-    sim_config: Any, clock: Callable[[], int], receive: Callable[[], dict[str, Any]] | None = None,
-) -> LiveRecording:  # fmt: skip
+    cfg: EngineConfig,
+    core: LockCore,
+    frame: VideoFrame,
+    *,
+    timings: SafetyTimings,
+    video_source: str,
+    mode: str,
+    params: dict[str, float],
+    preflight: dict[str, Any] | None,
+    sim_config: Any,
+    clock: Callable[[], int],
+    receive: Callable[[], dict[str, Any]] | None = None,
+) -> LiveRecording:
     """The recording of a lock on ``frame``, its metadata built by lockctl.metadata."""
     sim = cfg.vehicle == "sim"
-    vehicle = VehicleInfo(url=cfg.vehicle, mode=mode, signing=cfg.signing_key is not None,
-                          autopilot="ArduSub (rovlock simulator)" if sim else "ArduSub",
-                          params=params, preflight=preflight)  # fmt: skip
-    video = VideoInfo(video_source, frame.fmt, frame.width, frame.height,
-                      receive=receive() if receive is not None else None)  # fmt: skip
+    vehicle = VehicleInfo(
+        url=cfg.vehicle,
+        mode=mode,
+        signing=cfg.signing_key is not None,
+        autopilot="ArduSub (rovlock simulator)" if sim else "ArduSub",
+        params=params,
+        preflight=preflight,
+    )
+    video = VideoInfo(
+        video_source,
+        frame.fmt,
+        frame.width,
+        frame.height,
+        receive=receive() if receive is not None else None,
+    )
 
     def metadata(path: Path) -> dict[str, Any]:
-        return session_metadata(SessionInfo(
-            path=path, object=cfg.object, disturbance=cfg.disturbance, core=core,
-            severity=getattr(sim_config, "severity", None),
-            gains=cfg.gains, timings=timings, vehicle=vehicle, video=video,
-            started_ns=clock(), host=platform.node(), working_size=cfg.work_size,
-            simulator=sim_config,
-        ))  # fmt: skip
+        return session_metadata(
+            SessionInfo(
+                path=path,
+                object=cfg.object,
+                disturbance=cfg.disturbance,
+                core=core,
+                severity=getattr(sim_config, "severity", None),
+                gains=cfg.gains,
+                timings=timings,
+                vehicle=vehicle,
+                video=video,
+                started_ns=clock(),
+                host=platform.node(),
+                working_size=cfg.work_size,
+                simulator=sim_config,
+            )
+        )
 
     text = config_text(CONFIG_TITLE, {k: getattr(cfg, k) for k in CONFIG_FIELDS}, cfg.gains)
-    return start_recording(cfg.out_dir, (cfg.disturbance, cfg.object, cfg.tracker),
-                           allow_truth=sim, metadata=metadata, config_text=text)
+    return start_recording(
+        cfg.out_dir,
+        (cfg.disturbance, cfg.object, cfg.tracker),
+        allow_truth=sim,
+        metadata=metadata,
+        config_text=text,
+    )
 
 
 def frame_record(vf: VideoFrame) -> FrameRecord:
@@ -153,8 +201,15 @@ class LiveRecorder:
             except LockctlError:
                 pass  # the simulator is gone: the frame is kept, its truth cannot be had
         if vf.damage:
-            rec.submit(event(vf.stamp_ns, "video_damage", vf.seq, damage=vf.damage,
-                             lost_packets=vf.lost_packets))  # fmt: skip
+            rec.submit(
+                event(
+                    vf.stamp_ns,
+                    "video_damage",
+                    vf.seq,
+                    damage=vf.damage,
+                    lost_packets=vf.lost_packets,
+                )
+            )
         self._last = vf
 
     def pin(self, pinned: bool = True) -> None:
@@ -225,8 +280,9 @@ class NextName:
         self._mono = mono
         self._cached: tuple[tuple[str, ...], int, str | None] | None = None
 
-    def get(self, out_dir: Path, disturbance: str, object: str, tracker: str, *,
-            after: str = "") -> str | None:  # fmt: skip
+    def get(
+        self, out_dir: Path, disturbance: str, object: str, tracker: str, *, after: str = ""
+    ) -> str | None:
         """``after``: the last file recorded; a new one makes the cached name stale at once
         (it is that very file's name)."""
         now, key = self._mono(), (str(out_dir), disturbance, object, tracker, after)

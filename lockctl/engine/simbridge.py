@@ -45,8 +45,9 @@ class SimProcess:
     (which a real vehicle has none of) and start/stop.
     """
 
-    def __init__(self, config: SimConfig, mavlink: str, video: str,
-                 signing_key: str | None) -> None:  # fmt: skip
+    def __init__(
+        self, config: SimConfig, mavlink: str, video: str, signing_key: str | None
+    ) -> None:
         self.config = config
         self._args = (config, mavlink, video, signing_key)
         self._conn: Any = None
@@ -64,8 +65,9 @@ class SimProcess:
         mine, theirs = socket.socketpair()
         self._proc = subprocess.Popen(
             [sys.executable, "-m", CHILD_MODULE, str(theirs.fileno())],
-            pass_fds=(theirs.fileno(),), stdin=subprocess.DEVNULL,
-        )  # fmt: skip
+            pass_fds=(theirs.fileno(),),
+            stdin=subprocess.DEVNULL,
+        )
         theirs.close()
         self._conn = Connection(mine.detach())
         try:
@@ -140,15 +142,15 @@ class SimProcess:
             self._conn = None
 
 
-def start_sim(*, object: str, disturbance: str, seed: int,
-              signing_key: str | None) -> tuple[SimProcess, str, str]:  # fmt: skip
+def start_sim(
+    *, object: str, disturbance: str, seed: int, signing_key: str | None
+) -> tuple[SimProcess, str, str]:
     """A simulator (not started yet) and the link and video URLs to reach it."""
     from lockctl.sim.config import SimConfig
 
     mport, vport = free_udp_port(), free_udp_port()
     sim_cfg = SimConfig(object=object, disturbance=disturbance, seed=seed)
-    sim = SimProcess(sim_cfg, f"udpout:127.0.0.1:{mport}", f"udp://127.0.0.1:{vport}",
-                     signing_key)  # fmt: skip
+    sim = SimProcess(sim_cfg, f"udpout:127.0.0.1:{mport}", f"udp://127.0.0.1:{vport}", signing_key)
     return sim, f"udpin:127.0.0.1:{mport}", f"rtp://127.0.0.1:{vport}"
 
 
@@ -177,8 +179,14 @@ class SimBridge:
         """``/sim/truth`` for a received frame, stamped with the frame's stamp."""
         t = self.frame_truth(vf)
         box = (float(t.box.x), float(t.box.y), float(t.box.w), float(t.box.h)) if t.box else None
-        return TruthRecord(vf.stamp_ns, vf.seq, *truth_pose(t), bool(t.visible),
-                           box or (0.0, 0.0, 0.0, 0.0), str(t.phase or ""))  # fmt: skip
+        return TruthRecord(
+            vf.stamp_ns,
+            vf.seq,
+            *truth_pose(t),
+            bool(t.visible),
+            box or (0.0, 0.0, 0.0, 0.0),
+            str(t.phase or ""),
+        )
 
     def oracle(self, vf: VideoFrame | None) -> Box | None:
         """The truth tracker's answer: the true box of the picture being stepped."""

@@ -27,9 +27,18 @@ STALL_NS = _SEC // 2  # no decoded frame for this long: the video has stalled
 
 
 class Watchdog:
-    def __init__(self, *, core: LockCore, core_lock: threading.RLock, thruster: Thruster,
-                 mailbox: Mailbox, recorder: LiveRecorder, alerts: Alerts,
-                 clock: Callable[[], int], mono: Callable[[], int]) -> None:  # fmt: skip
+    def __init__(
+        self,
+        *,
+        core: LockCore,
+        core_lock: threading.RLock,
+        thruster: Thruster,
+        mailbox: Mailbox,
+        recorder: LiveRecorder,
+        alerts: Alerts,
+        clock: Callable[[], int],
+        mono: Callable[[], int],
+    ) -> None:
         self._core, self._core_lock = core, core_lock
         self._thruster, self._mailbox, self._recorder = thruster, mailbox, recorder
         self._alerts, self._clock, self._mono = alerts, clock, mono
@@ -78,8 +87,10 @@ class Watchdog:
         link = self._thruster.link
         assert link is not None
         return SafetyTimings(
-            max_dt_s=MAX_DT_S, manual_control_hz=link.manual_hz,
-            command_ttl_s=link.command_ttl_ns / 1e9, video_stall_s=STALL_NS / 1e9,
+            max_dt_s=MAX_DT_S,
+            manual_control_hz=link.manual_hz,
+            command_ttl_s=link.command_ttl_ns / 1e9,
+            video_stall_s=STALL_NS / 1e9,
             link_lost_s=link.lost_after_ns / 1e9,
         )
 

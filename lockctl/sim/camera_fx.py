@@ -97,6 +97,7 @@ class CameraEffects:
         length = math.hypot(dx, dy)
         if self.exposure_s > 0.0 and length >= MIN_BLUR_PX:
             scale = min(1.0, MAX_BLUR_PX / length)
-            img = cv2.filter2D(img, -1, line_kernel(dx * scale, dy * scale),
-                               borderType=cv2.BORDER_REPLICATE)  # fmt: skip
+            img = cv2.filter2D(
+                img, -1, line_kernel(dx * scale, dy * scale), borderType=cv2.BORDER_REPLICATE
+            )
         return img

@@ -43,35 +43,73 @@ def register(subparsers: Any) -> None:
         epilog=EXAMPLE,
         formatter_class=argparse.RawDescriptionHelpFormatter,
     )
-    p.add_argument("--mavlink", default="udpout:127.0.0.1:14550", metavar="URL",
-                   help="udpout:HOST:PORT sends to a ground station there (default "
-                        "%(default)s); udpin:HOST:PORT listens")  # fmt: skip
-    p.add_argument("--video", default="udp://127.0.0.1:5600", metavar="udp://HOST:PORT",
-                   help="where the RTP stream goes (default %(default)s)")  # fmt: skip
+    p.add_argument(
+        "--mavlink",
+        default="udpout:127.0.0.1:14550",
+        metavar="URL",
+        help="udpout:HOST:PORT sends to a ground station there (default "
+        "%(default)s); udpin:HOST:PORT listens",
+    )
+    p.add_argument(
+        "--video",
+        default="udp://127.0.0.1:5600",
+        metavar="udp://HOST:PORT",
+        help="where the RTP stream goes (default %(default)s)",
+    )
     p.add_argument("--no-video", action="store_true", help="MAVLink only, no camera stream")
     p.add_argument("--object", default="s", help="target: s (structure) or l (ladder)")
-    p.add_argument("--disturbance", default="no", choices=("no", "bubble", "with"),
-                   help="the paper's series (default %(default)s)")  # fmt: skip
+    p.add_argument(
+        "--disturbance",
+        default="no",
+        choices=("no", "bubble", "with"),
+        help="the paper's series (default %(default)s)",
+    )
     p.add_argument("--seed", type=int, default=0, help="seed of the world (default 0)")
-    p.add_argument("--severity", type=float, default=1.0, metavar="S",
-                   help="severity of the bubbles, pole sweep and pushes, in (0, 1] (default "
-                        "1.0: the paper's protocol)")  # fmt: skip
+    p.add_argument(
+        "--severity",
+        type=float,
+        default=1.0,
+        metavar="S",
+        help="severity of the bubbles, pole sweep and pushes, in (0, 1] (default "
+        "1.0: the paper's protocol)",
+    )
     p.add_argument("--size", default="640x480", metavar="WxH", help="camera size (640x480)")
     p.add_argument("--fps", type=float, default=30.0, help="camera frame rate (default 30)")
-    p.add_argument("--signing-key", type=Path, metavar="FILE",
-                   help="MAVLink 2 signing key (32 bytes, 64 hex digits or a passphrase); "
-                        "unsigned packets are then refused")  # fmt: skip
-    p.add_argument("--param", action="append", default=[], metavar="NAME=VALUE",
-                   help="set an ArduSub parameter at boot, e.g. FS_PILOT_TIMEOUT=1 "
-                        "(repeatable)")  # fmt: skip
+    p.add_argument(
+        "--signing-key",
+        type=Path,
+        metavar="FILE",
+        help="MAVLink 2 signing key (32 bytes, 64 hex digits or a passphrase); "
+        "unsigned packets are then refused",
+    )
+    p.add_argument(
+        "--param",
+        action="append",
+        default=[],
+        metavar="NAME=VALUE",
+        help="set an ArduSub parameter at boot, e.g. FS_PILOT_TIMEOUT=1 (repeatable)",
+    )
     p.add_argument("--sdp", type=Path, metavar="FILE", help="also write the SDP to FILE")
-    p.add_argument("--snapshot", type=Path, metavar="FILE.png",
-                   help="render one frame of the start pose to FILE.png and exit")  # fmt: skip
-    p.add_argument("--at", type=float, default=0.0, metavar="S",
-                   help="with --snapshot: the frame S seconds in (the vehicle disarmed, so "
-                        "it drifts with the current and the disturbance)")  # fmt: skip
-    p.add_argument("--duration", type=float, metavar="S",
-                   help="stop after S seconds (default: run until Ctrl-C)")  # fmt: skip
+    p.add_argument(
+        "--snapshot",
+        type=Path,
+        metavar="FILE.png",
+        help="render one frame of the start pose to FILE.png and exit",
+    )
+    p.add_argument(
+        "--at",
+        type=float,
+        default=0.0,
+        metavar="S",
+        help="with --snapshot: the frame S seconds in (the vehicle disarmed, so "
+        "it drifts with the current and the disturbance)",
+    )
+    p.add_argument(
+        "--duration",
+        type=float,
+        metavar="S",
+        help="stop after S seconds (default: run until Ctrl-C)",
+    )
     p.add_argument(
         "--status-every",
         type=float,
@@ -116,9 +154,15 @@ def build_config(args: argparse.Namespace) -> Any:
     if not 0.0 < args.severity <= 1.0:  # also catches nan
         msg = f"--severity must be in (0, 1], not {args.severity:g}"
         raise LockctlError(msg)
-    return SimConfig(object=args.object, disturbance=args.disturbance, seed=args.seed,
-                     width=width, height=height, fps=args.fps,
-                     severity=args.severity)  # fmt: skip
+    return SimConfig(
+        object=args.object,
+        disturbance=args.disturbance,
+        seed=args.seed,
+        width=width,
+        height=height,
+        fps=args.fps,
+        severity=args.severity,
+    )
 
 
 def snapshot(config: Any, path: Path, at_s: float = 0.0) -> None:
@@ -149,8 +193,9 @@ def run(args: argparse.Namespace) -> int:
     config = build_config(args)
     if args.snapshot is not None:
         snapshot(config, args.snapshot, args.at)
-        print(f"rovlock sim: wrote {args.snapshot} ({config.width}x{config.height})",
-              file=sys.stderr)  # fmt: skip
+        print(
+            f"rovlock sim: wrote {args.snapshot} ({config.width}x{config.height})", file=sys.stderr
+        )
         return 0
     if args.duration is not None and not args.duration > 0:
         msg = f"--duration must be positive, not {args.duration:g}"
@@ -168,17 +213,22 @@ def run(args: argparse.Namespace) -> int:
     from lockctl.sim.vehicle import SimVehicle
 
     vehicle = SimVehicle(
-        config, mavlink=args.mavlink, video=None if args.no_video else args.video,
-        signing_key=args.signing_key, params=params,
-    )  # fmt: skip
+        config,
+        mavlink=args.mavlink,
+        video=None if args.no_video else args.video,
+        signing_key=args.signing_key,
+        params=params,
+    )
     try:
         if vehicle.sdp:
             _write_sdp(vehicle.sdp, args.sdp)
         video = "off" if args.no_video else f"{args.video} (H.264 RTP, payload 96)"
         signing = ", signed" if args.signing_key else ""
-        _log(f"MAVLink {args.mavlink}{signing}; video {video}, {config.width}x{config.height} "
-             f"at {config.fps:g} fps; {config.object_name}, disturbance {config.disturbance}, "
-             f"seed {config.seed}, severity {config.severity:g}")  # fmt: skip
+        _log(
+            f"MAVLink {args.mavlink}{signing}; video {video}, {config.width}x{config.height} "
+            f"at {config.fps:g} fps; {config.object_name}, disturbance {config.disturbance}, "
+            f"seed {config.seed}, severity {config.severity:g}"
+        )
         _serve(vehicle, args.duration, args.status_every)
     finally:
         vehicle.stop()

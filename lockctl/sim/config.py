@@ -143,8 +143,10 @@ class SimConfig:
         self._check_range("exposure_ms", 0.0, 100.0)
         self._check_range("gain_drift", 0.0, 0.5)
         self._check_range("gain_drift_tau_s", 0.5, 600.0)
-        if isinstance(self.severity, bool) or not isinstance(self.severity, int | float) or not (
-            0.0 < self.severity <= 1.0
+        if (
+            isinstance(self.severity, bool)
+            or not isinstance(self.severity, int | float)
+            or not (0.0 < self.severity <= 1.0)
         ):
             msg = f"severity must be a number in (0, 1], not {self.severity!r}"
             raise LockctlError(msg)
@@ -154,8 +156,10 @@ class SimConfig:
 
     def _check_range(self, name: str, low: float, high: float) -> None:
         value = getattr(self, name)
-        if isinstance(value, bool) or not isinstance(value, int | float) or not (
-            low <= value <= high
+        if (
+            isinstance(value, bool)
+            or not isinstance(value, int | float)
+            or not (low <= value <= high)
         ):
             msg = f"{name} must be a number from {low:g} to {high:g}, not {value!r}"
             raise LockctlError(msg)

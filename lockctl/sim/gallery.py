@@ -79,8 +79,13 @@ def make_gallery(folder: Path, seed: int = 0) -> list[Path]:
         boxed = start.copy()
         if truth.box is not None:
             b = truth.box
-            cv2.rectangle(boxed, (round(b.x), round(b.y)), (round(b.x + b.w), round(b.y + b.h)),
-                          (0, 0, 255), 2)
+            cv2.rectangle(
+                boxed,
+                (round(b.x), round(b.y)),
+                (round(b.x + b.w), round(b.y + b.h)),
+                (0, 0, 255),
+                2,
+            )
         _write(folder, f"{obj}-truth.png", boxed, written)
         _advance_to(world, 30 * _SEC)
         _write(folder, f"{obj}-no-drift.png", world.render(), written)

@@ -45,9 +45,11 @@ class Imu:
         rng = np.random.default_rng([c.seed, 0x1A0])
         psd = gauss_markov(c.imu_bias_tau_s)
         self.bias = SpectralProcess(
-            rng, [psd, psd], [math.radians(c.imu_yaw_bias_deg), math.radians(c.imu_rate_bias_dps)],
+            rng,
+            [psd, psd],
+            [math.radians(c.imu_yaw_bias_deg), math.radians(c.imu_rate_bias_dps)],
             BIAS_BAND_HZ,
-        )  # fmt: skip
+        )
         self.noise = WhiteNoise(c.seed, 0x1A1, 2, SAMPLE_NS)
         self.off = not (self.yaw_noise or self.rate_noise or not self.bias.silent)
         self._bias_key = -1

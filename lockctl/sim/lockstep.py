@@ -103,7 +103,7 @@ class Lockstep:
     def truth(self) -> Truth:
         return self.world.truth()
 
-    def attitude(self):  # noqa: ANN201 - recorder.records.ImuRecord
+    def attitude(self):
         """The vehicle's attitude now, as the ATTITUDE message would give it."""
         from recorder.records import ImuRecord
 

@@ -334,8 +334,9 @@ class MavlinkServer:
             self.mav.timesync_send(max(now, 1), msg.ts1)
         elif kind == "MISSION_REQUEST_LIST":
             # no missions in a pool: answering at once spares a ground station its retries
-            self.mav.mission_count_send(msg.get_srcSystem(), msg.get_srcComponent(), 0,
-                                        msg.mission_type)  # fmt: skip
+            self.mav.mission_count_send(
+                msg.get_srcSystem(), msg.get_srcComponent(), 0, msg.mission_type
+            )
         elif kind == "PARAM_REQUEST_LIST":
             for name in PARAM_SPEC:
                 self._send_param(name)

@@ -221,8 +221,9 @@ class Scene:
         map_v = np.where(hit_z, hy, hz) * PPM + band_v
         map_u -= 0.5
         map_v -= 0.5
-        tex = cv2.remap(self._atlas_bgra, map_u, map_v, cv2.INTER_LINEAR,
-                        borderMode=cv2.BORDER_REPLICATE)
+        tex = cv2.remap(
+            self._atlas_bgra, map_u, map_v, cv2.INTER_LINEAR, borderMode=cv2.BORDER_REPLICATE
+        )
         tex = cv2.cvtColor(tex, cv2.COLOR_BGRA2BGR)
         frame, du, dv = self.caustic_frame(t_s)
         # caustics are soft: sample them at half the background size and upscale
@@ -230,8 +231,13 @@ class Scene:
         cu = _wrap((hx2 + 0.5 * hz2) * _CAUSTIC_PPM + du, frame.shape[1])
         cv_ = _wrap((hy2 + 0.3 * hz2) * _CAUSTIC_PPM + dv, frame.shape[0])
         # the same pixels as BORDER_WRAP on the frame, ~5x faster (remap's in-bounds path)
-        caus = cv2.remap(self._caustic_pad[self.caustic_index(t_s)], cu, cv_, cv2.INTER_LINEAR,
-                         borderMode=cv2.BORDER_REPLICATE)
+        caus = cv2.remap(
+            self._caustic_pad[self.caustic_index(t_s)],
+            cu,
+            cv_,
+            cv2.INTER_LINEAR,
+            borderMode=cv2.BORDER_REPLICATE,
+        )
         # far away the web is finer than a pixel: fade it to its mean there (no aliasing)
         fade = np.clip((t[::2, ::2] * self.ray_n[::2, ::2] - 2.0) * 0.2, 0.0, 1.0)
         caus = caus * (1.0 - fade) + self.caustic_mean * fade
@@ -284,7 +290,7 @@ class Scene:
         cj = (cy_ * _CAUSTIC_PPM + dv).astype(int) % size
         caus = frame[cj, ci] * (self.config.caustics / 255.0)
         head = HEADLIGHT * toward / (1.0 + 0.6 * dist * dist)
-        pc = (centroid[keep] - np.array([cam.x, cam.y, cam.z]))
+        pc = centroid[keep] - np.array([cam.x, cam.y, cam.z])
         cs, sn = math.cos(cam.yaw), math.sin(cam.yaw)
         fw = np.maximum(pc[:, 0] * cs + pc[:, 1] * sn, NEAR_M)
         vig = vignette((-pc[:, 0] * sn + pc[:, 1] * cs) / fw, pc[:, 2] / fw)

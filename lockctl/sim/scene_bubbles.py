@@ -51,9 +51,7 @@ class Bubbles(NamedTuple):
 class BubbleField:
     """The pole and its bubbles around a start pose (camera x, y, depth, looking along +x)."""
 
-    def __init__(
-        self, seed: int, start: tuple[float, float, float], severity: float = 1.0
-    ) -> None:
+    def __init__(self, seed: int, start: tuple[float, float, float], severity: float = 1.0) -> None:
         self.seed = seed
         self.severity = float(severity)
         self.sweep_m = SWEEP_M * self.severity
@@ -66,16 +64,23 @@ class BubbleField:
         self._joined: tuple[tuple[int, int], Bubbles] | None = None
 
     def pole_y(self, t_s: float | np.ndarray) -> float | np.ndarray:
-        return self.y0 + self.sweep_m * np.sin(2.0 * math.pi * np.asarray(t_s) / SWEEP_PERIOD_S
-                                               + self.phase)
+        return self.y0 + self.sweep_m * np.sin(
+            2.0 * math.pi * np.asarray(t_s) / SWEEP_PERIOD_S + self.phase
+        )
 
     def pole_mesh(self, t_s: float) -> scene_objects.Mesh:
         """The pole at ``t_s``: the mesh built once at y = 0, shifted sideways.  Exactly the
         mesh built at y (a vertex is p0 + offset either way: 0 + o + y == y + o)."""
         if self._pole is None:
             b = scene_objects._Builder()
-            b.prism((self.x, 0.0, 0.0), (self.x, 0.0, self.tip_z), (POLE_RADIUS, POLE_RADIUS),
-                    sides=8, color=_POLE_COLOR, spec=0.3)
+            b.prism(
+                (self.x, 0.0, 0.0),
+                (self.x, 0.0, self.tip_z),
+                (POLE_RADIUS, POLE_RADIUS),
+                sides=8,
+                color=_POLE_COLOR,
+                spec=0.3,
+            )
             self._pole = b.build()
         vertices = self._pole.vertices.copy()
         vertices[:, 1] += float(self.pole_y(t_s))
@@ -132,12 +137,13 @@ class BubbleField:
         key = (first, last)
         if self._joined is None or self._joined[0] != key:
             blocks = [self.block(i) for i in range(first, last + 1)]
-            joined = Bubbles(*(np.concatenate([getattr(b, f) for b in blocks])
-                               for f in Bubbles._fields))  # fmt: skip
+            joined = Bubbles(
+                *(np.concatenate([getattr(b, f) for b in blocks]) for f in Bubbles._fields)
+            )
             self._joined = (key, joined)
         return self._joined[1]
 
-    def pole_band(self, t_s: float, cam, intr) -> tuple[float, float, float, float] | None:  # noqa: ANN001
+    def pole_band(self, t_s: float, cam, intr) -> tuple[float, float, float, float] | None:
         """The pole's image band (u0, u1, v0, v1), None when it is behind the camera."""
         c, s = math.cos(cam.yaw), math.sin(cam.yaw)
         dx, dy = self.x - cam.x, float(self.pole_y(t_s)) - cam.y
@@ -151,7 +157,7 @@ class BubbleField:
         v1 = intr.cy + intr.f * (self.tip_z - cam.z) / fwd
         return uc - half, uc + half, v0, v1
 
-    def occlusion(self, box: Box, t_s: float, cam, intr) -> float:  # noqa: ANN001
+    def occlusion(self, box: Box, t_s: float, cam, intr) -> float:
         """Fraction of ``box`` hidden by the pole (bubbles only veil: not counted)."""
         band = self.pole_band(t_s, cam, intr)
         if band is None or box.area <= 0:
@@ -161,7 +167,7 @@ class BubbleField:
         iy = max(0.0, min(v1, box.y + box.h) - max(v0, box.y))
         return ix * iy / box.area
 
-    def draw_bubbles(self, img: np.ndarray, t_s: float, cam, intr) -> None:  # noqa: ANN001
+    def draw_bubbles(self, img: np.ndarray, t_s: float, cam, intr) -> None:
         pos, rad = self.bubbles_at(t_s)
         if rad.size == 0:
             return
@@ -181,11 +187,22 @@ class BubbleField:
         # even, as round() does: the same integers), then one cheap loop of drawing calls
         r = r_px[sel]
         cx, cy = u[sel] - 0.5, v[sel] - 0.5
-        ints = np.stack([
-            np.round(cx * 16), np.round(cy * 16), np.maximum(np.round(r * 16), 16),
-            np.maximum(1, np.round(r / 4)), np.round((cx - 0.35 * r) * 16),
-            np.round((cy - 0.35 * r) * 16), np.maximum(np.round(r * 0.25 * 16), 8),
-        ], axis=1).astype(np.int64).tolist()
+        ints = (
+            np.stack(
+                [
+                    np.round(cx * 16),
+                    np.round(cy * 16),
+                    np.maximum(np.round(r * 16), 16),
+                    np.maximum(1, np.round(r / 4)),
+                    np.round((cx - 0.35 * r) * 16),
+                    np.round((cy - 0.35 * r) * 16),
+                    np.maximum(np.round(r * 0.25 * 16), 8),
+                ],
+                axis=1,
+            )
+            .astype(np.int64)
+            .tolist()
+        )
         big = (r >= 2.0).tolist()
         lens = r >= 4.0
         for i, (x16, y16, r16, thick, hx16, hy16, hr16) in enumerate(ints):

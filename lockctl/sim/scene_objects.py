@@ -55,7 +55,7 @@ class _Builder:
         self.target: list[int] = []
         self.groups = 0
 
-    def quad(self, pts, normal, color, group, layer=0, spec=0.0) -> None:  # noqa: ANN001
+    def quad(self, pts, normal, color, group, layer=0, spec=0.0) -> None:
         base = len(self.v)
         self.v.extend(np.asarray(p, float) for p in pts)
         self.f.append((base, base + 1, base + 2, base + 3))
@@ -67,12 +67,12 @@ class _Builder:
 
     def prism(
         self,
-        p0,  # noqa: ANN001
-        p1,  # noqa: ANN001
+        p0,
+        p1,
         half: tuple[float, float],
         *,
         sides: int = 4,
-        color=ALUMINIUM,  # noqa: ANN001
+        color=ALUMINIUM,
         slot: bool = False,
         caps: bool = True,
         target: bool = True,
@@ -143,8 +143,9 @@ def structure(center: tuple[float, float, float], floor_z: float) -> Mesh:
         for z in zs:
             b.prism((xs[0] + t, y, z), (xs[1] - t, y, z), (t, t), slot=True)
     front = xs[0]
-    b.prism((front, ys[0] + t, zs[1] - t), (front, ys[1] - t, zs[0] + t), (t * 0.8, t * 0.8),
-            slot=True)  # the diagonal brace
+    b.prism(
+        (front, ys[0] + t, zs[1] - t), (front, ys[1] - t, zs[0] + t), (t * 0.8, t * 0.8), slot=True
+    )  # the diagonal brace
     b.prism((front, ys[0] + t, cz + 0.06), (front, ys[1] - t, cz + 0.06), (t, t), slot=True)
     for x in xs:  # black corner cubes
         for y in ys:
@@ -160,9 +161,16 @@ def structure(center: tuple[float, float, float], floor_z: float) -> Mesh:
             hy0 = cy - pw + (i + 0.5) * 2 * pw / 4
             hz0 = cz - 0.03 - ph + (j + 0.5) * 2 * ph / 3
             b.quad(
-                [(px - 0.0035, hy0 - 0.015, hz0 + 0.015), (px - 0.0035, hy0 + 0.015, hz0 + 0.015),
-                 (px - 0.0035, hy0 + 0.015, hz0 - 0.015), (px - 0.0035, hy0 - 0.015, hz0 - 0.015)],
-                (-1.0, 0.0, 0.0), BLACK, b.groups - 1, 1,
+                [
+                    (px - 0.0035, hy0 - 0.015, hz0 + 0.015),
+                    (px - 0.0035, hy0 + 0.015, hz0 + 0.015),
+                    (px - 0.0035, hy0 + 0.015, hz0 - 0.015),
+                    (px - 0.0035, hy0 - 0.015, hz0 - 0.015),
+                ],
+                (-1.0, 0.0, 0.0),
+                BLACK,
+                b.groups - 1,
+                1,
             )
     for y, z in ((ys[0] + 0.09, zs[0]), (cy + 0.05, zs[1]), (ys[1], cz - 0.1)):  # cable ties
         along_y = abs(z - cz) > 0.15
@@ -170,10 +178,22 @@ def structure(center: tuple[float, float, float], floor_z: float) -> Mesh:
         p = np.array((front, y, z))
         b.prism(p - d, p + d, (t + 0.003, t + 0.003), color=ORANGE, spec=0.0)
     # the post to a weighted base on the floor (scenery, not part of the target)
-    b.prism((cx, cy, zs[1] + t), (cx, cy, floor_z - 0.05), (0.014, 0.014), sides=8,
-            color=(110.0, 110.0, 108.0), target=False)
-    b.prism((cx, cy - 0.15, floor_z - 0.025), (cx, cy + 0.15, floor_z - 0.025), (0.15, 0.025),
-            color=(70.0, 72.0, 74.0), target=False, spec=0.0)
+    b.prism(
+        (cx, cy, zs[1] + t),
+        (cx, cy, floor_z - 0.05),
+        (0.014, 0.014),
+        sides=8,
+        color=(110.0, 110.0, 108.0),
+        target=False,
+    )
+    b.prism(
+        (cx, cy - 0.15, floor_z - 0.025),
+        (cx, cy + 0.15, floor_z - 0.025),
+        (0.15, 0.025),
+        color=(70.0, 72.0, 74.0),
+        target=False,
+        spec=0.0,
+    )
     return b.build()
 
 
@@ -186,11 +206,29 @@ def ladder(wall_x: float, y: float) -> Mesh:
     x = wall_x - stand_off
     for side in (-0.25, 0.25):
         b.prism((x, y + side, 0.0), (x, y + side, bottom), (r, r), sides=8, color=STEEL, spec=0.9)
-        b.prism((x - r, y + side, bottom), (wall_x, y + side, bottom), (r, r), sides=8,
-                color=STEEL, spec=0.9)  # the foot, back to the wall
-        b.prism((x, y + side, 0.12), (wall_x, y + side, 0.12), (0.012, 0.012), sides=8,
-                color=STEEL, spec=0.9)  # a wall bracket below the waterline
+        b.prism(
+            (x - r, y + side, bottom),
+            (wall_x, y + side, bottom),
+            (r, r),
+            sides=8,
+            color=STEEL,
+            spec=0.9,
+        )  # the foot, back to the wall
+        b.prism(
+            (x, y + side, 0.12),
+            (wall_x, y + side, 0.12),
+            (0.012, 0.012),
+            sides=8,
+            color=STEEL,
+            spec=0.9,
+        )  # a wall bracket below the waterline
     for z in (0.22, 0.52, 0.82):
-        b.prism((x + 0.01, y - 0.25 + r, z), (x + 0.01, y + 0.25 - r, z), (0.04, 0.011),
-                color=STEEL, slot=True, spec=0.6)
+        b.prism(
+            (x + 0.01, y - 0.25 + r, z),
+            (x + 0.01, y + 0.25 - r, z),
+            (0.04, 0.011),
+            color=STEEL,
+            slot=True,
+            spec=0.6,
+        )
     return b.build()

@@ -86,8 +86,14 @@ def _label(img: np.ndarray, text: str, u_m: float, v_m: float) -> None:
     """Depth markings on the walls, as painted on real pools."""
     mask = np.zeros(img.shape[:2], np.uint8)
     cv2.putText(
-        mask, text, (round(u_m * PPM), round(v_m * PPM)), cv2.FONT_HERSHEY_SIMPLEX,
-        0.9, 255, 3, cv2.LINE_AA,
+        mask,
+        text,
+        (round(u_m * PPM), round(v_m * PPM)),
+        cv2.FONT_HERSHEY_SIMPLEX,
+        0.9,
+        255,
+        3,
+        cv2.LINE_AA,
     )
     alpha = (mask.astype(np.float32) / 255.0)[:, :, None]
     img *= 1.0 - alpha

@@ -97,15 +97,19 @@ class SimVehicle:
                 config.fps,
                 seed=config.seed,
                 on_access_unit=on_access_unit,
-            )  # fmt: skip
+            )
             if video
             else None
         )
         try:
             self.mavlink = MavlinkServer(
-                mavlink, self.autopilot, self._lock, self._telemetry,
-                signing_key=key, clock=self.clock,
-            )  # fmt: skip
+                mavlink,
+                self.autopilot,
+                self._lock,
+                self._telemetry,
+                signing_key=key,
+                clock=self.clock,
+            )
         except LockctlError:
             if self.streamer is not None:
                 self.streamer.close()
@@ -190,13 +194,12 @@ class SimVehicle:
         if self._started:
             return
         self._started = True
-        self._threads = [threading.Thread(target=self._guard(self._run_world), name="sim-world",
-                                          daemon=True)]  # fmt: skip
+        self._threads = [
+            threading.Thread(target=self._guard(self._run_world), name="sim-world", daemon=True)
+        ]
         if self.streamer is not None:
             self._threads.append(
-                threading.Thread(
-                    target=self._guard(self._run_video), name="sim-video", daemon=True
-                )  # fmt: skip
+                threading.Thread(target=self._guard(self._run_video), name="sim-video", daemon=True)
             )
         for t in self._threads:
             t.start()

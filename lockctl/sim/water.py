@@ -90,8 +90,16 @@ class Turbulence:
         if self.process.silent:
             return Flow(current_xy[0], current_xy[1])
         v, a = self.process.value_and_rate(t_s)
-        return Flow(current_xy[0] + float(v[0]), current_xy[1] + float(v[1]), float(v[2]),
-                    float(a[0]), float(a[1]), float(a[2]), float(v[3]), float(a[3]))  # fmt: skip
+        return Flow(
+            current_xy[0] + float(v[0]),
+            current_xy[1] + float(v[1]),
+            float(v[2]),
+            float(a[0]),
+            float(a[1]),
+            float(a[2]),
+            float(v[3]),
+            float(a[3]),
+        )
 
 
 class Tether:

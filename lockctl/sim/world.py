@@ -59,15 +59,24 @@ class Truth(NamedTuple):
     visible: bool
     phase: str
 
-    def record(self, frame_seq: int):  # noqa: ANN201 - recorder.records.TruthRecord
+    def record(self, frame_seq: int):
         """This truth as the recorder's TruthRecord for the frame ``frame_seq``."""
         from recorder.records import TruthRecord
 
         b = self.box
         box = (b.x, b.y, b.w, b.h) if b is not None else (0.0, 0.0, 0.0, 0.0)
         return TruthRecord(
-            self.time_ns, frame_seq, self.x, self.y, self.z, self.roll, self.pitch, self.yaw,
-            self.visible, box, self.phase,
+            self.time_ns,
+            frame_seq,
+            self.x,
+            self.y,
+            self.z,
+            self.roll,
+            self.pitch,
+            self.yaw,
+            self.visible,
+            box,
+            self.phase,
         )
 
 
@@ -92,9 +101,12 @@ class World:
             cx - self.params.camera_offset_m, cy, cz, 0.0, 0.0, 0.0, 0.0, 0.0, 0.0, 0.0, 0.0, 0.0
         )
         limits = PoolLimits(
-            _WALL_MARGIN_M, POOL.length - _WALL_MARGIN_M,
-            -POOL.width / 2 + _WALL_MARGIN_M, POOL.width / 2 - _WALL_MARGIN_M,
-            0.12, POOL.depth - 0.15,
+            _WALL_MARGIN_M,
+            POOL.length - _WALL_MARGIN_M,
+            -POOL.width / 2 + _WALL_MARGIN_M,
+            POOL.width / 2 - _WALL_MARGIN_M,
+            0.12,
+            POOL.depth - 0.15,
         )
         self.vehicle = Vehicle(self.params, self.start, limits, config.buoyancy_n)
         self.current = Current(config.seed, config.current_mps)

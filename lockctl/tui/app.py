@@ -256,7 +256,8 @@ class RovlockApp(App[int]):
 
     def ask_arm(self, armed: bool) -> None:
         question = (
-            "Disarm the vehicle?" if armed
+            "Disarm the vehicle?"
+            if armed
             else "Arm the vehicle?\nThe thrusters may spin as soon as it is locked."
         )
         bad = [c for c in self.preflight_checks() if field(c, "status") != "ok"]
@@ -265,8 +266,11 @@ class RovlockApp(App[int]):
             question += "\n\nPREFLIGHT " + ("FAIL" if fail else "WARN") + " (p lists all):"
             # in full: the fails and how long a stale thrust lasts; the other warns by name,
             # so the question still fits 80x24 with its buttons
-            full = [c for c in bad if field(c, "status") == "fail"
-                    or field(c, "name") == "FS_PILOT_TIMEOUT"]  # fmt: skip
+            full = [
+                c
+                for c in bad
+                if field(c, "status") == "fail" or field(c, "name") == "FS_PILOT_TIMEOUT"
+            ]
             for c in sorted(full, key=lambda c: field(c, "status") != "fail"):
                 question += f"\n- {field(c, 'status')} {field(c, 'name')}: {field(c, 'why')}"
             if rest := [str(field(c, "name")) for c in bad if c not in full]:
@@ -295,10 +299,14 @@ class RovlockApp(App[int]):
             if result.tracker != current.tracker:
                 self.engine_call("set_tracker", partial(self.engine.set_tracker, result.tracker))
             if (result.object, result.disturbance) != (current.object, current.disturbance):
-                self.engine_call("set_experiment", partial(
-                    self.engine.set_experiment, object=result.object,
-                    disturbance=result.disturbance,
-                ))  # fmt: skip
+                self.engine_call(
+                    "set_experiment",
+                    partial(
+                        self.engine.set_experiment,
+                        object=result.object,
+                        disturbance=result.disturbance,
+                    ),
+                )
 
         self.push_screen(SetupScreen(current, simulator=self.simulator), chosen)
 
@@ -336,7 +344,10 @@ class RovlockApp(App[int]):
 
 
 def make_app(
-    config: EngineConfig, *, engine: EngineAPI | None = None, graphics: str = "halfblock",
+    config: EngineConfig,
+    *,
+    engine: EngineAPI | None = None,
+    graphics: str = "halfblock",
     **options: Any,
 ) -> RovlockApp:
     """The app for ``config`` (an EngineConfig); ``engine`` defaults to a real Engine.

@@ -28,28 +28,67 @@ def register(subparsers: Any) -> None:
         ),
         formatter_class=argparse.RawDescriptionHelpFormatter,
     )
-    p.add_argument("--vehicle", default="sim", metavar="sim|URL",
-                   help="'sim' (the built-in simulator, default) or a pymavlink URL")
-    p.add_argument("--video", default=None, metavar="URL",
-                   help="video source (default: the simulator's stream / rtp://0.0.0.0:5600)")
-    p.add_argument("--out", type=Path, default=Path("recordings"), metavar="DIR",
-                   help="folder for the recordings (created if missing; default recordings)")
-    p.add_argument("--gains", type=Path, default=None, metavar="FILE",
-                   help="PI gains JSON (as written by Gains.save); default: built-in gains")
-    p.add_argument("--tracker", default="csrt",
-                   help="tracker to start with: a built-in, a plugin's name or module:attribute "
-                        "(default csrt; the setup screen lists the plugins)")
-    p.add_argument("--tracker-param", action="append", default=[], metavar="KEY=VALUE",
-                   help="a tracker parameter (repeatable; VALUE as JSON, else a string)")
+    p.add_argument(
+        "--vehicle",
+        default="sim",
+        metavar="sim|URL",
+        help="'sim' (the built-in simulator, default) or a pymavlink URL",
+    )
+    p.add_argument(
+        "--video",
+        default=None,
+        metavar="URL",
+        help="video source (default: the simulator's stream / rtp://0.0.0.0:5600)",
+    )
+    p.add_argument(
+        "--out",
+        type=Path,
+        default=Path("recordings"),
+        metavar="DIR",
+        help="folder for the recordings (created if missing; default recordings)",
+    )
+    p.add_argument(
+        "--gains",
+        type=Path,
+        default=None,
+        metavar="FILE",
+        help="PI gains JSON (as written by Gains.save); default: built-in gains",
+    )
+    p.add_argument(
+        "--tracker",
+        default="csrt",
+        help="tracker to start with: a built-in, a plugin's name or module:attribute "
+        "(default csrt; the setup screen lists the plugins)",
+    )
+    p.add_argument(
+        "--tracker-param",
+        action="append",
+        default=[],
+        metavar="KEY=VALUE",
+        help="a tracker parameter (repeatable; VALUE as JSON, else a string)",
+    )
     p.add_argument("--object", default="s", help="object code: s, l or your own (default s)")
-    p.add_argument("--disturbance", default="no", choices=("no", "bubble", "with"),
-                   help="disturbance named in the file (and run by the simulator)")
+    p.add_argument(
+        "--disturbance",
+        default="no",
+        choices=("no", "bubble", "with"),
+        help="disturbance named in the file (and run by the simulator)",
+    )
     p.add_argument("--seed", type=int, default=0, help="simulator and tracker seed")
-    p.add_argument("--signing-key", type=Path, default=None, metavar="FILE",
-                   help="MAVLink 2 signing key file (as for rovlock lock and vehicle)")
-    p.add_argument("--graphics", default="auto", choices=("auto", "kitty", "sixel", "halfblock"),
-                   help="camera picture: auto (ask the terminal; half-blocks in tmux or when "
-                        "nothing is supported), kitty, sixel or halfblock (default auto)")
+    p.add_argument(
+        "--signing-key",
+        type=Path,
+        default=None,
+        metavar="FILE",
+        help="MAVLink 2 signing key file (as for rovlock lock and vehicle)",
+    )
+    p.add_argument(
+        "--graphics",
+        default="auto",
+        choices=("auto", "kitty", "sixel", "halfblock"),
+        help="camera picture: auto (ask the terminal; half-blocks in tmux or when "
+        "nothing is supported), kitty, sixel or halfblock (default auto)",
+    )
     p.set_defaults(func=run)
 
 
@@ -76,11 +115,17 @@ def build_config(args: argparse.Namespace) -> Any:
     # a module:attribute plugin is imported here and goes on by its name
     tracker = args.tracker if args.tracker == "truth" else tracker_name(args.tracker)
     return EngineConfig(
-        vehicle=args.vehicle, video=args.video, out_dir=out, tracker=tracker,
-        object=args.object, disturbance=args.disturbance, gains=gains, seed=args.seed,
+        vehicle=args.vehicle,
+        video=args.video,
+        out_dir=out,
+        tracker=tracker,
+        object=args.object,
+        disturbance=args.disturbance,
+        gains=gains,
+        seed=args.seed,
         signing_key=key,
         tracker_params=parse_params(getattr(args, "tracker_param", None)) or None,
-    )  # fmt: skip
+    )
 
 
 def run(args: argparse.Namespace) -> int:

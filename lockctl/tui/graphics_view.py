@@ -69,9 +69,10 @@ def compose_picture(
     x1, y1 = min(x1, width), min(y1, height)
     shrink = (x1 - x0) < fw
     small = cv2.resize(
-        frame_bgr, (x1 - x0, y1 - y0),
+        frame_bgr,
+        (x1 - x0, y1 - y0),
         interpolation=cv2.INTER_AREA if shrink else cv2.INTER_LINEAR,
-    )  # fmt: skip
+    )
     view = canvas[y0:y1, x0:x1]  # drawing on the view clips the outlines to the picture
     view[:] = small[:, :, ::-1]
     sx, sy = (x1 - x0) / fw, (y1 - y0) / fh

@@ -60,8 +60,9 @@ class PreflightScreen(ModalScreen[None]):
             if not self.checks:
                 yield Static("[b]preflight check[/b]: not run yet (no vehicle link)")
                 return
-            worst = max((str(field(c, "status")) for c in self.checks),
-                        key=("ok", "warn", "fail").index)  # fmt: skip
+            worst = max(
+                (str(field(c, "status")) for c in self.checks), key=("ok", "warn", "fail").index
+            )
             head = Text("preflight check: ", style="bold")
             head.append(worst.upper(), style=STYLE.get(worst, ""))
             head.append("  (escape closes; what the vehicle does if the topside dies)")

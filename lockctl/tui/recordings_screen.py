@@ -101,11 +101,13 @@ class RecordingsScreen(Screen[None]):
         for p in paths:
             st = p.stat()
             modified = time.strftime("%Y-%m-%d %H:%M", time.localtime(st.st_mtime))
-            table.add_row(p.name, experiment_of(p), size_bytes(st.st_size), modified,
-                          "…", "…", "", key=p.name)
+            table.add_row(
+                p.name, experiment_of(p), size_bytes(st.st_size), modified, "…", "…", "", key=p.name
+            )
         if not paths:
             self.query_one("#where", Static).update(
-                f"no recordings in {self.folder} yet: lock on a box to make one")
+                f"no recordings in {self.folder} yet: lock on a box to make one"
+            )
         self._summaries(paths)
 
     @work(thread=True, exclusive=True, group="summaries")

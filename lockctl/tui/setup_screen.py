@@ -103,8 +103,7 @@ class SetupScreen(ModalScreen["Experiment | None"]):
         """What the form says, or None (with a notification) when it is not valid."""
         own = self.query_one("#own", Input).value.strip()
         if own and not _OWN_CODE.match(own):
-            self.notify(f"object code {own!r}: lowercase letters and digits only",
-                        severity="error")
+            self.notify(f"object code {own!r}: lowercase letters and digits only", severity="error")
             return None
         obj = own or self._chosen("object", self.current.object)
         return Experiment(

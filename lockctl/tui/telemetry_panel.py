@@ -118,8 +118,10 @@ class TelemetryPanel(Widget):
             sat = c is not None and (abs(c - neutral) >= (500 if neutral else 1000))
             right = f"{clabel:<7} {num(c, '5.0f'):>5} "
             t.append(right, style="bold red" if sat else "bold")
-            t.append(sparkline(list(self._cmd[cfield]), max(0, width - half - len(right))),
-                     style="magenta")
+            t.append(
+                sparkline(list(self._cmd[cfield]), max(0, width - half - len(right))),
+                style="magenta",
+            )
             if i < len(AXES) - 1:
                 t.append("\n")
         return t

@@ -10,8 +10,16 @@ import pytest
 
 from lockctl.cli import main
 
-TINY = ["--trackers", "mosse,truth", "--objects", "s", "--disturbances", "with",
-        "--duration", "1.5"]  # fmt: skip
+TINY = [
+    "--trackers",
+    "mosse,truth",
+    "--objects",
+    "s",
+    "--disturbances",
+    "with",
+    "--duration",
+    "1.5",
+]
 
 
 @pytest.fixture(scope="module")
@@ -57,8 +65,23 @@ def _recordings_are_a_dataset_that_replays(a: Path, tmp_path: Path) -> None:
         assert topics["/camera/image/compressed"][1] == 45 - 15  # frames from the lock on
         assert topics["/sim/truth"][1] == 30 and topics["/lock/track"][1] >= 25
     out = tmp_path / "replayed"
-    assert main(["replay", str(a / "with-disturb-s-mosse.mcap"), "--trackers", "recorded",
-                 "--pace", "recorded", "--jobs", "1", "--out", str(out)]) == 0  # fmt: skip
+    assert (
+        main(
+            [
+                "replay",
+                str(a / "with-disturb-s-mosse.mcap"),
+                "--trackers",
+                "recorded",
+                "--pace",
+                "recorded",
+                "--jobs",
+                "1",
+                "--out",
+                str(out),
+            ]
+        )
+        == 0
+    )
     rows = json.loads((out / "summary.json").read_text())
     assert rows[0]["fidelity"] == 100.0 and rows[0]["fidelity_frames"] >= 25
 
@@ -75,8 +98,26 @@ def test_a_slow_tracker_processes_fewer_frames(tmp_path: Path) -> None:
     costs = tmp_path / "costs.json"
     costs.write_text(json.dumps({"costs_ms": {"mosse": 99.0}, "overhead_ms": 1.0}))
     out = tmp_path / "slow"
-    assert main(["bench", "--trackers", "mosse", "--objects", "s", "--disturbances", "no",
-                 "--duration", "1.5", "--costs", str(costs), "--out", str(out)]) == 0
+    assert (
+        main(
+            [
+                "bench",
+                "--trackers",
+                "mosse",
+                "--objects",
+                "s",
+                "--disturbances",
+                "no",
+                "--duration",
+                "1.5",
+                "--costs",
+                str(costs),
+                "--out",
+                str(out),
+            ]
+        )
+        == 0
+    )
     row = json.loads((out / "summary.json").read_text())[0]
     # lock at frame 15 (0.5 s); the first update starts at frame 16, then one every
     # 100 ms of virtual time until 1.5 s: ceil((1.5 - 16/30) / 0.1) = 10 updates
@@ -95,8 +136,24 @@ def test_bad_input(tmp_path: Path, capsys: pytest.CaptureFixture[str]) -> None:
     taken.mkdir()
     (taken / "no-disturb-s-mosse.mcap").write_bytes(b"precious")
     capsys.readouterr()
-    assert main(["bench", "--trackers", "mosse", "--objects", "s", "--disturbances", "no",
-                 "--duration", "1", "--out", str(taken)]) == 2
+    assert (
+        main(
+            [
+                "bench",
+                "--trackers",
+                "mosse",
+                "--objects",
+                "s",
+                "--disturbances",
+                "no",
+                "--duration",
+                "1",
+                "--out",
+                str(taken),
+            ]
+        )
+        == 2
+    )
     assert "never overwritten" in capsys.readouterr().err
     assert (taken / "no-disturb-s-mosse.mcap").read_bytes() == b"precious"
 
@@ -124,12 +181,16 @@ def test_repeats_write_intervals_comparisons_and_ranking(tmp_path: Path) -> None
     out = tmp_path / "rep"
     assert main(["bench", *TINY, "--repeats", "3", "--jobs", "2", "--out", str(out)]) == 0
     files = sorted(p.name for p in out.glob("*.mcap"))
-    assert files == sorted(f"with-disturb-s-{t}{r}.mcap" for t in ("mosse", "truth")
-                           for r in ("", "-r2", "-r3"))  # fmt: skip
+    assert files == sorted(
+        f"with-disturb-s-{t}{r}.mcap" for t in ("mosse", "truth") for r in ("", "-r2", "-r3")
+    )
     stats = pd.read_csv(out / "stats.csv")
     assert stats[["experiment", "tracker"]].values.tolist() == [
-        ["with-disturb-s", "mosse"], ["with-disturb-s", "truth"], ["all", "mosse"],
-        ["all", "truth"]]  # fmt: skip
+        ["with-disturb-s", "mosse"],
+        ["with-disturb-s", "truth"],
+        ["all", "mosse"],
+        ["all", "truth"],
+    ]
     assert (stats["runs"] == 3).all()
     for m in ("median_position_error_px", "median_yaw_error_rad", "true_position_error_m"):
         good = stats[stats[f"{m}_n"] > 0]
@@ -137,8 +198,12 @@ def test_repeats_write_intervals_comparisons_and_ranking(tmp_path: Path) -> None
     summary = pd.read_csv(out / "summary.csv")
     assert sorted(summary["seed"]) == [0, 0, 1, 1, 2, 2]
     comp = pd.read_csv(out / "comparisons.csv")
-    assert set(comp["metric"]) == {"median_position_error_px", "median_yaw_error_rad",
-                                   "true_position_error_m", "fail"}  # fmt: skip
+    assert set(comp["metric"]) == {
+        "median_position_error_px",
+        "median_yaw_error_rad",
+        "true_position_error_m",
+        "fail",
+    }
     assert not comp["significant"].any()  # 3 pairs: p >= 2/8 whatever the figures
     ranking = " ".join((out / "ranking.md").read_text().split())
     assert "Here: 3 repeats: too few for a difference within one experiment" in ranking
@@ -147,8 +212,9 @@ def test_repeats_write_intervals_comparisons_and_ranking(tmp_path: Path) -> None
     assert row.count("[") >= 2 and "/3 FAIL)" in row  # median [low, high], fails/runs
     assert (out / "plots" / "with-disturb-s-intervals.png").stat().st_size > 0
     assert json.loads((out / "replay.json").read_text())["seeds"] == "0,1,2"
-    capsys_free = main(["bench", *TINY, "--repeats", "2", "--seeds", "0", "--out",
-                        str(tmp_path / "x")])  # fmt: skip
+    capsys_free = main(
+        ["bench", *TINY, "--repeats", "2", "--seeds", "0", "--out", str(tmp_path / "x")]
+    )
     assert capsys_free == 2 and not (tmp_path / "x").exists()
 
 
@@ -156,13 +222,37 @@ def test_severities_write_robustness_csv_and_plot(tmp_path: Path) -> None:
     import pandas as pd
 
     out = tmp_path / "rob"
-    assert main(["bench", "--trackers", "truth", "--objects", "s", "--disturbances", "bubble",
-                 "--duration", "2", "--severities", "0.25,1.0", "--out", str(out)]) == 0
+    assert (
+        main(
+            [
+                "bench",
+                "--trackers",
+                "truth",
+                "--objects",
+                "s",
+                "--disturbances",
+                "bubble",
+                "--duration",
+                "2",
+                "--severities",
+                "0.25,1.0",
+                "--out",
+                str(out),
+            ]
+        )
+        == 0
+    )
     table = pd.read_csv(out / "robustness.csv")
     assert list(table["severity"]) == [0.25, 1.0]
     assert set(table["experiment"]) == {"bubble-disturb-s"} and set(table["tracker"]) == {"truth"}
-    assert {"runs", "fail_rate", "fail_rate_low", "fail_rate_high", "median_position_error_px",
-            "true_yaw_error_rad_high"} <= set(table.columns)  # fmt: skip
+    assert {
+        "runs",
+        "fail_rate",
+        "fail_rate_low",
+        "fail_rate_high",
+        "median_position_error_px",
+        "true_yaw_error_rad_high",
+    } <= set(table.columns)
     assert (table["runs"] == 1).all() and table["fail_rate"].between(0, 1).all()
     png = (out / "robustness.png").read_bytes()
     assert png.startswith(b"\x89PNG") and len(png) > 5000

@@ -16,14 +16,31 @@ from pathlib import Path
 import pytest
 
 sys.path.insert(0, str(Path(__file__).parents[1] / "replay"))
-from dask_cluster import BIN, start_cluster  # noqa: E402
+from dask_cluster import BIN, start_cluster
 
 pytest.importorskip("distributed")
 
-TINY = ["--trackers", "mosse,truth", "--objects", "s", "--disturbances", "with",
-        "--duration", "3", "--repeats", "2"]  # fmt: skip
-SAME = ("table.md", "table.tex", "summary.csv", "summary.json", "stats.csv",
-        "comparisons.csv", "ranking.md")  # fmt: skip
+TINY = [
+    "--trackers",
+    "mosse,truth",
+    "--objects",
+    "s",
+    "--disturbances",
+    "with",
+    "--duration",
+    "3",
+    "--repeats",
+    "2",
+]
+SAME = (
+    "table.md",
+    "table.tex",
+    "summary.csv",
+    "summary.json",
+    "stats.csv",
+    "comparisons.csv",
+    "ranking.md",
+)
 CLI_S = 150.0
 
 
@@ -39,8 +56,9 @@ def _recordings(out: Path) -> dict[str, tuple[dict, list]]:
     got = {}
     for path in sorted(out.glob("*.mcap")):
         with open_recording(path) as rec:
-            records = [r._replace(update_ns=0) if hasattr(r, "update_ns") else r
-                       for r in rec.records()]  # fmt: skip
+            records = [
+                r._replace(update_ns=0) if hasattr(r, "update_ns") else r for r in rec.records()
+            ]
             got[path.name] = (rec.metadata, records)
     return got
 
@@ -48,17 +66,32 @@ def _recordings(out: Path) -> dict[str, tuple[dict, list]]:
 @pytest.mark.timeout(400)
 def test_dask_bench_is_identical_and_survives_a_killed_worker(tmp_path: Path) -> None:
     rovlock = str(BIN / "rovlock")
-    local = subprocess.run([rovlock, "bench", *TINY, "--jobs", "2", "--out", "local"],
-                           cwd=tmp_path, capture_output=True, text=True, timeout=CLI_S)  # fmt: skip
+    local = subprocess.run(
+        [rovlock, "bench", *TINY, "--jobs", "2", "--out", "local"],
+        cwd=tmp_path,
+        capture_output=True,
+        text=True,
+        timeout=CLI_S,
+    )
     assert local.returncode == 0, local.stderr
     with start_cluster(tmp_path / "cluster") as cluster:
         client = cluster.client
         pid_of = client.run(os.getpid)  # worker address -> its process id
         # relative --out: the engine ships it absolute (the workers run in their own folders)
-        argv = [rovlock, "bench", *TINY, "--engine", "dask", "--scheduler", cluster.address,
-                "--out", "dask"]  # fmt: skip
-        bench = subprocess.Popen(argv, cwd=tmp_path, stdout=subprocess.PIPE,
-                                 stderr=subprocess.PIPE, text=True)  # fmt: skip
+        argv = [
+            rovlock,
+            "bench",
+            *TINY,
+            "--engine",
+            "dask",
+            "--scheduler",
+            cluster.address,
+            "--out",
+            "dask",
+        ]
+        bench = subprocess.Popen(
+            argv, cwd=tmp_path, stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True
+        )
         try:
             deadline = time.monotonic() + CLI_S
             victim = None
@@ -66,8 +99,9 @@ def test_dask_bench_is_identical_and_survives_a_killed_worker(tmp_path: Path) ->
                 assert bench.poll() is None and time.monotonic() < deadline, bench.stderr
                 if len(list((tmp_path / "dask").glob("*.mcap.part"))) >= 2:
                     busy = [a for a, keys in client.processing().items() if keys]
-                    victim = next((p for p in cluster.procs if busy and p.pid == pid_of[busy[0]]),
-                                  None)  # fmt: skip
+                    victim = next(
+                        (p for p in cluster.procs if busy and p.pid == pid_of[busy[0]]), None
+                    )
                 time.sleep(0.02)  # polling files another process writes, under a deadline
             os.killpg(victim.pid, signal.SIGKILL)
             victim.wait(10)
@@ -94,10 +128,21 @@ def test_no_worker_left_reports_the_runs_as_not_run(tmp_path: Path) -> None:
     from replay.bench_dask import run_specs_dask
     from replay.cli_bench import plan
 
-    args = argparse.Namespace(trackers="mosse", objects="s", disturbances="no", seeds=None,
-                              repeats=2, duration=1.0, jobs=1, gains=None, costs="reference",
-                              out=str(tmp_path / "out"), mode="MANUAL", engine="dask",
-                              scheduler=None)  # fmt: skip
+    args = argparse.Namespace(
+        trackers="mosse",
+        objects="s",
+        disturbances="no",
+        seeds=None,
+        repeats=2,
+        duration=1.0,
+        jobs=1,
+        gains=None,
+        costs="reference",
+        out=str(tmp_path / "out"),
+        mode="MANUAL",
+        engine="dask",
+        scheduler=None,
+    )
     specs, _ = plan(args)
     got: dict[int, tuple[object, BaseException | None]] = {}
 
@@ -107,8 +152,9 @@ def test_no_worker_left_reports_the_runs_as_not_run(tmp_path: Path) -> None:
 
     with start_cluster(tmp_path / "cluster", n_workers=0) as cluster:
         t0 = time.monotonic()
-        run_specs_dask(specs, [0, 1], scheduler=cluster.address, workers=1, done=done,
-                       worker_wait_s=2.0)  # fmt: skip
+        run_specs_dask(
+            specs, [0, 1], scheduler=cluster.address, workers=1, done=done, worker_wait_s=2.0
+        )
         assert time.monotonic() - t0 < 30.0
     assert sorted(got) == [0, 1]
     for outcome, error in got.values():

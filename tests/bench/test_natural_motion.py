@@ -11,8 +11,16 @@ from replay.closedloop import REFERENCE_COSTS_MS, RunSpec, run_closed_loop
 
 @pytest.mark.parametrize("tracker", ["truth", "kcf"])
 def test_no_disturbance_yaw_errors_are_nonzero_and_bounded(tracker: str, tmp_path: Path) -> None:
-    spec = RunSpec(tracker=tracker, object="s", disturbance="no", seed=0, out_dir=str(tmp_path),
-                   duration_s=6.0, cost_ms=REFERENCE_COSTS_MS[tracker], mode="MANUAL")  # fmt: skip
+    spec = RunSpec(
+        tracker=tracker,
+        object="s",
+        disturbance="no",
+        seed=0,
+        out_dir=str(tmp_path),
+        duration_s=6.0,
+        cost_ms=REFERENCE_COSTS_MS[tracker],
+        mode="MANUAL",
+    )
     out = run_closed_loop(spec)
     row, frames = out.row, out.frames
     assert not row["fail"]

@@ -7,15 +7,22 @@ import argparse
 from replay.cli_bench import expected_wall_s, plan, schedule
 
 
-def _args(tmp_path, trackers: str = "all") -> argparse.Namespace:  # noqa: ANN001
+def _args(tmp_path, trackers: str = "all") -> argparse.Namespace:
     return argparse.Namespace(
-        trackers=trackers, objects="s,l", disturbances="no,bubble,with", seeds="0",
-        duration=60.0, jobs=2, gains=None, costs="reference", out=str(tmp_path / "b"),
+        trackers=trackers,
+        objects="s,l",
+        disturbances="no,bubble,with",
+        seeds="0",
+        duration=60.0,
+        jobs=2,
+        gains=None,
+        costs="reference",
+        out=str(tmp_path / "b"),
         mode="MANUAL",
     )
 
 
-def test_slow_trackers_first_and_every_run_once(tmp_path) -> None:  # noqa: ANN001
+def test_slow_trackers_first_and_every_run_once(tmp_path) -> None:
     specs, _ = plan(_args(tmp_path))
     order = schedule(specs)
     assert sorted(order) == list(range(len(specs)))
@@ -29,7 +36,7 @@ def test_slow_trackers_first_and_every_run_once(tmp_path) -> None:  # noqa: ANN0
     assert names[-6:] == ["truth"] * 6
 
 
-def test_two_workers_balance(tmp_path) -> None:  # noqa: ANN001
+def test_two_workers_balance(tmp_path) -> None:
     """Greedy list scheduling of the estimate: the two workers end within one short run."""
     specs, _ = plan(_args(tmp_path))
     ends = [0.0, 0.0]

@@ -48,8 +48,12 @@ class MovingTarget:
         t = 2.0 * math.pi * i / self.period
         cx = self.width / 2 + self.amp * math.sin(t)
         cy = self.height / 2 + 0.6 * self.amp * math.sin(2 * t)
-        return Box(float(round(cx - self.size / 2)), float(round(cy - self.size / 2)),
-                   float(self.size), float(self.size))
+        return Box(
+            float(round(cx - self.size / 2)),
+            float(round(cy - self.size / 2)),
+            float(self.size),
+            float(self.size),
+        )
 
     def frame(self, i: int) -> np.ndarray:
         out = self.background.copy()

@@ -70,8 +70,9 @@ def test_bad_limit(limit) -> None:
 
 
 def test_reset_and_set_gains() -> None:
-    ctl = Controller(Gains(x=AxisGains(0, 1), y=AxisGains(0, 1), z=AxisGains(0, 1),
-                           r=AxisGains(0, 1)))
+    ctl = Controller(
+        Gains(x=AxisGains(0, 1), y=AxisGains(0, 1), z=AxisGains(0, 1), r=AxisGains(0, 1))
+    )
     for _ in range(10):
         ctl.update(Deviation(10, 10, 10, 0.5), 0.1)
     assert ctl.update(Deviation(0, 0, 0, 0), 0.1).command != NEUTRAL
@@ -96,12 +97,21 @@ def test_gains_json_round_trip(tmp_path: Path) -> None:
     [
         ("{", "not JSON"),
         ('{"x": {"kp": 1, "ki": 0}}', "exactly the axes"),
-        ('{"x": {"kp": 1}, "y": {"kp": 1, "ki": 0}, "z": {"kp": 1, "ki": 0},'
-         ' "r": {"kp": 1, "ki": 0}}', "exactly kp and ki"),
-        ('{"x": {"kp": -1, "ki": 0}, "y": {"kp": 1, "ki": 0}, "z": {"kp": 1, "ki": 0},'
-         ' "r": {"kp": 1, "ki": 0}}', ">= 0"),
-        ('{"x": {"kp": "a", "ki": 0}, "y": {"kp": 1, "ki": 0}, "z": {"kp": 1, "ki": 0},'
-         ' "r": {"kp": 1, "ki": 0}}', "finite number"),
+        (
+            '{"x": {"kp": 1}, "y": {"kp": 1, "ki": 0}, "z": {"kp": 1, "ki": 0},'
+            ' "r": {"kp": 1, "ki": 0}}',
+            "exactly kp and ki",
+        ),
+        (
+            '{"x": {"kp": -1, "ki": 0}, "y": {"kp": 1, "ki": 0}, "z": {"kp": 1, "ki": 0},'
+            ' "r": {"kp": 1, "ki": 0}}',
+            ">= 0",
+        ),
+        (
+            '{"x": {"kp": "a", "ki": 0}, "y": {"kp": 1, "ki": 0}, "z": {"kp": 1, "ki": 0},'
+            ' "r": {"kp": 1, "ki": 0}}',
+            "finite number",
+        ),
     ],
 )
 def test_bad_gains_files(tmp_path: Path, text: str, words: str) -> None:

@@ -74,8 +74,14 @@ def test_thresholds_are_configurable() -> None:
 def test_config_round_trip_and_validation() -> None:
     cfg = FailureConfig(max_jump=0.7)
     assert FailureConfig.from_dict(cfg.to_dict()) == cfg
-    for bad in ({"min_scale": 1.2}, {"max_scale": 0.9}, {"min_inside": 1.5},
-                {"max_jump": -1.0}, {"max_step_scale": 1.0}, {"min_size_px": float("nan")}):
+    for bad in (
+        {"min_scale": 1.2},
+        {"max_scale": 0.9},
+        {"min_inside": 1.5},
+        {"max_jump": -1.0},
+        {"max_step_scale": 1.0},
+        {"min_size_px": float("nan")},
+    ):
         with pytest.raises(LockctlError):
             FailureConfig(**bad)
     with pytest.raises(LockctlError, match="unknown failure threshold"):

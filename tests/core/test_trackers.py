@@ -68,8 +68,9 @@ def test_follows_a_moving_textured_target(name: str, scene) -> None:
         errs.append(math.hypot(box.cx - truth.cx, box.cy - truth.cy))
         ious.append(box.iou(truth))
     # the target really moves: a box left where it started would be far off
-    travel = max(math.hypot(mt.box(i).cx - mt.box(0).cx, mt.box(i).cy - mt.box(0).cy)
-                 for i in range(mt.n))
+    travel = max(
+        math.hypot(mt.box(i).cx - mt.box(0).cx, mt.box(i).cy - mt.box(0).cy) for i in range(mt.n)
+    )
     assert travel > 50
     assert max(errs) <= max_err, f"{name}: max centre error {max(errs):.2f} px"
     assert min(ious) >= min_iou, f"{name}: min IoU {min(ious):.3f}"

@@ -58,8 +58,11 @@ def test_index_writes_the_manifest_fields(dataset: Path) -> None:
         assert row["schema_version"] == "1.0"
     good, lost = rows[GOOD], rows[LOST]
     assert (good["disturbance"], good["object"], good["tracker"], good["repeat"]) == (
-        "no", "s", "csrt", 1,
-    )  # fmt: skip
+        "no",
+        "s",
+        "csrt",
+        1,
+    )
     # the fixture's deviations are dX = 1, dY = -2, dYaw = 0.1 on every frame
     assert good["median_position_error_px"] == pytest.approx(math.hypot(1.0, -2.0))
     assert good["median_yaw_error_rad"] == pytest.approx(0.1)
@@ -77,9 +80,17 @@ def test_datasheet_explains_the_dataset(dataset: Path) -> None:
     header, _, rest = text.removeprefix("---\n").partition("\n---\n")
     assert "license: cc-by-4.0" in header and "pretty_name: ds" in header
     assert rest.startswith(DATASHEET_MARK) and written_by_rovlock(text)
-    for needle in ("{no|bubble|with}-disturb-{object}-{tracker}[-rN].mcap", "AnyReader",
-                   "Foxglove", "ros2 bag", "rovlock export", "| no-disturb-s |",
-                   "| with-disturb-l |", "**FAIL**", "sensor_msgs/msg/CompressedImage"):
+    for needle in (
+        "{no|bubble|with}-disturb-{object}-{tracker}[-rN].mcap",
+        "AnyReader",
+        "Foxglove",
+        "ros2 bag",
+        "rovlock export",
+        "| no-disturb-s |",
+        "| with-disturb-l |",
+        "**FAIL**",
+        "sensor_msgs/msg/CompressedImage",
+    ):
         assert needle in text, needle
     for topic in ALL_TOPICS:
         assert f"`{topic}`" in text
@@ -132,8 +143,11 @@ def test_check_lists_every_problem_at_once(dataset: Path) -> None:
     (dataset / "README.md").unlink()
     problems, _ = check_dataset(dataset)
     texts = [str(p) for p in problems]
-    for e in expected + [f"{GOOD}: listed in manifest.json but missing", "README.md: missing",
-                         "no-disturb-s-csrt-take2.mcap: not listed in manifest.json"]:
+    for e in expected + [
+        f"{GOOD}: listed in manifest.json but missing",
+        "README.md: missing",
+        "no-disturb-s-csrt-take2.mcap: not listed in manifest.json",
+    ]:
         assert any(t.startswith(e) for t in texts), (e, texts)
 
 
@@ -143,8 +157,11 @@ def test_check_reports_unknown_schema_version_and_bad_files(dataset: Path) -> No
     from recorder.writer import SessionWriter
 
     odd = dataset / "bubble-disturb-l-mosse.mcap"
-    meta = {"schema_version": "7.3", "acquisition": {"name": odd.name}, "software": {
-        "opencv": cv2.__version__}}
+    meta = {
+        "schema_version": "7.3",
+        "acquisition": {"name": odd.name},
+        "software": {"opencv": cv2.__version__},
+    }
     with SessionWriter(odd, metadata=meta, validate=False):
         pass
     (dataset / "no-disturb-l-tld.mcap").write_bytes(b"\x89MCAP0\r\n" + b"\0" * 64)

@@ -15,12 +15,12 @@ import pytest
 
 sys.path.insert(0, str(Path(__file__).resolve().parents[1] / "replay"))
 
-from make_recording import make_recording  # noqa: E402
+from make_recording import make_recording
 
-from lockctl.cli import main  # noqa: E402
-from replay.croissant import CONFORMS_TO, PublishInfo  # noqa: E402
-from replay.dataset import check_dataset, index_dataset  # noqa: E402
-from replay.foxglove_layout import (  # noqa: E402
+from lockctl.cli import main
+from replay.croissant import CONFORMS_TO, PublishInfo
+from replay.dataset import check_dataset, index_dataset
+from replay.foxglove_layout import (
     COMMAND_SERIES,
     DEVIATION_SERIES,
     LAYOUT_FILE,

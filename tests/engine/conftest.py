@@ -12,7 +12,7 @@ sys.path.insert(0, str(Path(__file__).parent))
 
 # wait_for lives in engine_fakes: ``from conftest import`` finds another folder's conftest
 # when several test folders run in one session
-from engine_fakes import FakeArduSub, FakeCamera, wait_for  # noqa: E402, F401
+from engine_fakes import FakeArduSub, FakeCamera, wait_for  # noqa: F401
 
 
 @pytest.fixture

@@ -15,8 +15,8 @@ import time
 from collections.abc import Callable
 
 os.environ.setdefault("MAVLINK20", "1")
-import pytest  # noqa: E402
-from pymavlink import mavutil  # noqa: E402
+import pytest
+from pymavlink import mavutil
 
 mav = mavutil.mavlink
 
@@ -34,8 +34,10 @@ class FakeArduSub:
             f"udpin:127.0.0.1:{self.port}", source_system=1, source_component=1
         )
         self.params = params or {
-            "FS_PILOT_TIMEOUT": 3.0, "FS_PILOT_INPUT": 1.0, "JS_GAIN_DEFAULT": 0.5
-        }  # fmt: skip
+            "FS_PILOT_TIMEOUT": 3.0,
+            "FS_PILOT_INPUT": 1.0,
+            "JS_GAIN_DEFAULT": 0.5,
+        }
         self.manual: list[tuple[float, tuple[int, int, int, int]]] = []
         self.armed = False
         self.mode = 19
@@ -73,8 +75,11 @@ class FakeArduSub:
                 base = mav.MAV_MODE_FLAG_CUSTOM_MODE_ENABLED | (
                     mav.MAV_MODE_FLAG_SAFETY_ARMED if self.armed else 0
                 )
-                self._send(self.conn.mav.heartbeat_encode(
-                    mav.MAV_TYPE_SUBMARINE, mav.MAV_AUTOPILOT_ARDUPILOTMEGA, base, self.mode, 4))
+                self._send(
+                    self.conn.mav.heartbeat_encode(
+                        mav.MAV_TYPE_SUBMARINE, mav.MAV_AUTOPILOT_ARDUPILOTMEGA, base, self.mode, 4
+                    )
+                )
             if now >= next_att:
                 next_att = now + 0.02
                 ms = int((now - t0) * 1000)
@@ -99,9 +104,15 @@ class FakeArduSub:
             elif kind == "PARAM_REQUEST_READ":
                 name = msg.param_id if isinstance(msg.param_id, str) else msg.param_id.decode()
                 if name in self.params:
-                    self._send(self.conn.mav.param_value_encode(
-                        name.encode(), self.params[name], mav.MAV_PARAM_TYPE_REAL32,
-                        len(self.params), 0))
+                    self._send(
+                        self.conn.mav.param_value_encode(
+                            name.encode(),
+                            self.params[name],
+                            mav.MAV_PARAM_TYPE_REAL32,
+                            len(self.params),
+                            0,
+                        )
+                    )
 
 
 class FakeCamera:
@@ -145,7 +156,7 @@ class FakeCamera:
         y0 = (self.h - 60) // 2 + self._pos[1]
         return (float(x0), float(y0), 60.0, 60.0)
 
-    def render(self):  # noqa: ANN201
+    def render(self):
         img = self._np.full((self.h, self.w, 3), 40, self._np.uint8)
         x, y, _, _ = (int(v) for v in self.box)
         img[y : y + 60, x : x + 60] = 40 if self.covered else self._tex

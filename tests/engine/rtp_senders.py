@@ -36,19 +36,31 @@ class FfmpegRtpSender:
     """libx264 (ultrafast, zerolatency, fixed GOP) muxed by ffmpeg's RTP muxer, paced in
     real time.  The frames are encoded up front so the pace does not hang on the encoder."""
 
-    def __init__(self, port: int, *, size: tuple[int, int] = (1280, 720), fps: int = 30,
-                 frames: int = 90, gop: int = 30, pkt_size: int = 1200,
-                 kbps: int = 3000) -> None:  # fmt: skip
+    def __init__(
+        self,
+        port: int,
+        *,
+        size: tuple[int, int] = (1280, 720),
+        fps: int = 30,
+        frames: int = 90,
+        gop: int = 30,
+        pkt_size: int = 1200,
+        kbps: int = 3000,
+    ) -> None:
         import av
 
         self.fps, self.gop, self.count = fps, gop, frames
-        self._out: Any = av.open(f"rtp://127.0.0.1:{port}", "w", format="rtp",
-                                 options={"pkt_size": str(pkt_size)})  # fmt: skip
+        self._out: Any = av.open(
+            f"rtp://127.0.0.1:{port}", "w", format="rtp", options={"pkt_size": str(pkt_size)}
+        )
         st = self._out.add_stream("libx264", rate=fps)
         st.width, st.height, st.pix_fmt = size[0], size[1], "yuv420p"
-        st.options = {"preset": "ultrafast", "tune": "zerolatency",
-                      "x264-params": f"keyint={gop}:min-keyint={gop}:scenecut=0:threads=1:"
-                      f"bitrate={kbps}:vbv-maxrate={kbps}:vbv-bufsize={kbps // 2}"}  # fmt: skip
+        st.options = {
+            "preset": "ultrafast",
+            "tune": "zerolatency",
+            "x264-params": f"keyint={gop}:min-keyint={gop}:scenecut=0:threads=1:"
+            f"bitrate={kbps}:vbv-maxrate={kbps}:vbv-bufsize={kbps // 2}",
+        }
         self.packets: list[Any] = []
         for i in range(frames):
             yuv = cv2.cvtColor(scene(i, *size), cv2.COLOR_BGR2YUV_I420)  # swscale is slower
@@ -88,17 +100,25 @@ def gst_available() -> str:
     """'' when gst-launch-1.0 with x264enc and rtph264pay is here, else why not."""
     if shutil.which("gst-launch-1.0") is None:
         return "gst-launch-1.0 not installed (Debian: gstreamer1.0-tools)"
-    for element, pkg in (("x264enc", "gstreamer1.0-plugins-ugly"),
-                         ("rtph264pay", "gstreamer1.0-plugins-good")):  # fmt: skip
+    for element, pkg in (
+        ("x264enc", "gstreamer1.0-plugins-ugly"),
+        ("rtph264pay", "gstreamer1.0-plugins-good"),
+    ):
         probe = subprocess.run(["gst-inspect-1.0", element], capture_output=True, check=False)
         if probe.returncode != 0:
             return f"GStreamer element {element} missing (Debian: {pkg})"
     return ""
 
 
-def gst_rtp_sender(port: int, *, size: tuple[int, int] = (1280, 720), fps: int = 30,
-                   frames: int = 90, gop: int = 30,
-                   live: bool = True) -> subprocess.Popen[bytes]:  # fmt: skip
+def gst_rtp_sender(
+    port: int,
+    *,
+    size: tuple[int, int] = (1280, 720),
+    fps: int = 30,
+    frames: int = 90,
+    gop: int = 30,
+    live: bool = True,
+) -> subprocess.Popen[bytes]:
     """The issue's BlueOS-like pipeline: videotestsrc ! x264enc tune=zerolatency !
     rtph264pay config-interval=10 pt=96 ! udpsink, live (paced), ``frames`` frames."""
     w, h = size
@@ -110,12 +130,21 @@ def gst_rtp_sender(port: int, *, size: tuple[int, int] = (1280, 720), fps: int =
         "! rtph264pay config-interval=10 pt=96 mtu=1200 "
         f"! udpsink host=127.0.0.1 port={port} sync={str(live).lower()}"
     )
-    return subprocess.Popen(["gst-launch-1.0", "-q", *pipeline.split()],
-                            stdout=subprocess.DEVNULL, stderr=subprocess.PIPE)  # fmt: skip
+    return subprocess.Popen(
+        ["gst-launch-1.0", "-q", *pipeline.split()],
+        stdout=subprocess.DEVNULL,
+        stderr=subprocess.PIPE,
+    )
 
 
-def gst_rtp_packets(*, size: tuple[int, int] = (1280, 720), fps: int = 30, frames: int = 90,
-                    gop: int = 30, timeout_s: float = 60.0) -> list[bytes]:  # fmt: skip
+def gst_rtp_packets(
+    *,
+    size: tuple[int, int] = (1280, 720),
+    fps: int = 30,
+    frames: int = 90,
+    gop: int = 30,
+    timeout_s: float = 60.0,
+) -> list[bytes]:
     """GStreamer's rtph264pay output for ``frames`` frames, captured on a loopback socket
     as fast as GStreamer makes it (a loaded machine starves a live pipeline; the
     :class:`PacketPlayer` then sends the packets at the camera's pace)."""
@@ -125,8 +154,9 @@ def gst_rtp_packets(*, size: tuple[int, int] = (1280, 720), fps: int = 30, frame
     rx.setsockopt(socket.SOL_SOCKET, socket.SO_RCVBUF, 4 << 20)
     rx.bind(("127.0.0.1", 0))
     rx.settimeout(0.2)
-    proc = gst_rtp_sender(rx.getsockname()[1], size=size, fps=fps, frames=frames, gop=gop,
-                          live=False)  # fmt: skip
+    proc = gst_rtp_sender(
+        rx.getsockname()[1], size=size, fps=fps, frames=frames, gop=gop, live=False
+    )
     packets: list[bytes] = []
     deadline = time.monotonic() + timeout_s
     try:

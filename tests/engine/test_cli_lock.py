@@ -25,14 +25,36 @@ def rovlock(*args: str) -> list[str]:
 
 
 @pytest.mark.parametrize("sig", [signal.SIGTERM])  # SIGINT and SIGHUP share the handler
-def test_signal_mid_session_sends_neutral_and_finishes_the_file(fake, camera, tmp_path, sig) -> None:  # noqa: ANN001, E501
+def test_signal_mid_session_sends_neutral_and_finishes_the_file(
+    fake, camera, tmp_path, sig
+) -> None:
     box = ",".join(f"{v:g}" for v in camera.box)
     proc = subprocess.Popen(
-        rovlock("lock", "--vehicle", fake.url, "--video", camera.url, "--box", box,
-                "--tracker", "kcf", "--object", "l", "--duration", "60", "--out", str(tmp_path),
-                "--json", "--status-every", "0.5"),
-        stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True, env=ENV,
-    )  # fmt: skip
+        rovlock(
+            "lock",
+            "--vehicle",
+            fake.url,
+            "--video",
+            camera.url,
+            "--box",
+            box,
+            "--tracker",
+            "kcf",
+            "--object",
+            "l",
+            "--duration",
+            "60",
+            "--out",
+            str(tmp_path),
+            "--json",
+            "--status-every",
+            "0.5",
+        ),
+        stdout=subprocess.PIPE,
+        stderr=subprocess.PIPE,
+        text=True,
+        env=ENV,
+    )
     try:
         wait_for(lambda: (tmp_path / "no-disturb-l-kcf.mcap.part").exists(), 20, "recording")
         camera.offset = (10, 0)
@@ -72,33 +94,65 @@ def test_signal_mid_session_sends_neutral_and_finishes_the_file(fake, camera, tm
         (["--duration", "-1"], "duration"),
     ],
 )
-def test_bad_input_is_one_line_and_exit_2(args: list[str], match: str, tmp_path) -> None:  # noqa: ANN001
-    res = subprocess.run(rovlock("lock", "--out", str(tmp_path), *args), capture_output=True,
-                         text=True, timeout=30, env=ENV)  # fmt: skip
+def test_bad_input_is_one_line_and_exit_2(args: list[str], match: str, tmp_path) -> None:
+    res = subprocess.run(
+        rovlock("lock", "--out", str(tmp_path), *args),
+        capture_output=True,
+        text=True,
+        timeout=30,
+        env=ENV,
+    )
     assert res.returncode == 2, res.stderr
     lines = res.stderr.strip().splitlines()
     assert len(lines) == 1 and match in lines[0] and "Traceback" not in res.stderr
 
 
-def test_unreachable_vehicle_is_one_line_and_no_file(tmp_path) -> None:  # noqa: ANN001
+def test_unreachable_vehicle_is_one_line_and_no_file(tmp_path) -> None:
     from engine_fakes import free_udp_port
 
     res = subprocess.run(
-        rovlock("lock", "--vehicle", f"udpin:127.0.0.1:{free_udp_port()}", "--video",
-                f"rtp://127.0.0.1:{free_udp_port()}", "--box", "10,10,50,50", "--out",
-                str(tmp_path), "--link-timeout", "1"),
-        capture_output=True, text=True, timeout=30, env=ENV,
-    )  # fmt: skip
+        rovlock(
+            "lock",
+            "--vehicle",
+            f"udpin:127.0.0.1:{free_udp_port()}",
+            "--video",
+            f"rtp://127.0.0.1:{free_udp_port()}",
+            "--box",
+            "10,10,50,50",
+            "--out",
+            str(tmp_path),
+            "--link-timeout",
+            "1",
+        ),
+        capture_output=True,
+        text=True,
+        timeout=30,
+        env=ENV,
+    )
     assert res.returncode == 2 and "no heartbeat" in res.stderr
     assert len(res.stderr.strip().splitlines()) == 1 and list(tmp_path.iterdir()) == []
 
 
-def test_a_box_outside_the_frame_is_one_line_and_no_thrust(fake, camera, tmp_path) -> None:  # noqa: ANN001
+def test_a_box_outside_the_frame_is_one_line_and_no_thrust(fake, camera, tmp_path) -> None:
     res = subprocess.run(
-        rovlock("lock", "--vehicle", fake.url, "--video", camera.url, "--box", "300,200,100,100",
-                "--tracker", "csrt", "--out", str(tmp_path)),
-        capture_output=True, text=True, timeout=60, env=ENV,
-    )  # fmt: skip
+        rovlock(
+            "lock",
+            "--vehicle",
+            fake.url,
+            "--video",
+            camera.url,
+            "--box",
+            "300,200,100,100",
+            "--tracker",
+            "csrt",
+            "--out",
+            str(tmp_path),
+        ),
+        capture_output=True,
+        text=True,
+        timeout=60,
+        env=ENV,
+    )
     assert res.returncode == 2 and "not inside the 320x240 camera frame" in res.stderr
     assert len(res.stderr.strip().splitlines()) == 1
     assert fake.manual and all(cmd == NEUTRAL for _, cmd in fake.manual)

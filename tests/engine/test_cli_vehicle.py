@@ -16,13 +16,19 @@ ENV = {**os.environ, "PYTHONUNBUFFERED": "1"}
 
 
 def rovlock(*args: str, timeout: float = 60) -> subprocess.CompletedProcess[str]:
-    return subprocess.run([sys.executable, "-m", "lockctl", *args], capture_output=True,
-                          text=True, timeout=timeout, env=ENV)  # fmt: skip
+    return subprocess.run(
+        [sys.executable, "-m", "lockctl", *args],
+        capture_output=True,
+        text=True,
+        timeout=timeout,
+        env=ENV,
+    )
 
 
-def test_status_arm_and_mode_against_the_fake(fake) -> None:  # noqa: ANN001
-    res = rovlock("vehicle", "--vehicle", fake.url, "--mode", "ALT_HOLD", "--arm", "--json",
-                  "--watch", "1.2")  # fmt: skip
+def test_status_arm_and_mode_against_the_fake(fake) -> None:
+    res = rovlock(
+        "vehicle", "--vehicle", fake.url, "--mode", "ALT_HOLD", "--arm", "--json", "--watch", "1.2"
+    )
     assert res.returncode == 0, res.stderr
     out = json.loads(res.stdout)
     assert out["type"] == "SUBMARINE" and out["autopilot"] == "ARDUPILOTMEGA"
@@ -36,12 +42,32 @@ def test_status_arm_and_mode_against_the_fake(fake) -> None:  # noqa: ANN001
 
 def test_against_the_simulator() -> None:
     port = free_udp_port()
-    sim = subprocess.Popen([sys.executable, "-m", "lockctl", "sim", "--no-video", "--mavlink",
-                            f"udpout:127.0.0.1:{port}"], stdout=subprocess.DEVNULL,
-                           stderr=subprocess.PIPE, text=True, env=ENV)  # fmt: skip
+    sim = subprocess.Popen(
+        [
+            sys.executable,
+            "-m",
+            "lockctl",
+            "sim",
+            "--no-video",
+            "--mavlink",
+            f"udpout:127.0.0.1:{port}",
+        ],
+        stdout=subprocess.DEVNULL,
+        stderr=subprocess.PIPE,
+        text=True,
+        env=ENV,
+    )
     try:
-        res = rovlock("vehicle", "--vehicle", f"udpin:127.0.0.1:{port}", "--timeout", "30",
-                      "--mode", "STABILIZE", "--json")  # fmt: skip
+        res = rovlock(
+            "vehicle",
+            "--vehicle",
+            f"udpin:127.0.0.1:{port}",
+            "--timeout",
+            "30",
+            "--mode",
+            "STABILIZE",
+            "--json",
+        )
     finally:
         sim.terminate()
         sim.communicate(timeout=20)
@@ -57,26 +83,61 @@ def test_unreachable_and_bad_input_are_one_line() -> None:
         (["--vehicle", f"udpin:127.0.0.1:{free_udp_port()}", "--timeout", "0.5"], "no heartbeat"),
         (["--vehicle", "bogus"], "malformed vehicle URL"),
         (["--arm", "--disarm"], "choose one"),
-    ):  # fmt: skip
+    ):
         res = rovlock("vehicle", *args)
         assert res.returncode == 2, res.stderr
         assert len(res.stderr.strip().splitlines()) == 1 and match in res.stderr
 
 
-def test_signing_against_the_simulator(tmp_path) -> None:  # noqa: ANN001
+def test_signing_against_the_simulator(tmp_path) -> None:
     key = tmp_path / "key.txt"
     key.write_text("a passphrase both sides know\n")
     port = free_udp_port()
-    sim = subprocess.Popen([sys.executable, "-m", "lockctl", "sim", "--no-video", "--mavlink",
-                            f"udpout:127.0.0.1:{port}", "--signing-key", str(key)],
-                           stdout=subprocess.DEVNULL, stderr=subprocess.PIPE, text=True,
-                           env=ENV)  # fmt: skip
+    sim = subprocess.Popen(
+        [
+            sys.executable,
+            "-m",
+            "lockctl",
+            "sim",
+            "--no-video",
+            "--mavlink",
+            f"udpout:127.0.0.1:{port}",
+            "--signing-key",
+            str(key),
+        ],
+        stdout=subprocess.DEVNULL,
+        stderr=subprocess.PIPE,
+        text=True,
+        env=ENV,
+    )
     url = f"udpin:127.0.0.1:{port}"
     try:
-        signed = rovlock("vehicle", "--vehicle", url, "--timeout", "30", "--watch", "0",
-                         "--signing-key", str(key), "--mode", "ALT_HOLD", "--json")  # fmt: skip
-        unsigned = rovlock("vehicle", "--vehicle", url, "--timeout", "10", "--watch", "0",
-                           "--mode", "POSHOLD", "--json")  # fmt: skip
+        signed = rovlock(
+            "vehicle",
+            "--vehicle",
+            url,
+            "--timeout",
+            "30",
+            "--watch",
+            "0",
+            "--signing-key",
+            str(key),
+            "--mode",
+            "ALT_HOLD",
+            "--json",
+        )
+        unsigned = rovlock(
+            "vehicle",
+            "--vehicle",
+            url,
+            "--timeout",
+            "10",
+            "--watch",
+            "0",
+            "--mode",
+            "POSHOLD",
+            "--json",
+        )
     finally:
         sim.terminate()
         sim.communicate(timeout=20)

@@ -19,26 +19,27 @@ from recorder.reader import open_recording
 from recorder.records import CommandRecord, EventRecord, FrameRecord, TrackRecord
 
 
-def make_engine(fake, camera, tmp_path: Path, **kw) -> Engine:  # noqa: ANN001
-    cfg = EngineConfig(vehicle=fake.url, video=camera.url, out_dir=tmp_path,
-                       tracker=kw.pop("tracker", "kcf"), **kw)  # fmt: skip
+def make_engine(fake, camera, tmp_path: Path, **kw) -> Engine:
+    cfg = EngineConfig(
+        vehicle=fake.url, video=camera.url, out_dir=tmp_path, tracker=kw.pop("tracker", "kcf"), **kw
+    )
     eng = Engine(cfg)
     eng.start(link_timeout_s=3)
     wait_for(lambda: eng.latest_frame() is not None, 5, "a decoded frame")
     return eng
 
 
-def thrusting(fake) -> bool:  # noqa: ANN001
+def thrusting(fake) -> bool:
     return any(cmd != NEUTRAL for _, cmd in fake.manual[-5:])
 
 
-def lock_and_push(eng: Engine, fake, camera) -> None:  # noqa: ANN001
+def lock_and_push(eng: Engine, fake, camera) -> None:
     eng.start_lock(Box(*camera.box))
     camera.offset = (12, 6)
     wait_for(lambda: thrusting(fake), 3, "thrust while locked")
 
 
-def only_neutral_after(fake, t: float) -> bool:  # noqa: ANN001
+def only_neutral_after(fake, t: float) -> bool:
     later = [cmd for ts, cmd in fake.manual if ts > t]
     return bool(later) and all(cmd == NEUTRAL for cmd in later)
 
@@ -65,7 +66,7 @@ def assert_stop_at_last_frame(path: Path, kind: str, reason: str | None = None) 
     assert seg.end_seq == stop.frame_seq + 1 and seg.end_stamp is None
 
 
-def test_neutral_flows_at_start_and_a_locked_session_is_recorded(fake, camera, tmp_path) -> None:  # noqa: ANN001
+def test_neutral_flows_at_start_and_a_locked_session_is_recorded(fake, camera, tmp_path) -> None:
     eng = make_engine(fake, camera, tmp_path)
     try:
         n0 = len(fake.manual)
@@ -73,6 +74,7 @@ def test_neutral_flows_at_start_and_a_locked_session_is_recorded(fake, camera, t
         assert all(cmd == NEUTRAL for _, cmd in fake.manual)
         assert eng.snapshot().state == "idle"
         lock_and_push(eng, fake, camera)
+
         def followed() -> bool:  # the target has drifted 12 px and the tracker followed
             snap = eng.snapshot()
             return snap.rec_frames > 40 and abs(snap.deviation.dx + 12) <= 2
@@ -122,7 +124,7 @@ def test_neutral_flows_at_start_and_a_locked_session_is_recorded(fake, camera, t
     assert_stop_at_last_frame(path, "lock_stop", "operator")
 
 
-def test_covering_the_target_gives_neutral_within_one_frame(fake, camera, tmp_path) -> None:  # noqa: ANN001
+def test_covering_the_target_gives_neutral_within_one_frame(fake, camera, tmp_path) -> None:
     eng = make_engine(fake, camera, tmp_path)
     try:
         lock_and_push(eng, fake, camera)
@@ -145,7 +147,7 @@ def test_covering_the_target_gives_neutral_within_one_frame(fake, camera, tmp_pa
     assert any(isinstance(r, EventRecord) and r.kind == "track_lost" for r in records)
 
 
-def test_link_lost_sends_only_neutral_within_2_5_s(fake, camera, tmp_path) -> None:  # noqa: ANN001
+def test_link_lost_sends_only_neutral_within_2_5_s(fake, camera, tmp_path) -> None:
     eng = make_engine(fake, camera, tmp_path)
     try:
         lock_and_push(eng, fake, camera)
@@ -158,7 +160,7 @@ def test_link_lost_sends_only_neutral_within_2_5_s(fake, camera, tmp_path) -> No
         eng.close()
 
 
-def test_video_stall_sends_neutral(fake, camera, tmp_path) -> None:  # noqa: ANN001
+def test_video_stall_sends_neutral(fake, camera, tmp_path) -> None:
     eng = make_engine(fake, camera, tmp_path)
     try:
         lock_and_push(eng, fake, camera)
@@ -173,7 +175,7 @@ def test_video_stall_sends_neutral(fake, camera, tmp_path) -> None:  # noqa: ANN
 
 
 @pytest.mark.parametrize("exit_path", ["estop", "close", "relock_bad_box"])
-def test_every_exit_path_ends_on_neutral(fake, camera, tmp_path, exit_path) -> None:  # noqa: ANN001
+def test_every_exit_path_ends_on_neutral(fake, camera, tmp_path, exit_path) -> None:
     eng = make_engine(fake, camera, tmp_path)
     try:
         eng.arm()
@@ -194,17 +196,22 @@ def test_every_exit_path_ends_on_neutral(fake, camera, tmp_path, exit_path) -> N
     assert fake.manual[-1][1] == NEUTRAL
     files = sorted(p.name for p in tmp_path.iterdir())
     assert files and not any(n.endswith(".part") for n in files)
-    kind, reason = {"estop": ("estop", None), "close": ("lock_stop", "shutdown"),
-                    "relock_bad_box": ("lock_stop", "relock")}[exit_path]  # fmt: skip
+    kind, reason = {
+        "estop": ("estop", None),
+        "close": ("lock_stop", "shutdown"),
+        "relock_bad_box": ("lock_stop", "relock"),
+    }[exit_path]
     assert_stop_at_last_frame(tmp_path / "no-disturb-s-kcf.mcap", kind, reason)
 
 
-def test_bad_input_is_one_line_and_no_thrust(fake, camera, tmp_path) -> None:  # noqa: ANN001
-    for kw, match in (({"tracker": "nope"}, "unknown tracker"),
-                      ({"vehicle": "http://x"}, "malformed vehicle URL"),
-                      ({"tracker": "truth"}, "simulator"),
-                      ({"video": "rtp://x:y"}, "malformed video URL"),
-                      ({"object": "Bad-Name"}, "object")):  # fmt: skip
+def test_bad_input_is_one_line_and_no_thrust(fake, camera, tmp_path) -> None:
+    for kw, match in (
+        ({"tracker": "nope"}, "unknown tracker"),
+        ({"vehicle": "http://x"}, "malformed vehicle URL"),
+        ({"tracker": "truth"}, "simulator"),
+        ({"video": "rtp://x:y"}, "malformed video URL"),
+        ({"object": "Bad-Name"}, "object"),
+    ):
         cfg = {"vehicle": fake.url, "video": camera.url, "out_dir": tmp_path, **kw}
         with pytest.raises(LockctlError, match=match):
             Engine(EngineConfig(**cfg))
@@ -227,14 +234,15 @@ def test_bad_input_is_one_line_and_no_thrust(fake, camera, tmp_path) -> None:  #
     assert fake.manual[-1][1] == NEUTRAL
 
 
-def test_writer_error_sends_neutral_and_alerts(fake, camera, tmp_path) -> None:  # noqa: ANN001
+def test_writer_error_sends_neutral_and_alerts(fake, camera, tmp_path) -> None:
     eng = make_engine(fake, camera, tmp_path)
     try:
         lock_and_push(eng, fake, camera)
         (tmp_path / "no-disturb-s-kcf.mcap.part").unlink()  # the file vanishes under the writer
         t = time.monotonic()
-        wait_for(lambda: any(a.startswith("DISK ERROR") for a in eng.snapshot().alerts), 5,
-                 "DISK ERROR")  # fmt: skip
+        wait_for(
+            lambda: any(a.startswith("DISK ERROR") for a in eng.snapshot().alerts), 5, "DISK ERROR"
+        )
         assert eng.state == "lost" and time.monotonic() - t < 5
         t_alert = time.monotonic()
         wait_for(lambda: only_neutral_after(fake, t_alert + 0.05), 2, "only neutral")
@@ -243,15 +251,15 @@ def test_writer_error_sends_neutral_and_alerts(fake, camera, tmp_path) -> None: 
     assert fake.manual[-1][1] == NEUTRAL
 
 
-def test_no_lock_while_the_link_is_down_or_the_video_stalled(fake, camera, tmp_path) -> None:  # noqa: ANN001
+def test_no_lock_while_the_link_is_down_or_the_video_stalled(fake, camera, tmp_path) -> None:
     eng = make_engine(fake, camera, tmp_path)
     try:
         camera.paused = True
+
         def stalled() -> bool:
             return eng._mono() - eng._mailbox.last_arrival_ns > 600_000_000
 
-        wait_for(lambda: "VIDEO STALLED" in eng.snapshot().alerts or stalled(), 3,
-                 "stalled video")  # fmt: skip
+        wait_for(lambda: "VIDEO STALLED" in eng.snapshot().alerts or stalled(), 3, "stalled video")
         with pytest.raises(LockctlError, match="video has stalled"):
             eng.start_lock(Box(*camera.box))
         camera.paused = False
@@ -265,7 +273,7 @@ def test_no_lock_while_the_link_is_down_or_the_video_stalled(fake, camera, tmp_p
     assert all(cmd == NEUTRAL for _, cmd in fake.manual)
 
 
-def test_an_error_inside_a_step_gives_neutral_and_the_loop_survives(fake, camera, tmp_path) -> None:  # noqa: ANN001, E501
+def test_an_error_inside_a_step_gives_neutral_and_the_loop_survives(fake, camera, tmp_path) -> None:
     from engine_fakes import FakeCamera
 
     eng = make_engine(fake, camera, tmp_path)
@@ -274,8 +282,11 @@ def test_an_error_inside_a_step_gives_neutral_and_the_loop_survives(fake, camera
         lock_and_push(eng, fake, camera)
         camera.close()  # the camera restarts at another size: the tracker refuses its frames
         bigger = FakeCamera(camera.port, size=(480, 360)).start()
-        wait_for(lambda: any(a.startswith("ENGINE ERROR") for a in eng.snapshot().alerts), 5,
-                 "ENGINE ERROR")  # fmt: skip
+        wait_for(
+            lambda: any(a.startswith("ENGINE ERROR") for a in eng.snapshot().alerts),
+            5,
+            "ENGINE ERROR",
+        )
         t = time.monotonic()
         assert eng.state == "lost"
         wait_for(lambda: only_neutral_after(fake, t + 0.05), 2, "only neutral")
@@ -290,7 +301,7 @@ def test_an_error_inside_a_step_gives_neutral_and_the_loop_survives(fake, camera
     assert fake.manual[-1][1] == NEUTRAL
 
 
-def test_estop_during_a_slow_lock_start_wins(fake, camera, tmp_path) -> None:  # noqa: ANN001
+def test_estop_during_a_slow_lock_start_wins(fake, camera, tmp_path) -> None:
     """Boosting trains ~1 s at init: an e-stop pressed meanwhile must not be undone by it."""
     import threading
 
@@ -298,7 +309,7 @@ def test_estop_during_a_slow_lock_start_wins(fake, camera, tmp_path) -> None:  #
     in_init, release = threading.Event(), threading.Event()
     real_lock = eng.core.lock
 
-    def slow_lock(*args, **kw):  # noqa: ANN002, ANN003, ANN202 - the real lock, held back
+    def slow_lock(*args, **kw):
         in_init.set()
         release.wait(5)
         return real_lock(*args, **kw)

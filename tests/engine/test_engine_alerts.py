@@ -18,9 +18,8 @@ from recorder.reader import open_recording
 from recorder.records import EventRecord
 
 
-def make_engine(fake, camera, tmp_path: Path) -> Engine:  # noqa: ANN001
-    eng = Engine(EngineConfig(vehicle=fake.url, video=camera.url, out_dir=tmp_path,
-                              tracker="kcf"))  # fmt: skip
+def make_engine(fake, camera, tmp_path: Path) -> Engine:
+    eng = Engine(EngineConfig(vehicle=fake.url, video=camera.url, out_dir=tmp_path, tracker="kcf"))
     eng.start(link_timeout_s=3)
     wait_for(lambda: eng.latest_frame() is not None, 5, "a decoded frame")
     return eng
@@ -35,7 +34,7 @@ def events(path: Path) -> list[str]:
         return [r.kind for r in rec.records(["/lock/event"]) if isinstance(r, EventRecord)]
 
 
-def test_track_lost_shows_until_the_next_lock(fake, camera, tmp_path) -> None:  # noqa: ANN001
+def test_track_lost_shows_until_the_next_lock(fake, camera, tmp_path) -> None:
     eng = make_engine(fake, camera, tmp_path)
     try:
         eng.start_lock(Box(*camera.box))
@@ -50,7 +49,7 @@ def test_track_lost_shows_until_the_next_lock(fake, camera, tmp_path) -> None:  
         eng.close()
 
 
-def test_link_lost_shows_while_silent_and_each_loss_is_one_event(fake, camera, tmp_path) -> None:  # noqa: ANN001, E501
+def test_link_lost_shows_while_silent_and_each_loss_is_one_event(fake, camera, tmp_path) -> None:
     eng = make_engine(fake, camera, tmp_path)
     try:
         eng.start_lock(Box(*camera.box))
@@ -67,7 +66,7 @@ def test_link_lost_shows_while_silent_and_each_loss_is_one_event(fake, camera, t
     assert kinds.count("link_lost") == 2 and kinds.count("link_restored") == 2, kinds
 
 
-def test_video_stalled_shows_while_no_frame_comes(fake, camera, tmp_path) -> None:  # noqa: ANN001
+def test_video_stalled_shows_while_no_frame_comes(fake, camera, tmp_path) -> None:
     eng = make_engine(fake, camera, tmp_path)
     try:
         camera.paused = True
@@ -78,7 +77,7 @@ def test_video_stalled_shows_while_no_frame_comes(fake, camera, tmp_path) -> Non
         eng.close()
 
 
-def test_video_error_shows_until_the_next_decoded_frame(fake, camera, tmp_path) -> None:  # noqa: ANN001
+def test_video_error_shows_until_the_next_decoded_frame(fake, camera, tmp_path) -> None:
     """A read that raises (a camera unplugged for a moment): the RTP source swallows its
     socket errors, so the fault is injected into the real source's read, once."""
     eng = make_engine(fake, camera, tmp_path)
@@ -86,7 +85,7 @@ def test_video_error_shows_until_the_next_decoded_frame(fake, camera, tmp_path) 
     assert source is not None
     real_read, failed = source.read, []
 
-    def read_once_failing(timeout_s: float):  # noqa: ANN202
+    def read_once_failing(timeout_s: float):
         if not failed:
             failed.append(1)
             raise OSError("camera unplugged")
@@ -104,7 +103,7 @@ def test_video_error_shows_until_the_next_decoded_frame(fake, camera, tmp_path) 
         eng.close()
 
 
-def test_disk_error_shows_until_a_recording_opens_again(fake, camera, tmp_path) -> None:  # noqa: ANN001
+def test_disk_error_shows_until_a_recording_opens_again(fake, camera, tmp_path) -> None:
     eng = make_engine(fake, camera, tmp_path)
     try:
         eng.start_lock(Box(*camera.box))
@@ -121,7 +120,7 @@ def test_disk_error_shows_until_a_recording_opens_again(fake, camera, tmp_path) 
     assert eng.recording is not None and eng.recording.final is not None
 
 
-def test_disarm_failed_shows_until_a_disarm_succeeds(fake, camera, tmp_path) -> None:  # noqa: ANN001
+def test_disarm_failed_shows_until_a_disarm_succeeds(fake, camera, tmp_path) -> None:
     eng = make_engine(fake, camera, tmp_path)
     try:
         eng.arm()
@@ -141,7 +140,7 @@ def test_disarm_failed_shows_until_a_disarm_succeeds(fake, camera, tmp_path) -> 
     assert fake.manual[-1][1] == NEUTRAL
 
 
-def test_other_gcs_shows_until_it_is_quiet(fake, camera, tmp_path) -> None:  # noqa: ANN001
+def test_other_gcs_shows_until_it_is_quiet(fake, camera, tmp_path) -> None:
     eng = make_engine(fake, camera, tmp_path)
     try:
         fake.forward_other_pilot()

@@ -53,7 +53,7 @@ def find_cycle(graph: dict[str, set[str]]) -> list[str] | None:
         stack.append(node)
         for nxt in sorted(graph.get(node, ())):
             if state.get(nxt) == 1:
-                return stack[stack.index(nxt):] + [nxt]
+                return stack[stack.index(nxt) :] + [nxt]
             if nxt not in state and (found := visit(nxt)):
                 return found
         stack.pop()
@@ -87,5 +87,6 @@ def test_only_the_package_front_imports_the_engine_class() -> None:
     graph = engine_graph()
     for mod, deps in graph.items():
         if mod != PACKAGE:
-            assert PACKAGE not in deps and (mod == "lockctl.engine.engine" or
-                                            "lockctl.engine.engine" not in deps), mod  # fmt: skip
+            assert PACKAGE not in deps and (
+                mod == "lockctl.engine.engine" or "lockctl.engine.engine" not in deps
+            ), mod

@@ -11,8 +11,15 @@ from lockctl.video_rtp import H264Depacketizer
 MS = 1_000_000
 
 
-def pkt(seq: int, *, ts: int = 0, ssrc: int = 1, marker: bool = False, payload: bytes = b"\x41x",
-        t_ms: float = 0.0) -> RtpPacket:  # fmt: skip
+def pkt(
+    seq: int,
+    *,
+    ts: int = 0,
+    ssrc: int = 1,
+    marker: bool = False,
+    payload: bytes = b"\x41x",
+    t_ms: float = 0.0,
+) -> RtpPacket:
     return RtpPacket(seq & 0xFFFF, ts, ssrc, 96, marker, payload, int(t_ms * MS), 0)
 
 
@@ -118,7 +125,7 @@ def fu(kind: int, body: bytes, *, start: bool = False, end: bool = False) -> byt
     return bytes([0x60 | 28, (0x80 if start else 0) | (0x40 if end else 0) | kind]) + body
 
 
-def feed(dp: H264Depacketizer, items: list[Out]) -> list:  # noqa: ANN001
+def feed(dp: H264Depacketizer, items: list[Out]) -> list:
     units = []
     for it in items:
         units += dp.feed(it)
@@ -132,14 +139,21 @@ def packet(seq: int, ts: int, payload: bytes, marker: bool = False) -> Out:
 def test_a_unit_with_a_lost_fragment_is_cut_there_and_flagged_then_its_gop_too() -> None:
     sps, pps = b"\x67\x42\x00\x1f", b"\x68\xce"
     dp = H264Depacketizer()
-    units = feed(dp, [
-        packet(0, 0, sps), packet(1, 0, pps),
-        packet(2, 0, fu(5, b"AA", start=True)), Out("lost", lost=1),
-        packet(4, 0, fu(5, b"CC", end=True), marker=True),
-        packet(5, 3000, b"\x41PP", marker=True),
-        packet(6, 6000, sps), packet(7, 6000, pps), packet(8, 6000, b"\x65II", marker=True),
-        packet(9, 9000, b"\x41QQ", marker=True),
-    ])  # fmt: skip
+    units = feed(
+        dp,
+        [
+            packet(0, 0, sps),
+            packet(1, 0, pps),
+            packet(2, 0, fu(5, b"AA", start=True)),
+            Out("lost", lost=1),
+            packet(4, 0, fu(5, b"CC", end=True), marker=True),
+            packet(5, 3000, b"\x41PP", marker=True),
+            packet(6, 6000, sps),
+            packet(7, 6000, pps),
+            packet(8, 6000, b"\x65II", marker=True),
+            packet(9, 9000, b"\x41QQ", marker=True),
+        ],
+    )
     assert [u.damage for u in units] == ["loss", "reference", "", ""]
     assert units[0].data.endswith(b"\x00\x00\x00\x01\x65AA")  # cut, never spliced
     assert units[0].lost_packets == 1 and units[0].keyframe
@@ -148,33 +162,50 @@ def test_a_unit_with_a_lost_fragment_is_cut_there_and_flagged_then_its_gop_too()
 
 def test_the_drop_policy_waits_for_the_next_clean_idr() -> None:
     dp = H264Depacketizer(policy="drop")
-    units = feed(dp, [
-        packet(0, 0, b"\x65I0", marker=True), packet(1, 3000, b"\x41P1", marker=True),
-        Out("lost", lost=2),
-        packet(4, 9000, fu(1, b"P3", end=True), marker=True),  # its head is gone
-        packet(5, 12000, b"\x41P4", marker=True),
-        packet(6, 15000, b"\x65I5", marker=True),
-    ])  # fmt: skip
+    units = feed(
+        dp,
+        [
+            packet(0, 0, b"\x65I0", marker=True),
+            packet(1, 3000, b"\x41P1", marker=True),
+            Out("lost", lost=2),
+            packet(4, 9000, fu(1, b"P3", end=True), marker=True),  # its head is gone
+            packet(5, 12000, b"\x41P4", marker=True),
+            packet(6, 15000, b"\x65I5", marker=True),
+        ],
+    )
     assert [u.data[-2:] for u in units] == [b"I0", b"P1", b"I5"]
     assert dp.stats.dropped_units == 2
 
 
 def test_units_before_the_first_keyframe_and_after_a_restart_are_dropped() -> None:
     dp = H264Depacketizer(sprop=b"\x00\x00\x00\x01\x67S\x00\x00\x00\x01\x68P")
-    units = feed(dp, [
-        packet(0, 0, b"\x41P0", marker=True), packet(1, 3000, b"\x65I1", marker=True),
-        Out("restart"), packet(9, 100, b"\x41P2", marker=True),
-        packet(10, 200, b"\x65I3", marker=True),
-    ])  # fmt: skip
+    units = feed(
+        dp,
+        [
+            packet(0, 0, b"\x41P0", marker=True),
+            packet(1, 3000, b"\x65I1", marker=True),
+            Out("restart"),
+            packet(9, 100, b"\x41P2", marker=True),
+            packet(10, 200, b"\x65I3", marker=True),
+        ],
+    )
     assert [u.data[-2:] for u in units] == [b"I1", b"I3"] and dp.stats.dropped_units == 2
     assert units[0].data.startswith(b"\x00\x00\x00\x01\x67S")  # SPS/PPS put in front
 
 
 def test_a_lost_marker_packet_ends_the_unit_at_the_next_timestamp() -> None:
     dp = H264Depacketizer()
-    units = feed(dp, [
-        packet(0, 0, b"\x65I0", marker=True), packet(1, 3000, b"\x41A"),
-        Out("lost", lost=1), packet(3, 6000, b"\x41B", marker=True),
-    ])  # fmt: skip
-    assert [(u.data[-1:], u.damage) for u in units] == [(b"0", ""), (b"A", "loss"),
-                                                        (b"B", "reference")]  # fmt: skip
+    units = feed(
+        dp,
+        [
+            packet(0, 0, b"\x65I0", marker=True),
+            packet(1, 3000, b"\x41A"),
+            Out("lost", lost=1),
+            packet(3, 6000, b"\x41B", marker=True),
+        ],
+    )
+    assert [(u.data[-1:], u.damage) for u in units] == [
+        (b"0", ""),
+        (b"A", "loss"),
+        (b"B", "reference"),
+    ]

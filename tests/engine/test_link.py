@@ -29,7 +29,7 @@ def test_unreachable_vehicle_is_one_clear_error() -> None:
         link.open(timeout_s=0.3)
 
 
-def test_heartbeat_params_arm_mode_and_continuous_manual_control(fake) -> None:  # noqa: ANN001
+def test_heartbeat_params_arm_mode_and_continuous_manual_control(fake) -> None:
     events: list[str] = []
     link = VehicleLink(fake.url, on_event=lambda k, d: events.append(k))
     link.open(timeout_s=3)
@@ -55,7 +55,7 @@ def test_heartbeat_params_arm_mode_and_continuous_manual_control(fake) -> None: 
         link.close()
 
 
-def test_command_falls_back_to_neutral_without_refresh(fake) -> None:  # noqa: ANN001
+def test_command_falls_back_to_neutral_without_refresh(fake) -> None:
     link = VehicleLink(fake.url, command_ttl_ns=200_000_000)
     link.open(timeout_s=3)
     try:
@@ -69,7 +69,7 @@ def test_command_falls_back_to_neutral_without_refresh(fake) -> None:  # noqa: A
         link.close()
 
 
-def test_close_sends_neutral_last(fake) -> None:  # noqa: ANN001
+def test_close_sends_neutral_last(fake) -> None:
     link = VehicleLink(fake.url)
     link.open(timeout_s=3)
     link.send_manual(500, -200, 700, 100)
@@ -81,7 +81,7 @@ def test_close_sends_neutral_last(fake) -> None:  # noqa: ANN001
     assert len(fake.manual) == n
 
 
-def test_link_lost_when_the_vehicle_goes_silent(fake) -> None:  # noqa: ANN001
+def test_link_lost_when_the_vehicle_goes_silent(fake) -> None:
     events: list[str] = []
     link = VehicleLink(fake.url, lost_after_ns=400_000_000, on_event=lambda k, d: events.append(k))
     link.open(timeout_s=3)
@@ -95,7 +95,7 @@ def test_link_lost_when_the_vehicle_goes_silent(fake) -> None:  # noqa: ANN001
         link.close()
 
 
-def test_warns_about_another_gcs_sending_manual_control(fake) -> None:  # noqa: ANN001
+def test_warns_about_another_gcs_sending_manual_control(fake) -> None:
     events: list[tuple[str, dict]] = []
     link = VehicleLink(fake.url, on_event=lambda k, d: events.append((k, d)))
     link.open(timeout_s=3)

@@ -21,11 +21,24 @@ from lockctl.preflight import FAIL, OK, WARN, Measured, evaluate
 
 ENV = {**os.environ, "PYTHONUNBUFFERED": "1"}
 SUB_DEFAULTS = {
-    "FS_PILOT_INPUT": 2.0, "FS_PILOT_TIMEOUT": 3.0, "FS_GCS_ENABLE": 2.0, "FS_GCS_TIMEOUT": 5.0,
-    "FS_LEAK_ENABLE": 1.0, "JS_GAIN_DEFAULT": 0.5, "SYSID_MYGCS": 255.0, "BATT_MONITOR": 0.0,
-}  # fmt: skip
-GOOD = Measured(mode="ALT_HOLD", heartbeat_hz=1.0, link_ok=True, round_trips_s=[0.002] * 5,
-                signing=True, vehicle_signs=True, pilot_gain=0.5)  # fmt: skip
+    "FS_PILOT_INPUT": 2.0,
+    "FS_PILOT_TIMEOUT": 3.0,
+    "FS_GCS_ENABLE": 2.0,
+    "FS_GCS_TIMEOUT": 5.0,
+    "FS_LEAK_ENABLE": 1.0,
+    "JS_GAIN_DEFAULT": 0.5,
+    "SYSID_MYGCS": 255.0,
+    "BATT_MONITOR": 0.0,
+}
+GOOD = Measured(
+    mode="ALT_HOLD",
+    heartbeat_hz=1.0,
+    link_ok=True,
+    round_trips_s=[0.002] * 5,
+    signing=True,
+    vehicle_signs=True,
+    pilot_gain=0.5,
+)
 
 
 def by_name(checks: list[Any]) -> dict[str, Any]:
@@ -91,9 +104,16 @@ def test_set_parsing_and_ranges() -> None:
             parse_assignment(bad)
     check_value("FS_PILOT_TIMEOUT", 0.1)
     check_value("FS_PILOT_TIMEOUT", 3.0)
-    refused = (("FS_PILOT_TIMEOUT", 3.5), ("FS_PILOT_TIMEOUT", 0.05), ("FS_PILOT_INPUT", 3),
-               ("FS_PILOT_INPUT", 1.5), ("BATT_FS_LOW_ACT", 1), ("JS_GAIN_DEFAULT", 1.2),
-               ("SYSID_MYGCS", 255), ("NOT_A_PARAM", 1))  # fmt: skip
+    refused = (
+        ("FS_PILOT_TIMEOUT", 3.5),
+        ("FS_PILOT_TIMEOUT", 0.05),
+        ("FS_PILOT_INPUT", 3),
+        ("FS_PILOT_INPUT", 1.5),
+        ("BATT_FS_LOW_ACT", 1),
+        ("JS_GAIN_DEFAULT", 1.2),
+        ("SYSID_MYGCS", 255),
+        ("NOT_A_PARAM", 1),
+    )
     for name, value in refused:
         with pytest.raises(LockctlError):
             check_value(name, value)
@@ -102,17 +122,35 @@ def test_set_parsing_and_ranges() -> None:
 
 
 def rovlock(*args: str, timeout: float = 60) -> subprocess.CompletedProcess[str]:
-    return subprocess.run([sys.executable, "-m", "lockctl", *args], capture_output=True,
-                          text=True, timeout=timeout, env=ENV)  # fmt: skip
+    return subprocess.run(
+        [sys.executable, "-m", "lockctl", *args],
+        capture_output=True,
+        text=True,
+        timeout=timeout,
+        env=ENV,
+    )
 
 
 @pytest.fixture
 def sim_url() -> Iterator[str]:
     port = free_udp_port()
-    sim = subprocess.Popen([sys.executable, "-m", "lockctl", "sim", "--no-video", "--mavlink",
-                            f"udpout:127.0.0.1:{port}", "--status-every", "0"],
-                           stdout=subprocess.DEVNULL, stderr=subprocess.PIPE, text=True,
-                           env=ENV)  # fmt: skip
+    sim = subprocess.Popen(
+        [
+            sys.executable,
+            "-m",
+            "lockctl",
+            "sim",
+            "--no-video",
+            "--mavlink",
+            f"udpout:127.0.0.1:{port}",
+            "--status-every",
+            "0",
+        ],
+        stdout=subprocess.DEVNULL,
+        stderr=subprocess.PIPE,
+        text=True,
+        env=ENV,
+    )
     try:
         yield f"udpin:127.0.0.1:{port}"
     finally:
@@ -136,8 +174,12 @@ def test_check_and_set_against_the_simulator(sim_url: str, tmp_path: Path) -> No
     res = rovlock(*base, "--set", "FS_PILOT_TIMEOUT=1.0")
     assert res.returncode == 0, res.stderr
     out = json.loads(res.stdout)
-    assert out["actions"][0] == {"action": "set", "name": "FS_PILOT_TIMEOUT", "ok": True,
-                                 "answer": "FS_PILOT_TIMEOUT = 1 (read back)"}  # fmt: skip
+    assert out["actions"][0] == {
+        "action": "set",
+        "name": "FS_PILOT_TIMEOUT",
+        "ok": True,
+        "answer": "FS_PILOT_TIMEOUT = 1 (read back)",
+    }
     assert by_name(out["checks"])["FS_PILOT_TIMEOUT"]["status"] == OK
     assert out["params"]["FS_PILOT_TIMEOUT"] == 1.0
 
@@ -149,8 +191,20 @@ def test_check_and_set_against_the_simulator(sim_url: str, tmp_path: Path) -> No
     assert not arm["ok"] and "FS_PILOT_INPUT fail" in arm["answer"] and out["armed"] is False
 
     # `lock --arm` checks on connect and refuses, before any thrust or recording
-    res = rovlock("lock", "--vehicle", sim_url, "--video", f"rtp://127.0.0.1:{free_udp_port()}",
-                  "--roi", "10,10,50,50", "--arm", "--duration", "1", "--out", str(tmp_path))
+    res = rovlock(
+        "lock",
+        "--vehicle",
+        sim_url,
+        "--video",
+        f"rtp://127.0.0.1:{free_udp_port()}",
+        "--roi",
+        "10,10,50,50",
+        "--arm",
+        "--duration",
+        "1",
+        "--out",
+        str(tmp_path),
+    )
     assert res.returncode == 2, res.stderr
     assert "not arming: preflight fail: FS_PILOT_INPUT fail" in res.stderr
     assert "--force" in res.stderr and len(res.stderr.strip().splitlines()) == 1
@@ -162,18 +216,21 @@ def test_check_and_set_against_the_simulator(sim_url: str, tmp_path: Path) -> No
     assert any(line.split()[:2] == ["FAIL", "FS_PILOT_INPUT"] for line in res.stdout.splitlines())
 
     # out of ArduSub's range, or not a parameter rovlock sets: refused before anything is sent
-    for bad, match in (("FS_PILOT_TIMEOUT=5", "outside ArduSub's documented range (0.1..3 s)"),
-                       ("SYSID_MYGCS=1", "not a parameter rovlock sets"),
-                       ("FS_PILOT_TIMEOUT", "expected NAME=VALUE")):  # fmt: skip
+    for bad, match in (
+        ("FS_PILOT_TIMEOUT=5", "outside ArduSub's documented range (0.1..3 s)"),
+        ("SYSID_MYGCS=1", "not a parameter rovlock sets"),
+        ("FS_PILOT_TIMEOUT", "expected NAME=VALUE"),
+    ):
         res = rovlock("vehicle", "--vehicle", sim_url, "--set", bad)
         assert res.returncode == 2 and match in res.stderr, res.stderr
         assert len(res.stderr.strip().splitlines()) == 1
 
 
-def test_set_against_a_vehicle_that_ignores_it(fake) -> None:  # noqa: ANN001
+def test_set_against_a_vehicle_that_ignores_it(fake) -> None:
     # the fake answers reads but ignores PARAM_SET: the read-back shows the old value
-    res = rovlock("vehicle", "--vehicle", fake.url, "--set", "FS_PILOT_TIMEOUT=1", "--json",
-                  "--watch", "0.2")  # fmt: skip
+    res = rovlock(
+        "vehicle", "--vehicle", fake.url, "--set", "FS_PILOT_TIMEOUT=1", "--json", "--watch", "0.2"
+    )
     assert res.returncode == 1, res.stderr
     act = json.loads(res.stdout)["actions"][0]
     assert not act["ok"] and "kept FS_PILOT_TIMEOUT = 3" in act["answer"]
@@ -220,7 +277,7 @@ def test_lock_arms_on_a_fail_only_with_force() -> None:
     assert ok.calls == ["mode MANUAL", "arm"]
 
 
-def test_check_against_a_vehicle_without_timesync_or_failsafe_disarm(fake) -> None:  # noqa: ANN001
+def test_check_against_a_vehicle_without_timesync_or_failsafe_disarm(fake) -> None:
     res = rovlock("vehicle", "--vehicle", fake.url, "--check", "--json", "--watch", "0.2")
     assert res.returncode == 0, res.stderr  # warnings only
     checks = by_name(json.loads(res.stdout)["checks"])

@@ -25,11 +25,16 @@ TIMEOUT_S = 1.5  # FS_PILOT_TIMEOUT set for the test: neither the default 3 s no
 
 
 def rovlock(*args: str) -> subprocess.CompletedProcess[str]:
-    return subprocess.run([sys.executable, "-m", "lockctl", *args], capture_output=True,
-                          text=True, timeout=60, env=ENV)  # fmt: skip
+    return subprocess.run(
+        [sys.executable, "-m", "lockctl", *args],
+        capture_output=True,
+        text=True,
+        timeout=60,
+        env=ENV,
+    )
 
 
-def wait_until(cond, timeout_s: float, what, state=str) -> None:  # noqa: ANN001
+def wait_until(cond, timeout_s: float, what, state=str) -> None:
     t_end = time.monotonic() + timeout_s
     while not cond():
         assert time.monotonic() < t_end, f"no {what} within {timeout_s} s: {state()}"
@@ -38,15 +43,27 @@ def wait_until(cond, timeout_s: float, what, state=str) -> None:  # noqa: ANN001
 
 def test_sigkill_leaves_the_last_command_for_the_set_timeout(tmp_path: Path) -> None:
     port, vport = free_udp_port(), free_udp_port()
-    sim = SimVehicle(SimConfig(), mavlink=f"udpout:127.0.0.1:{port}",
-                     video=f"udp://127.0.0.1:{vport}")  # fmt: skip
+    sim = SimVehicle(
+        SimConfig(), mavlink=f"udpout:127.0.0.1:{port}", video=f"udp://127.0.0.1:{vport}"
+    )
     ap = sim.autopilot
     with sim:
         sdp = tmp_path / "sim.sdp"
         sdp.write_text(sim.sdp)
         url = f"udpin:127.0.0.1:{port}"
-        res = rovlock("vehicle", "--vehicle", url, "--timeout", "20", "--watch", "1.2",
-                      "--set", f"FS_PILOT_TIMEOUT={TIMEOUT_S}", "--check", "--json")  # fmt: skip
+        res = rovlock(
+            "vehicle",
+            "--vehicle",
+            url,
+            "--timeout",
+            "20",
+            "--watch",
+            "1.2",
+            "--set",
+            f"FS_PILOT_TIMEOUT={TIMEOUT_S}",
+            "--check",
+            "--json",
+        )
         assert res.returncode == 0, res.stderr
         checks = {c["name"]: c for c in json.loads(res.stdout)["checks"]}
         assert checks["FS_PILOT_TIMEOUT"]["status"] == "warn"  # 1.5 s > 1.0 s
@@ -55,20 +72,54 @@ def test_sigkill_leaves_the_last_command_for_the_set_timeout(tmp_path: Path) -> 
         wait_until(lambda: sim.truth().box is not None, 10, "target in view")
         box = ",".join(f"{v:.0f}" for v in sim.truth().box)
         lock = subprocess.Popen(
-            [sys.executable, "-m", "lockctl", "lock", "--vehicle", url, "--video", str(sdp),
-             "--roi", box, "--tracker", "kcf", "--mode", "MANUAL", "--arm", "--duration", "60",
-             "--status-every", "0", "--out", str(tmp_path)],
-            stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True, env=ENV,
-        )  # fmt: skip
+            [
+                sys.executable,
+                "-m",
+                "lockctl",
+                "lock",
+                "--vehicle",
+                url,
+                "--video",
+                str(sdp),
+                "--roi",
+                box,
+                "--tracker",
+                "kcf",
+                "--mode",
+                "MANUAL",
+                "--arm",
+                "--duration",
+                "60",
+                "--status-every",
+                "0",
+                "--out",
+                str(tmp_path),
+            ],
+            stdout=subprocess.PIPE,
+            stderr=subprocess.PIPE,
+            text=True,
+            env=ENV,
+        )
         try:
             assert lock.stdout is not None
             lines = [lock.stdout.readline() for _ in range(2)]
             assert lines[0].startswith("preflight warn: FS_PILOT_TIMEOUT warn"), lines  # 1.5 s
             assert lines[1].startswith("locked on"), (lines, lock.poll() and lock.stderr.read())
             # a thrust command applied by the armed vehicle, then the topside dies
-            wait_until(lambda: ap.armed and ap.pilot_command != NEUTRAL, 15, "thrust command",
-                       lambda: (ap.armed, ap.mode_name, ap.pilot_command, ap.failsafe_pilot_ns,
-                                ap.last_pilot_ns, sim.clock(), ap.pop_texts()))  # fmt: skip
+            wait_until(
+                lambda: ap.armed and ap.pilot_command != NEUTRAL,
+                15,
+                "thrust command",
+                lambda: (
+                    ap.armed,
+                    ap.mode_name,
+                    ap.pilot_command,
+                    ap.failsafe_pilot_ns,
+                    ap.last_pilot_ns,
+                    sim.clock(),
+                    ap.pop_texts(),
+                ),
+            )
             time.sleep(0.3)
             lock.send_signal(signal.SIGKILL)
             t_kill = time.monotonic()
@@ -91,8 +142,10 @@ def test_sigkill_leaves_the_last_command_for_the_set_timeout(tmp_path: Path) -> 
     assert all(cmd == last_cmd and armed for _, _, cmd, armed in samples)
     assert fired_ns is not None
     held_s = (fired_ns - last_cmd_ns) / 1e9
-    print(f"held {held_s:.3f} s (simulator clock), kill -> disarm seen {t_disarm - t_kill:.3f} s"
-          f" (wall), last command {last_cmd}")  # fmt: skip
+    print(
+        f"held {held_s:.3f} s (simulator clock), kill -> disarm seen {t_disarm - t_kill:.3f} s"
+        f" (wall), last command {last_cmd}"
+    )
     # the autopilot checks its failsafe every physics step (200 Hz): at most 5 ms late
     assert TIMEOUT_S <= held_s <= TIMEOUT_S + 0.01, held_s
     # and in wall time from the kill: no sooner than the timeout (less the last command's

@@ -26,7 +26,7 @@ GST = gst_available()
 pytestmark = pytest.mark.skipif(bool(GST), reason=GST or "gst-launch-1.0 with x264enc here")
 
 
-def _share(path) -> tuple[float, int, list]:  # noqa: ANN001
+def _share(path) -> tuple[float, int, list]:
     """(processed share since the lock, frames since the lock, records) of a recording."""
     with open_recording(path) as rec:
         records = list(rec.records(["/camera/video", "/lock/event", "/lock/track"]))
@@ -48,7 +48,9 @@ def _session(eng: Engine, player: PacketPlayer) -> None:
         time.sleep(0.5)
 
 
-def test_gstreamer_720p_through_2pct_loss_and_reordering_is_processed_and_replays(fake, tmp_path) -> None:  # noqa: ANN001, E501
+def test_gstreamer_720p_through_2pct_loss_and_reordering_is_processed_and_replays(
+    fake, tmp_path
+) -> None:
     """The same GStreamer packets twice: over a clean link, then through 2 % loss, 2 %
     reordering and 1 % duplicates (the second playback is also a sender restart: the
     numbers start over).  The lossy share must reach 80 %; on a machine so loaded that
@@ -58,8 +60,13 @@ def test_gstreamer_720p_through_2pct_loss_and_reordering_is_processed_and_replay
 
     port = free_udp_port()
     relay = Relay(port, seed=11)
-    cfg = EngineConfig(vehicle=fake.url, video=f"rtp://127.0.0.1:{port}", out_dir=tmp_path,
-                       tracker="kcf", work_size=(640, 360))  # fmt: skip
+    cfg = EngineConfig(
+        vehicle=fake.url,
+        video=f"rtp://127.0.0.1:{port}",
+        out_dir=tmp_path,
+        tracker="kcf",
+        work_size=(640, 360),
+    )
     eng = Engine(cfg)
     frames = 90
     packets = gst_rtp_packets(frames=frames, gop=30)
@@ -87,8 +94,9 @@ def test_gstreamer_720p_through_2pct_loss_and_reordering_is_processed_and_replay
     assert meta["video"]["jitter"]["latency_ms"] == 50.0
     assert meta["video"]["damage_policy"] == "conceal" and "lost" in meta["video"]["counters"]
     events = [r for r in records if isinstance(r, EventRecord)]
-    damage = [json.loads(e.detail) | {"seq": e.frame_seq} for e in events
-              if e.kind == "video_damage"]  # fmt: skip
+    damage = [
+        json.loads(e.detail) | {"seq": e.frame_seq} for e in events if e.kind == "video_damage"
+    ]
     seqs = {r.seq for r in records if isinstance(r, FrameRecord)}
     assert damage and {d["seq"] for d in damage} <= seqs
     assert {d["damage"] for d in damage} <= {"loss", "reference"}
@@ -97,6 +105,8 @@ def test_gstreamer_720p_through_2pct_loss_and_reordering_is_processed_and_replay
     row = run_job(Job(str(path), "recorded", "recorded")).row
     assert row["fidelity"] == 100.0 and row["fidelity_frames"] > 0
     if clean < 0.8:
-        pytest.skip(f"machine too loaded to judge the 80 % share: the clean link processed "
-                    f"{clean:.0%} (lossy {share:.0%}, load {os.getloadavg()[0]:.0f})")
+        pytest.skip(
+            f"machine too loaded to judge the 80 % share: the clean link processed "
+            f"{clean:.0%} (lossy {share:.0%}, load {os.getloadavg()[0]:.0f})"
+        )
     assert share >= 0.8, (clean, share)

@@ -48,10 +48,10 @@ def assert_replay_exact(frames: list[VideoFrame]) -> None:
 
 
 @pytest.fixture
-def link():  # noqa: ANN201
+def link():
     made: list = []
 
-    def make(**kw):  # noqa: ANN003, ANN202
+    def make(**kw):
         port = free_udp_port()
         opts = kw.pop("src", {})
         relay = Relay(port, **kw)
@@ -66,7 +66,7 @@ def link():  # noqa: ANN201
         src.close()
 
 
-def test_2pct_loss_and_reordering_at_720p_most_frames_decode_and_replay_is_exact(link) -> None:  # noqa: ANN001
+def test_2pct_loss_and_reordering_at_720p_most_frames_decode_and_replay_is_exact(link) -> None:
     relay, src = link(loss=0.02, reorder=0.02, duplicate=0.01, delay=0.005, seed=3)
     sender = FfmpegRtpSender(relay.port, frames=90, gop=30).start()
     got = receive(src, sender, limit_s=15)
@@ -87,7 +87,7 @@ def test_2pct_loss_and_reordering_at_720p_most_frames_decode_and_replay_is_exact
     assert_replay_exact(got)
 
 
-def test_a_clean_link_decodes_every_frame_and_flags_none(link) -> None:  # noqa: ANN001
+def test_a_clean_link_decodes_every_frame_and_flags_none(link) -> None:
     relay, src = link()
     sender = FfmpegRtpSender(relay.port, size=(640, 360), frames=45, gop=15).start()
     got = receive(src, sender, limit_s=10)
@@ -98,7 +98,7 @@ def test_a_clean_link_decodes_every_frame_and_flags_none(link) -> None:  # noqa:
 
 
 @pytest.mark.parametrize("policy", ["conceal", "drop"])
-def test_after_a_half_second_outage_decoding_resumes_within_one_gop(link, policy: str) -> None:  # noqa: ANN001
+def test_after_a_half_second_outage_decoding_resumes_within_one_gop(link, policy: str) -> None:
     relay, src = link(src={"policy": policy, "jitter": JitterConfig(latency_ms=50)})
     sender = FfmpegRtpSender(relay.port, frames=105, gop=30)
     sent_at: dict[int, float] = {}

@@ -21,11 +21,20 @@ PY = "/usr/bin/python3"
 
 
 def _why_not() -> str:
-    probe = subprocess.run(
-        [PY, "-c", "import gi; gi.require_version('GstRtspServer', '1.0'); "
-         "from gi.repository import GstRtspServer"],
-        capture_output=True, check=False,
-    ) if Path(PY).exists() else None  # fmt: skip
+    probe = (
+        subprocess.run(
+            [
+                PY,
+                "-c",
+                "import gi; gi.require_version('GstRtspServer', '1.0'); "
+                "from gi.repository import GstRtspServer",
+            ],
+            capture_output=True,
+            check=False,
+        )
+        if Path(PY).exists()
+        else None
+    )
     if probe is None or probe.returncode != 0:
         return "no GStreamer RTSP server (Debian: python3-gi gir1.2-gst-rtsp-server-1.0)"
     x264 = subprocess.run(["gst-inspect-1.0", "x264enc"], capture_output=True, check=False)
@@ -48,8 +57,12 @@ class Server:
         self.proc: subprocess.Popen[str] | None = None
 
     def start(self) -> Server:
-        self.proc = subprocess.Popen([PY, str(SERVER), str(self.port)], stdout=subprocess.PIPE,
-                                     stderr=subprocess.DEVNULL, text=True)  # fmt: skip
+        self.proc = subprocess.Popen(
+            [PY, str(SERVER), str(self.port)],
+            stdout=subprocess.PIPE,
+            stderr=subprocess.DEVNULL,
+            text=True,
+        )
         assert self.proc.stdout is not None and self.proc.stdout.readline().strip() == "ready"
         return self
 
@@ -70,7 +83,7 @@ def server() -> Iterator[Server]:
     s.stop()
 
 
-def frames(src, n: int, limit_s: float) -> list:  # noqa: ANN001
+def frames(src, n: int, limit_s: float) -> list:
     got, deadline = [], time.monotonic() + limit_s
     while len(got) < n and time.monotonic() < deadline:
         vf = src.read(0.2)
@@ -80,7 +93,9 @@ def frames(src, n: int, limit_s: float) -> list:  # noqa: ANN001
 
 
 @pytest.mark.parametrize("transport", ["tcp", "udp"])
-def test_rtsp_over_tcp_and_udp_records_h264_packets_that_replay(server: Server, transport: str) -> None:  # noqa: E501
+def test_rtsp_over_tcp_and_udp_records_h264_packets_that_replay(
+    server: Server, transport: str
+) -> None:
     src = open_source(f"{server.url}?transport={transport}")
     src.open()
     try:

@@ -89,8 +89,10 @@ def test_track_lost_gives_neutral_on_that_same_frame_and_after() -> None:
 
 def test_the_step_is_a_pure_function_of_its_inputs() -> None:
     def strip(outs: list) -> list:
-        return [[r._replace(update_ns=0) if isinstance(r, TrackRecord) else r
-                 for r in o.records] for o in outs]  # fmt: skip
+        return [
+            [r._replace(update_ns=0) if isinstance(r, TrackRecord) else r for r in o.records]
+            for o in outs
+        ]
 
     a = strip(run(LockCore(tracker="csrt", gains=DEFAULT_GAINS), 20, shift=8))
     b = strip(run(LockCore(tracker="csrt", gains=DEFAULT_GAINS), 20, shift=8))
@@ -133,8 +135,10 @@ def test_estop_unlock_and_outside_failures_are_neutral() -> None:
             out = core.fail(99, "link_lost", 9, heartbeat_age_s=2.1)
         assert out.command == NEUTRAL and out.records[-1].neutral
         assert out.state == {"estop": "stopped", "unlock": "idle", "fail": "lost"}[action]
-        assert out.events[0].kind == {"estop": "estop", "unlock": "lock_stop",
-                                      "fail": "link_lost"}[action]  # fmt: skip
+        assert (
+            out.events[0].kind
+            == {"estop": "estop", "unlock": "lock_stop", "fail": "link_lost"}[action]
+        )
 
 
 def test_pick_attitude_takes_the_newest_at_the_frame_time() -> None:

@@ -18,13 +18,13 @@ from recorder.typestore import validate_metadata
 from replay.closedloop import RunSpec, run_closed_loop
 
 #: sections whose keys are the builder's (the others are free-form: software, params, ...)
-FIXED = ("acquisition", "object", "disturbance", "tracker", "gains", "control", "vehicle",
-         "video")  # fmt: skip
+FIXED = ("acquisition", "object", "disturbance", "tracker", "gains", "control", "vehicle", "video")
 
 
-def live_metadata(fake, camera, tmp_path: Path) -> tuple[dict[str, Any], Engine]:  # noqa: ANN001
-    eng = Engine(EngineConfig(vehicle=fake.url, video=camera.url, out_dir=tmp_path / "live",
-                              tracker="kcf"))  # fmt: skip
+def live_metadata(fake, camera, tmp_path: Path) -> tuple[dict[str, Any], Engine]:
+    eng = Engine(
+        EngineConfig(vehicle=fake.url, video=camera.url, out_dir=tmp_path / "live", tracker="kcf")
+    )
     (tmp_path / "live").mkdir()
     eng.start(link_timeout_s=3)
     try:
@@ -39,14 +39,21 @@ def live_metadata(fake, camera, tmp_path: Path) -> tuple[dict[str, Any], Engine]
 
 
 def bench_metadata(tmp_path: Path) -> dict[str, Any]:
-    spec = RunSpec(tracker="kcf", object="s", disturbance="no", seed=3, duration_s=1.0,
-                   out_dir=str(tmp_path), cost_ms=3.8)  # fmt: skip
+    spec = RunSpec(
+        tracker="kcf",
+        object="s",
+        disturbance="no",
+        seed=3,
+        duration_s=1.0,
+        out_dir=str(tmp_path),
+        cost_ms=3.8,
+    )
     run_closed_loop(spec)
     with open_recording(spec.path) as rec:
         return rec.metadata
 
 
-def test_live_and_bench_metadata_have_the_same_keys(fake, camera, tmp_path) -> None:  # noqa: ANN001
+def test_live_and_bench_metadata_have_the_same_keys(fake, camera, tmp_path) -> None:
     live, eng = live_metadata(fake, camera, tmp_path)
     bench = bench_metadata(tmp_path)
     for meta in (live, bench):

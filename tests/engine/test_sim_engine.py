@@ -21,18 +21,44 @@ from recorder.typestore import validate_metadata
 
 ENV = {**os.environ, "PYTHONUNBUFFERED": "1"}
 FIELDS = (
-    "file", "frames", "processed", "fps", "fail", "median_position_error_px",
-    "median_yaw_error_rad", "truth_median_position_error_m", "truth_median_yaw_error_rad",
-)  # fmt: skip
+    "file",
+    "frames",
+    "processed",
+    "fps",
+    "fail",
+    "median_position_error_px",
+    "median_yaw_error_rad",
+    "truth_median_position_error_m",
+    "truth_median_yaw_error_rad",
+)
 
 
 def lock_session(tmp: Path, tracker: str, seconds: float = 6.0) -> dict:
     res = subprocess.run(
-        [sys.executable, "-m", "lockctl", "lock", "--tracker", tracker, "--object", "s",
-         "--disturbance", "no", "--duration", str(seconds), "--out", str(tmp), "--json",
-         "--status-every", "0"],
-        capture_output=True, text=True, timeout=120, env=ENV,
-    )  # fmt: skip
+        [
+            sys.executable,
+            "-m",
+            "lockctl",
+            "lock",
+            "--tracker",
+            tracker,
+            "--object",
+            "s",
+            "--disturbance",
+            "no",
+            "--duration",
+            str(seconds),
+            "--out",
+            str(tmp),
+            "--json",
+            "--status-every",
+            "0",
+        ],
+        capture_output=True,
+        text=True,
+        timeout=120,
+        env=ENV,
+    )
     assert res.returncode == 0, res.stderr
     return json.loads(res.stdout)
 
@@ -68,8 +94,7 @@ def _manual(rec: MavlinkRecord) -> tuple[int, int, int, int] | None:
 
 
 def test_killing_the_simulators_mavlink_gives_link_lost_and_only_neutral(tmp_path: Path) -> None:
-    eng = Engine(EngineConfig(vehicle="sim", out_dir=tmp_path, tracker="truth",
-                              disturbance="with"))  # fmt: skip
+    eng = Engine(EngineConfig(vehicle="sim", out_dir=tmp_path, tracker="truth", disturbance="with"))
     eng.start()
     try:
         eng.set_mode("MANUAL")
@@ -85,8 +110,11 @@ def test_killing_the_simulators_mavlink_gives_link_lost_and_only_neutral(tmp_pat
     finally:
         eng.close()
     with open_recording(eng.recording.final) as rec:
-        sent = [(r.stamp_ns, _manual(r)) for r in rec.records(["/vehicle/mavlink"])
-                if isinstance(r, MavlinkRecord) and _manual(r) is not None]  # fmt: skip
+        sent = [
+            (r.stamp_ns, _manual(r))
+            for r in rec.records(["/vehicle/mavlink"])
+            if isinstance(r, MavlinkRecord) and _manual(r) is not None
+        ]
     before = [c for t, c in sent if t < t_kill]
     after = [c for t, c in sent if t > t_kill + 2_500_000_000]
     assert any(c != tuple(NEUTRAL) for c in before)
@@ -100,11 +128,30 @@ def test_with_the_disturbance_the_oracle_brings_the_vehicle_back_after_each_push
     that all four axes are ours: after each push the true error falls back to a third of its
     peak within the pause."""
     res = subprocess.run(
-        [sys.executable, "-m", "lockctl", "lock", "--tracker", "truth", "--disturbance", "with",
-         "--mode", "MANUAL", "--duration", "21", "--out", str(tmp_path), "--json",
-         "--status-every", "0"],
-        capture_output=True, text=True, timeout=120, env=ENV,
-    )  # fmt: skip
+        [
+            sys.executable,
+            "-m",
+            "lockctl",
+            "lock",
+            "--tracker",
+            "truth",
+            "--disturbance",
+            "with",
+            "--mode",
+            "MANUAL",
+            "--duration",
+            "21",
+            "--out",
+            str(tmp_path),
+            "--json",
+            "--status-every",
+            "0",
+        ],
+        capture_output=True,
+        text=True,
+        timeout=120,
+        env=ENV,
+    )
     assert res.returncode == 0, res.stderr
     out = json.loads(res.stdout)
     with open_recording(out["file"]) as rec:
@@ -118,7 +165,7 @@ def test_with_the_disturbance_the_oracle_brings_the_vehicle_back_after_each_push
 
     home = truth[0]
 
-    def err(t) -> tuple[float, float]:  # noqa: ANN001
+    def err(t) -> tuple[float, float]:
         return math.dist((t.x, t.y, t.z), (home.x, home.y, home.z)), abs(wrap_pi(t.yaw - home.yaw))
 
     pushes: list[list[int]] = []  # indices of each push phase

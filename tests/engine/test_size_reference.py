@@ -83,8 +83,9 @@ def test_scale_following_trackers_keep_the_operator_box(tracker: str) -> None:
     core, outs = run_static(tracker, n=3)
     assert core.track_ref == ROI and core.ref_source == REF_ROI
     assert json.loads(outs[0].events[0].detail)["ref_box"] == list(ROI)
-    assert all(Box(*r.ref_box) == ROI for o in outs for r in o.records
-               if isinstance(r, DeviationRecord))  # fmt: skip
+    assert all(
+        Box(*r.ref_box) == ROI for o in outs for r in o.records if isinstance(r, DeviationRecord)
+    )
 
 
 def test_reference_is_recorded_and_reproducible_from_the_lock_frame() -> None:

@@ -33,8 +33,12 @@ def closed_loop(*, operator_reference: bool) -> tuple[float, float, LockCore]:
     core = LockCore(tracker="mosse", gains=DEFAULT_GAINS, seed=0)
     truth = sim.truth()
     assert truth.box is not None and truth.visible
-    core.lock(CoreFrame(0, sim.time_ns, decode_jpeg(encode_jpeg(sim.render()))), truth.box,
-              sim.attitude(), sim.time_ns)  # fmt: skip
+    core.lock(
+        CoreFrame(0, sim.time_ns, decode_jpeg(encode_jpeg(sim.render()))),
+        truth.box,
+        sim.attitude(),
+        sim.time_ns,
+    )
     if operator_reference:  # the old rule: deviations against the operator's ROI
         core.track_ref = core.ref_box
     x0, y0, z0 = truth.x, truth.y, truth.z

@@ -66,7 +66,7 @@ def test_raw_frames_are_jpeg_encoded_once_and_decoded() -> None:
     assert src.read(0.01) is None
 
 
-def test_sdp_and_url_parsing(tmp_path) -> None:  # noqa: ANN001
+def test_sdp_and_url_parsing(tmp_path) -> None:
     from lockctl.sim.rtp import RtpStreamer
 
     port = free_udp_port()
@@ -78,8 +78,10 @@ def test_sdp_and_url_parsing(tmp_path) -> None:  # noqa: ANN001
     assert (got_port, pt) == (port, 96) and sprop.startswith(b"\x00\x00\x00\x01\x67")
     assert isinstance(open_source(str(sdp)), RtpH264Source)
     assert open_source("rtp://:5600").describe == "rtp://0.0.0.0:5600"
-    for bad, match in (("rtp://host:port", "malformed video URL"),
-                       (str(tmp_path / "none.sdp"), "cannot read SDP")):  # fmt: skip
+    for bad, match in (
+        ("rtp://host:port", "malformed video URL"),
+        (str(tmp_path / "none.sdp"), "cannot read SDP"),
+    ):
         with pytest.raises(LockctlError, match=match):
             open_source(bad)
     with pytest.raises(LockctlError, match="m=video"):
@@ -106,7 +108,7 @@ def test_working_size_resize_is_deterministic() -> None:
     assert resize_for_tracker(img, None) is img
 
 
-def test_a_video_file_through_opencv_is_paced_and_jpeg_recorded(tmp_path) -> None:  # noqa: ANN001
+def test_a_video_file_through_opencv_is_paced_and_jpeg_recorded(tmp_path) -> None:
     """What is not routed to PyAV's demuxer (here by its name) goes through OpenCV: raw
     pixels, JPEG-encoded once (H.264 and MJPEG files: tests/engine/test_video_av.py)."""
     import cv2

@@ -26,8 +26,11 @@ def make_clip(path: Path, codec: str, *, frames: int = 30, fps: int = 30, gop: i
         st.width, st.height = 320, 240
         st.pix_fmt = "yuvj420p" if codec == "mjpeg" else "yuv420p"
         if codec == "libx264":
-            st.options = {"preset": "ultrafast", "tune": "zerolatency",
-                          "x264-params": f"keyint={gop}:min-keyint={gop}:scenecut=0"}  # fmt: skip
+            st.options = {
+                "preset": "ultrafast",
+                "tune": "zerolatency",
+                "x264-params": f"keyint={gop}:min-keyint={gop}:scenecut=0",
+            }
         st.time_base = Fraction(1, fps)
         for i in range(frames):
             img = np.roll(tex, 3 * i, axis=1)
@@ -106,7 +109,7 @@ def test_an_mjpeg_file_records_the_cameras_own_jpeg_bytes(tmp_path: Path) -> Non
         assert np.array_equal(vf.frame_bgr, decode_jpeg(vf.data))
 
 
-def test_an_mjpeg_file_through_the_engine_replays_at_full_fidelity(fake, tmp_path: Path) -> None:  # noqa: ANN001
+def test_an_mjpeg_file_through_the_engine_replays_at_full_fidelity(fake, tmp_path: Path) -> None:
     from engine_fakes import wait_for
 
     from lockctl.engine import Engine, EngineConfig
@@ -129,8 +132,9 @@ def test_an_mjpeg_file_through_the_engine_replays_at_full_fidelity(fake, tmp_pat
         eng.close()
     path = tmp_path / "no-disturb-s-kcf.mcap"
     with open_recording(path) as rec:
-        frames = [r for r in rec.records(["/camera/image/compressed"])
-                  if isinstance(r, FrameRecord)]  # fmt: skip
+        frames = [
+            r for r in rec.records(["/camera/image/compressed"]) if isinstance(r, FrameRecord)
+        ]
         meta = rec.metadata
     ref = demuxed(clip)
     assert frames and all(f.data == ref[f.seq - 1] for f in frames)  # the file's own bytes

@@ -14,16 +14,16 @@ from pathlib import Path
 
 sys.path.insert(0, str(Path(__file__).resolve().parents[1] / "recorder"))
 
-from writer_fixtures import (  # noqa: E402
+from writer_fixtures import (
     frame_records,
     make_jpeg,
     sample_metadata,
     session_extras,
 )
 
-from recorder import records as R  # noqa: E402
-from recorder.typestore import TOPIC_TYPES  # noqa: E402
-from recorder.writer import SessionWriter  # noqa: E402
+from recorder import records as R
+from recorder.typestore import TOPIC_TYPES
+from recorder.writer import SessionWriter
 
 T0 = 1_700_000_000_000_000_000
 DT = 33_333_333
@@ -62,9 +62,12 @@ def write_recording(
     meta["tracker"]["name"] = tracker
     jpegs = [make_jpeg(i, width, height) for i in range(min(frames, 10))]
     with SessionWriter(
-        path, metadata=meta, config_text="[lock]\ntracker = 'csrt'\n",
-        chunk_bytes=chunk_bytes, clock=StepClock(),
-    ) as writer:  # fmt: skip
+        path,
+        metadata=meta,
+        config_text="[lock]\ntracker = 'csrt'\n",
+        chunk_bytes=chunk_bytes,
+        clock=StepClock(),
+    ) as writer:
         extras = session_extras(T0)
         extras[0] = extras[0]._replace(width=width, height=height)
         for r in extras:
@@ -109,8 +112,11 @@ def write_sim_recording(
     dist, _, rest = stem.partition("-disturb-")
     obj, tracker = rest.split("-")[:2]
     # the first push early, so that a short session has yaw and position errors
-    world = World(SimConfig(object=obj, disturbance=dist, seed=3, width=width, height=height,
-                            disturb_start_s=0.2))
+    world = World(
+        SimConfig(
+            object=obj, disturbance=dist, seed=3, width=width, height=height, disturb_start_s=0.2
+        )
+    )
     core = LockCore(tracker=tracker, gains=DEFAULT_GAINS)
     mav = mavlink.MAVLink(None, srcSystem=255, srcComponent=190)
     meta = sample_metadata(name)
@@ -135,9 +141,13 @@ def write_sim_recording(
                 out = core.step(frame, imu, stamp)
             c = out.command
             packet = mav.manual_control_encode(1, c.x, c.y, c.z, c.r, 0).pack(mav)
-            recs = [imu, R.FrameRecord(seq, stamp, "jpeg", jpeg, width, height),
-                    truth.record(seq)._replace(stamp_ns=stamp), *out.records,
-                    R.MavlinkRecord(stamp, True, "MANUAL_CONTROL", bytes(packet))]  # fmt: skip
+            recs = [
+                imu,
+                R.FrameRecord(seq, stamp, "jpeg", jpeg, width, height),
+                truth.record(seq)._replace(stamp_ns=stamp),
+                *out.records,
+                R.MavlinkRecord(stamp, True, "MANUAL_CONTROL", bytes(packet)),
+            ]
             for rec in recs:
                 assert w.submit(rec)
             thrust = Thrust(c.x / 1000, c.y / 1000, (c.z - 500) / 500, c.r / 1000)

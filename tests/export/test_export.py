@@ -183,8 +183,9 @@ def test_cli_exports_several_into_a_folder_and_refuses_clashes(
     out = tmp_path / "bags"
     assert main(["export", str(recording), str(second), "--to", "rosbag1", "-o", str(out)]) == 0
     assert sorted(p.name for p in out.iterdir()) == [
-        "no-disturb-s-csrt.bag", "with-disturb-l-kcf.bag",
-    ]  # fmt: skip
+        "no-disturb-s-csrt.bag",
+        "with-disturb-l-kcf.bag",
+    ]
     assert f"messages on {len(ALL_TOPICS)} topics" in capsys.readouterr().out
     before = {p: p.stat().st_mtime_ns for p in out.iterdir()}
     assert main(["export", str(recording), "--to", "rosbag1", "-o", str(out)]) == 2
@@ -217,10 +218,19 @@ def test_ros1_md5_sums_match_rosbags_convert(recording: Path, tmp_path: Path) ->
 
     theirs = tmp_path / "theirs.bag"
     convert(
-        srcs=[recording], dst=theirs, dst_storage="mcap", dst_version=9, compress=None,
-        compress_mode="file", default_typestore=None, typestore=None, exclude_topics=(),
-        include_topics=(), exclude_msgtypes=(), include_msgtypes=(),
-    )  # fmt: skip
+        srcs=[recording],
+        dst=theirs,
+        dst_storage="mcap",
+        dst_version=9,
+        compress=None,
+        compress_mode="file",
+        default_typestore=None,
+        typestore=None,
+        exclude_topics=(),
+        include_topics=(),
+        exclude_msgtypes=(),
+        include_msgtypes=(),
+    )
     ours = export_recording(recording, "rosbag1", tmp_path / "ours.bag").output
     with Reader1(theirs) as a, Reader1(ours) as b:
         want = {c.topic: (c.msgtype, c.digest) for c in a.connections}

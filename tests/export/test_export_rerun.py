@@ -10,12 +10,12 @@ from rerun.chunk import RrdReader
 
 sys.path.insert(0, str(Path(__file__).resolve().parents[1] / "replay"))
 
-from make_recording import make_recording  # noqa: E402
+from make_recording import make_recording
 
-from lockctl.cli import main  # noqa: E402
-from recorder import records as R  # noqa: E402
-from recorder.reader import open_recording  # noqa: E402
-from replay.export_rerun import h264_keyframe  # noqa: E402
+from lockctl.cli import main
+from recorder import records as R
+from recorder.reader import open_recording
+from replay.export_rerun import h264_keyframe
 
 
 def _entities(path: Path) -> dict[str, list]:

@@ -12,8 +12,14 @@ ENV.pop("ROVLOCK_DEBUG", None)
 
 def rovlock(*args: str, timeout: float = 120, **kw: object) -> subprocess.CompletedProcess[str]:
     """``rovlock ARGS`` in a subprocess, output captured as text."""
-    return subprocess.run([sys.executable, "-m", "lockctl", *args], capture_output=True,
-                          text=True, timeout=timeout, env=ENV, **kw)  # type: ignore[call-overload]
+    return subprocess.run(
+        [sys.executable, "-m", "lockctl", *args],
+        capture_output=True,
+        text=True,
+        timeout=timeout,
+        env=ENV,
+        **kw,
+    )  # type: ignore[call-overload]
 
 
 def one_line(res: subprocess.CompletedProcess[str], status: int, text: str) -> None:

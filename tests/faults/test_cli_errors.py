@@ -14,7 +14,7 @@ from fault_helpers import ENV, one_line, rovlock
 
 from lockctl.cli import COMMANDS
 
-NOT_UTF8 = b"\xff\xfe{\x00\"x\x00\"\x00"  # UTF-16 with a BOM, as a Windows editor saves
+NOT_UTF8 = b'\xff\xfe{\x00"x\x00"\x00'  # UTF-16 with a BOM, as a Windows editor saves
 
 
 @pytest.mark.parametrize(
@@ -37,8 +37,19 @@ def test_a_gains_or_costs_file_that_is_not_utf8(tmp_path: Path, args: list[str],
 def test_an_sdp_file_that_is_not_utf8(tmp_path: Path) -> None:
     bad = tmp_path / "cam.sdp"
     bad.write_bytes(NOT_UTF8)
-    res = rovlock("lock", "--vehicle", "udpin:127.0.0.1:9", "--video", str(bad), "--roi",
-                  "1,1,10,10", "--link-timeout", "0.2", "--out", str(tmp_path))  # fmt: skip
+    res = rovlock(
+        "lock",
+        "--vehicle",
+        "udpin:127.0.0.1:9",
+        "--video",
+        str(bad),
+        "--roi",
+        "1,1,10,10",
+        "--link-timeout",
+        "0.2",
+        "--out",
+        str(tmp_path),
+    )
     assert res.returncode == 2 and "Traceback" not in res.stderr, res.stderr
 
 
@@ -62,8 +73,10 @@ def test_an_unknown_option_prints_the_subcommands_usage(name: str, tmp_path: Pat
         (["vehicle", "--timeout", "0"], "--timeout 0 must be"),
         (["vehicle", "--timeout", "-3"], "--timeout -3 must be"),
         (["vehicle", "--watch", "-1"], "--watch -1 must be"),
-        (["lock", "--vehicle", "udpin:127.0.0.1:9", "--roi", "1,1,9,9", "--mode", "NOPE"],
-         "unknown mode 'NOPE'"),
+        (
+            ["lock", "--vehicle", "udpin:127.0.0.1:9", "--roi", "1,1,9,9", "--mode", "NOPE"],
+            "unknown mode 'NOPE'",
+        ),
     ],
 )
 def test_numeric_options_and_modes_are_checked_before_connecting(
@@ -79,8 +92,9 @@ def test_numeric_options_and_modes_are_checked_before_connecting(
 def test_vehicle_bad_mode_is_refused_at_once_and_json_says_so() -> None:
     t0 = time.monotonic()
     # nothing listens there: had it connected first, it would wait the 30 s for a heartbeat
-    res = rovlock("vehicle", "--vehicle", "udpin:127.0.0.1:9", "--timeout", "30", "--mode",
-                  "NOPE", "--json")  # fmt: skip
+    res = rovlock(
+        "vehicle", "--vehicle", "udpin:127.0.0.1:9", "--timeout", "30", "--mode", "NOPE", "--json"
+    )
     one_line(res, 2, "unknown mode 'NOPE'")
     assert time.monotonic() - t0 < 25
     import json
@@ -107,8 +121,13 @@ def _closed_pipe_run(*args: str) -> subprocess.CompletedProcess[bytes]:
     read, write = os.pipe()
     os.close(read)
     try:
-        return subprocess.run([sys.executable, "-m", "lockctl", *args], stdout=write,
-                              stderr=subprocess.PIPE, timeout=60, env=ENV)  # fmt: skip
+        return subprocess.run(
+            [sys.executable, "-m", "lockctl", *args],
+            stdout=write,
+            stderr=subprocess.PIPE,
+            timeout=60,
+            env=ENV,
+        )
     finally:
         os.close(write)
 
@@ -122,8 +141,14 @@ def recording(tmp_path_factory: pytest.TempPathFactory) -> Path:
     ("args", "status"),
     # 141 = 128 + SIGPIPE, what a shell shows for `cat big | head -1`; argparse's help
     # printer swallows the broken pipe itself and ends as it would have (0; 2 for no command)
-    [(["info", "{rec}"], 141), (["info", "{rec}", "--json"], 141), (["trackers"], 141),
-     (["--help"], 0), (["info", "--help"], 0), ([], 2)],
+    [
+        (["info", "{rec}"], 141),
+        (["info", "{rec}", "--json"], 141),
+        (["trackers"], 141),
+        (["--help"], 0),
+        (["info", "--help"], 0),
+        ([], 2),
+    ],
 )
 def test_a_closed_pipe_ends_quietly_like_a_unix_tool(
     args: list[str], status: int, recording: Path

@@ -13,12 +13,12 @@ import pytest
 from fault_helpers import ENV
 
 sys.path.insert(0, str(Path(__file__).resolve().parents[1] / "recorder"))
-from writer_fixtures import sample_metadata  # noqa: E402
+from writer_fixtures import sample_metadata
 
-from recorder.errors import RecorderError  # noqa: E402
-from recorder.naming import next_free_path  # noqa: E402
-from recorder.reader import open_recording  # noqa: E402
-from recorder.writer import SessionWriter  # noqa: E402
+from recorder.errors import RecorderError
+from recorder.naming import next_free_path
+from recorder.reader import open_recording
+from recorder.writer import SessionWriter
 
 
 def _start_together(folder: Path, n: int, *, next_free: bool) -> list[object]:
@@ -57,8 +57,12 @@ def test_sessions_started_together_get_distinct_repeats(tmp_path: Path) -> None:
     got = _start_together(tmp_path, 4, next_free=True)
     assert all(isinstance(g, SessionWriter) for g in got), got
     finals = sorted(g.finish().name for g in got)  # type: ignore[union-attr]
-    assert finals == ["no-disturb-s-csrt-r2.mcap", "no-disturb-s-csrt-r3.mcap",
-                      "no-disturb-s-csrt-r4.mcap", "no-disturb-s-csrt.mcap"]  # fmt: skip
+    assert finals == [
+        "no-disturb-s-csrt-r2.mcap",
+        "no-disturb-s-csrt-r3.mcap",
+        "no-disturb-s-csrt-r4.mcap",
+        "no-disturb-s-csrt.mcap",
+    ]
     for name in finals:  # each file's metadata says its own name and repeat
         with open_recording(tmp_path / name) as rec:
             acq = rec.metadata["acquisition"]
@@ -78,15 +82,39 @@ def test_a_name_finished_between_choice_and_creation_moves_on(tmp_path: Path) ->
 @pytest.mark.timeout(240)
 def test_three_rovlock_lock_sessions_into_one_folder(tmp_path: Path) -> None:
     """Real parallel `rovlock lock` processes, same experiment, same folder."""
-    cmd = [sys.executable, "-m", "lockctl", "lock", "--tracker", "mosse", "--duration", "1.5",
-           "--out", str(tmp_path), "--json", "--status-every", "0"]  # fmt: skip
-    procs = [subprocess.Popen([*cmd, "--seed", str(i)], stdout=subprocess.PIPE,
-                              stderr=subprocess.PIPE, text=True, env=ENV) for i in range(3)]
+    cmd = [
+        sys.executable,
+        "-m",
+        "lockctl",
+        "lock",
+        "--tracker",
+        "mosse",
+        "--duration",
+        "1.5",
+        "--out",
+        str(tmp_path),
+        "--json",
+        "--status-every",
+        "0",
+    ]
+    procs = [
+        subprocess.Popen(
+            [*cmd, "--seed", str(i)],
+            stdout=subprocess.PIPE,
+            stderr=subprocess.PIPE,
+            text=True,
+            env=ENV,
+        )
+        for i in range(3)
+    ]
     outs = [p.communicate(timeout=200) for p in procs]
     for p, (_, err) in zip(procs, outs, strict=True):
         assert p.returncode == 0, err
     files = sorted(json.loads(out)["file"] for out, _ in outs)
     assert len(set(files)) == 3
     names = sorted(p.name for p in tmp_path.iterdir())
-    assert names == ["no-disturb-s-mosse-r2.mcap", "no-disturb-s-mosse-r3.mcap",
-                     "no-disturb-s-mosse.mcap"]  # fmt: skip
+    assert names == [
+        "no-disturb-s-mosse-r2.mcap",
+        "no-disturb-s-mosse-r3.mcap",
+        "no-disturb-s-mosse.mcap",
+    ]

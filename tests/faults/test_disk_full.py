@@ -31,8 +31,11 @@ def small_disk(tmp_path: Path) -> Iterator[Callable[[int], Path]]:
     def mount(kib: int) -> Path:
         point = tmp_path / f"disk{len(mounts)}"
         point.mkdir()
-        res = subprocess.run(["mount", "-t", "tmpfs", "-o", f"size={kib}k", "tmpfs", str(point)],
-                             capture_output=True, text=True)  # fmt: skip
+        res = subprocess.run(
+            ["mount", "-t", "tmpfs", "-o", f"size={kib}k", "tmpfs", str(point)],
+            capture_output=True,
+            text=True,
+        )
         if res.returncode != 0:
             pytest.skip(f"cannot mount a small tmpfs here ({res.stderr.strip()}): needs root")
         mounts.append(point)
@@ -55,8 +58,9 @@ def fill(disk: Path) -> None:
 
 def tree(folder: Path) -> dict[str, bytes]:
     """Every file under ``folder`` (hidden ones too) with its content."""
-    return {str(p.relative_to(folder)): p.read_bytes()
-            for p in sorted(folder.rglob("*")) if p.is_file()}  # fmt: skip
+    return {
+        str(p.relative_to(folder)): p.read_bytes() for p in sorted(folder.rglob("*")) if p.is_file()
+    }
 
 
 def no_leftovers(folder: Path) -> None:
@@ -65,7 +69,7 @@ def no_leftovers(folder: Path) -> None:
 
 
 @pytest.mark.parametrize("target", ["rosbag1", "rosbag2", "rosbag2-sqlite3"])
-def test_export_onto_a_full_disk(target: str, recording: Path, small_disk) -> None:  # noqa: ANN001
+def test_export_onto_a_full_disk(target: str, recording: Path, small_disk) -> None:
     disk = small_disk(256)
     res = rovlock("export", str(recording), "--to", target, "-o", str(disk))
     one_line(res, 1, "cannot write")
@@ -82,14 +86,29 @@ def _no_xfsz() -> None:
 
 @pytest.mark.parametrize("target", ["rosbag1", "rosbag2-sqlite3"])
 def test_export_past_a_file_size_limit(target: str, recording: Path, tmp_path: Path) -> None:
-    res = subprocess.run([sys.executable, "-m", "lockctl", "export", str(recording), "--to",
-                          target, "-o", str(tmp_path)], capture_output=True, text=True,
-                         timeout=120, env=ENV, preexec_fn=_no_xfsz)  # fmt: skip
+    res = subprocess.run(
+        [
+            sys.executable,
+            "-m",
+            "lockctl",
+            "export",
+            str(recording),
+            "--to",
+            target,
+            "-o",
+            str(tmp_path),
+        ],
+        capture_output=True,
+        text=True,
+        timeout=120,
+        env=ENV,
+        preexec_fn=_no_xfsz,
+    )
     one_line(res, 1, "cannot write")
     assert list(tmp_path.iterdir()) == []
 
 
-def test_recover_onto_a_full_disk(recording: Path, small_disk, tmp_path: Path) -> None:  # noqa: ANN001
+def test_recover_onto_a_full_disk(recording: Path, small_disk, tmp_path: Path) -> None:
     part = tmp_path / "no-disturb-s-csrt.mcap.part"
     shutil.copy(recording, part)
     disk = small_disk(256)
@@ -99,11 +118,20 @@ def test_recover_onto_a_full_disk(recording: Path, small_disk, tmp_path: Path) -
     assert part.read_bytes() == recording.read_bytes()  # the source untouched
 
 
-def test_replay_onto_a_full_disk_keeps_the_earlier_results(recording: Path, small_disk) -> None:  # noqa: ANN001
+def test_replay_onto_a_full_disk_keeps_the_earlier_results(recording: Path, small_disk) -> None:
     disk = small_disk(1024)
     out = disk / "results"
-    args = ["replay", str(recording), "--trackers", "mosse", "--jobs", "1", "--no-progress",
-            "--out", str(out)]  # fmt: skip
+    args = [
+        "replay",
+        str(recording),
+        "--trackers",
+        "mosse",
+        "--jobs",
+        "1",
+        "--no-progress",
+        "--out",
+        str(out),
+    ]
     first = rovlock(*args)
     assert first.returncode == 0, first.stderr
     before = tree(out)
@@ -115,11 +143,20 @@ def test_replay_onto_a_full_disk_keeps_the_earlier_results(recording: Path, smal
     no_leftovers(out)
 
 
-def test_report_onto_a_full_disk_keeps_the_earlier_report(recording: Path, small_disk) -> None:  # noqa: ANN001
+def test_report_onto_a_full_disk_keeps_the_earlier_report(recording: Path, small_disk) -> None:
     disk = small_disk(1024)
     out = disk / "results"
-    first = rovlock("replay", str(recording), "--trackers", "mosse", "--jobs", "1",
-                    "--no-progress", "--out", str(out))  # fmt: skip
+    first = rovlock(
+        "replay",
+        str(recording),
+        "--trackers",
+        "mosse",
+        "--jobs",
+        "1",
+        "--no-progress",
+        "--out",
+        str(out),
+    )
     assert first.returncode == 0, first.stderr
     before = tree(out)
     fill(disk)
@@ -130,7 +167,8 @@ def test_report_onto_a_full_disk_keeps_the_earlier_report(recording: Path, small
 
 
 def test_dataset_index_onto_a_full_disk_keeps_the_earlier_index(
-    recording: Path, small_disk  # noqa: ANN001
+    recording: Path,
+    small_disk,
 ) -> None:
     disk = small_disk(2048)
     shutil.copy(recording, disk / recording.name)

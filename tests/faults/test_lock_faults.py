@@ -15,8 +15,17 @@ from pathlib import Path
 
 from fault_helpers import ENV
 
-LOCK = [sys.executable, "-m", "lockctl", "lock", "--tracker", "mosse", "--json",
-        "--status-every", "0"]  # fmt: skip
+LOCK = [
+    sys.executable,
+    "-m",
+    "lockctl",
+    "lock",
+    "--tracker",
+    "mosse",
+    "--json",
+    "--status-every",
+    "0",
+]
 
 
 def _children(pid: int) -> list[tuple[int, str]]:
@@ -35,7 +44,7 @@ def _children(pid: int) -> list[tuple[int, str]]:
     return out
 
 
-def _wait(cond, timeout: float, what: str) -> None:  # noqa: ANN001
+def _wait(cond, timeout: float, what: str) -> None:
     deadline = time.monotonic() + timeout
     while not cond():
         assert time.monotonic() < deadline, f"timed out waiting for {what}"
@@ -43,8 +52,14 @@ def _wait(cond, timeout: float, what: str) -> None:  # noqa: ANN001
 
 
 def _start(out: Path, *extra: str, **kw: object) -> subprocess.Popen[str]:
-    return subprocess.Popen([*LOCK, "--out", str(out), *extra], stdout=subprocess.PIPE,
-                            stderr=subprocess.PIPE, text=True, env=ENV, **kw)  # type: ignore[call-overload]
+    return subprocess.Popen(
+        [*LOCK, "--out", str(out), *extra],
+        stdout=subprocess.PIPE,
+        stderr=subprocess.PIPE,
+        text=True,
+        env=ENV,
+        **kw,
+    )  # type: ignore[call-overload]
 
 
 def test_the_simulator_killed_mid_session_is_exit_1_and_said(tmp_path: Path) -> None:

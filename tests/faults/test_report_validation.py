@@ -20,8 +20,17 @@ from lockctl.cli import main
 def results(tmp_path_factory: pytest.TempPathFactory) -> Path:
     rec = write_recording(tmp_path_factory.mktemp("src"), frames=60)
     out = tmp_path_factory.mktemp("res") / "results"
-    res = rovlock("replay", str(rec), "--trackers", "mosse,kcf", "--jobs", "1",
-                  "--no-progress", "--out", str(out))  # fmt: skip
+    res = rovlock(
+        "replay",
+        str(rec),
+        "--trackers",
+        "mosse,kcf",
+        "--jobs",
+        "1",
+        "--no-progress",
+        "--out",
+        str(out),
+    )
     assert res.returncode == 0, res.stderr
     return out
 
@@ -47,16 +56,28 @@ EDITS = {
     "foreign summary.json (other rows)": (_json([{"foo": 1}]), "not a rovlock summary"),
     "empty summary.json": (_json([]), "not a rovlock summary"),
     "summary.json with a text error": (
-        None, "median_position_error_px is 'n/a', expected a number"),
-    "csv: a renamed column": (_csv_only(lambda ls: [ls[0].replace("experiment,", "exp,"), *ls[1:]]),
-                              "has no experiment"),
+        None,
+        "median_position_error_px is 'n/a', expected a number",
+    ),
+    "csv: a renamed column": (
+        _csv_only(lambda ls: [ls[0].replace("experiment,", "exp,"), *ls[1:]]),
+        "has no experiment",
+    ),
     "csv: only the header left": (_csv_only(lambda ls: ls[:1]), "not a rovlock summary"),
     "csv: a tracker cell emptied": (
-        _csv_only(lambda ls: [ls[0], ls[1].replace(",mosse,", ",,"), *ls[2:]]), "is empty"),
+        _csv_only(lambda ls: [ls[0], ls[1].replace(",mosse,", ",,"), *ls[2:]]),
+        "is empty",
+    ),
     "csv: fail edited to maybe": (
-        _csv_only(lambda ls: [ls[0], *(x.replace(",True,", ",maybe,").replace(",False,", ",maybe,")
-                                      for x in ls[1:])]), "fail is 'maybe'"),
-}  # fmt: skip
+        _csv_only(
+            lambda ls: [
+                ls[0],
+                *(x.replace(",True,", ",maybe,").replace(",False,", ",maybe,") for x in ls[1:]),
+            ]
+        ),
+        "fail is 'maybe'",
+    ),
+}
 
 
 def _text_error(folder: Path) -> None:

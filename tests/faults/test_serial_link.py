@@ -14,7 +14,7 @@ import pytest
 from fault_helpers import one_line, rovlock
 
 os.environ.setdefault("MAVLINK20", "1")
-from pymavlink.dialects.v20 import ardupilotmega as mav2  # noqa: E402
+from pymavlink.dialects.v20 import ardupilotmega as mav2
 
 
 class PtyAutopilot:
@@ -41,9 +41,13 @@ class PtyAutopilot:
 
     def _tx(self) -> None:
         while not self._stop.wait(0.2):
-            self._mav.heartbeat_send(mav2.MAV_TYPE_SUBMARINE, mav2.MAV_AUTOPILOT_ARDUPILOTMEGA,
-                                     mav2.MAV_MODE_FLAG_CUSTOM_MODE_ENABLED, 19,
-                                     mav2.MAV_STATE_STANDBY)  # fmt: skip
+            self._mav.heartbeat_send(
+                mav2.MAV_TYPE_SUBMARINE,
+                mav2.MAV_AUTOPILOT_ARDUPILOTMEGA,
+                mav2.MAV_MODE_FLAG_CUSTOM_MODE_ENABLED,
+                19,
+                mav2.MAV_STATE_STANDBY,
+            )
 
     def _rx(self) -> None:
         import select

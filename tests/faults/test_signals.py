@@ -17,25 +17,36 @@ from fault_helpers import ENV, rovlock
 @pytest.fixture(scope="module")
 def big(tmp_path_factory: pytest.TempPathFactory) -> Path:
     """A recording that takes a moment to export (about 8 MB)."""
-    return write_recording(tmp_path_factory.mktemp("src"), frames=550, width=1280, height=960,
-                           chunk_bytes=256 * 1024)
+    return write_recording(
+        tmp_path_factory.mktemp("src"), frames=550, width=1280, height=960, chunk_bytes=256 * 1024
+    )
 
 
 def _staging(out: Path) -> list[Path]:
     return [p for p in out.iterdir() if p.name.endswith(".part")]
 
 
-@pytest.mark.parametrize(("target", "sig"), [("rosbag1", signal.SIGTERM),
-                                             ("rosbag2-sqlite3", signal.SIGTERM),
-                                             ("rosbag2", signal.SIGHUP),
-                                             ("rosbag1", signal.SIGINT)])  # fmt: skip
-def test_a_signal_during_export_leaves_nothing(target: str, sig: int, big: Path,
-                                               tmp_path: Path) -> None:  # fmt: skip
+@pytest.mark.parametrize(
+    ("target", "sig"),
+    [
+        ("rosbag1", signal.SIGTERM),
+        ("rosbag2-sqlite3", signal.SIGTERM),
+        ("rosbag2", signal.SIGHUP),
+        ("rosbag1", signal.SIGINT),
+    ],
+)
+def test_a_signal_during_export_leaves_nothing(
+    target: str, sig: int, big: Path, tmp_path: Path
+) -> None:
     out = tmp_path / "bags"
     out.mkdir()
-    proc = subprocess.Popen([sys.executable, "-m", "lockctl", "export", str(big), "--to", target,
-                             "-o", str(out)], stdout=subprocess.PIPE, stderr=subprocess.PIPE,
-                            text=True, env=ENV)  # fmt: skip
+    proc = subprocess.Popen(
+        [sys.executable, "-m", "lockctl", "export", str(big), "--to", target, "-o", str(out)],
+        stdout=subprocess.PIPE,
+        stderr=subprocess.PIPE,
+        text=True,
+        env=ENV,
+    )
     deadline = time.monotonic() + 60
     while not _staging(out) and proc.poll() is None and time.monotonic() < deadline:
         time.sleep(0.002)

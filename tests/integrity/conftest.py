@@ -10,7 +10,7 @@ import pytest
 
 sys.path.insert(0, str(Path(__file__).parent))
 
-from damage import make_clean  # noqa: E402
+from damage import make_clean
 
 
 @pytest.fixture(scope="session")

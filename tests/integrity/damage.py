@@ -14,7 +14,7 @@ from mcap.reader import SeekingReader
 
 sys.path.insert(0, str(Path(__file__).parents[1] / "replay"))
 
-from make_recording import make_recording  # noqa: E402
+from make_recording import make_recording
 
 #: a chunk header, byte offsets from the chunk's opcode (see recorder/integrity.py)
 HEADER_FIELDS = {
@@ -32,7 +32,7 @@ def make_clean(folder: Path, name: str) -> Path:
     return make_recording(folder, "kcf", n=60, name=name, chunk_bytes=24 * 1024)
 
 
-def summary(path: Path):  # noqa: ANN201 - mcap's Summary
+def summary(path: Path):
     with open(path, "rb") as f:
         return SeekingReader(f).get_summary()
 
@@ -68,7 +68,7 @@ def spots(path: Path) -> dict[str, int]:
     return out
 
 
-def chunk_keys(path: Path, ci) -> set[tuple[int, int, bytes]]:  # noqa: ANN001
+def chunk_keys(path: Path, ci) -> set[tuple[int, int, bytes]]:
     """(log time, sequence, data) of the messages in one chunk of a clean file."""
     from mcap.data_stream import ReadDataStream
     from mcap.records import Chunk, Message
@@ -98,8 +98,11 @@ def bad_cdr(src: Path, dst: Path, topic: str) -> Path:
         m = next(rec.raw([topic]))
     data = bytearray(src.read_bytes())
     raw = bytes(data)
-    ci = next(c for c in chunks(src)  # the chunk that holds it (chunks may touch in time)
-              if raw.find(m.data, c.chunk_start_offset, c.chunk_start_offset + c.chunk_length) > 0)
+    ci = next(
+        c
+        for c in chunks(src)  # the chunk that holds it (chunks may touch in time)
+        if raw.find(m.data, c.chunk_start_offset, c.chunk_start_offset + c.chunk_length) > 0
+    )
     start, end = ci.chunk_start_offset, ci.chunk_start_offset + ci.chunk_length
     at = raw.find(m.data, start, end)
     data[at + 4 + 8 : at + 4 + 12] = struct.pack("<I", 0x7FFFFFFF)  # the frame_id length

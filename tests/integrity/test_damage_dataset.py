@@ -81,8 +81,9 @@ def test_a_recording_renamed_to_another_experiment_is_refused_and_listed(
     assert code == 1
     problem = next(ln for ln in out.splitlines() if ln.startswith("PROBLEM with-disturb-l-mil"))
     assert "disturbance 'with' (recorded: 'no')" in problem and "tracker 'mil'" in problem
-    assert not any(ln.startswith("PROBLEM no-disturb-s-kcf.mcap: the name") for ln in
-                   out.splitlines())  # fmt: skip
+    assert not any(
+        ln.startswith("PROBLEM no-disturb-s-kcf.mcap: the name") for ln in out.splitlines()
+    )
 
 
 def test_a_copy_under_another_repeat_number_is_listed(
@@ -91,6 +92,7 @@ def test_a_copy_under_another_repeat_number_is_listed(
     shutil.copy(folder / "no-disturb-s-kcf.mcap", folder / "no-disturb-s-kcf-r2.mcap")
     code, out, _ = _run(capsys, "dataset", "check", str(folder))
     assert code == 1
-    assert ("PROBLEM no-disturb-s-kcf.mcap: the same bytes as no-disturb-s-kcf-r2.mcap" in out
-            or "PROBLEM no-disturb-s-kcf-r2.mcap: the same bytes as no-disturb-s-kcf.mcap"
-            in out)  # fmt: skip
+    assert (
+        "PROBLEM no-disturb-s-kcf.mcap: the same bytes as no-disturb-s-kcf-r2.mcap" in out
+        or "PROBLEM no-disturb-s-kcf-r2.mcap: the same bytes as no-disturb-s-kcf.mcap" in out
+    )

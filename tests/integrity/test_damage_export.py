@@ -45,22 +45,28 @@ def test_export_of_a_folder_refuses_before_writing_any(
 
 @pytest.mark.parametrize("target", ["rosbag1", "rosbag2"])
 def test_salvage_exports_what_is_intact_and_says_what_was_skipped(
-    broken: Path, clean: Callable[[str], Path], target: str,
+    broken: Path,
+    clean: Callable[[str], Path],
+    target: str,
     capsys: pytest.CaptureFixture[str],
-) -> None:  # fmt: skip
+) -> None:
     src = clean("no-disturb-s-kcf.mcap")
     n = mid_chunk(src)
     lost = chunk_keys(src, chunks(src)[n])
     with open_recording(src) as rec:
-        want = [(m.topic, m.log_time, m.data) for m in rec.raw()
-                if (m.log_time, m.sequence, m.data) not in lost]  # fmt: skip
+        want = [
+            (m.topic, m.log_time, m.data)
+            for m in rec.raw()
+            if (m.log_time, m.sequence, m.data) not in lost
+        ]
     out = broken.with_name("out.bag" if target == "rosbag1" else "out.ros2")
     assert main(["export", str(broken), "--to", target, "-o", str(out), "--salvage"]) == 0
     printed = capsys.readouterr().out
     assert f"{len(want)} messages" in printed and f"skipped damaged chunk {n} at byte" in printed
     with AnyReader([out]) as reader:  # rosbags reads the salvaged bag whole
-        got = [(c.topic, t, bytes(d)) for c, t, d in reader.messages()
-               if c.topic != "/rovlock/session"]  # fmt: skip
+        got = [
+            (c.topic, t, bytes(d)) for c, t, d in reader.messages() if c.topic != "/rovlock/session"
+        ]
     assert len(got) == len(want)
     if target == "rosbag2":  # CDR copied as it was, and metadata.yaml says what is missing
         assert sorted(got) == sorted(want)

@@ -21,9 +21,19 @@ from lockctl.cli import main
 from recorder.errors import DamagedError
 from recorder.reader import open_recording
 
-SPOTS = ("records", "header_length", "header_start_time", "header_end_time",
-         "header_uncompressed_size", "header_crc", "header_compression_length",
-         "header_records_length", "summary", "session_metadata", "attachment")  # fmt: skip
+SPOTS = (
+    "records",
+    "header_length",
+    "header_start_time",
+    "header_end_time",
+    "header_uncompressed_size",
+    "header_crc",
+    "header_compression_length",
+    "header_records_length",
+    "summary",
+    "session_metadata",
+    "attachment",
+)
 
 
 @pytest.fixture(scope="module")
@@ -52,8 +62,9 @@ def test_info_names_the_damage_in_one_line_and_exits_1(
         assert "DAMAGED" in out  # the summary is printed, with the damaged parts listed
 
 
-def test_info_of_the_clean_file_is_0(clean: Callable[[str], Path],
-                                     capsys: pytest.CaptureFixture[str]) -> None:  # fmt: skip
+def test_info_of_the_clean_file_is_0(
+    clean: Callable[[str], Path], capsys: pytest.CaptureFixture[str]
+) -> None:
     code, out, err = _info(clean("no-disturb-s-kcf.mcap"), capsys)
     assert code == 0 and err == "" and "DAMAGED" not in out
 

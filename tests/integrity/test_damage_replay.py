@@ -17,17 +17,30 @@ from replay.source import load_session
 
 
 def _replay(path: Path, out: Path, capsys: pytest.CaptureFixture[str]) -> tuple[int, str, str]:
-    code = main(["replay", str(path), "--trackers", "recorded", "--jobs", "1", "--out",
-                 str(out), "--no-progress"])  # fmt: skip
+    code = main(
+        [
+            "replay",
+            str(path),
+            "--trackers",
+            "recorded",
+            "--jobs",
+            "1",
+            "--out",
+            str(out),
+            "--no-progress",
+        ]
+    )
     o, e = capsys.readouterr()
     return code, o, e
 
 
 @pytest.mark.parametrize("spot", ["records", "header_compression_length"])
 def test_replay_marks_a_damaged_run_and_leaves_the_damaged_frames_out(
-    clean: Callable[[str], Path], tmp_path: Path, spot: str,
+    clean: Callable[[str], Path],
+    tmp_path: Path,
+    spot: str,
     capsys: pytest.CaptureFixture[str],
-) -> None:  # fmt: skip
+) -> None:
     src = clean("no-disturb-s-kcf.mcap")
     code, _, _ = _replay(src, tmp_path / "good", capsys)
     good = json.loads((tmp_path / "good" / "summary.json").read_text())[0]

@@ -12,7 +12,7 @@ from damage import flipped, mid_chunk, spots, summary
 from lockctl.cli import main
 
 
-def _session_meta(path: Path):  # noqa: ANN202 - mcap's MetadataIndex
+def _session_meta(path: Path):
     return next(m for m in summary(path).metadata_indexes if m.name == "rovlock.session")
 
 

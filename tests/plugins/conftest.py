@@ -40,10 +40,12 @@ def _dist_info(site: Path, name: str, version: str, eps: dict[str, str]) -> None
 def site(tmp_path_factory: pytest.TempPathFactory) -> Path:
     site = tmp_path_factory.mktemp("site")
     project = tomllib.loads((EXAMPLE / "pyproject.toml").read_text(encoding="utf-8"))["project"]
-    shutil.copytree(EXAMPLE / "rovlock_ncc", site / "rovlock_ncc",
-                    ignore=shutil.ignore_patterns("__pycache__"))  # fmt: skip
-    _dist_info(site, project["name"], project["version"],
-               project["entry-points"]["rovlock.trackers"])  # fmt: skip
+    shutil.copytree(
+        EXAMPLE / "rovlock_ncc", site / "rovlock_ncc", ignore=shutil.ignore_patterns("__pycache__")
+    )
+    _dist_info(
+        site, project["name"], project["version"], project["entry-points"]["rovlock.trackers"]
+    )
     _dist_info(site, "rovlock-broken", "0.0.1", {"broken": "rovlock_missing_module:Factory"})
     return site
 

@@ -25,8 +25,10 @@ def _run_and_kill(out: Path, kill_after_s: float) -> tuple[dict[int, int], int]:
     """Start the recording, SIGKILL it ``kill_after_s`` after it started; frames printed."""
     proc = subprocess.Popen(
         [sys.executable, str(FIXTURE), str(out), "60"],
-        stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True,
-    )  # fmt: skip
+        stdout=subprocess.PIPE,
+        stderr=subprocess.PIPE,
+        text=True,
+    )
     try:
         assert proc.stdout is not None
         assert proc.stdout.readline().strip() == "started", proc.stderr.read()

@@ -30,7 +30,7 @@ class FullDisk:
     Like the kernel, it writes what fits, then fails."""
 
     def __init__(self, path: Path, limit: int) -> None:
-        self.f = open(path, "xb")  # noqa: SIM115 - closed by the writer
+        self.f = open(path, "xb")
         self.limit = limit
 
     def write(self, data: Any) -> int:
@@ -57,9 +57,13 @@ def _wait(cond: Any, seconds: float = 10.0) -> bool:
 def test_disk_full_is_surfaced_and_the_part_is_recoverable(tmp_path: Path) -> None:
     errors: list[RecorderError] = []
     w = SessionWriter(
-        tmp_path / "no-disturb-s-csrt.mcap", metadata=sample_metadata(), chunk_bytes=50_000,
-        opener=lambda p: FullDisk(p, 400_000), on_error=errors.append, clock=StepClock(),
-    ).open()  # fmt: skip
+        tmp_path / "no-disturb-s-csrt.mcap",
+        metadata=sample_metadata(),
+        chunk_bytes=50_000,
+        opener=lambda p: FullDisk(p, 400_000),
+        on_error=errors.append,
+        clock=StepClock(),
+    ).open()
     submitted = []
     for seq in range(200):
         if not w.submit(R.FrameRecord(seq, T0 + seq * DT, "jpeg", make_jpeg(seq), 320, 240)):
@@ -89,9 +93,11 @@ def test_disk_full_is_surfaced_and_the_part_is_recoverable(tmp_path: Path) -> No
 def test_the_file_removed_while_recording_stops_the_writer(tmp_path: Path) -> None:
     errors: list[RecorderError] = []
     w = SessionWriter(
-        tmp_path / "no-disturb-s-csrt.mcap", metadata=sample_metadata(), chunk_seconds=0.05,
+        tmp_path / "no-disturb-s-csrt.mcap",
+        metadata=sample_metadata(),
+        chunk_seconds=0.05,
         on_error=errors.append,
-    ).open()  # fmt: skip
+    ).open()
     stop = threading.Event()
     w.part_path.unlink()
 

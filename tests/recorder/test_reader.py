@@ -34,9 +34,12 @@ def write_session(folder: Path, frames: int = 40, *, chunk_bytes: int = 64 * 102
     path = folder / "no-disturb-s-csrt.mcap"
     submitted: list = []
     with SessionWriter(
-        path, metadata=sample_metadata(), config_text="[lock]\ntracker = 'csrt'\n",
-        chunk_bytes=chunk_bytes, clock=StepClock(),
-    ) as writer:  # fmt: skip
+        path,
+        metadata=sample_metadata(),
+        config_text="[lock]\ntracker = 'csrt'\n",
+        chunk_bytes=chunk_bytes,
+        clock=StepClock(),
+    ) as writer:
         for r in session_extras(T0):
             assert writer.submit(r)
             submitted.append(r)

@@ -37,8 +37,9 @@ class JumpyClock:
 
 def _write(folder: Path, frames: int = 60) -> Path:
     path = folder / "no-disturb-s-csrt.mcap"
-    with SessionWriter(path, metadata=sample_metadata(), chunk_bytes=8 * 1024,
-                       clock=JumpyClock()) as writer:  # fmt: skip
+    with SessionWriter(
+        path, metadata=sample_metadata(), chunk_bytes=8 * 1024, clock=JumpyClock()
+    ) as writer:
         for r in session_extras(T0):
             writer.submit(r)
         for seq in range(frames):
@@ -129,8 +130,9 @@ def _foreign(path: Path, batches: list[list[int]], compression: CompressionType)
         [[10, 20, 20], [20, 20, 30], [30, 31]],  # chunks touch, ties across them
     ],
 )
-@pytest.mark.parametrize("compression", [CompressionType.NONE, CompressionType.ZSTD,
-                                         CompressionType.LZ4])  # fmt: skip
+@pytest.mark.parametrize(
+    "compression", [CompressionType.NONE, CompressionType.ZSTD, CompressionType.LZ4]
+)
 def test_other_writers_files_come_out_in_log_time_order(
     tmp_path: Path, batches: list[list[int]], compression: CompressionType
 ) -> None:

@@ -63,8 +63,9 @@ def test_recover_skips_a_corrupt_chunk_and_goes_on(tmp_path: Path) -> None:
     assert f"chunk {len(chunks) // 2} at byte {bad.chunk_start_offset}" in report.skipped[0]
     assert "CRC mismatch" in report.skipped[0] and "skipped damaged chunk" in report.summary()
     with open_recording(path) as whole:
-        lost = [m for m in whole.raw()
-                if bad.message_start_time <= m.log_time <= bad.message_end_time]  # fmt: skip
+        lost = [
+            m for m in whole.raw() if bad.message_start_time <= m.log_time <= bad.message_end_time
+        ]
         total = sum(1 for _ in whole.raw())
     assert lost and report.messages == total - len(lost)
     with open_recording(report.output) as rec:
@@ -100,13 +101,20 @@ def test_recover_cli_never_overwrites(tmp_path: Path, capsys: pytest.CaptureFixt
 @pytest.mark.parametrize("command", ["info", "recover"])
 @pytest.mark.parametrize(
     ("content", "reason"),
-    [(None, "does not exist"), (b"", "empty"), (b"PK\x03\x04 a zip", "not an MCAP file"),
-     (b"\x89MCAP0\r\n\x01\x05", "no MCAP header")],
-)  # fmt: skip
+    [
+        (None, "does not exist"),
+        (b"", "empty"),
+        (b"PK\x03\x04 a zip", "not an MCAP file"),
+        (b"\x89MCAP0\r\n\x01\x05", "no MCAP header"),
+    ],
+)
 def test_bad_files_one_line_error(
-    tmp_path: Path, capsys: pytest.CaptureFixture[str], command: str, content: bytes | None,
+    tmp_path: Path,
+    capsys: pytest.CaptureFixture[str],
+    command: str,
+    content: bytes | None,
     reason: str,
-) -> None:  # fmt: skip
+) -> None:
     path = tmp_path / "bad.mcap.part"
     if content is not None:
         path.write_bytes(content)
@@ -164,8 +172,9 @@ def test_info_json_has_everything(tmp_path: Path, capsys: pytest.CaptureFixture[
     assert cam["rate_hz"] == pytest.approx(84 / (89 * DT / 1e9), rel=1e-3)
     segs = s["segments"]
     assert [(g["start_frame"], g["ended_by"], g["roi"]) for g in segs] == [
-        (0, "track_lost", [10, 20, 30, 40]), (60, "link_lost", [10, 20, 30, 40]),
-    ]  # fmt: skip
+        (0, "track_lost", [10, 20, 30, 40]),
+        (60, "link_lost", [10, 20, 30, 40]),
+    ]
     assert s["event_counts"] == {"lock_start": 2, "track_lost": 1, "link_lost": 1}
     assert s["drops"] == 0 and 2.9 < s["duration_s"] < 3.1
 

@@ -16,15 +16,31 @@ ROOT = Path(__file__).resolve().parents[2]
 def test_wheel_contains_schema_files(tmp_path: Path) -> None:
     out = tmp_path / "wheel"
     proc = subprocess.run(
-        [sys.executable, "-m", "pip", "wheel", "--no-deps", "--no-build-isolation", "-q",
-         "-w", str(out), str(ROOT)],
-        capture_output=True, text=True, timeout=230, check=False,
-    )  # fmt: skip
+        [
+            sys.executable,
+            "-m",
+            "pip",
+            "wheel",
+            "--no-deps",
+            "--no-build-isolation",
+            "-q",
+            "-w",
+            str(out),
+            str(ROOT),
+        ],
+        capture_output=True,
+        text=True,
+        timeout=230,
+        check=False,
+    )
     if proc.returncode != 0:  # no setuptools in the venv: build isolated (needs the index)
         proc = subprocess.run(
             [sys.executable, "-m", "pip", "wheel", "--no-deps", "-q", "-w", str(out), str(ROOT)],
-            capture_output=True, text=True, timeout=230, check=False,
-        )  # fmt: skip
+            capture_output=True,
+            text=True,
+            timeout=230,
+            check=False,
+        )
     assert proc.returncode == 0, proc.stderr[-2000:]
     (wheel,) = out.glob("rovlock-*.whl")
     names = set(zipfile.ZipFile(wheel).namelist())
@@ -41,10 +57,23 @@ def test_wheel_contains_schema_files(tmp_path: Path) -> None:
     # installed (not editable), the schema files load through importlib.resources
     target = tmp_path / "site"
     proc = subprocess.run(
-        [sys.executable, "-m", "pip", "install", "--no-deps", "--no-index", "-q",
-         "--target", str(target), str(wheel)],
-        capture_output=True, text=True, timeout=120, check=False,
-    )  # fmt: skip
+        [
+            sys.executable,
+            "-m",
+            "pip",
+            "install",
+            "--no-deps",
+            "--no-index",
+            "-q",
+            "--target",
+            str(target),
+            str(wheel),
+        ],
+        capture_output=True,
+        text=True,
+        timeout=120,
+        check=False,
+    )
     assert proc.returncode == 0, proc.stderr[-2000:]
     code = (
         "import recorder.typestore as t, sys; "
@@ -52,9 +81,14 @@ def test_wheel_contains_schema_files(tmp_path: Path) -> None:
         "print(len(t.get_typestore().fielddefs['foxglove_msgs/msg/ImageAnnotations'][1]))"
     )
     proc = subprocess.run(
-        [sys.executable, "-c", code], capture_output=True, text=True, timeout=60,
-        cwd=tmp_path, env={"PYTHONPATH": str(target), "PATH": "/usr/bin:/bin"}, check=False,
-    )  # fmt: skip
+        [sys.executable, "-c", code],
+        capture_output=True,
+        text=True,
+        timeout=60,
+        cwd=tmp_path,
+        env={"PYTHONPATH": str(target), "PATH": "/usr/bin:/bin"},
+        check=False,
+    )
     assert proc.returncode == 0, proc.stderr[-2000:]
     root, nfields = proc.stdout.split()
     assert root.startswith(str(target))

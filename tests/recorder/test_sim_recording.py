@@ -31,7 +31,7 @@ def _tracker() -> object:
     return cv2.legacy.TrackerKCF_create()
 
 
-def test_simulator_session_read_back_whole(tmp_path) -> None:  # noqa: ANN001
+def test_simulator_session_read_back_whole(tmp_path) -> None:
     import lockctl.sim.world as world_mod
     from lockctl.sim.config import SimConfig
     from lockctl.sim.physics import Thrust
@@ -81,7 +81,7 @@ def _frames(n: int) -> list[np.ndarray]:
     return out
 
 
-def test_one_rule_replaying_recorded_frames_gives_the_recorded_boxes(tmp_path) -> None:  # noqa: ANN001
+def test_one_rule_replaying_recorded_frames_gives_the_recorded_boxes(tmp_path) -> None:
     path = tmp_path / "with-disturb-l-kcf.mcap"
     meta = sample_metadata(path.name)
     meta["acquisition"] |= {"disturbance": "with", "object": "l", "tracker": "kcf"}

@@ -25,10 +25,20 @@ from recorder.typestore import (
 )
 
 NUMPY = {
-    "bool": np.bool_, "int8": np.int8, "uint8": np.uint8, "byte": np.uint8, "char": np.uint8,
-    "int16": np.int16, "uint16": np.uint16, "int32": np.int32, "uint32": np.uint32,
-    "int64": np.int64, "uint64": np.uint64, "float32": np.float32, "float64": np.float64,
-}  # fmt: skip
+    "bool": np.bool_,
+    "int8": np.int8,
+    "uint8": np.uint8,
+    "byte": np.uint8,
+    "char": np.uint8,
+    "int16": np.int16,
+    "uint16": np.uint16,
+    "int32": np.int32,
+    "uint32": np.uint32,
+    "int64": np.int64,
+    "uint64": np.uint64,
+    "float32": np.float32,
+    "float64": np.float64,
+}
 
 
 def _base_value(kind: str, k: int) -> Any:
@@ -171,9 +181,13 @@ FOXGLOVE_FIELDS = {
         ("background_color", "foxglove_msgs/msg/Color"),
     ],
     "foxglove_msgs/msg/Point2": [("x", "float64"), ("y", "float64")],
-    "foxglove_msgs/msg/Color": [("r", "float64"), ("g", "float64"), ("b", "float64"),
-                                ("a", "float64")],
-}  # fmt: skip
+    "foxglove_msgs/msg/Color": [
+        ("r", "float64"),
+        ("g", "float64"),
+        ("b", "float64"),
+        ("a", "float64"),
+    ],
+}
 
 
 def _spell(desc: Any) -> str:

@@ -110,9 +110,12 @@ class GatedConverter:
 def test_overload_never_blocks_counts_drops_and_records_a_drop_event(tmp_path: Path) -> None:
     conv = GatedConverter()
     w = SessionWriter(
-        tmp_path / "no-disturb-s-csrt.mcap", metadata=sample_metadata(), queue_size=8,
-        converter=conv, clock=StepClock(),
-    ).open()  # fmt: skip
+        tmp_path / "no-disturb-s-csrt.mcap",
+        metadata=sample_metadata(),
+        queue_size=8,
+        converter=conv,
+        clock=StepClock(),
+    ).open()
     jpeg = make_jpeg(0)
     results = []
     started = time.perf_counter()
@@ -285,9 +288,12 @@ class SlowConverter(GatedConverter):
 
 def test_sustained_overload_is_reported_while_recording(tmp_path: Path) -> None:
     w = SessionWriter(
-        tmp_path / "no-disturb-s-csrt.mcap", metadata=sample_metadata(), queue_size=4,
-        chunk_seconds=0.2, converter=SlowConverter(),
-    ).open()  # fmt: skip
+        tmp_path / "no-disturb-s-csrt.mcap",
+        metadata=sample_metadata(),
+        queue_size=4,
+        chunk_seconds=0.2,
+        converter=SlowConverter(),
+    ).open()
     jpeg = make_jpeg(0)
     seq = 0
     end = time.monotonic() + 1.0
@@ -298,8 +304,10 @@ def test_sustained_overload_is_reported_while_recording(tmp_path: Path) -> None:
     last_submit = time.time_ns()
     path = w.finish()
     with open_recording(path) as rec:
-        drops = [(m.log_time, json.loads(rec.deserialize(m.data, m.typename).detail))
-                 for m in rec.raw(["/lock/event"])]  # fmt: skip
+        drops = [
+            (m.log_time, json.loads(rec.deserialize(m.data, m.typename).detail))
+            for m in rec.raw(["/lock/event"])
+        ]
         log_times = [m.log_time for m in rec.raw()]
         kept = rec.topics["/camera/image/compressed"][1]
     assert w.stats.drops > 0 and kept + w.stats.drops == seq

@@ -61,12 +61,21 @@ def frame_records(seq: int, stamp: int, jpeg: bytes, width: int = 320, height: i
         R.TrackRecord(stamp, seq, "csrt", True, True, "", box, box, 35_000_000),
         R.DeviationRecord(stamp, seq, ref, box, 1.0, -2.0, 0.5, 1.5, 1.4, 0.1, stamp - 1000),
         R.CommandRecord(
-            stamp, seq, 10, -20, 510, 5, (0.1, 0.2, 0.3, 0.4), (0.0, 0.1, 0.0, 0.0),
-            (False, False, True, False), "locked", False,
+            stamp,
+            seq,
+            10,
+            -20,
+            510,
+            5,
+            (0.1, 0.2, 0.3, 0.4),
+            (0.0, 0.1, 0.0, 0.0),
+            (False, False, True, False),
+            "locked",
+            False,
         ),
         R.TruthRecord(stamp, seq, 1.0, 2.0, 0.5, 0.0, 0.0, 1.5, True, box, "yaw+"),
         R.MavlinkRecord(stamp, True, "MANUAL_CONTROL", bytes([0xFD, 11, 0, 0, seq % 256]) * 4),
-    ]  # fmt: skip
+    ]
 
 
 def session_extras(stamp: int) -> list:

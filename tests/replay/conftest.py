@@ -10,7 +10,7 @@ import pytest
 
 sys.path.insert(0, str(Path(__file__).parent))
 
-from make_recording import make_recording  # noqa: E402
+from make_recording import make_recording
 
 
 @pytest.fixture(scope="session")

@@ -63,18 +63,49 @@ def start_cluster(folder: Path, n_workers: int = 2) -> Iterator[Cluster]:
     client = None
     try:
         # --idle-timeout: should the test process be killed outright, the cluster ends itself
-        scheduler = [str(BIN / "dask"), "scheduler", "--host", "127.0.0.1", "--port", "0",
-                     "--no-dashboard", *local, "--scheduler-file", str(sfile),
-                     "--idle-timeout", "120s"]  # fmt: skip
+        scheduler = [
+            str(BIN / "dask"),
+            "scheduler",
+            "--host",
+            "127.0.0.1",
+            "--port",
+            "0",
+            "--no-dashboard",
+            *local,
+            "--scheduler-file",
+            str(sfile),
+            "--idle-timeout",
+            "120s",
+        ]
         procs.append(_spawn(scheduler, folder, folder / "scheduler.log"))
         for n in range(1, n_workers + 1):
             wdir = folder / f"w{n}"
             wdir.mkdir()
-            procs.append(_spawn([str(BIN / "dask"), "worker", "--scheduler-file", str(sfile),
-                                 "--no-nanny", "--nthreads", "1", "--host", "127.0.0.1",
-                                 "--no-dashboard", *local, "--death-timeout", "20s",
-                                 "--local-directory", str(wdir), "--name", f"w{n}"],
-                                wdir, folder / f"w{n}.log"))  # fmt: skip
+            procs.append(
+                _spawn(
+                    [
+                        str(BIN / "dask"),
+                        "worker",
+                        "--scheduler-file",
+                        str(sfile),
+                        "--no-nanny",
+                        "--nthreads",
+                        "1",
+                        "--host",
+                        "127.0.0.1",
+                        "--no-dashboard",
+                        *local,
+                        "--death-timeout",
+                        "20s",
+                        "--local-directory",
+                        str(wdir),
+                        "--name",
+                        f"w{n}",
+                    ],
+                    wdir,
+                    folder / f"w{n}.log",
+                )
+            )
         deadline = time.monotonic() + START_S
         while not (sfile.exists() and sfile.stat().st_size and "address" in sfile.read_text()):
             dead = [p.args[1] for p in procs if p.poll() is not None]

@@ -45,15 +45,20 @@ def _texture(rng: np.random.Generator, h: int, w: int, cell: int) -> np.ndarray:
 def roi_for(width: int) -> Box:
     """The operator's box at a frame width (the target scales with the frame)."""
     k = width / WIDTH
-    return Box(float(round(ROI.x * k)), float(round(ROI.y * k)), float(round(ROI.w * k)),
-               float(round(ROI.h * k)))  # fmt: skip
+    return Box(
+        float(round(ROI.x * k)),
+        float(round(ROI.y * k)),
+        float(round(ROI.w * k)),
+        float(round(ROI.h * k)),
+    )
 
 
 class Scene:
     """Deterministic frames and the target's true box for each frame."""
 
-    def __init__(self, seed: int, n: int, scenario: str = "drift", width: int = WIDTH,
-                 height: int = HEIGHT) -> None:  # fmt: skip
+    def __init__(
+        self, seed: int, n: int, scenario: str = "drift", width: int = WIDTH, height: int = HEIGHT
+    ) -> None:
         rng = np.random.default_rng(seed)
         self.k = width / WIDTH
         self.roi = roi_for(width)
@@ -96,25 +101,40 @@ class _H264:
         return b"".join(bytes(p) for p in self.ctx.encode(frame))
 
 
-def metadata(name: str, tracker: Any, core: Any, fmt: str, width: int = WIDTH,
-             height: int = HEIGHT) -> dict[str, Any]:  # fmt: skip
+def metadata(
+    name: str, tracker: Any, core: Any, fmt: str, width: int = WIDTH, height: int = HEIGHT
+) -> dict[str, Any]:
     from recorder.naming import parse_name
     from recorder.typestore import SCHEMA_VERSION
 
     acq = parse_name(name)
     return {
         "schema_version": SCHEMA_VERSION,
-        "acquisition": {"name": name, "disturbance": acq.disturbance, "object": acq.object,
-                        "tracker": acq.tracker, "repeat": acq.repeat},
-        "tracker": {"name": acq.tracker, "params": dict(tracker.params),
-                    "seeds": dict(tracker.seeds), "failure": core.failure_config.to_dict()},
+        "acquisition": {
+            "name": name,
+            "disturbance": acq.disturbance,
+            "object": acq.object,
+            "tracker": acq.tracker,
+            "repeat": acq.repeat,
+        },
+        "tracker": {
+            "name": acq.tracker,
+            "params": dict(tracker.params),
+            "seeds": dict(tracker.seeds),
+            "failure": core.failure_config.to_dict(),
+        },
         "gains": core.gains.to_dict(),
         "software": {"rovlock": "test", "opencv": cv2.__version__},
-        "video": {"source": "tests/replay/make_recording.py", "format": fmt,
-                  "width": width, "height": height, "fps": FPS},
+        "video": {
+            "source": "tests/replay/make_recording.py",
+            "format": fmt,
+            "width": width,
+            "height": height,
+            "fps": FPS,
+        },
         "working_size": None,
         "simulator": {"seed": 0},
-    }  # fmt: skip
+    }
 
 
 def make_recording(
@@ -146,12 +166,19 @@ def make_recording(
     truth_fn = (lambda: box_now[0]) if tracker == "truth" else None
     box_now: list[Box | None] = [None]
     core = LockCore(tracker=tracker, gains=DEFAULT_GAINS, seed=tracker_seed, truth=truth_fn)
-    probe = create_tracker(tracker, seed=tracker_seed, truth=truth_fn) if tracker == "truth" \
-        else create_tracker(tracker, seed=tracker_seed)  # fmt: skip
+    probe = (
+        create_tracker(tracker, seed=tracker_seed, truth=truth_fn)
+        if tracker == "truth"
+        else create_tracker(tracker, seed=tracker_seed)
+    )
     now = [T0]
-    writer = SessionWriter(out_dir / name, metadata=metadata(name, probe, core, fmt, width, height),
-                           config_text="# make_recording\n", clock=lambda: now[0],
-                           chunk_bytes=chunk_bytes)  # fmt: skip
+    writer = SessionWriter(
+        out_dir / name,
+        metadata=metadata(name, probe, core, fmt, width, height),
+        config_text="# make_recording\n",
+        clock=lambda: now[0],
+        chunk_bytes=chunk_bytes,
+    )
     enc = _H264(width, height) if fmt == "h264" else None
     dec = H264Decoder() if fmt == "h264" else None
     with writer:
@@ -172,8 +199,9 @@ def make_recording(
             tb = scene.box(i)
             box_now[0] = tb
             if truth:
-                writer.submit(R.TruthRecord(stamp, i, 0.0, 0.0, 1.0, 0.0, 0.0, yaw, True,
-                                            tuple(tb), ""))  # fmt: skip
+                writer.submit(
+                    R.TruthRecord(stamp, i, 0.0, 0.0, 1.0, 0.0, 0.0, yaw, True, tuple(tb), "")
+                )
             frame = CoreFrame(i, stamp, bgr)
             if i == 1:
                 out = core.lock(frame, scene.roi, att, now[0])
@@ -223,8 +251,13 @@ def make_sim_recording(
     now = [T0]
     meta = metadata(name, probe, core, "jpeg")
     meta["simulator"] = {"seed": seed}
-    writer = SessionWriter(out_dir / name, metadata=meta, config_text="# sim\n",
-                           clock=lambda: now[0], chunk_bytes=128 * 1024)  # fmt: skip
+    writer = SessionWriter(
+        out_dir / name,
+        metadata=meta,
+        config_text="# sim\n",
+        clock=lambda: now[0],
+        chunk_bytes=128 * 1024,
+    )
     frame_ns = round(1e9 / cfg.fps)
     with writer:
         for i in range(n):
@@ -241,8 +274,9 @@ def make_sim_recording(
             if i == 1:
                 assert truth.box is not None, "the target must be in view at lock start"
                 tb = truth.box
-                box = Box(float(round(tb.x)), float(round(tb.y)), float(round(tb.w)),
-                          float(round(tb.h)))  # fmt: skip
+                box = Box(
+                    float(round(tb.x)), float(round(tb.y)), float(round(tb.w)), float(round(tb.h))
+                )
                 out = core.lock(frame, box, att, now[0])
             elif i > 1 and (skip_every <= 0 or i % skip_every != 3):
                 out = core.step(frame, att, now[0])
@@ -259,9 +293,16 @@ def make_sim_recording(
     return out_dir / name
 
 
-def make_jpeg_session(path: Path, *, n: int = 12, lock_at: int | None = 1,
-                      drop: set[int] | None = None, stop_at: int | None = None,
-                      stop_seq: bool = True, camera_offset_ns: int = 0) -> Path:  # fmt: skip
+def make_jpeg_session(
+    path: Path,
+    *,
+    n: int = 12,
+    lock_at: int | None = 1,
+    drop: set[int] | None = None,
+    stop_at: int | None = None,
+    stop_seq: bool = True,
+    camera_offset_ns: int = 0,
+) -> Path:
     """Frames only (no live tracker), with a lock_start at ``lock_at`` (None: none) and
     the frames in ``drop`` left out of the file: the odd cases a real log can have.
 
@@ -282,13 +323,33 @@ def make_jpeg_session(path: Path, *, n: int = 12, lock_at: int | None = 1,
     with SessionWriter(path, metadata=meta, clock=lambda: T0) as w:
         for i in range(n):
             if i not in (drop or set()):
-                w.submit(R.FrameRecord(i, T0 + camera_offset_ns + i * FRAME_NS, "jpeg",
-                                       encode_jpeg(scene.render(i)), WIDTH, HEIGHT))  # fmt: skip
+                w.submit(
+                    R.FrameRecord(
+                        i,
+                        T0 + camera_offset_ns + i * FRAME_NS,
+                        "jpeg",
+                        encode_jpeg(scene.render(i)),
+                        WIDTH,
+                        HEIGHT,
+                    )
+                )
             if i == lock_at:
-                detail = {"roi": list(scene.roi), "tracker": name, "params": {},
-                          "seeds": {"cv2_rng": 0}, "ref_yaw": 0.0}  # fmt: skip
+                detail = {
+                    "roi": list(scene.roi),
+                    "tracker": name,
+                    "params": {},
+                    "seeds": {"cv2_rng": 0},
+                    "ref_yaw": 0.0,
+                }
                 w.submit(event(T0 + i * FRAME_NS, "lock_start", i, **detail))
             if i == stop_at:
-                w.submit(event(T0 + i * FRAME_NS + 1_000, "lock_stop", i if stop_seq else -1,
-                               reason="operator", was="locked"))  # fmt: skip
+                w.submit(
+                    event(
+                        T0 + i * FRAME_NS + 1_000,
+                        "lock_stop",
+                        i if stop_seq else -1,
+                        reason="operator",
+                        was="locked",
+                    )
+                )
     return path

@@ -41,11 +41,18 @@ def dask_cluster(tmp_path: Path) -> Iterator[Cluster]:
         yield cluster
 
 
-def _replay(args: list[str], cwd: Path, env: dict[str, str] | None = None,
-            timeout_s: float = CLI_S) -> tuple[subprocess.CompletedProcess, float]:  # fmt: skip
+def _replay(
+    args: list[str], cwd: Path, env: dict[str, str] | None = None, timeout_s: float = CLI_S
+) -> tuple[subprocess.CompletedProcess, float]:
     t0 = time.monotonic()
-    res = subprocess.run([str(BIN / "rovlock"), "replay", *args, "--no-progress"], cwd=cwd,
-                         capture_output=True, text=True, timeout=timeout_s, env=env)  # fmt: skip
+    res = subprocess.run(
+        [str(BIN / "rovlock"), "replay", *args, "--no-progress"],
+        cwd=cwd,
+        capture_output=True,
+        text=True,
+        timeout=timeout_s,
+        env=env,
+    )
     return res, time.monotonic() - t0
 
 
@@ -73,8 +80,9 @@ def test_dask_cluster_in_other_processes_matches_local(
     common = ["recs", "--trackers", TRACKERS, "--pace", "recorded"]
     local, _ = _replay([*common, "--engine", "local", "--jobs", "1", "--out", "local"], run_dir)
     assert local.returncode == 0, local.stderr
-    dask, _ = _replay([*common, "--engine", "dask", "--scheduler", dask_cluster.address,
-                       "--out", "dask"], run_dir)  # fmt: skip
+    dask, _ = _replay(
+        [*common, "--engine", "dask", "--scheduler", dask_cluster.address, "--out", "dask"], run_dir
+    )
     assert dask.returncode == 0, dask.stderr
 
     got, want = _summary(run_dir / "dask"), _summary(run_dir / "local")
@@ -92,8 +100,9 @@ def test_dask_cluster_in_other_processes_matches_local(
 
     # a worker's address answers Dask's handshake but is no scheduler: one line, exit 2
     worker = next(iter(client.scheduler_info()["workers"]))
-    wrong, took = _replay([*common, "--engine", "dask", "--scheduler", worker, "--out", "w"],
-                          run_dir)  # fmt: skip
+    wrong, took = _replay(
+        [*common, "--engine", "dask", "--scheduler", worker, "--out", "w"], run_dir
+    )
     assert wrong.returncode == 2 and took < 30.0, wrong.stderr
     assert wrong.stderr.strip().splitlines() == [wrong.stderr.strip()]
     assert "cannot reach the Dask scheduler" in wrong.stderr
@@ -136,11 +145,29 @@ def test_unreachable_scheduler_cli_is_one_line_exit_2(
     # connection but no Dask handshake (Client's own timeout does not bound that)
     addresses = ["tcp://127.0.0.1:9", f"tcp://127.0.0.1:{silent_port}"]
     t0 = time.monotonic()
-    procs = [subprocess.Popen([str(BIN / "rovlock"), "replay", str(path), "--trackers", "csrt",
-                               "--engine", "dask", "--scheduler", addr, "--out",
-                               str(tmp_path / f"out{n}"), "--no-progress"], cwd=tmp_path,
-                              stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True)
-             for n, addr in enumerate(addresses)]  # fmt: skip
+    procs = [
+        subprocess.Popen(
+            [
+                str(BIN / "rovlock"),
+                "replay",
+                str(path),
+                "--trackers",
+                "csrt",
+                "--engine",
+                "dask",
+                "--scheduler",
+                addr,
+                "--out",
+                str(tmp_path / f"out{n}"),
+                "--no-progress",
+            ],
+            cwd=tmp_path,
+            stdout=subprocess.PIPE,
+            stderr=subprocess.PIPE,
+            text=True,
+        )
+        for n, addr in enumerate(addresses)
+    ]
     try:
         results = [proc.communicate(timeout=40.0) for proc in procs]
     finally:
@@ -166,7 +193,6 @@ def test_unreachable_scheduler_timeout_is_bounded(port: str, silent_port: int) -
     address = "tcp://127.0.0.1:" + ("9" if port == "refused" else str(silent_port))
     t0 = time.monotonic()
     with pytest.raises(ReplayError, match="cannot reach the Dask scheduler") as exc:
-        run_jobs([Job("x.mcap", "csrt")], engine="dask", scheduler=address,
-                 connect_timeout_s=1.0)  # fmt: skip
+        run_jobs([Job("x.mcap", "csrt")], engine="dask", scheduler=address, connect_timeout_s=1.0)
     assert "\n" not in str(exc.value)
     assert time.monotonic() - t0 < 8.0

@@ -24,8 +24,16 @@ WIDTH, HEIGHT = 640, 480
 
 
 def spec(out: Path, criterion: FailCriterion) -> RunSpec:
-    return RunSpec(tracker="mosse", object="s", disturbance="no", seed=1, duration_s=3.0,
-                   out_dir=str(out), cost_ms=1.0, criterion=criterion)  # fmt: skip
+    return RunSpec(
+        tracker="mosse",
+        object="s",
+        disturbance="no",
+        seed=1,
+        duration_s=3.0,
+        out_dir=str(out),
+        cost_ms=1.0,
+        criterion=criterion,
+    )
 
 
 def test_replay_and_bench_agree_at_the_bound(tmp_path: Path) -> None:
@@ -35,15 +43,20 @@ def test_replay_and_bench_agree_at_the_bound(tmp_path: Path) -> None:
     roi = load_session(spec(tmp_path / "a", FailCriterion()).path).segments[0].roi
     proc = calm.frames[calm.frames["processed"]]
     err_ref = float(np.median(proc["position_error_px"]))
-    err_roi = float(np.median(np.hypot(roi.cx - (proc["x"] + proc["w"] / 2),
-                                       roi.cy - (proc["y"] + proc["h"] / 2))))  # fmt: skip
+    err_roi = float(
+        np.median(
+            np.hypot(roi.cx - (proc["x"] + proc["w"] / 2), roi.cy - (proc["y"] + proc["h"] / 2))
+        )
+    )
     assert err_roi - err_ref > 0.5, (err_ref, err_roi)  # the two references differ here
     bound_px = (err_ref + err_roi) / 2
     near = FailCriterion(error_bound=bound_px / math.hypot(WIDTH, HEIGHT), hold_s=0.3)
     bench = run_closed_loop(spec(tmp_path / "b", near)).row
-    replay = run_job(Job(str(spec(tmp_path / "b", near).path), "recorded", "recorded",
-                         criterion=near)).row  # fmt: skip
+    replay = run_job(
+        Job(str(spec(tmp_path / "b", near).path), "recorded", "recorded", criterion=near)
+    ).row
     verdict = ("fail", "fail_reason", "first_failed_frame")
     assert {k: replay[k] for k in verdict} == {k: bench[k] for k in verdict}, (replay, bench)
-    assert math.isclose(replay["median_position_error_px"], bench["median_position_error_px"],
-                        abs_tol=1e-9)  # fmt: skip
+    assert math.isclose(
+        replay["median_position_error_px"], bench["median_position_error_px"], abs_tol=1e-9
+    )

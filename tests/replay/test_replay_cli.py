@@ -14,9 +14,20 @@ from lockctl.cli import main
 from lockctl.trackers import TRACKER_NAMES
 from replay.tables import SUMMARY_COLUMNS
 
-REQUIRED = ["recording", "acquisition", "recorded_tracker", "tracker", "pace", "frames",
-            "processed", "median_position_error_px", "median_yaw_error_rad", "fail", "fps",
-            "fidelity"]  # fmt: skip
+REQUIRED = [
+    "recording",
+    "acquisition",
+    "recorded_tracker",
+    "tracker",
+    "pace",
+    "frames",
+    "processed",
+    "median_position_error_px",
+    "median_yaw_error_rad",
+    "fail",
+    "fps",
+    "fidelity",
+]
 
 
 def test_replay_all_seven_then_report(
@@ -27,8 +38,19 @@ def test_replay_all_seven_then_report(
     shutil.copy(recording("csrt", n=16), recs)
     shutil.copy(recording("kcf", n=16, scenario="fail", disturbance="with"), recs)
     out = tmp_path / "out"
-    rc = main(["replay", str(recs), "--trackers", "all", "--jobs", "2", "--out", str(out),
-               "--no-progress"])  # fmt: skip
+    rc = main(
+        [
+            "replay",
+            str(recs),
+            "--trackers",
+            "all",
+            "--jobs",
+            "2",
+            "--out",
+            str(out),
+            "--no-progress",
+        ]
+    )
     text = capsys.readouterr().out
     assert rc == 0
     summary = pd.read_csv(out / "summary.csv")
@@ -37,8 +59,9 @@ def test_replay_all_seven_then_report(
     assert sorted(set(summary["tracker"])) == sorted(TRACKER_NAMES)
     js = json.loads((out / "summary.json").read_text())
     assert len(js) == len(summary) and set(SUMMARY_COLUMNS) <= set(js[0])
-    failed = summary[(summary["tracker"] == "kcf") & (summary["acquisition"] ==
-                                                      "with-disturb-s-kcf")]  # fmt: skip
+    failed = summary[
+        (summary["tracker"] == "kcf") & (summary["acquisition"] == "with-disturb-s-kcf")
+    ]
     assert bool(failed["fail"].iloc[0])
     own = summary[summary["tracker"] == summary["recorded_tracker"]]
     assert (own["fidelity"] == 100.0).all() and len(own) == 2
@@ -49,13 +72,29 @@ def test_replay_all_seven_then_report(
     assert "FAIL" in (out / "table.tex").read_text()
     assert md in text
     plots = sorted(p.name for p in (out / "plots").glob("*.png"))
-    assert plots == ["all-intervals.png", "no-disturb-s-intervals.png", "no-disturb-s.png",
-                     "with-disturb-s-intervals.png", "with-disturb-s.png"]
+    assert plots == [
+        "all-intervals.png",
+        "no-disturb-s-intervals.png",
+        "no-disturb-s.png",
+        "with-disturb-s-intervals.png",
+        "with-disturb-s.png",
+    ]
     frames = sorted((out / "frames").glob("*.parquet"))
     assert len(frames) == len(summary)
     df = pd.read_parquet(frames[0])
-    for col in ("frame_seq", "x", "ok", "dx", "dy", "ds", "position_error_px", "yaw_error_rad",
-                "iou_live", "iou_truth", "update_ms"):
+    for col in (
+        "frame_seq",
+        "x",
+        "ok",
+        "dx",
+        "dy",
+        "ds",
+        "position_error_px",
+        "yaw_error_rad",
+        "iou_live",
+        "iou_truth",
+        "update_ms",
+    ):
         assert col in df.columns
     meta = json.loads((out / "replay.json").read_text())
     assert meta["pace"] == "recorded" and meta["criterion"]["hold_s"] == 3.0
@@ -82,16 +121,18 @@ def test_bad_paths_and_trackers(
     good = str(recording("mosse"))
     out = str(tmp_path / "out")
     _one_line_error(capsys, ["replay", str(tmp_path / "nope.mcap"), "--out", out], "no such file")
-    _one_line_error(capsys, ["replay", good, "--trackers", "csrt,foo", "--out", out],
-                    "unknown tracker 'foo'")  # fmt: skip
+    _one_line_error(
+        capsys, ["replay", good, "--trackers", "csrt,foo", "--out", out], "unknown tracker 'foo'"
+    )
     (tmp_path / "empty").mkdir()
     _one_line_error(capsys, ["replay", str(tmp_path / "empty"), "--out", out], "no recordings")
     junk = tmp_path / "junk.mcap"
     junk.write_bytes(b"\x89MCAP0\r\n garbage")
     _one_line_error(capsys, ["replay", str(junk), "--out", out], "junk.mcap")
     _one_line_error(capsys, ["replay", good, "--jobs", "0", "--out", out], "--jobs")
-    _one_line_error(capsys, ["replay", good, "--scheduler", "tcp://127.0.0.1:1", "--out", out],
-                    "--engine dask")  # fmt: skip
+    _one_line_error(
+        capsys, ["replay", good, "--scheduler", "tcp://127.0.0.1:1", "--out", out], "--engine dask"
+    )
     _one_line_error(capsys, ["report", str(tmp_path / "empty")], "not a replay results folder")
     _one_line_error(capsys, ["report", str(tmp_path / "missing")], "no such folder")
     assert not (tmp_path / "out" / "summary.csv").exists()
@@ -105,8 +146,24 @@ def test_folder_skips_unreadable_files_with_a_note(
     shutil.copy(recording("mosse"), recs)
     (recs / "broken.mcap").write_bytes(b"nothing")
     out = tmp_path / "out"
-    assert main(["replay", str(recs), "--trackers", "recorded", "--jobs", "1", "--out",
-                 str(out), "--no-progress", "--pace", "every"]) == 0  # fmt: skip
+    assert (
+        main(
+            [
+                "replay",
+                str(recs),
+                "--trackers",
+                "recorded",
+                "--jobs",
+                "1",
+                "--out",
+                str(out),
+                "--no-progress",
+                "--pace",
+                "every",
+            ]
+        )
+        == 0
+    )
     err = capsys.readouterr().err
     assert "skipped broken.mcap" in err
     summary = pd.read_csv(out / "summary.csv")
@@ -119,26 +176,58 @@ def test_criterion_options_and_realtime(
 ) -> None:
     out = tmp_path / "out"
     path = recording("kcf", n=16, scenario="fail", disturbance="with")
-    assert main(["replay", str(path), "--trackers", "kcf", "--pace", "realtime", "--reinit",
-                 "--error-bound", "0.1", "--hold", "0.5", "--jobs", "1", "--out", str(out),
-                 "--no-progress"]) == 0  # fmt: skip
+    assert (
+        main(
+            [
+                "replay",
+                str(path),
+                "--trackers",
+                "kcf",
+                "--pace",
+                "realtime",
+                "--reinit",
+                "--error-bound",
+                "0.1",
+                "--hold",
+                "0.5",
+                "--jobs",
+                "1",
+                "--out",
+                str(out),
+                "--no-progress",
+            ]
+        )
+        == 0
+    )
     meta = json.loads((out / "replay.json").read_text())
     assert meta["criterion"]["reinit"] is True
     assert (meta["criterion"]["error_bound"], meta["criterion"]["hold_s"]) == (0.1, 0.5)
     row = pd.read_csv(out / "summary.csv").iloc[0]
     assert row["pace"] == "realtime" and bool(row["reinit"]) and row["failures"] >= 1
     assert "with-disturb-s" in capsys.readouterr().out
-    _one_line_error(capsys, ["replay", str(path), "--error-bound", "-1", "--out", str(out)],
-                    "--error-bound")  # fmt: skip
+    _one_line_error(
+        capsys, ["replay", str(path), "--error-bound", "-1", "--out", str(out)], "--error-bound"
+    )
 
 
 def test_partial_fail_marks_in_plots(tmp_path: Path, monkeypatch: pytest.MonkeyPatch) -> None:
     from replay import plots
 
-    summary = pd.DataFrame({"experiment": ["e", "e", "e"], "tracker": ["kcf", "kcf", "csrt"],
-                            "fail": [True, False, True]})  # fmt: skip
-    frames = pd.DataFrame({"experiment": "e", "tracker": ["kcf", "csrt"] * 5,
-                           "position_error_px": range(10), "yaw_error_rad": 0.0})  # fmt: skip
+    summary = pd.DataFrame(
+        {
+            "experiment": ["e", "e", "e"],
+            "tracker": ["kcf", "kcf", "csrt"],
+            "fail": [True, False, True],
+        }
+    )
+    frames = pd.DataFrame(
+        {
+            "experiment": "e",
+            "tracker": ["kcf", "csrt"] * 5,
+            "position_error_px": range(10),
+            "yaw_error_rad": 0.0,
+        }
+    )
     seen: dict[str, object] = {}
     real = plots.plot_experiment
 

@@ -25,13 +25,32 @@ def test_replay_of_repeats_writes_statistics(
     repeats: Path, tmp_path: Path, capsys: pytest.CaptureFixture[str]
 ) -> None:
     out = tmp_path / "out"
-    assert main(["replay", str(repeats), "--trackers", "csrt,mosse", "--pace", "every",
-                 "--jobs", "1", "--out", str(out), "--no-progress"]) == 0  # fmt: skip
+    assert (
+        main(
+            [
+                "replay",
+                str(repeats),
+                "--trackers",
+                "csrt,mosse",
+                "--pace",
+                "every",
+                "--jobs",
+                "1",
+                "--out",
+                str(out),
+                "--no-progress",
+            ]
+        )
+        == 0
+    )
     capsys.readouterr()
     stats = pd.read_csv(out / "stats.csv")
     assert stats[["experiment", "tracker", "runs"]].values.tolist() == [
-        ["no-disturb-s", "mosse", 3], ["no-disturb-s", "csrt", 3], ["all", "mosse", 3],
-        ["all", "csrt", 3]]  # fmt: skip
+        ["no-disturb-s", "mosse", 3],
+        ["no-disturb-s", "csrt", 3],
+        ["all", "mosse", 3],
+        ["all", "csrt", 3],
+    ]
     assert "true_position_error_m" not in stats.columns  # replay: no simulator figure
     comp = pd.read_csv(out / "comparisons.csv")
     pos = comp[(comp["metric"] == "median_position_error_px") & (comp["scope"] == "all")]
@@ -42,8 +61,10 @@ def test_replay_of_repeats_writes_statistics(
     assert "## no-disturb-s" in ranking and "## All experiments" in ranking
     row = next(ln for ln in (out / "table.md").read_text().splitlines() if "| no-disturb-s |" in ln)
     assert row.count("[") == 4 and "/3 FAIL)" in row  # median [low, high], fails/runs
-    before = {n: (out / n).read_bytes() for n in ("stats.csv", "comparisons.csv", "ranking.md",
-                                                  "table.md", "table.tex")}  # fmt: skip
+    before = {
+        n: (out / n).read_bytes()
+        for n in ("stats.csv", "comparisons.csv", "ranking.md", "table.md", "table.tex")
+    }
     for n in before:
         (out / n).unlink()
     assert main(["report", str(out)]) == 0

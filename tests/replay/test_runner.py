@@ -17,6 +17,8 @@ from replay.runner import Job, run_job
 
 BOX = ["x", "y", "w", "h"]
 LIVE = ["live_x", "live_y", "live_w", "live_h"]
+
+
 def _live_tracks(path: Path) -> dict[int, tuple[float, ...]]:
     with open_recording(path) as rec:
         return {r.frame_seq: r.raw_box for r in rec.records(["/lock/track"])}

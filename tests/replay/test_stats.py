@@ -102,16 +102,22 @@ def _brute_force_wilcoxon(d: list[float]) -> float:
     a = np.abs(d)
     ranks = np.array([np.mean([1 + j for j, v in enumerate(sorted(a)) if v == x]) for x in a])
     w = ranks[np.asarray(d) > 0].sum()
-    sums = [ranks[list(s)].sum() for s in itertools.product([False, True], repeat=len(d))
-            for s in [np.array(s)]]  # fmt: skip
+    sums = [
+        ranks[list(s)].sum()
+        for s in itertools.product([False, True], repeat=len(d))
+        for s in [np.array(s)]
+    ]
     sums_a = np.array(sums)
     tail = min((sums_a <= w + 1e-9).mean(), (sums_a >= w - 1e-9).mean())
     return min(1.0, 2 * tail)
 
 
 def test_wilcoxon_with_ties_against_brute_force() -> None:
-    for d in ([1, 1, -1, 2, 2, 2, -3, 4], [0.5, -0.5, 0.5, 0.5, 1.5, 1.5, -1.5],
-              [2, 2, 2, 2, 2, -2, 3, 3, 0, 0, 1]):  # fmt: skip
+    for d in (
+        [1, 1, -1, 2, 2, 2, -3, 4],
+        [0.5, -0.5, 0.5, 0.5, 1.5, 1.5, -1.5],
+        [2, 2, 2, 2, 2, -2, 3, 3, 0, 0, 1],
+    ):
         got = S.wilcoxon_signed_rank(d, [0] * len(d))
         assert got.p_value == pytest.approx(_brute_force_wilcoxon(d), abs=1e-12)
 
@@ -144,8 +150,7 @@ def test_sign_and_mcnemar() -> None:
     contingency = pytest.importorskip("statsmodels.stats.contingency_tables")
     rng = np.random.default_rng(5)
     x, y = rng.random(30) < 0.5, rng.random(30) < 0.3
-    table = [[int((x & y).sum()), int((x & ~y).sum())], [int((~x & y).sum()),
-                                                          int((~x & ~y).sum())]]  # fmt: skip
+    table = [[int((x & y).sum()), int((x & ~y).sum())], [int((~x & y).sum()), int((~x & ~y).sum())]]
     ref = contingency.mcnemar(table, exact=True)
     assert S.mcnemar_exact(x, y).p_value == pytest.approx(ref.pvalue, rel=1e-12)
     with pytest.raises(ValueError, match="differ in length"):

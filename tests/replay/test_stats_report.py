@@ -25,17 +25,27 @@ def _summary(seeds: int, *, closedloop: bool = True) -> pd.DataFrame:
     for exp in EXPS:
         for seed in range(seeds):
             base = 20 + 5 * rng.random()
-            for trk, err, fail in (("truth", 1 + rng.random(), False), ("twin_a", base, False),
-                                   ("twin_b", base, False), ("broken", 50.0, True)):  # fmt: skip
+            for trk, err, fail in (
+                ("truth", 1 + rng.random(), False),
+                ("twin_a", base, False),
+                ("twin_b", base, False),
+                ("broken", 50.0, True),
+            ):
                 rec = f"{exp}-{trk}" + (f"-r{seed + 1}" if seed else "") + ".mcap"
-                rows.append({
-                    "recording": rec if closedloop else f"{exp}-x-r{seed + 1}.mcap",
-                    "experiment": exp, "tracker": trk, "repeat": seed + 1,
-                    "pace": "closedloop" if closedloop else "every",
-                    "seed": seed if closedloop else None, "fail": fail,
-                    "median_position_error_px": err, "median_yaw_error_rad": err / 1000,
-                    "true_position_error_m": err / 100 if closedloop else None,
-                })  # fmt: skip
+                rows.append(
+                    {
+                        "recording": rec if closedloop else f"{exp}-x-r{seed + 1}.mcap",
+                        "experiment": exp,
+                        "tracker": trk,
+                        "repeat": seed + 1,
+                        "pace": "closedloop" if closedloop else "every",
+                        "seed": seed if closedloop else None,
+                        "fail": fail,
+                        "median_position_error_px": err,
+                        "median_yaw_error_rad": err / 1000,
+                        "true_position_error_m": err / 100 if closedloop else None,
+                    }
+                )
     return build_summary(rows)
 
 
@@ -45,19 +55,25 @@ def test_stats_columns_and_values() -> None:
     for col in ("median_position_error_px", "median_yaw_error_rad", "true_position_error_m"):
         assert {col, f"{col}_ci_low", f"{col}_ci_high"} <= set(stats.columns)
     assert {"runs", "fails", "fail_rate", "fail_rate_ci_low", "fail_rate_ci_high"} <= set(
-        stats.columns)  # fmt: skip
+        stats.columns
+    )
     assert stats["experiment"].tolist()[-4:] == ["all"] * 4
     broken = stats[(stats["tracker"] == "broken") & (stats["experiment"] == "all")].iloc[0]
     assert (broken["runs"], broken["fails"], broken["fail_rate"]) == (6, 6, 1.0)
     assert (broken["fail_rate_ci_low"], broken["fail_rate_ci_high"]) == (
-        pytest.approx(S.wilson_interval(6, 6).low), 1.0)  # fmt: skip
+        pytest.approx(S.wilson_interval(6, 6).low),
+        1.0,
+    )
     assert np.isnan(broken["median_position_error_px"])  # over the runs that did not fail
     assert broken["true_position_error_m"] == 0.5  # over every run
     cell = stats[(stats["tracker"] == "truth") & (stats["experiment"] == EXPS[0])].iloc[0]
     values = summary[(summary["tracker"] == "truth") & (summary["experiment"] == EXPS[0])]
     want = S.bootstrap_median_ci(values["median_position_error_px"].to_numpy(float))
-    assert (cell["median_position_error_px"], cell["median_position_error_px_ci_low"],
-            cell["median_position_error_px_ci_high"]) == tuple(want)  # fmt: skip
+    assert (
+        cell["median_position_error_px"],
+        cell["median_position_error_px_ci_low"],
+        cell["median_position_error_px_ci_high"],
+    ) == tuple(want)
 
 
 def test_better_is_significant_and_twins_tie() -> None:
@@ -96,7 +112,8 @@ def test_ranking_markdown(tmp_path: Path) -> None:
     paths = write_stats(tmp_path, summary)
     assert [p.name for p in paths[:3]] == ["stats.csv", "comparisons.csv", "ranking.md"]
     assert {"all-intervals.png", *(f"{e}-intervals.png" for e in EXPS)} == {
-        p.name for p in paths if p.suffix == ".png"}  # fmt: skip
+        p.name for p in paths if p.suffix == ".png"
+    }
     md = (tmp_path / "ranking.md").read_text()
     assert "same seed" in md and "## All experiments" in md
     lines = md.split("## All experiments")[1].strip().splitlines()
@@ -118,8 +135,12 @@ def test_replay_pairs_by_recording() -> None:
     summary = _summary(3, closedloop=False)
     comp = comparisons(summary)
     assert "true_position_error_m" not in set(comp["metric"])
-    pos = comp[(comp["scope"] == "all") & (comp["metric"] == "median_position_error_px")
-               & (comp["tracker_a"] == "truth") & (comp["tracker_b"] == "twin_a")]  # fmt: skip
+    pos = comp[
+        (comp["scope"] == "all")
+        & (comp["metric"] == "median_position_error_px")
+        & (comp["tracker_a"] == "truth")
+        & (comp["tracker_b"] == "twin_a")
+    ]
     assert pos["pairs"].iloc[0] == 6
     md = ranking_markdown(summary, cell_stats(summary), comp)
     assert "the unit is the recording" in " ".join(md.split())

@@ -19,8 +19,13 @@ SECOND = 1_000_000_000
 def test_the_stop_seq_ends_the_segment_whatever_the_camera_clock(
     tmp_path: Path, camera_offset_ns: int
 ) -> None:
-    path = make_jpeg_session(tmp_path / "no-disturb-s-kcf.mcap", n=14, lock_at=2, stop_at=8,
-                             camera_offset_ns=camera_offset_ns)  # fmt: skip
+    path = make_jpeg_session(
+        tmp_path / "no-disturb-s-kcf.mcap",
+        n=14,
+        lock_at=2,
+        stop_at=8,
+        camera_offset_ns=camera_offset_ns,
+    )
     seg = load_session(path).segments[0]
     assert (seg.start_seq, seg.end_seq, seg.end_stamp) == (2, 9, None)
     res = run_job(Job(str(path), "kcf", "every"))
@@ -29,8 +34,9 @@ def test_the_stop_seq_ends_the_segment_whatever_the_camera_clock(
 
 
 def test_an_old_stop_without_a_seq_still_ends_by_stamp(tmp_path: Path) -> None:
-    path = make_jpeg_session(tmp_path / "no-disturb-s-kcf.mcap", n=14, lock_at=2, stop_at=8,
-                             stop_seq=False)  # fmt: skip
+    path = make_jpeg_session(
+        tmp_path / "no-disturb-s-kcf.mcap", n=14, lock_at=2, stop_at=8, stop_seq=False
+    )
     seg = load_session(path).segments[0]
     assert seg.end_seq is None and seg.end_stamp is not None
     res = run_job(Job(str(path), "kcf", "every"))

@@ -20,14 +20,19 @@ def _rows() -> list[dict]:
     rows = []
     for e, exp in enumerate(EXPERIMENTS):
         for t, trk in enumerate(TRACKERS):
-            rows.append({
-                "recording": f"{exp}-csrt.mcap", "acquisition": f"{exp}-csrt",
-                "experiment": exp, "tracker": trk, "pace": "recorded",
-                "median_position_error_px": 10.0 * (t + 1) + e,
-                "median_yaw_error_rad": 0.01 * (t + 1),
-                "fail": trk == "kcf" and exp == "with-disturb-s",
-                "fps": 100.0,
-            })  # fmt: skip
+            rows.append(
+                {
+                    "recording": f"{exp}-csrt.mcap",
+                    "acquisition": f"{exp}-csrt",
+                    "experiment": exp,
+                    "tracker": trk,
+                    "pace": "recorded",
+                    "median_position_error_px": 10.0 * (t + 1) + e,
+                    "median_yaw_error_rad": 0.01 * (t + 1),
+                    "fail": trk == "kcf" and exp == "with-disturb-s",
+                    "fps": 100.0,
+                }
+            )
     return rows
 
 
@@ -35,12 +40,17 @@ def _frames(rows: list[dict]) -> pd.DataFrame:
     parts = []
     for r in rows:
         n = 20
-        parts.append(pd.DataFrame({
-            "experiment": r["experiment"], "tracker": r["tracker"],
-            "processed": np.arange(n) % 2 == 0,
-            "position_error_px": np.linspace(0, r["median_position_error_px"] * 2, n),
-            "yaw_error_rad": np.linspace(-0.1, 0.1, n),
-        }))  # fmt: skip
+        parts.append(
+            pd.DataFrame(
+                {
+                    "experiment": r["experiment"],
+                    "tracker": r["tracker"],
+                    "processed": np.arange(n) % 2 == 0,
+                    "position_error_px": np.linspace(0, r["median_position_error_px"] * 2, n),
+                    "yaw_error_rad": np.linspace(-0.1, 0.1, n),
+                }
+            )
+        )
     return pd.concat(parts, ignore_index=True)
 
 
@@ -89,8 +99,13 @@ def test_write_and_rebuild_report(tmp_path: Path) -> None:
     results.write_frames(frames, results.frames_path(tmp_path, "all", "x", "recorded"))
     written = results.write_report(tmp_path, summary, frames)
     pngs = sorted(p.name for p in written if p.suffix == ".png")
-    assert pngs == sorted([*(f"{e}.png" for e in EXPERIMENTS), "all-intervals.png",
-                           *(f"{e}-intervals.png" for e in EXPERIMENTS)])  # fmt: skip
+    assert pngs == sorted(
+        [
+            *(f"{e}.png" for e in EXPERIMENTS),
+            "all-intervals.png",
+            *(f"{e}-intervals.png" for e in EXPERIMENTS),
+        ]
+    )
     assert {"stats.csv", "comparisons.csv", "ranking.md"} <= {p.name for p in written}
     for p in written:
         assert p.stat().st_size > 0

@@ -14,7 +14,7 @@ def wait_msg(
     kind: str | list[str],
     timeout: float = 3.0,
     cond: Callable[[object], bool] | None = None,
-):  # noqa: ANN201
+):
     deadline = time.monotonic() + timeout
     while time.monotonic() < deadline:
         m = gcs.recv_match(type=kind, blocking=True, timeout=max(0.01, deadline - time.monotonic()))

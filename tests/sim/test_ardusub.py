@@ -155,9 +155,10 @@ def test_alt_hold_holds_depth_and_manual_passes_through() -> None:
     assert man.output(LEVEL._replace(depth=1.3), 0.005, 1).heave == 0.0
 
 
-@pytest.mark.parametrize(("action", "armed_after", "mode_after"),
-                         [(0, True, "MANUAL"), (1, True, "MANUAL"), (2, False, "MANUAL"),
-                          (3, True, "ALT_HOLD")])  # fmt: skip
+@pytest.mark.parametrize(
+    ("action", "armed_after", "mode_after"),
+    [(0, True, "MANUAL"), (1, True, "MANUAL"), (2, False, "MANUAL"), (3, True, "ALT_HOLD")],
+)
 def test_gcs_failsafe_once_a_gcs_was_seen(action: int, armed_after: bool, mode_after: str) -> None:
     ap = armed({"FS_GCS_ENABLE": action, "FS_GCS_TIMEOUT": 2.0, "FS_PILOT_INPUT": 0})
     ap.output(LEVEL, 0.005, 10 * S)

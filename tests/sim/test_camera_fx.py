@@ -42,8 +42,10 @@ def test_turning_blurs_sideways_and_no_exposure_does_not() -> None:
     a, b = sharp.render(), blurred.render()
     assert _sharpness(b) < 0.85 * _sharpness(a)
     # vertical structure is not smeared the same way: rows keep their contrast better
-    assert np.abs(np.diff(b.astype(float), axis=0)).mean() > 0.8 * np.abs(
-        np.diff(a.astype(float), axis=0)).mean()  # fmt: skip
+    assert (
+        np.abs(np.diff(b.astype(float), axis=0)).mean()
+        > 0.8 * np.abs(np.diff(a.astype(float), axis=0)).mean()
+    )
     # at rest nothing moves during the exposure: no blur at all
     still = World(SimConfig(seed=1, turbulence_mps=0.0, tether_length_m=0.0))
     assert still.blur_px() == (0.0, 0.0)

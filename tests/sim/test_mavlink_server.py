@@ -81,7 +81,7 @@ class Plant:
         self._thread.join(2.0)
 
 
-def _no_wrench():  # noqa: ANN202
+def _no_wrench():
     from lockctl.sim.physics import Wrench
 
     return Wrench()
@@ -119,7 +119,6 @@ def rig() -> Iterator[Callable[..., tuple[Plant, MavlinkServer, mavutil.mavfile]
         gcs.close()
 
 
-
 def send_for(gcs: mavutil.mavfile, seconds: float, x: int, y: int, z: int, r: int) -> None:
     """MANUAL_CONTROL at 20 Hz for a while, draining what arrives (like a ground station)."""
     end = time.monotonic() + seconds
@@ -128,7 +127,7 @@ def send_for(gcs: mavutil.mavfile, seconds: float, x: int, y: int, z: int, r: in
         gcs.recv_match(blocking=True, timeout=0.05)
 
 
-def test_heartbeat_is_a_submarine_at_1hz(rig) -> None:  # noqa: ANN001
+def test_heartbeat_is_a_submarine_at_1hz(rig) -> None:
     _, _, gcs = rig()
     first = wait_msg(gcs, "HEARTBEAT")
     assert first is not None, "no heartbeat within 3 s"
@@ -147,7 +146,7 @@ def test_heartbeat_is_a_submarine_at_1hz(rig) -> None:  # noqa: ANN001
     assert hud.alt == pytest.approx(-1.0, abs=0.1)  # 1 m deep
 
 
-def test_attitude_rate_follows_set_message_interval(rig) -> None:  # noqa: ANN001
+def test_attitude_rate_follows_set_message_interval(rig) -> None:
     _, _, gcs = rig()
     assert wait_msg(gcs, "HEARTBEAT") is not None
     ack = command(
@@ -181,7 +180,7 @@ def gcs_to(server: MavlinkServer, sysid: int, key: bytes | None = None) -> mavut
     return conn
 
 
-def test_arm_alt_hold_turn_and_foreign_sysid(rig) -> None:  # noqa: ANN001
+def test_arm_alt_hold_turn_and_foreign_sysid(rig) -> None:
     plant, server, gcs = rig()
     assert wait_msg(gcs, "HEARTBEAT") is not None
     assert command(gcs, mavutil.mavlink.MAV_CMD_COMPONENT_ARM_DISARM, 1) == 0
@@ -213,7 +212,7 @@ def test_arm_alt_hold_turn_and_foreign_sysid(rig) -> None:  # noqa: ANN001
         other.close()
 
 
-def test_pilot_input_failsafe_disarms_after_the_timeout(rig) -> None:  # noqa: ANN001
+def test_pilot_input_failsafe_disarms_after_the_timeout(rig) -> None:
     plant, _, gcs = rig()
     assert wait_msg(gcs, "HEARTBEAT") is not None
     gcs.mav.param_set_send(1, 1, b"FS_PILOT_TIMEOUT", 1.0, mavutil.mavlink.MAV_PARAM_TYPE_REAL32)
@@ -232,7 +231,7 @@ def test_pilot_input_failsafe_disarms_after_the_timeout(rig) -> None:  # noqa: A
     assert plant.ap.sticks()[:4] == (0.0, 0.0, 0.0, 0.0)  # neutral
 
 
-def test_modes_by_command_and_disarm_ack(rig) -> None:  # noqa: ANN001
+def test_modes_by_command_and_disarm_ack(rig) -> None:
     plant, _, gcs = rig()
     assert wait_msg(gcs, "HEARTBEAT") is not None
     flag = mavutil.mavlink.MAV_MODE_FLAG_CUSTOM_MODE_ENABLED
@@ -253,7 +252,7 @@ def test_modes_by_command_and_disarm_ack(rig) -> None:  # noqa: ANN001
     assert command(gcs, 31000) == mavutil.mavlink.MAV_RESULT_UNSUPPORTED
 
 
-def test_parameters_read_by_name_index_and_list(rig) -> None:  # noqa: ANN001
+def test_parameters_read_by_name_index_and_list(rig) -> None:
     _, _, gcs = rig({"FS_PILOT_TIMEOUT": 2.5})
     assert wait_msg(gcs, "HEARTBEAT") is not None
     gcs.mav.param_request_read_send(1, 1, b"FS_PILOT_TIMEOUT", -1)
@@ -275,7 +274,7 @@ def test_parameters_read_by_name_index_and_list(rig) -> None:  # noqa: ANN001
     assert gain is not None and gain.value == pytest.approx(0.5)
 
 
-def test_signing_refuses_unsigned_commands(rig) -> None:  # noqa: ANN001
+def test_signing_refuses_unsigned_commands(rig) -> None:
     key = bytes(range(32))
     plant, server, gcs = rig(key=key)
     gcs.setup_signing(key, sign_outgoing=True)
@@ -287,8 +286,9 @@ def test_signing_refuses_unsigned_commands(rig) -> None:  # noqa: ANN001
     wrong = gcs_to(server, 255, key=bytes(32))
     try:
         for conn in (unsigned, wrong):
-            conn.mav.command_long_send(1, 1, mavutil.mavlink.MAV_CMD_COMPONENT_ARM_DISARM, 0,
-                                       1, 0, 0, 0, 0, 0, 0)  # fmt: skip
+            conn.mav.command_long_send(
+                1, 1, mavutil.mavlink.MAV_CMD_COMPONENT_ARM_DISARM, 0, 1, 0, 0, 0, 0, 0, 0
+            )
         deadline = time.monotonic() + 1.0
         while server.refused < 2 and time.monotonic() < deadline:
             gcs.recv_match(blocking=True, timeout=0.05)
@@ -322,8 +322,9 @@ def test_udpin_answers_whoever_talks_to_it() -> None:
     gcs = mavutil.mavlink_connection(f"udpout:127.0.0.1:{server.port}", source_system=255)
     server.start()
     try:
-        gcs.mav.heartbeat_send(mavutil.mavlink.MAV_TYPE_GCS, mavutil.mavlink.MAV_AUTOPILOT_INVALID,
-                               0, 0, 0)  # fmt: skip
+        gcs.mav.heartbeat_send(
+            mavutil.mavlink.MAV_TYPE_GCS, mavutil.mavlink.MAV_AUTOPILOT_INVALID, 0, 0, 0
+        )
         assert wait_msg(gcs, "HEARTBEAT", cond=lambda m: m.type == 12) is not None
         assert plant.ap.last_gcs_ns is not None  # the GCS heartbeat feeds the GCS failsafe
     finally:
@@ -344,7 +345,7 @@ def test_key_file_formats_agree_with_the_link(tmp_path: Path) -> None:
         load_signing_key(tmp_path / "missing.key")
 
 
-def test_axes_mean_what_they_mean_in_ardusub(rig) -> None:  # noqa: ANN001
+def test_axes_mean_what_they_mean_in_ardusub(rig) -> None:
     """MANUAL mode: x forward, y right, z > 500 up (body frame; NED w is + down)."""
     plant, _, gcs = rig()
     assert wait_msg(gcs, "HEARTBEAT") is not None
@@ -361,7 +362,7 @@ def test_axes_mean_what_they_mean_in_ardusub(rig) -> None:  # noqa: ANN001
     assert plant.body.state.w > 0.1  # z = 0 dives
 
 
-def test_what_a_ground_station_asks_on_connect(rig) -> None:  # noqa: ANN001
+def test_what_a_ground_station_asks_on_connect(rig) -> None:
     """AUTOPILOT_VERSION on request (QGroundControl and MAVProxy ask), an empty mission list,
     and an honest refusal for a message the simulator does not have."""
     _, _, gcs = rig()

@@ -17,15 +17,22 @@ _OPEN = PoolLimits(-100.0, 100.0, -100.0, 100.0, -100.0, 100.0)
 _SEC = 1_000_000_000
 
 
-def _drive(thrust: Thrust, seconds: float, *, buoyancy: float = 0.0, dt: float = 0.005,
-           current=(0.0, 0.0), state=_REST) -> Vehicle:  # noqa: ANN001
+def _drive(
+    thrust: Thrust,
+    seconds: float,
+    *,
+    buoyancy: float = 0.0,
+    dt: float = 0.005,
+    current=(0.0, 0.0),
+    state=_REST,
+) -> Vehicle:
     vehicle = Vehicle(STANDARD, state, _OPEN, buoyancy)
     for _ in range(round(seconds / dt)):
         vehicle.step(dt, thrust, Wrench(), current)
     return vehicle
 
 
-def _terminal(axis) -> float:  # noqa: ANN001
+def _terminal(axis) -> float:
     """Speed where full thrust equals linear + quadratic damping."""
     a, b, c = axis.d_quad, axis.d_lin, -axis.max_effort
     return (-b + math.sqrt(b * b - 4 * a * c)) / (2 * a)

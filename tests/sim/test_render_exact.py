@@ -23,8 +23,13 @@ def test_wrapped_caustic_coordinates_sample_like_border_wrap() -> None:
     want = cv2.remap(frame, u, v, cv2.INTER_LINEAR, borderMode=cv2.BORDER_WRAP)
     padded = scene._caustic_pad[5]
     assert padded.shape == (256 + _CAUSTIC_PAD, 256 + _CAUSTIC_PAD)
-    got = cv2.remap(padded, _wrap(u.copy(), 256), _wrap(v.copy(), 256), cv2.INTER_LINEAR,
-                    borderMode=cv2.BORDER_REPLICATE)  # fmt: skip
+    got = cv2.remap(
+        padded,
+        _wrap(u.copy(), 256),
+        _wrap(v.copy(), 256),
+        cv2.INTER_LINEAR,
+        borderMode=cv2.BORDER_REPLICATE,
+    )
     assert np.array_equal(got, want)
 
 
@@ -49,8 +54,14 @@ def test_pole_mesh_shifted_is_the_mesh_built_in_place() -> None:
         got = field.pole_mesh(t)
         y = float(field.pole_y(t))
         b = scene_objects._Builder()
-        b.prism((field.x, y, 0.0), (field.x, y, field.tip_z), (POLE_RADIUS, POLE_RADIUS),
-                sides=8, color=_POLE_COLOR, spec=0.3)
+        b.prism(
+            (field.x, y, 0.0),
+            (field.x, y, field.tip_z),
+            (POLE_RADIUS, POLE_RADIUS),
+            sides=8,
+            color=_POLE_COLOR,
+            spec=0.3,
+        )
         want = b.build()
         assert np.array_equal(got.vertices, want.vertices)
         assert np.array_equal(got.normals, want.normals)

@@ -111,8 +111,9 @@ def test_pyav_decodes_the_stream_through_the_sdp(tmp_path: Path) -> None:
 
     def receive() -> None:
         try:
-            with av.open(str(sdp), format="sdp", timeout=5.0,
-                         options={"protocol_whitelist": "file,udp,rtp"}) as c:  # fmt: skip
+            with av.open(
+                str(sdp), format="sdp", timeout=5.0, options={"protocol_whitelist": "file,udp,rtp"}
+            ) as c:
                 for fr in c.decode(video=0):
                     result["sizes"].append((fr.width, fr.height))  # type: ignore[union-attr]
                     if len(result["sizes"]) >= 10:  # type: ignore[arg-type]
@@ -134,8 +135,17 @@ def test_pyav_decodes_the_stream_through_the_sdp(tmp_path: Path) -> None:
     assert result["sizes"] == [(W, H)] * 10
 
 
-@pytest.mark.parametrize("url", ["rtp://127.0.0.1:5600", "udp://127.0.0.1", "udp://:5600",
-                                 "udp://127.0.0.1:0", "udp://127.0.0.1:70000", "5600"])  # fmt: skip
+@pytest.mark.parametrize(
+    "url",
+    [
+        "rtp://127.0.0.1:5600",
+        "udp://127.0.0.1",
+        "udp://:5600",
+        "udp://127.0.0.1:0",
+        "udp://127.0.0.1:70000",
+        "5600",
+    ],
+)
 def test_bad_video_url_is_one_clear_error(url: str) -> None:
     with pytest.raises(LockctlError, match="bad video URL"):
         parse_video_url(url)

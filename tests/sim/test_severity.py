@@ -27,8 +27,9 @@ def test_lower_severity_fewer_bubbles_and_a_smaller_sweep() -> None:
     sweep = {w: np.ptp([float(w.bubbles.pole_y(t)) for t in times]) for w in (low, full)}
     assert sweep[full] == pytest.approx(0.9, abs=0.02)  # +-0.45 m
     assert sweep[low] == pytest.approx(0.25 * sweep[full], rel=0.05)
-    speed = {w: np.abs(np.diff([float(w.bubbles.pole_y(t)) for t in times])).max()
-             for w in (low, full)}  # fmt: skip
+    speed = {
+        w: np.abs(np.diff([float(w.bubbles.pole_y(t)) for t in times])).max() for w in (low, full)
+    }
     assert speed[low] < 0.5 * speed[full]  # slower too
 
 

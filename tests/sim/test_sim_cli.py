@@ -88,11 +88,30 @@ def test_a_run_is_a_vehicle_and_a_camera(tmp_path: Path) -> None:
     gcs = mavutil.mavlink_connection(f"udpin:127.0.0.1:{mav_port}", source_system=255)
     sdp_file = tmp_path / "written.sdp"
     proc = subprocess.Popen(
-        [sys.executable, "-m", "lockctl", "sim", "--mavlink", f"udpout:127.0.0.1:{mav_port}",
-         "--video", f"udp://127.0.0.1:{video_port}", "--size", "320x240", "--fps", "15",
-         "--sdp", str(sdp_file), "--status-every", "0.5", "--duration", "20"],
-        stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True,
-    )  # fmt: skip
+        [
+            sys.executable,
+            "-m",
+            "lockctl",
+            "sim",
+            "--mavlink",
+            f"udpout:127.0.0.1:{mav_port}",
+            "--video",
+            f"udp://127.0.0.1:{video_port}",
+            "--size",
+            "320x240",
+            "--fps",
+            "15",
+            "--sdp",
+            str(sdp_file),
+            "--status-every",
+            "0.5",
+            "--duration",
+            "20",
+        ],
+        stdout=subprocess.PIPE,
+        stderr=subprocess.PIPE,
+        text=True,
+    )
     try:
         assert proc.stdout is not None and proc.stderr is not None
         printed = []
@@ -107,8 +126,9 @@ def test_a_run_is_a_vehicle_and_a_camera(tmp_path: Path) -> None:
         hb = gcs.recv_match(type="HEARTBEAT", blocking=True, timeout=8.0)
         assert hb is not None and hb.type == mavutil.mavlink.MAV_TYPE_SUBMARINE
         sizes = []
-        with av.open(str(sdp), format="sdp", timeout=5.0,
-                     options={"protocol_whitelist": "file,udp,rtp"}) as container:  # fmt: skip
+        with av.open(
+            str(sdp), format="sdp", timeout=5.0, options={"protocol_whitelist": "file,udp,rtp"}
+        ) as container:
             for frame in container.decode(video=0):
                 sizes.append((frame.width, frame.height))
                 if len(sizes) == 5:

@@ -53,9 +53,15 @@ def sim() -> Iterator[Callable[..., tuple[SimVehicle, mavutil.mavfile]]]:
         assert vehicle.error is None, vehicle.error
 
 
-
-def pilot(gcs: mavutil.mavfile, seconds: float, x: int, y: int, z: int, r: int,
-          other: mavutil.mavfile | None = None) -> None:  # fmt: skip
+def pilot(
+    gcs: mavutil.mavfile,
+    seconds: float,
+    x: int,
+    y: int,
+    z: int,
+    r: int,
+    other: mavutil.mavfile | None = None,
+) -> None:
     end = time.monotonic() + seconds
     while time.monotonic() < end:
         (other or gcs).mav.manual_control_send(1, x, y, z, r, 0)
@@ -68,7 +74,7 @@ def yaw_deg(vehicle: SimVehicle) -> float:
     return math.degrees(vehicle.world.state.yaw)
 
 
-def test_ground_station_flies_the_simulator(sim) -> None:  # noqa: ANN001
+def test_ground_station_flies_the_simulator(sim) -> None:
     """The issue's test: submarine heartbeat, arm, ALT_HOLD, r=+500 for 3 s turns it clearly,
     sysid 200 changes nothing, silence disarms after FS_PILOT_TIMEOUT."""
     vehicle, gcs = sim(params={"FS_PILOT_TIMEOUT": 1.0})
@@ -89,8 +95,9 @@ def test_ground_station_flies_the_simulator(sim) -> None:  # noqa: ANN001
     assert att is not None and abs(math.degrees(att.yaw) - yaw_deg(vehicle)) % 360 < 10
     assert abs(vehicle.world.state.z - depth0) < 0.2  # ALT_HOLD
 
-    other = mavutil.mavlink_connection(f"udpout:127.0.0.1:{vehicle.mavlink_port}",
-                                       source_system=200)  # fmt: skip
+    other = mavutil.mavlink_connection(
+        f"udpout:127.0.0.1:{vehicle.mavlink_port}", source_system=200
+    )
     try:
         pilot(gcs, 0.5, 0, 0, 500, 0)  # let the turn stop
         yaw1, x1 = yaw_deg(vehicle), vehicle.world.state.x
@@ -150,7 +157,7 @@ def test_video_frames_arrive_and_are_what_was_rendered() -> None:
     assert vehicle.frame_truth(got[0].rtp_ts + 1) is None
 
 
-def test_signed_link_from_the_engine(tmp_path: Path, sim) -> None:  # noqa: ANN001
+def test_signed_link_from_the_engine(tmp_path: Path, sim) -> None:
     from lockctl.link import VehicleLink
 
     key = tmp_path / "sim.key"
@@ -213,8 +220,9 @@ def test_bad_input_fails_before_anything_runs() -> None:
 
 
 def test_not_realtime_runs_ahead_of_the_wall_clock() -> None:
-    vehicle = SimVehicle(SMALL, mavlink=f"udpin:127.0.0.1:{free_port()}", video=None,
-                         realtime=False)  # fmt: skip
+    vehicle = SimVehicle(
+        SMALL, mavlink=f"udpin:127.0.0.1:{free_port()}", video=None, realtime=False
+    )
     t0 = time.monotonic()
     vehicle.start()
     try:

@@ -57,8 +57,10 @@ def test_tether_drag_weathervanes_downstream() -> None:
 
 
 def test_passive_vehicle_moves_in_turbulence_and_not_in_still_water() -> None:
-    moved, still = World(SimConfig(seed=1, buoyancy_n=0.0)), World(
-        SimConfig(seed=1, buoyancy_n=0.0, current_mps=0.0, **CALM))  # fmt: skip
+    moved, still = (
+        World(SimConfig(seed=1, buoyancy_n=0.0)),
+        World(SimConfig(seed=1, buoyancy_n=0.0, current_mps=0.0, **CALM)),
+    )
     for _ in range(200):  # 20 s
         moved.step(0.1, Thrust())
         still.step(0.1, Thrust())
@@ -82,8 +84,11 @@ def test_imu_errors_are_deterministic_per_seed_bounded_and_of_the_documented_siz
     step = np.array([a.errors(t) for t in range(0, 10**9, 2_500_000)])
     assert 0.05 < np.degrees(np.diff(step[:, 0])).std() / math.sqrt(2) < 0.2
     # a perfect IMU: all the figures 0
-    perfect = Imu(SimConfig(imu_yaw_noise_deg=0, imu_yaw_bias_deg=0, imu_rate_noise_dps=0,
-                            imu_rate_bias_dps=0))  # fmt: skip
+    perfect = Imu(
+        SimConfig(
+            imu_yaw_noise_deg=0, imu_yaw_bias_deg=0, imu_rate_noise_dps=0, imu_rate_bias_dps=0
+        )
+    )
     assert perfect.errors(123_456_789) == (0.0, 0.0)
 
 

@@ -16,7 +16,7 @@ from lockctl.sim.lockstep import Lockstep
 FRAME_NS = 33_333_333
 
 
-def _kcf():  # noqa: ANN202
+def _kcf():
     if not hasattr(cv2, "legacy"):
         pytest.skip("needs opencv-contrib (cv2.legacy)")
     return cv2.legacy.TrackerKCF_create()

@@ -9,7 +9,7 @@ import pytest
 
 sys.path.insert(0, str(Path(__file__).parent))
 
-from fake_engine import FakeConfig, FakeEngine  # noqa: E402
+from fake_engine import FakeConfig, FakeEngine
 
 
 @pytest.hookimpl(tryfirst=True)

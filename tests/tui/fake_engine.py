@@ -47,8 +47,7 @@ FakeSnapshot = EngineSnapshot
 
 def target_box(seq: int) -> Box:
     """Where the structure is in frame ``seq``: a slow figure of eight."""
-    return Box(260.0 + 40.0 * math.sin(seq / 9.0), 170.0 + 25.0 * math.sin(seq / 7.0),
-               120.0, 110.0)  # fmt: skip
+    return Box(260.0 + 40.0 * math.sin(seq / 9.0), 170.0 + 25.0 * math.sin(seq / 7.0), 120.0, 110.0)
 
 
 def make_frame(seq: int) -> np.ndarray:
@@ -129,18 +128,36 @@ class FakeEngine:
     def snapshot(self) -> FakeSnapshot:
         rec = self.recording if self.recording else self._next_name()
         return FakeSnapshot(
-            state=self.state, vehicle="built-in simulator" if self.config.vehicle == "sim"
-            else self.config.vehicle, link_ok=self.link_ok, armed=self.armed, mode=self.mode,
-            yaw=0.25, depth=1.5, heartbeat_age_s=0.4, tracker=self.tracker,
-            processed_fps=30.0 if self.state == "locked" else 0.0, latency_ms=4.0,
-            frame_seq=self.seq, frame_size=(W, H), ref_box=self.ref_box, box=self.box,
-            deviation=self.deviation, command=self.command, recording=rec,
-            rec_duration_s=self.rec_frames / 30.0, rec_bytes=self.rec_frames * 61_000,
-            rec_frames=self.rec_frames, rec_drops=0, alerts=self.alerts, object=self.object,
-            disturbance=self.disturbance, gains=self.gains,
+            state=self.state,
+            vehicle="built-in simulator" if self.config.vehicle == "sim" else self.config.vehicle,
+            link_ok=self.link_ok,
+            armed=self.armed,
+            mode=self.mode,
+            yaw=0.25,
+            depth=1.5,
+            heartbeat_age_s=0.4,
+            tracker=self.tracker,
+            processed_fps=30.0 if self.state == "locked" else 0.0,
+            latency_ms=4.0,
+            frame_seq=self.seq,
+            frame_size=(W, H),
+            ref_box=self.ref_box,
+            box=self.box,
+            deviation=self.deviation,
+            command=self.command,
+            recording=rec,
+            rec_duration_s=self.rec_frames / 30.0,
+            rec_bytes=self.rec_frames * 61_000,
+            rec_frames=self.rec_frames,
+            rec_drops=0,
+            alerts=self.alerts,
+            object=self.object,
+            disturbance=self.disturbance,
+            gains=self.gains,
             preflight=tuple((c.name, c.status) for c in self.preflight.checks())
-            if self.preflight is not None else (),
-        )  # fmt: skip
+            if self.preflight is not None
+            else (),
+        )
 
     def latest_frame(self) -> tuple[int, np.ndarray] | None:
         return self._latest  # one reference: seq and pixels always belong together
@@ -217,8 +234,9 @@ class FakeEngine:
 
     def _next_name(self) -> str | None:
         try:
-            return next_free_path(Path(self.config.out_dir), self.disturbance, self.object,
-                                  self.tracker).name  # fmt: skip
+            return next_free_path(
+                Path(self.config.out_dir), self.disturbance, self.object, self.tracker
+            ).name
         except Exception:  # noqa: BLE001 - like the engine: no folder, no name
             return None
 

@@ -65,7 +65,8 @@ async def measure(mode: str, size: tuple[int, int], seconds: float = SECONDS) ->
         sys.__stdout__ = real  # type: ignore[misc]
     lags.sort()
     return {
-        "mode": mode, "size": f"{size[0]}x{size[1]}",
+        "mode": mode,
+        "size": f"{size[0]}x{size[1]}",
         "pictures_per_s": round(pictures / seconds, 1),
         "compose_encode_ms_median": round(statistics.median(encode), 1),
         "loop_lag_ms_p50": round(statistics.median(lags), 1),
@@ -74,7 +75,7 @@ async def measure(mode: str, size: tuple[int, int], seconds: float = SECONDS) ->
         "key_to_box_ms_median": round(statistics.median(keys), 1),
         "key_to_box_ms_max": round(max(keys), 1),
         "kitty_kB_per_s": round(sent / seconds / 1e3),
-    }  # fmt: skip
+    }
 
 
 if __name__ == "__main__":

@@ -11,16 +11,18 @@ from fake_engine import FakeEngine
 
 from lockctl.engine import Engine, EngineAPI
 
-METHODS = sorted(n for n, v in vars(EngineAPI).items()
-                 if callable(v) and not n.startswith("_"))  # fmt: skip
+METHODS = sorted(n for n, v in vars(EngineAPI).items() if callable(v) and not n.startswith("_"))
 
 
 def params(fn: object) -> list[tuple[str, object]]:
     """(name, kind) of the parameters a caller of the protocol may pass (extra ones of the
     implementation must have defaults and are left out)."""
     sig = inspect.signature(fn)  # type: ignore[arg-type]
-    return [(p.name, p.kind) for p in sig.parameters.values()
-            if p.name != "self" and p.default is inspect.Parameter.empty]  # fmt: skip
+    return [
+        (p.name, p.kind)
+        for p in sig.parameters.values()
+        if p.name != "self" and p.default is inspect.Parameter.empty
+    ]
 
 
 def test_the_protocol_lists_what_the_app_calls() -> None:
@@ -35,7 +37,7 @@ def test_each_engine_has_the_protocols_methods(impl: type, name: str) -> None:
     assert params(getattr(impl, name)) == params(getattr(EngineAPI, name)), (impl, name)
 
 
-def test_the_fake_has_the_attributes_too(tmp_path) -> None:  # noqa: ANN001
+def test_the_fake_has_the_attributes_too(tmp_path) -> None:
     from fake_engine import FakeConfig
 
     fake = FakeEngine(FakeConfig(out_dir=tmp_path))

@@ -20,7 +20,7 @@ from lockctl.tui.recordings_screen import RecordingsScreen
 from lockctl.tui.setup_screen import SetupScreen
 
 
-def app_for(engine: FakeEngine):  # noqa: ANN201
+def app_for(engine: FakeEngine):
     return make_app(engine.config, engine=engine, camera_fps=50.0, poll_hz=50.0)
 
 
@@ -69,11 +69,23 @@ async def test_estop_works_from_every_screen(engine: FakeEngine, where: str) -> 
         await pilot.press("c", "enter")
         await wait_for(pilot, lambda: engine.state == "locked", what="locked")
         engine.armed = True
-        keys = {"main": "", "help": "question_mark", "setup": "", "gains": "g", "arm": "a",
-                "recordings": "r", "mode": "o"}  # fmt: skip
-        kinds = {"help": HelpScreen, "gains": GainsScreen, "arm": ConfirmScreen,
-                 "recordings": RecordingsScreen, "setup": SetupScreen,
-                 "mode": ModeScreen}  # fmt: skip
+        keys = {
+            "main": "",
+            "help": "question_mark",
+            "setup": "",
+            "gains": "g",
+            "arm": "a",
+            "recordings": "r",
+            "mode": "o",
+        }
+        kinds = {
+            "help": HelpScreen,
+            "gains": GainsScreen,
+            "arm": ConfirmScreen,
+            "recordings": RecordingsScreen,
+            "setup": SetupScreen,
+            "mode": ModeScreen,
+        }
         if where == "setup":
             app.open_setup()  # 't' is refused while locked; the screen itself must not block
         elif keys[where]:
@@ -218,8 +230,11 @@ async def test_choose_tracker_object_and_disturbance(engine: FakeEngine) -> None
         await pilot.press("ctrl+s")
         await wait_for(pilot, lambda: engine.called("set_experiment"), what="set_experiment")
         await settle(pilot, engine)
-        await wait_for(pilot, lambda: "bubble-disturb-l-mosse" in str(app.main.snapshot.recording),
-                       what="next name shown")  # fmt: skip
+        await wait_for(
+            pilot,
+            lambda: "bubble-disturb-l-mosse" in str(app.main.snapshot.recording),
+            what="next name shown",
+        )
     assert engine.called("set_tracker") == [("mosse",)]
     assert engine.called("set_experiment") == [("l", "bubble")]
 
@@ -245,8 +260,11 @@ async def test_mode_is_chosen_from_a_list(engine: FakeEngine) -> None:
         await pilot.press("down", "down", "enter")  # from MANUAL: STABILIZE, ALT_HOLD
         await wait_for(pilot, lambda: engine.called("set_mode"), what="set_mode")
         await settle(pilot, engine)
-        await wait_for(pilot, lambda: "ALT_HOLD" in app.main.vehicle.render_snapshot(
-            app.main.snapshot).plain, what="mode shown")  # fmt: skip
+        await wait_for(
+            pilot,
+            lambda: "ALT_HOLD" in app.main.vehicle.render_snapshot(app.main.snapshot).plain,
+            what="mode shown",
+        )
     assert engine.called("set_mode") == [("ALT_HOLD",)]
 
 
@@ -287,9 +305,23 @@ async def test_recordings_screen_lists_the_folder(engine: FakeEngine, tmp_path: 
 def test_fake_engine_matches_the_engine_api() -> None:
     import lockctl.engine as engine_mod
 
-    api = ["start", "close", "snapshot", "latest_frame", "start_lock", "stop_lock", "estop",
-           "arm", "disarm", "set_mode", "set_gains", "set_tracker", "set_experiment", "mark",
-           "truth_box"]  # fmt: skip
+    api = [
+        "start",
+        "close",
+        "snapshot",
+        "latest_frame",
+        "start_lock",
+        "stop_lock",
+        "estop",
+        "arm",
+        "disarm",
+        "set_mode",
+        "set_gains",
+        "set_tracker",
+        "set_experiment",
+        "mark",
+        "truth_box",
+    ]
     for name in api:
         assert callable(getattr(engine_mod.Engine, name)), name
         assert callable(getattr(FakeEngine, name)), name

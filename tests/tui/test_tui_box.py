@@ -15,7 +15,7 @@ from lockctl.tui.halfblock import REF_RGB, TRACK_RGB, Fit
 SIZES = [(80, 24), (160, 48)]
 
 
-def fast_app(engine: FakeEngine):  # noqa: ANN201
+def fast_app(engine: FakeEngine):
     return make_app(engine.config, engine=engine, camera_fps=50.0, poll_hz=50.0)
 
 
@@ -52,7 +52,7 @@ async def test_keyboard_box_is_clamped_inside_the_frame(engine: FakeEngine) -> N
     assert box == pytest.approx((0.0, 0.0, 160.0, 120.0))
 
 
-def _cell(app, fx: float, fy: float) -> tuple[int, int]:  # noqa: ANN001
+def _cell(app, fx: float, fy: float) -> tuple[int, int]:
     """Screen cell over the image point at fractions (fx, fy) of the frame."""
     camera = app.main.camera
     fit = camera.fit

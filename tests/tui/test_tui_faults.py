@@ -32,10 +32,22 @@ def signing_sim(tmp_path: Path) -> Iterator[tuple[str, Path]]:
     key = tmp_path / "key.txt"
     key.write_text("the pool's passphrase\n")
     port = free_udp_port()
-    sim = subprocess.Popen([sys.executable, "-m", "lockctl", "sim", "--no-video", "--mavlink",
-                            f"udpout:127.0.0.1:{port}", "--signing-key", str(key)],
-                           stdout=subprocess.DEVNULL, stderr=subprocess.DEVNULL,
-                           env=ENV)  # fmt: skip
+    sim = subprocess.Popen(
+        [
+            sys.executable,
+            "-m",
+            "lockctl",
+            "sim",
+            "--no-video",
+            "--mavlink",
+            f"udpout:127.0.0.1:{port}",
+            "--signing-key",
+            str(key),
+        ],
+        stdout=subprocess.DEVNULL,
+        stderr=subprocess.DEVNULL,
+        env=ENV,
+    )
     try:
         yield f"udpin:127.0.0.1:{port}", key
     finally:
@@ -43,27 +55,28 @@ def signing_sim(tmp_path: Path) -> Iterator[tuple[str, Path]]:
         sim.wait(timeout=20)
 
 
-def live_app(tmp_path: Path, *argv: str):  # noqa: ANN201
+def live_app(tmp_path: Path, *argv: str):
     """The app exactly as `rovlock live ARGV` builds it."""
     args = build_parser().parse_args(["live", "--out", str(tmp_path / "rec"), *argv])
     return make_app(build_config(args), graphics="halfblock")
 
 
-async def test_live_with_the_vehicles_signing_key_connects(signing_sim, tmp_path: Path) -> None:  # noqa: ANN001
+async def test_live_with_the_vehicles_signing_key_connects(signing_sim, tmp_path: Path) -> None:
     url, key = signing_sim
     video = f"rtp://127.0.0.1:{free_udp_port()}"
     app = live_app(tmp_path, "--vehicle", url, "--video", video, "--signing-key", str(key))
     assert app.engine.config.signing_key == key
     async with app.run_test(size=(80, 24)) as pilot:
-        await wait_for(pilot, lambda: app.started or app.main.local_alerts, timeout=40,
-                       what="engine started")  # fmt: skip
+        await wait_for(
+            pilot, lambda: app.started or app.main.local_alerts, timeout=40, what="engine started"
+        )
         assert app.started, app.main.local_alerts
         assert app.engine.link.vehicle_signs and app.engine.link.link_ok()
         await pilot.press("q")
         await wait_for(pilot, lambda: not app.is_running, timeout=20, what="exit")
 
 
-async def test_live_without_the_key_is_refused_as_lock_refuses(signing_sim, tmp_path: Path) -> None:  # noqa: ANN001
+async def test_live_without_the_key_is_refused_as_lock_refuses(signing_sim, tmp_path: Path) -> None:
     url, _ = signing_sim
     video = f"rtp://127.0.0.1:{free_udp_port()}"
     app = live_app(tmp_path, "--vehicle", url, "--video", video)
@@ -78,16 +91,29 @@ async def test_live_without_the_key_is_refused_as_lock_refuses(signing_sim, tmp_
 
 
 def test_live_with_an_unreadable_key_is_one_line_before_the_ui(tmp_path: Path) -> None:
-    res = subprocess.run([sys.executable, "-m", "lockctl", "live", "--signing-key",
-                          str(tmp_path / "missing.key"), "--out", str(tmp_path)],
-                         capture_output=True, text=True, timeout=60, env=ENV)  # fmt: skip
+    res = subprocess.run(
+        [
+            sys.executable,
+            "-m",
+            "lockctl",
+            "live",
+            "--signing-key",
+            str(tmp_path / "missing.key"),
+            "--out",
+            str(tmp_path),
+        ],
+        capture_output=True,
+        text=True,
+        timeout=60,
+        env=ENV,
+    )
     assert res.returncode == 2
     assert res.stderr.strip().splitlines() == [
         f"rovlock live: error: signing key {tmp_path / 'missing.key'}: No such file or directory"
     ]
 
 
-def _panel_text(app) -> str:  # noqa: ANN001
+def _panel_text(app) -> str:
     from lockctl.tui.recording_panel import RecordingPanel
 
     return RecordingPanel.render_snapshot(app.main.snapshot).plain
@@ -100,8 +126,12 @@ async def test_after_a_lock_the_panel_shows_the_name_the_next_lock_uses(tmp_path
     out = tmp_path / "rec"
     async with app.run_test(size=(100, 30)) as pilot:
         main = app.main
-        await wait_for(pilot, lambda: main.camera.frame_seq >= 0 or main.local_alerts,
-                       timeout=40, what="first frame")  # fmt: skip
+        await wait_for(
+            pilot,
+            lambda: main.camera.frame_seq >= 0 or main.local_alerts,
+            timeout=40,
+            what="first frame",
+        )
         assert not main.local_alerts, main.local_alerts
         assert "next no-disturb-s-mosse.mcap" in _panel_text(app)
         await pilot.press("c", "enter")
@@ -109,15 +139,25 @@ async def test_after_a_lock_the_panel_shows_the_name_the_next_lock_uses(tmp_path
         await wait_for(pilot, lambda: main.snapshot.rec_frames >= 5, timeout=15, what="frames")
         assert "REC" in _panel_text(app) and "no-disturb-s-mosse.mcap" in _panel_text(app)
         await pilot.press("s")
-        await wait_for(pilot, lambda: (out / "no-disturb-s-mosse.mcap").exists(), timeout=15,
-                       what="file finished")  # fmt: skip
-        await wait_for(pilot, lambda: main.snapshot.recording == "no-disturb-s-mosse-r2.mcap",
-                       timeout=5, what="the next name")  # fmt: skip
+        await wait_for(
+            pilot,
+            lambda: (out / "no-disturb-s-mosse.mcap").exists(),
+            timeout=15,
+            what="file finished",
+        )
+        await wait_for(
+            pilot,
+            lambda: main.snapshot.recording == "no-disturb-s-mosse-r2.mcap",
+            timeout=5,
+            what="the next name",
+        )
         assert "next no-disturb-s-mosse-r2.mcap" in _panel_text(app)
         await pilot.press("c", "enter")  # and the next lock really writes that name
         await wait_for(pilot, lambda: main.state in ("locked", "lost"), timeout=15, what="relock")
         assert main.snapshot.recording == "no-disturb-s-mosse-r2.mcap"
         await pilot.press("q")
         await wait_for(pilot, lambda: not app.is_running, timeout=20, what="exit")
-    assert sorted(p.name for p in out.iterdir()) == ["no-disturb-s-mosse-r2.mcap",
-                                                     "no-disturb-s-mosse.mcap"]  # fmt: skip
+    assert sorted(p.name for p in out.iterdir()) == [
+        "no-disturb-s-mosse-r2.mcap",
+        "no-disturb-s-mosse.mcap",
+    ]

@@ -117,9 +117,10 @@ async def test_halfblock_forced_is_the_half_block_view_unchanged(
     for graphics in ("halfblock", None):
         eng = FakeEngine(engine.config)
         app = (
-            app_for(eng, graphics) if graphics
+            app_for(eng, graphics)
+            if graphics
             else make_app(eng.config, engine=eng, camera_fps=50.0, poll_hz=50.0)
-        )  # fmt: skip
+        )
         async with app.run_test(size=(80, 24)) as pilot:
             await ready(pilot, eng)
             await pilot.press("c", "right")

@@ -77,8 +77,9 @@ def run_detect(
     terminal = Terminal(master, reply, delay_s)
     t0 = time.monotonic()
     try:
-        got = detect(requested, env or {"TERM": "xterm-256color"},
-                     in_fd=slave, out_fd=slave, timeout=timeout)  # fmt: skip
+        got = detect(
+            requested, env or {"TERM": "xterm-256color"}, in_fd=slave, out_fd=slave, timeout=timeout
+        )
     finally:
         elapsed = time.monotonic() - t0
         terminal.close()

@@ -15,9 +15,15 @@ from lockctl.tui.app import make_app
 from lockctl.tui.confirm_screen import ConfirmScreen
 from lockctl.tui.preflight_screen import PreflightScreen
 
-PARAMS = {"FS_PILOT_INPUT": 0.0, "FS_PILOT_TIMEOUT": 3.0, "FS_GCS_ENABLE": 2.0,
-          "FS_GCS_TIMEOUT": 5.0, "FS_LEAK_ENABLE": 1.0, "SYSID_MYGCS": 255.0,
-          "JS_GAIN_DEFAULT": 0.5}  # fmt: skip
+PARAMS = {
+    "FS_PILOT_INPUT": 0.0,
+    "FS_PILOT_TIMEOUT": 3.0,
+    "FS_GCS_ENABLE": 2.0,
+    "FS_GCS_TIMEOUT": 5.0,
+    "FS_LEAK_ENABLE": 1.0,
+    "SYSID_MYGCS": 255.0,
+    "JS_GAIN_DEFAULT": 0.5,
+}
 
 
 class Checks:
@@ -26,12 +32,12 @@ class Checks:
     def __init__(self, params: dict[str, float]) -> None:
         self.params = params
 
-    def checks(self):  # noqa: ANN201
+    def checks(self):
         m = Measured(mode="MANUAL", heartbeat_hz=1.0, link_ok=True, round_trips_s=[0.001])
         return evaluate(self.params, m)
 
 
-def text_of(app) -> str:  # noqa: ANN001
+def text_of(app) -> str:
     """The text on the terminal now (from the app's own screenshot)."""
     svg = app.export_screenshot()
     return html.unescape(re.sub(r"<[^>]+>", "", svg)).replace("\xa0", " ")
@@ -81,8 +87,12 @@ async def test_real_engine_checks_the_simulator(tmp_path: Path) -> None:
 
     app = make_app(engine_mod.EngineConfig(vehicle="sim", out_dir=tmp_path))
     async with app.run_test(size=(80, 24)) as pilot:
-        await wait_for(pilot, lambda: app.main.snapshot is not None
-                       and app.main.snapshot.preflight, timeout=40, what="preflight")  # fmt: skip
+        await wait_for(
+            pilot,
+            lambda: app.main.snapshot is not None and app.main.snapshot.preflight,
+            timeout=40,
+            what="preflight",
+        )
         items = dict(app.main.snapshot.preflight)
         assert items["FS_PILOT_TIMEOUT"] == "warn" and items["FS_PILOT_INPUT"] == "ok"
         await pilot.press("p")

@@ -13,7 +13,7 @@ from lockctl.tui.recordings_screen import CAMERA_TOPICS
 from recorder.naming import parse_name
 
 
-def first_frame(app) -> bool:  # noqa: ANN001
+def first_frame(app) -> bool:
     """A frame is shown; an engine that failed to start fails the test with its reason."""
     if app.main.local_alerts:
         raise AssertionError(f"engine did not start: {app.main.local_alerts}")
@@ -33,13 +33,14 @@ async def test_real_engine_shows_frames_locks_records_and_quits_safely(tmp_path:
         assert camera.frame_size == (640, 480)
         assert app.main.snapshot.vehicle == "built-in simulator"
         await pilot.press("c", "enter")
-        await wait_for(pilot, lambda: app.main.state in ("locked", "lost"), timeout=15,
-                       what="lock")  # fmt: skip
+        await wait_for(pilot, lambda: app.main.state in ("locked", "lost"), timeout=15, what="lock")
         snap = app.main.snapshot
         assert snap.ref_box is not None and snap.recording
         name = snap.recording
-        await wait_for(pilot, lambda: app.main.snapshot.rec_frames >= 10, timeout=15,
-                       what="frames recorded")  # fmt: skip
+        await wait_for(
+            pilot, lambda: app.main.snapshot.rec_frames >= 10, timeout=15, what="frames recorded"
+        )
+
         def shown() -> int:  # deviations drawn while locked (NaN while not)
             return sum(1 for v in app.main.telemetry.history("dx") if v == v)
 
@@ -72,6 +73,7 @@ async def test_real_engine_choose_lock_stop_arm_and_estop(tmp_path: Path) -> Non
         await pilot.click("#tracker-kcf")
         await pilot.click("#dist-with")
         await pilot.press("ctrl+s")
+
         def chosen() -> bool:
             return (main.snapshot.tracker, main.snapshot.disturbance) == ("kcf", "with")
 
@@ -89,11 +91,19 @@ async def test_real_engine_choose_lock_stop_arm_and_estop(tmp_path: Path) -> Non
         await wait_for(pilot, changing, timeout=20, what="deviations and commands changing")
         await pilot.press("s")
         await wait_for(pilot, lambda: main.state == "idle", timeout=10, what="stopped")
-        await wait_for(pilot, lambda: (tmp_path / "with-disturb-s-kcf.mcap").exists(),
-                       timeout=10, what="file finished")  # fmt: skip
+        await wait_for(
+            pilot,
+            lambda: (tmp_path / "with-disturb-s-kcf.mcap").exists(),
+            timeout=10,
+            what="file finished",
+        )
         await pilot.press("r")  # the recordings screen reads the finished file's summary
-        await wait_for(pilot, lambda: getattr(app.screen, "summarised", 0) == 1, timeout=10,
-                       what="recording summary")  # fmt: skip
+        await wait_for(
+            pilot,
+            lambda: getattr(app.screen, "summarised", 0) == 1,
+            timeout=10,
+            what="recording summary",
+        )
         row = app.screen.query_one(DataTable).get_row_at(0)
         assert row[0] == "with-disturb-s-kcf.mcap" and row[6] == "complete" and int(row[5]) > 0
         await pilot.press("escape")

@@ -32,9 +32,7 @@ async def settle(pilot: Any, engine: FakeEngine) -> None:
     """Wait until the UI has shown the engine's current frame and a snapshot of it."""
     main = pilot.app.main
     await wait_for(pilot, lambda: main.camera.frame_seq == engine.seq, what="frame shown")
-    await wait_for(
-        pilot, lambda: main.telemetry.last_seq == engine.seq, what="snapshot shown"
-    )
+    await wait_for(pilot, lambda: main.telemetry.last_seq == engine.seq, what="snapshot shown")
 
 
 async def advance(pilot: Any, engine: FakeEngine, n: int) -> None:

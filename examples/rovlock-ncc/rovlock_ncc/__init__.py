@@ -33,9 +33,16 @@ class NCCTracker:
     version = __version__
     fixed_scale = False  # it follows scale: the deviation reference is the operator's box
 
-    def __init__(self, *, scales: int = 1, scale_step: float = 1.04, search: float = 1.6,
-                 min_score: float = 0.35, scale_penalty: float = 0.005,
-                 update_rate: float = 0.0) -> None:  # fmt: skip
+    def __init__(
+        self,
+        *,
+        scales: int = 1,
+        scale_step: float = 1.04,
+        search: float = 1.6,
+        min_score: float = 0.35,
+        scale_penalty: float = 0.005,
+        update_rate: float = 0.0,
+    ) -> None:
         if not (isinstance(scales, int) and 0 <= scales <= 10):
             msg = f"scales={scales!r} must be a whole number from 0 to 10"
             raise ValueError(msg)
@@ -45,9 +52,14 @@ class NCCTracker:
         if not (-1.0 <= float(min_score) < 1.0 and 0.0 <= float(update_rate) <= 1.0):
             msg = "min_score must be in [-1, 1) and update_rate in [0, 1]"
             raise ValueError(msg)
-        self._p = {"scales": int(scales), "scale_step": float(scale_step),
-                   "search": float(search), "min_score": float(min_score),
-                   "scale_penalty": float(scale_penalty), "update_rate": float(update_rate)}
+        self._p = {
+            "scales": int(scales),
+            "scale_step": float(scale_step),
+            "search": float(search),
+            "min_score": float(min_score),
+            "scale_penalty": float(scale_penalty),
+            "update_rate": float(update_rate),
+        }
         self._templ: np.ndarray | None = None
         self._box = (0.0, 0.0, 0.0, 0.0)
         self.score = math.nan  # the last best score (for the curious)
@@ -92,8 +104,9 @@ class NCCTracker:
             return False, self._box
         self._box = best[1:]
         if p["update_rate"] > 0:
-            seen = cv2.resize(_crop(gray, *self._box), self._templ.shape[::-1],
-                              interpolation=cv2.INTER_AREA)
+            seen = cv2.resize(
+                _crop(gray, *self._box), self._templ.shape[::-1], interpolation=cv2.INTER_AREA
+            )
             self._templ = (1 - p["update_rate"]) * self._templ + p["update_rate"] * seen
         return True, self._box
 
