@@ -303,11 +303,11 @@ def export_recording(
         if cleanup.exists():
             msg = f"{cleanup} exists (a stopped export?); remove it and export again"
             raise ReplayError(msg)
-        if version == 2:
-            cleanup.mkdir()
         sink = None
         count = 0
         try:
+            if version == 2:  # inside the try: a signal right after it still removes it
+                cleanup.mkdir()
             sink = _Sink(target, staging, recording, skipped)
             if version == 1:
                 sink.write_session(recording.start_ns)
