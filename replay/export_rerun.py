@@ -46,9 +46,13 @@ GREEN = (40, 200, 60)
 APPLICATION_ID = "rovlock"
 #: scalar rows buffered per entity before they are sent as one column batch
 COLUMN_ROWS = 4096
+#: how long the final flush to the file may take (it is quick unless the disk failed)
+FLUSH_TIMEOUT_S = 30.0
 
 
 def _rerun() -> Any:
+    # rerun's Rust logger would print its own lines on stderr next to rovlock's one line
+    os.environ.setdefault("RUST_LOG", "off")
     try:
         import rerun as rr
     except ImportError:
@@ -212,24 +216,29 @@ def export_rerun(
             )
             raise ReplayError(msg)
         stream = rr.RecordingStream(APPLICATION_ID, recording_id=source.name)
+        # the export's own wall clock is not the recording's time: no log_time/log_tick
+        stream.set_log_time_enabled(False)
+        stream.set_log_tick_enabled(False)
+        # rovlock writes the bytes itself (rerun's own file sink hangs the process after a
+        # write error such as a full disk); an OSError is then ours to report and clean up
+        binary = stream.binary_stream()
+        logger = _Logger(rr, stream)
         try:
-            # the export's own wall clock is not the recording's time: no log_time/log_tick
-            stream.set_log_time_enabled(False)
-            stream.set_log_tick_enabled(False)
-            stream.save(str(part))
-            logger = _Logger(rr, stream)
-            for record in recording.records():
-                logger.record(record)
-            logger.finish()
-            stream.flush()
-            stream.disconnect()
+            with open(part, "xb") as f:
+                for record in recording.records():
+                    logger.record(record)
+                    if logger.count % 4096 == 0:
+                        f.write(binary.read(flush=False) or b"")
+                logger.finish()
+                f.write(binary.read(flush=True, flush_timeout_sec=FLUSH_TIMEOUT_S) or b"")
             _publish(part, out)
         except BaseException as exc:
             part.unlink(missing_ok=True)
-            if isinstance(exc, OSError):
-                msg = f"cannot write {out}: {exc.strerror or exc}"
-                raise ReplayError(msg) from None
-            raise
+            if isinstance(exc, ReplayError) or not isinstance(exc, Exception):
+                raise  # ours already, or an interrupt
+            detail = exc.strerror if isinstance(exc, OSError) and exc.strerror else exc
+            msg = f"cannot write {out}: {detail}"
+            raise ReplayError(msg, status=1) from None
     seconds = (clock() - t0) / 1e9
     size = out.stat().st_size
     return ExportResult(source, "rerun", out, logger.count, len(logger.entities), size, seconds)

@@ -68,9 +68,9 @@ def no_leftovers(folder: Path) -> None:
     assert not [n for n in names if n.endswith((".tmp", ".part")) or n.startswith(".")], names
 
 
-@pytest.mark.parametrize("target", ["rosbag1", "rosbag2", "rosbag2-sqlite3"])
+@pytest.mark.parametrize("target", ["rosbag1", "rosbag2", "rosbag2-sqlite3", "rerun"])
 def test_export_onto_a_full_disk(target: str, recording: Path, small_disk) -> None:
-    disk = small_disk(256)
+    disk = small_disk(16 if target == "rerun" else 256)  # an .rrd is smaller than a bag
     res = rovlock("export", str(recording), "--to", target, "-o", str(disk))
     one_line(res, 1, "cannot write")
     assert any(w in res.stderr for w in ("No space left on device", "disk is full")), res.stderr
