@@ -119,7 +119,10 @@ def test_after_a_half_second_outage_decoding_resumes_within_one_gop(link, policy
     assert got[0].keyframe and sum(i < 40 for i in decoded) >= 38, decoded
     resumed = min(i for i in decoded if i >= back)
     assert resumed <= back + sender.gop, (back, resumed)  # within one GOP
-    assert not [i for i in decoded if 41 < i < back]  # nothing sent in the outage came
+    # nothing sent well inside the outage came; the last 2 frames before the link returns
+    # may: the relay thread handles a packet some ms after it was sent (seen once: frame 55
+    # of back = 56 passed, on an idle machine)
+    assert not [i for i in decoded if 41 < i < back - 2]
     assert relay.counts.cut > 20 and src.counters()["lost"] >= relay.counts.cut
     if policy == "drop":
         assert not any(vf.damage == "loss" for vf in got)  # clean pictures or none
