@@ -197,19 +197,9 @@ def find_summaries(folder: Path) -> list[str]:
     return [p.relative_to(folder).as_posix() for p in found if p.is_file()]
 
 
-def _operators(folder: Path, rows: list[dict[str, Any]]) -> list[str]:
-    from replay.source import open_source
-
-    names: dict[str, None] = {}
-    for r in rows:
-        try:
-            with open_source(folder / r["file"]) as rec:
-                name = (rec.metadata.get("operator") or {}).get("name") or ""
-        except Exception:  # noqa: BLE001 - index already reported an unreadable file
-            continue
-        if name.strip():
-            names[name.strip()] = None
-    return list(names)
+def _operators(rows: list[dict[str, Any]]) -> list[str]:
+    """The operators the manifest rows name (from each session's metadata), in order."""
+    return list(dict.fromkeys(str(r["operator"]) for r in rows if r.get("operator")))
 
 
 def _timeframe(rows: list[dict[str, Any]]) -> str:
@@ -314,7 +304,7 @@ def build_croissant(
     license_id = info.license or DEFAULT_LICENSE
     if not info.license:
         warnings.append(f"license left at the default {DEFAULT_LICENSE}: choose one with --license")
-    creators = [info.creator] if info.creator else _operators(folder, rows)
+    creators = [info.creator] if info.creator else _operators(rows)
     if not creators:
         creators = ["unknown"]
         warnings.append("no creator: the session metadata names no operator; use --creator")

@@ -74,6 +74,7 @@ MANIFEST_COLUMNS = (
     "median_yaw_error_rad",
     "drops",
     "note",
+    "operator",
 )
 
 
@@ -269,6 +270,7 @@ def summarize(folder: Path, path: Path) -> dict[str, Any]:
                 camera_topic=camera,
                 frames=rec.topics.get(camera, ("", 0))[1] if camera else 0,
                 drops=int(stats.get("drops", 0) or 0),
+                operator=str((rec.metadata.get("operator") or {}).get("name") or "").strip(),
             )
     except RecorderError as exc:
         msg = f"{rel}: {exc}"

@@ -41,6 +41,7 @@ MANIFEST_NOTES = (
     ("median_position_error_px", "median sqrt(dX^2 + dY^2) over the processed frames"),
     ("median_yaw_error_rad", "median |dYaw| over the processed frames"),
     ("drops", "records the recorder had to drop (queue full); normally 0"),
+    ("operator", "who ran the session (the session metadata's operator name)"),
 )
 
 
