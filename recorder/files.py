@@ -25,13 +25,25 @@ from typing import Any, BinaryIO, overload
 from recorder.errors import RecorderError
 
 STAGING_PREFIX = ".rovlock-staging-"
-PART_SUFFIX = ".part"
+#: what any file being written carries until ``publish`` gives it its final name (a
+#: recording's ``NAME.mcap.part``, an export's ``NAME.bag.part``); the suffix of a recording
+#: in progress as a whole is ``recorder.naming.PART_SUFFIX``
+STAGING_SUFFIX = ".part"
 
 
 def part_path_for(path: str | os.PathLike[str]) -> Path:
-    """``NAME.mcap`` -> ``NAME.mcap.part``."""
+    """The name a file is written under until published: ``NAME.mcap`` -> ``NAME.mcap.part``."""
     path = Path(path)
-    return path.with_name(path.name + PART_SUFFIX)
+    return path.with_name(path.name + STAGING_SUFFIX)
+
+
+def final_path_for(part: str | os.PathLike[str]) -> Path | None:
+    """The inverse of ``part_path_for``: ``NAME.mcap.part`` -> ``NAME.mcap``; None when
+    ``part`` is not a staged name (no ``.part`` suffix, or nothing before it)."""
+    part = Path(part)
+    if not part.name.endswith(STAGING_SUFFIX) or part.name == STAGING_SUFFIX:
+        return None
+    return part.with_name(part.name.removesuffix(STAGING_SUFFIX))
 
 
 def describe(exc: OSError) -> str:

@@ -27,6 +27,7 @@ from pathlib import Path
 from typing import Any, BinaryIO
 
 from recorder.errors import RecorderError
+from recorder.files import STAGING_SUFFIX, create_exclusive, part_path_for
 
 #: the seven trackers of the paper, canonical names (kept here: recorder imports no lockctl)
 TRACKERS = ("boosting", "mil", "medianflow", "mosse", "tld", "kcf", "csrt")
@@ -35,8 +36,12 @@ TRUTH = "truth"
 DISTURBANCES = ("no", "bubble", "with")
 #: the paper's two objects: s the beam structure, l the ladder
 OBJECTS = ("s", "l")
+#: a finished recording
 SUFFIX = ".mcap"
-PART_SUFFIX = ".mcap.part"
+#: a recording being written (or cut short by a crash: ``rovlock recover`` finishes it)
+PART_SUFFIX = SUFFIX + STAGING_SUFFIX
+#: every file a recordings folder lists: finished and unfinished
+RECORDING_SUFFIXES = (SUFFIX, PART_SUFFIX)
 MAX_OBJECT_LEN = 32
 #: a plugin tracker's name (the seven and truth match it too)
 _TRACKER_RE = re.compile(r"[a-z][a-z0-9]{0,31}")
@@ -125,6 +130,20 @@ class AcquisitionName:
         return self.filename
 
 
+def finished_name(name: str) -> str:
+    """``NAME.mcap.part`` -> ``NAME.mcap`` (the name the recording gets when finished);
+    any other name unchanged."""
+    return name.removesuffix(STAGING_SUFFIX) if name.endswith(PART_SUFFIX) else name
+
+
+def recording_stem(name: str) -> str | None:
+    """``NAME`` of ``NAME.mcap`` or ``NAME.mcap.part``; None for any other file name."""
+    for suffix in (PART_SUFFIX, SUFFIX):
+        if name.endswith(suffix):
+            return name.removesuffix(suffix)
+    return None
+
+
 def format_name(
     disturbance: str, object: str, tracker: str, repeat: int = 1, *, allow_truth: bool = True
 ) -> str:
@@ -138,8 +157,7 @@ def format_name(
 
 def _reason(name: str) -> str:
     """Why ``name`` (a file name) does not follow the scheme: the first part that is wrong."""
-    if name.endswith(PART_SUFFIX):
-        name = name[: -len(".part")]
+    name = finished_name(name)
     if not name.endswith(SUFFIX):
         return "it does not end in .mcap"
     stem = name[: -len(SUFFIX)]
@@ -180,8 +198,7 @@ def parse_name(text: str | Path, *, allow_truth: bool = True) -> AcquisitionName
     RecorderError with a one-line reason for anything else.
     """
     name = Path(text).name if isinstance(text, Path) else str(text).rsplit("/", 1)[-1]
-    candidate = name[: -len(".part")] if name.endswith(PART_SUFFIX) else name
-    match = NAME_RE.fullmatch(candidate)
+    match = NAME_RE.fullmatch(finished_name(name))
     if match is None:
         msg = f"{name!r} is not an acquisition name: {_reason(name)}"
         raise RecorderError(msg)
@@ -257,8 +274,6 @@ def create_part(
     acquisition name and repeat follow: choosing the name and creating the file are one
     atomic step (``O_EXCL``), retried.
     """
-    from recorder.files import create_exclusive, part_path_for
-
     for _ in range(NAME_ATTEMPTS):
         part = part_path_for(path)
         fh = None

@@ -22,10 +22,10 @@ from mcap.reader import SeekingReader
 from mcap.records import Attachment, Channel, ChunkIndex, Header, Message, Metadata, Schema
 
 from recorder.errors import DamagedError, RecorderError
+from recorder.files import STAGING_SUFFIX
 from recorder.integrity import ChunkDamaged, Damage, check_attachment, check_footer, read_indexed
 from recorder.scan import Scan
 from recorder.typestore import METADATA_NAME, metadata_from_mcap
-from recorder.writer import PART_SUFFIX
 
 CORRUPT = (ChunkDamaged, McapError, struct.error, UnicodeDecodeError, ValueError)
 
@@ -99,7 +99,7 @@ class Opened:
         self._seeking = reader
         self._all_chunks = sorted(summary.chunk_indexes, key=lambda ci: ci.chunk_start_offset)
         self._chunks = _file_ordered_chunks(self._all_chunks)
-        self.truncated = self.path.name.endswith(PART_SUFFIX)
+        self.truncated = self.path.name.endswith(STAGING_SUFFIX)
         try:
             self._set_profile(reader.get_header())
         except CORRUPT as exc:
@@ -186,7 +186,7 @@ class Opened:
             raise RecorderError(msg)
         for d in scan.damage:
             self._damaged(d)
-        self.truncated = cut or self.path.name.endswith(PART_SUFFIX) or not scan.complete
+        self.truncated = cut or self.path.name.endswith(STAGING_SUFFIX) or not scan.complete
         self.stopped = "" if scan.complete else scan.stopped
         self.salvaged_bytes = scan.salvaged_bytes
         self.start_ns, self.end_ns = first or 0, last or 0

@@ -29,10 +29,9 @@ from mcap.records import Attachment, Channel, Header, Message, Metadata, Schema
 from mcap.writer import CompressionType, IndexType, Writer
 
 from recorder.errors import DamagedError, RecorderError
-from recorder.files import create_exclusive, publish
+from recorder.files import create_exclusive, final_path_for, publish
 from recorder.scan import MAGIC, Scan
 from recorder.typestore import METADATA_NAME, metadata_to_mcap
-from recorder.writer import PART_SUFFIX
 
 __all__ = ["MAGIC", "RECOVERY_METADATA", "RecoveryReport", "Scan", "default_output", "recover"]
 
@@ -78,8 +77,9 @@ class RecoveryReport:
 
 def default_output(source: Path) -> Path:
     """``NAME.mcap.part`` -> ``NAME.mcap``; any other name -> ``NAME.recovered.mcap``."""
-    if source.name.endswith(PART_SUFFIX) and len(source.name) > len(PART_SUFFIX):
-        return source.with_name(source.name[: -len(PART_SUFFIX)])
+    final = final_path_for(source)
+    if final is not None:
+        return final
     stem = source.name.removesuffix(".mcap")
     return source.with_name(f"{stem}.recovered.mcap")
 

@@ -44,7 +44,7 @@ from pathlib import Path
 from typing import Any
 
 from recorder.errors import RecorderError
-from recorder.files import PART_SUFFIX, describe, open_exclusive, part_path_for, publish
+from recorder.files import describe, open_exclusive, part_path_for, publish
 from recorder.mcap_out import (
     CONFIG_ATTACHMENT,
     SESSION_METADATA,
@@ -61,14 +61,12 @@ from recorder.typestore import metadata_from_mcap, metadata_to_mcap
 
 __all__ = [
     "CONFIG_ATTACHMENT",
-    "PART_SUFFIX",
     "SESSION_METADATA",
     "STATS_METADATA",
     "SessionWriter",
     "WriterStats",
     "decode_metadata",
     "encode_metadata",
-    "part_path_for",
     "publish",
 ]
 

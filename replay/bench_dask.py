@@ -34,7 +34,7 @@ _POLL_S = 0.5
 
 def run_bench_task(spec: Any) -> Any:
     """The task: remove a lost attempt's partial recording, then run the spec."""
-    from recorder.writer import part_path_for
+    from recorder.files import part_path_for
     from replay.closedloop import run_closed_loop
 
     part = part_path_for(spec.path)

@@ -199,6 +199,7 @@ def plan(args: argparse.Namespace) -> tuple[list[Any], dict[str, Any]]:
     from lockctl.control import Gains
     from lockctl.errors import LockctlError
     from lockctl.trackers import ALL_TRACKERS
+    from recorder.files import part_path_for
     from replay.bench_report import load_costs, measure_costs, reference_costs
     from replay.closedloop import RunSpec
     from replay.errors import ReplayError
@@ -270,9 +271,7 @@ def plan(args: argparse.Namespace) -> tuple[list[Any], dict[str, Any]]:
                             tracker_spec=spec_of.get(name, ""),
                         )
                     )
-    taken = [
-        s.path for s in specs if s.path.exists() or s.path.with_name(s.path.name + ".part").exists()
-    ]
+    taken = [s.path for s in specs if s.path.exists() or part_path_for(s.path).exists()]
     if taken:
         more = f" and {len(taken) - 1} more" if len(taken) > 1 else ""
         msg = (

@@ -108,6 +108,7 @@ def run(args: argparse.Namespace) -> int:
 def expand(paths: list[Path]) -> list[Path]:
     """Files as given; a folder gives its ``*.mcap`` files (``.mcap.part`` ones need
     ``rovlock recover`` first and are named in the error if nothing else is there)."""
+    from recorder.naming import PART_SUFFIX, SUFFIX
     from replay.errors import ReplayError
 
     out: list[Path] = []
@@ -115,9 +116,9 @@ def expand(paths: list[Path]) -> list[Path]:
         if not p.is_dir():
             out.append(p)
             continue
-        found = sorted(q for q in p.iterdir() if q.is_file() and q.name.endswith(".mcap"))
+        found = sorted(q for q in p.iterdir() if q.is_file() and q.name.endswith(SUFFIX))
         if not found:
-            parts = sorted(q.name for q in p.iterdir() if q.name.endswith(".mcap.part"))
+            parts = sorted(q.name for q in p.iterdir() if q.name.endswith(PART_SUFFIX))
             hint = f" (only unfinished {', '.join(parts)}: rovlock recover them)" if parts else ""
             msg = f"{p}: no recordings (*.mcap) in this folder{hint}"
             raise ReplayError(msg)

@@ -36,6 +36,8 @@ from collections.abc import Callable, Iterator
 from pathlib import Path
 from typing import Any, NamedTuple
 
+from recorder.files import STAGING_SUFFIX
+from recorder.naming import PART_SUFFIX, SUFFIX
 from replay.croissant import PublishInfo, check_croissant
 from replay.errors import ReplayError
 from replay.foxglove_layout import LAYOUT_FILE, check_layout
@@ -109,15 +111,15 @@ def scan(folder: Path) -> tuple[list[Path], list[Path]]:
     for root, dirs, files in os.walk(folder):
         here = Path(root)
         for d in list(dirs):
-            if d.endswith(".part"):
+            if d.endswith(STAGING_SUFFIX):
                 parts.append(here / d)
                 dirs.remove(d)
             elif _is_bag_folder(here / d):
                 dirs.remove(d)
         for name in files:
-            if name.endswith(".part"):
+            if name.endswith(STAGING_SUFFIX):
                 parts.append(here / name)
-            elif name.endswith(".mcap"):
+            elif name.endswith(SUFFIX):
                 recordings.append(here / name)
     return sorted(recordings), sorted(parts)
 
@@ -471,7 +473,7 @@ def check_dataset(folder: str | os.PathLike[str]) -> tuple[list[Problem], int]:
     recordings, parts = scan(folder)
     for p in parts:
         what = "a recording never finished: rovlock recover it, then index again"
-        if not p.name.endswith(".mcap.part"):
+        if not p.name.endswith(PART_SUFFIX):
             what = "an unfinished export or file: remove it or run the export again"
         problems.append(Problem(_rel(folder, p), f"leftover .part, {what}"))
     on_disk = {_rel(folder, p) for p in recordings}

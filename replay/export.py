@@ -38,6 +38,8 @@ from pathlib import Path
 from typing import Any, Literal, NamedTuple
 
 from recorder.errors import DamagedError as RecordingDamaged
+from recorder.files import STAGING_SUFFIX, part_path_for
+from recorder.naming import SUFFIX
 from replay.errors import DamagedError, ReplayError
 from replay.source import open_source
 
@@ -67,7 +69,7 @@ class ExportResult(NamedTuple):
 def default_output(source: Path, target: str, out_dir: Path | None = None) -> Path:
     """``NAME.bag`` (rosbag1), ``NAME.ros2/`` (rosbag2), ``NAME.ros2-sqlite3/``, beside
     the source or in ``out_dir``."""
-    stem = source.name.removesuffix(".part").removesuffix(".mcap")
+    stem = source.name.removesuffix(STAGING_SUFFIX).removesuffix(SUFFIX)
     suffixes = {"rosbag1": ".bag", "rosbag2": ".ros2", "rosbag2-sqlite3": ".ros2-sqlite3"}
     suffix = {**suffixes, "rerun": ".rrd"}[target]
     return (out_dir or source.parent) / f"{stem}{suffix}"
@@ -240,9 +242,9 @@ def _staging_for(output: Path, version: int) -> tuple[Path, Path]:
     the storage file after the folder, so the folder must have its final name already).
     """
     if version == 1:
-        part = output.with_name(output.name + ".part")
+        part = part_path_for(output)
         return part, part
-    holder = output.with_name(f".{output.name}.part")
+    holder = output.with_name(f".{part_path_for(output).name}")
     return holder / output.name, holder
 
 

@@ -37,6 +37,7 @@ from typing import Any
 import numpy as np
 
 from recorder import records as R
+from recorder.files import part_path_for
 from replay.errors import ReplayError
 
 RED = (230, 30, 30)
@@ -203,7 +204,7 @@ def export_rerun(
         msg = f"cannot write {out}: folder {out.parent} does not exist"
         raise ReplayError(msg)
     rr = _rerun()
-    part = out.with_name(out.name + ".part")
+    part = part_path_for(out)
     if part.exists():
         msg = f"{part} exists (a stopped export?); remove it and export again"
         raise ReplayError(msg)

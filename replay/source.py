@@ -29,11 +29,11 @@ import numpy as np
 from lockctl.geometry import Box
 from recorder import records as R
 from recorder.errors import RecorderError
+from recorder.naming import PART_SUFFIX, SUFFIX, finished_name, parse_name, recording_stem
 from recorder.typestore import CAMERA_TOPICS
 from replay.errors import DamagedError, ReplayError
 
 SIDE_TOPICS = ("/lock/event", "/lock/track", "/lock/deviation", "/sim/truth")
-RECORDING_SUFFIXES = (".mcap", ".mcap.part")
 #: events after which the operator no longer locks: a segment ends there
 END_EVENTS = ("lock_stop", "estop")
 #: the start of a note about a damaged part left out of a run (``damaged_text``)
@@ -120,11 +120,8 @@ class SessionLog:
 
     @property
     def acquisition(self) -> str:
-        name = self.path.name
-        for suffix in (".mcap.part", ".mcap"):
-            if name.endswith(suffix):
-                return name[: -len(suffix)]
-        return self.path.stem
+        stem = recording_stem(self.path.name)
+        return self.path.stem if stem is None else stem
 
     @property
     def recorded_tracker(self) -> str:
@@ -139,10 +136,8 @@ class SessionLog:
         acq = self.metadata.get("acquisition") or {}
         dist, obj, rep = acq.get("disturbance"), acq.get("object"), acq.get("repeat", 1)
         if not (dist and obj):
-            from recorder.naming import parse_name
-
             try:
-                parsed = parse_name(self.acquisition + ".mcap")
+                parsed = parse_name(self.acquisition + SUFFIX)
                 dist, obj, rep = parsed.disturbance, parsed.object, parsed.repeat
             except RecorderError:
                 return {
@@ -184,11 +179,12 @@ def find_recordings(paths: list[str | Path]) -> tuple[list[Path], list[str]]:
     notes: list[str] = []
     for p in map(Path, paths):
         if p.is_dir():
-            inside = sorted(q for q in p.iterdir() if q.is_file() and q.name.endswith(".mcap"))
-            parts = sorted(q for q in p.iterdir() if q.name.endswith(".mcap.part"))
+            inside = sorted(q for q in p.iterdir() if q.is_file() and q.name.endswith(SUFFIX))
+            parts = sorted(q for q in p.iterdir() if q.name.endswith(PART_SUFFIX))
             for q in parts:
-                if q.with_name(q.name[: -len(".part")]).exists():
-                    notes.append(f"{q.name} left out: {q.name[:-5]} exists beside it")
+                final = finished_name(q.name)
+                if q.with_name(final).exists():
+                    notes.append(f"{q.name} left out: {final} exists beside it")
                 else:
                     inside.append(q)
             if not inside:

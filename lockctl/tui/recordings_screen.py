@@ -20,6 +20,7 @@ from textual.screen import Screen
 from textual.widgets import DataTable, Footer, Static
 
 from lockctl.tui.fmt import DASH, duration, size_bytes
+from recorder.naming import PART_SUFFIX, RECORDING_SUFFIXES, parse_name
 from recorder.typestore import CAMERA_TOPICS
 
 
@@ -33,15 +34,13 @@ def list_recordings(folder: Path) -> list[Path]:
     """Finished and unfinished recordings, newest first."""
     if not folder.is_dir():
         return []
-    files = [p for p in folder.iterdir() if p.name.endswith((".mcap", ".mcap.part"))]
+    files = [p for p in folder.iterdir() if p.name.endswith(RECORDING_SUFFIXES)]
     return sorted(files, key=lambda p: (p.stat().st_mtime, p.name), reverse=True)
 
 
 def experiment_of(path: Path) -> str:
     try:
-        from recorder.naming import parse_name
-
-        acq = parse_name(path.name.removesuffix(".part"))
+        acq = parse_name(path.name)  # NAME.mcap.part too
     except Exception as exc:  # noqa: BLE001 - a stray name is shown, not fatal
         return f"(name: {exc})"[:40]
     return f"{acq.disturbance} {acq.object} {acq.tracker} r{acq.repeat}"
@@ -49,7 +48,7 @@ def experiment_of(path: Path) -> str:
 
 def summarise(path: Path) -> Summary:
     """What the file holds; never raises (the reason goes in the note)."""
-    if path.name.endswith(".part"):
+    if path.name.endswith(PART_SUFFIX):
         return Summary(DASH, DASH, "unfinished: in progress, or rovlock recover")
     try:
         from recorder.reader import open_recording

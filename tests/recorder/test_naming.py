@@ -9,14 +9,18 @@ from pathlib import Path
 import pytest
 
 from recorder.errors import RecorderError
+from recorder.files import final_path_for, part_path_for
 from recorder.naming import (
     DISTURBANCES,
+    PART_SUFFIX,
     TRACKERS,
     TRUTH,
     AcquisitionName,
+    finished_name,
     format_name,
     next_free_path,
     parse_name,
+    recording_stem,
 )
 from recorder.typestore import schema_text
 
@@ -166,3 +170,18 @@ def test_next_free_path_bad_folder_and_truth(tmp_path: Path) -> None:
     with pytest.raises(RecorderError, match="simulator recordings only"):
         next_free_path(tmp_path, "no", "s", "truth", allow_truth=False)
     assert next_free_path(tmp_path, "no", "s", "truth").name == "no-disturb-s-truth.mcap"
+
+
+def test_part_names_are_the_staged_names_of_recordings() -> None:
+    """One meaning each: a recording in progress is its finished name staged."""
+    acq = AcquisitionName("with", "s", "csrt", 2)
+    assert acq.part_filename == "with-disturb-s-csrt-r2.mcap.part" == acq.filename + ".part"
+    assert PART_SUFFIX == ".mcap.part"
+    assert part_path_for(Path("d") / acq.filename) == Path("d") / acq.part_filename
+    assert final_path_for(Path("d") / acq.part_filename) == Path("d") / acq.filename
+    assert final_path_for("out.bag.part") == Path("out.bag")
+    assert final_path_for("x.mcap") is None and final_path_for(".part") is None
+    assert finished_name(acq.part_filename) == acq.filename
+    assert finished_name("out.bag.part") == "out.bag.part"  # not a recording: unchanged
+    assert recording_stem(acq.part_filename) == recording_stem(acq.filename) == acq.stem
+    assert recording_stem("out.bag") is None
