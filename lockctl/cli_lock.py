@@ -14,7 +14,6 @@ import argparse
 import json
 import math
 import signal
-import statistics
 import sys
 import threading
 import time
@@ -116,41 +115,6 @@ def register(subparsers: Any) -> None:
     p.set_defaults(func=run)
 
 
-class _Summary:
-    """Per-processed-frame figures, fed from the control thread."""
-
-    def __init__(self, engine: Any) -> None:
-        self.engine = engine
-        self.pos_px: list[float] = []
-        self.yaw: list[float] = []
-        self.truth_m: list[float] = []
-        self.truth_yaw: list[float] = []
-        self.processed = 0
-        self.fail = ""
-        self.ref_pose: tuple[float, ...] | None = None
-
-    def on_step(self, vf: Any, out: Any) -> None:
-        self.processed += 1
-        if out.failure and not self.fail:
-            self.fail = out.failure
-        if out.deviation is not None and out.state == "locked":
-            self.pos_px.append(math.hypot(out.deviation.dx, out.deviation.dy))
-            self.yaw.append(abs(out.deviation.dyaw))
-        sim = self.engine.sim
-        if sim is not None and self.ref_pose is not None:
-            from lockctl.deviation import wrap_pi
-            from lockctl.engine.simbridge import truth_pose
-
-            x, y, z, _, _, yaw = truth_pose(sim.truth())
-            rx, ry, rz, _, _, ryaw = self.ref_pose
-            self.truth_m.append(math.dist((x, y, z), (rx, ry, rz)))
-            self.truth_yaw.append(abs(wrap_pi(yaw - ryaw)))
-
-
-def _med(values: list[float]) -> float | None:
-    return float(statistics.median(values)) if values else None
-
-
 def _say(text: str, stream: Any) -> None:
     try:
         print(text, file=stream, flush=True)
@@ -187,8 +151,11 @@ def check_seconds(option: str, value: float, *, zero_ok: bool = False) -> float:
 def run(args: argparse.Namespace) -> int:
     from lockctl.control import DEFAULT_GAINS, Gains
     from lockctl.engine import Engine, EngineConfig
+    from lockctl.engine.simbridge import SimBridge, truth_pose
     from lockctl.errors import LockctlError
     from lockctl.geometry import Box
+    from lockctl.lock_summary import LockSummary
+    from lockctl.lock_summary import result as lock_result
     from lockctl.sim.config import parse_size
     from lockctl.tracker_registry import parse_params, tracker_name
 
@@ -248,8 +215,8 @@ def run(args: argparse.Namespace) -> int:
 
     old = {s: signal.signal(s, on_signal) for s in (signal.SIGINT, signal.SIGTERM, signal.SIGHUP)}
     out = sys.stderr if args.json else sys.stdout
-    summary = _Summary(engine)
-    engine.on_step = summary.on_step
+    summary = LockSummary()
+    engine.on_step = summary.on_step  # the control thread: LockSummary never blocks it
     try:
         engine.start(link_timeout_s=args.link_timeout)
         _prepare(engine, args, sim, out)
@@ -269,9 +236,7 @@ def run(args: argparse.Namespace) -> int:
                 msg = "the simulator's target left the view before the lock"
                 raise LockctlError(msg)
             if engine.sim is not None:
-                from lockctl.engine.simbridge import truth_pose
-
-                summary.ref_pose = truth_pose(engine.sim.truth())
+                summary.measure_truth(SimBridge(engine.sim), truth_pose(engine.sim.truth()))
             engine.start_lock(target)
             rec = engine.recording
             _say(
@@ -291,9 +256,10 @@ def run(args: argparse.Namespace) -> int:
     finally:
         fault = _vehicle_fault(engine, at_end=True)
         engine.close()  # neutral first, then the recording finished
+        summary.finish()
         for s, h in old.items():
             signal.signal(s, h)
-    result = _result(engine, summary, sim, caught)
+    result = lock_result(engine, summary, sim, caught)
     if fault is not None:
         result["vehicle_error"] = fault
     if args.json:
@@ -344,40 +310,3 @@ def _prepare(engine: Any, args: argparse.Namespace, sim: bool, out: Any) -> None
             msg = f"not arming: {preflight.summary(checks)} (--force arms anyway)"
             raise LockctlError(msg)
         engine.arm()
-
-
-def _result(engine: Any, s: _Summary, sim: bool, caught: list[int]) -> dict[str, Any]:
-    rec = engine.recording
-    ws = rec.writer.stats if rec is not None else None
-    dur = ws.duration_s if ws else 0.0
-    res: dict[str, Any] = {
-        # what is really on disk: the finished file, the .part a writer error left, or None
-        "file": str(kept) if (kept := rec.writer.on_disk if rec is not None else None) else None,
-        "frames": ws.frames if ws else 0,
-        "processed": s.processed,
-        "fps": round(s.processed / dur, 2) if dur > 0 else 0.0,
-        "fail": bool(s.fail),
-        "fail_reason": s.fail or None,
-        "median_position_error_px": _med(s.pos_px),
-        "median_yaw_error_rad": _med(s.yaw),
-        "drops": ws.drops if ws else 0,
-        "latency_p99_ms": _p99_ms(engine.latencies_ns),
-        "stopped_by": signal.Signals(caught[0]).name if caught else None,
-        "video": engine.video_counters() or None,  # RTP receive counters (docs/engine.md)
-    }
-    from lockctl import preflight
-
-    res["preflight"] = preflight.to_json(preflight.checks_of(engine.preflight))
-    if rec is not None and rec.final is None:
-        res["recording_error"] = str(rec.writer.error)
-    if sim:
-        res["truth_median_position_error_m"] = _med(s.truth_m)
-        res["truth_median_yaw_error_rad"] = _med(s.truth_yaw)
-    return res
-
-
-def _p99_ms(values: list[int]) -> float | None:
-    if not values:
-        return None
-    v = sorted(values)
-    return round(v[min(len(v) - 1, int(0.99 * len(v)))] / 1e6, 3)
