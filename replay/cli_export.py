@@ -131,10 +131,10 @@ def preflight(paths: list[Path], *, salvage: bool = False) -> None:
     any output is written."""
     from replay.errors import ReplayError
     from replay.export import check_damage
-    from replay.source import open_source
+    from replay.source import open_log
 
     for path in paths:
-        with open_source(path) as rec:
+        with open_log(path) as rec:
             truncated = rec.truncated
             if not truncated:
                 check_damage(rec, path, salvage=salvage)

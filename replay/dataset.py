@@ -246,10 +246,10 @@ def summarize(folder: Path, path: Path) -> dict[str, Any]:
         )
     except RecorderError as exc:
         notes.append(str(exc))
-    from replay.source import open_source
+    from replay.source import open_log
 
     try:
-        with open_source(path) as rec:
+        with open_log(path) as rec:
             if rec.truncated:
                 msg = f"{rel} is incomplete (no MCAP footer): run rovlock recover {rel} first"
                 raise ReplayError(msg)
@@ -395,11 +395,11 @@ def _check_file(
     from recorder.errors import RecorderError
     from recorder.naming import parse_name
     from recorder.typestore import TOPIC_TYPES, msgdef, validate_metadata
-    from replay.source import open_source
+    from replay.source import open_log
 
     simulator = None
     try:
-        with open_source(path) as rec:
+        with open_log(path) as rec:
             if rec.truncated:
                 yield "incomplete: no valid MCAP footer (make it whole with rovlock recover)"
             simulator = "/sim/truth" in rec.topics

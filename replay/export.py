@@ -41,7 +41,7 @@ from recorder.errors import DamagedError as RecordingDamaged
 from recorder.files import STAGING_SUFFIX, part_path_for
 from recorder.naming import SUFFIX
 from replay.errors import DamagedError, ReplayError
-from replay.source import open_source
+from replay.source import open_log
 
 #: export targets: name -> (ROS version, rosbag2 storage or "")
 TARGETS: dict[str, tuple[int, str]] = {
@@ -292,7 +292,7 @@ def export_recording(
         msg = f"cannot write {out}: folder {out.parent} does not exist"
         raise ReplayError(msg)
     t0 = clock()
-    with open_source(source) as recording:
+    with open_log(source) as recording:
         if recording.truncated:
             msg = (
                 f"{source} is truncated (an unfinished recording, no MCAP footer); "

@@ -193,7 +193,7 @@ def export_rerun(
     replaced and a failed export leaves nothing behind.
     """
     from replay.export import ExportResult, _publish, _refuse_existing
-    from replay.source import open_source
+    from replay.source import open_log
 
     source, out = Path(source), Path(output)
     if out.suffix != ".rrd":
@@ -209,7 +209,7 @@ def export_rerun(
         msg = f"{part} exists (a stopped export?); remove it and export again"
         raise ReplayError(msg)
     t0 = clock()
-    with open_source(source) as recording:
+    with open_log(source) as recording:
         if recording.truncated:
             msg = (
                 f"{source} is truncated (an unfinished recording, no MCAP footer); "

@@ -22,7 +22,7 @@ import os
 from collections.abc import Generator
 from dataclasses import dataclass, field
 from pathlib import Path
-from typing import Any
+from typing import TYPE_CHECKING, Any
 
 import numpy as np
 
@@ -32,6 +32,9 @@ from recorder.errors import RecorderError
 from recorder.naming import PART_SUFFIX, SUFFIX, finished_name, parse_name, recording_stem
 from recorder.typestore import CAMERA_TOPICS
 from replay.errors import DamagedError, ReplayError
+
+if TYPE_CHECKING:
+    from recorder.reader import Recording
 
 SIDE_TOPICS = ("/lock/event", "/lock/track", "/lock/deviation", "/sim/truth")
 #: events after which the operator no longer locks: a segment ends there
@@ -100,7 +103,7 @@ class SessionLog:
         if self._imu is None:
             imu: list[tuple[int, float]] = []
             if self.has_imu:
-                with open_source(self.path) as rec:
+                with open_log(self.path) as rec:
                     try:
                         for r in rec.records(["/vehicle/imu"], skip_damaged=True):
                             if isinstance(r, R.ImuRecord):
@@ -209,10 +212,11 @@ def find_recordings(paths: list[str | Path]) -> tuple[list[Path], list[str]]:
     return unique, notes
 
 
-def open_source(path: str | os.PathLike[str]) -> Any:
-    """Open a recording through the one reading path, ``recorder.reader.open_recording``;
-    ReplayError with the reader's one-line reason when it cannot (replay, export and the
-    dataset tools all open recordings here)."""
+def open_log(path: str | os.PathLike[str]) -> Recording:
+    """Open a recording file (a session log) through the one reading path,
+    ``recorder.reader.open_recording``; ReplayError with the reader's one-line reason when it
+    cannot (replay, export and the dataset tools all open recordings here).  Not
+    ``lockctl.video.open_source``, which opens a live video URL."""
     from recorder.errors import DamagedError as RecordingDamaged
     from recorder.reader import open_recording
 
@@ -312,7 +316,7 @@ def _segments(
 def load_session(path: str | Path) -> SessionLog:
     """Read the small topics of a recording; ReplayError with one line when it cannot."""
     path = Path(path)
-    with open_source(path) as rec:
+    with open_log(path) as rec:
         topics = rec.topics
         camera = next((t for t in CAMERA_TOPICS if t in topics), "")
         notes: list[str] = []
@@ -375,7 +379,7 @@ def iter_frames(log: SessionLog, notes: list[str] | None = None) -> Generator[R.
     """The camera frames in recorded order; a read error ends the stream with a note
     (appended to ``notes``, default ``log.notes``)."""
     out = log.notes if notes is None else notes
-    with open_source(log.path) as rec:
+    with open_log(log.path) as rec:
         try:
             for r in rec.records([log.camera_topic], skip_damaged=True):
                 if isinstance(r, R.FrameRecord):
