@@ -97,7 +97,7 @@ class VehicleLink:
     def open(self, timeout_s: float = 5.0) -> None:
         """Connect, start the threads, wait for the vehicle's first heartbeat."""
         try:
-            self._conn = link_base.mavutil.mavlink_connection(
+            self._conn = link_base.mavlink2_connection(
                 self._device,
                 baud=self._baud,
                 source_system=self._sysid,

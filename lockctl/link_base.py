@@ -9,16 +9,13 @@ import os
 import re
 from dataclasses import dataclass, field
 from pathlib import Path
+from typing import Any
+
+# ArduPilot's MAVLink 2 dialect (signing, MANUAL_CONTROL extensions), for messages and
+# constants: imported as a module, it needs no environment variable (unlike mavutil).
+from pymavlink.dialects.v20 import ardupilotmega as mav
 
 from lockctl.errors import LockctlError
-
-# MAVLink 2 (signing, MANUAL_CONTROL extensions); must be set before the dialect loads.
-os.environ.setdefault("MAVLINK20", "1")
-from pymavlink import mavutil
-
-if getattr(mavutil.mavlink, "WIRE_PROTOCOL_VERSION", "1.0") != "2.0":
-    mavutil.set_dialect("ardupilotmega")
-mav = mavutil.mavlink
 
 NEUTRAL: tuple[int, int, int, int] = (0, 0, 500, 0)
 MODES: dict[str, int] = {
@@ -114,3 +111,23 @@ def result_name(res: int) -> str:
     """A MAV_RESULT by name (ACCEPTED, DENIED, ...), or its number when unknown."""
     entry = mav.enums.get("MAV_RESULT", {}).get(res)
     return entry.name if entry is not None else str(res)
+
+
+def mavlink2_connection(device: str, **options: Any) -> Any:
+    """``pymavlink.mavutil.mavlink_connection(device, **options)`` speaking MAVLink 2 with
+    ArduPilot's dialect.
+
+    pymavlink has no per-connection protocol: every connection packs and parses with the
+    module global ``mavutil.mavlink``, which ``set_dialect`` picks from the ``MAVLINK20``
+    environment variable (at mavutil's import, and again whenever a MAVLink 1 connection
+    sees a MAVLink 2 frame, when pymavlink sets the variable itself).  So the variable has
+    to be set for the process; it is set here, when a link is created, not when
+    ``lockctl.link`` is imported: a program that only parses URLs or mode names keeps its
+    environment.  An existing value is kept (pymavlink only asks whether it is set).
+    """
+    os.environ.setdefault("MAVLINK20", "1")
+    from pymavlink import mavutil
+
+    if mavutil.mavlink is not mav:  # mavutil came in earlier without it (or another dialect)
+        mavutil.set_dialect("ardupilotmega")
+    return mavutil.mavlink_connection(device, **options)

@@ -16,7 +16,10 @@ Collaborators (one job each; the live data flow is drawn in :mod:`lockctl.engine
   ``--vehicle sim`` only (the simulator itself runs in a child process, over real UDP);
 - the link's own reader and sender threads (``lockctl.link``), which repeat the command
   at 25 Hz and fall back to neutral by themselves if the control loop stops refreshing it;
-  the writer's thread (``recorder.writer``).
+  the writer's thread (``recorder.writer``);
+- :mod:`~lockctl.engine.tuning`: what a running engine changes beyond itself (the GIL
+  switch interval from start to close, SCHED_FIFO for the control thread), each an
+  EngineConfig option.
 
 Failsafes: track lost -> neutral on that frame; link lost or video stalled -> neutral and
 state ``lost``; writer error -> neutral and a DISK ERROR alert; e-stop -> neutral and
@@ -24,12 +27,12 @@ disarm.  Every state but ``locked`` sends only neutral, and ``close`` sends neut
 before it finishes the recording.
 
 Who imports whom inside the package (tests/engine/test_engine_imports.py fails on any
-cycle, lazy imports included): ``alerts``, ``config`` and ``plumbing`` import nothing of
-the package; ``api`` (the UI's typed view of the Engine) -> config; ``recording`` ->
-alerts, config; ``watchdog`` -> alerts, plumbing, recording; ``live`` -> alerts,
-plumbing, recording, watchdog; ``simbridge`` nothing (``simchild`` is the simulator's
-process); ``engine`` -> all of them.  Outside it, ``lockctl.metadata`` builds the
-session metadata (shared with the closed-loop bench).
+cycle, lazy imports included): ``alerts``, ``plumbing`` and ``tuning`` import nothing of
+the package; ``config`` -> tuning; ``api`` (the UI's typed view of the Engine) -> config;
+``recording`` -> alerts, config; ``watchdog`` -> alerts, plumbing, recording; ``live`` ->
+alerts, plumbing, recording, tuning, watchdog; ``simbridge`` nothing (``simchild`` is
+the simulator's process); ``engine`` -> all of them.  Outside it, ``lockctl.metadata``
+builds the session metadata (shared with the closed-loop bench).
 """
 
 from __future__ import annotations

@@ -8,6 +8,7 @@ from typing import Any
 
 from lockctl.control import DEFAULT_GAINS, Gains, ManualControl
 from lockctl.deviation import Deviation
+from lockctl.engine.tuning import SWITCH_INTERVAL_S
 from lockctl.errors import LockctlError
 from lockctl.geometry import Box
 from lockctl.link import parse_url
@@ -30,6 +31,11 @@ class EngineConfig:
     work_size: tuple[int, int] | None = None  # tracker working size, None = camera size
     signing_key: Path | None = None
     tracker_params: dict[str, Any] | None = None  # --tracker-param KEY=VALUE
+    # process-wide settings while the engine runs (lockctl/engine/tuning.py): the GIL
+    # switch interval held from start to close (None: the interpreter's is left alone),
+    # and SCHED_FIFO for the control thread where permitted (ROVLOCK_RT=0 also turns it off)
+    switch_interval_s: float | None = SWITCH_INTERVAL_S
+    realtime: bool = True
 
 
 @dataclass(frozen=True)
@@ -99,4 +105,8 @@ def validate_config(config: EngineConfig) -> None:
         len(config.work_size) != 2 or min(int(v) for v in config.work_size) < 16
     ):
         msg = f"working size {config.work_size!r} must be (width, height), each >= 16"
+        raise LockctlError(msg)
+    s = config.switch_interval_s
+    if s is not None and not (0 < s < 1):
+        msg = f"switch interval {s!r} s must be in (0, 1) (None leaves the interpreter's)"
         raise LockctlError(msg)

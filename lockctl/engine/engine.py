@@ -6,7 +6,6 @@ The collaborators and the failsafes are listed in the package's docstring
 
 from __future__ import annotations
 
-import sys
 import threading
 import time
 from collections.abc import Callable
@@ -40,6 +39,7 @@ from lockctl.engine.recording import (
     open_live_recording,
 )
 from lockctl.engine.simbridge import SimBridge, SimProcess, start_sim
+from lockctl.engine.tuning import hold_switch_interval, realtime_wanted
 from lockctl.engine.watchdog import Watchdog
 from lockctl.errors import LockctlError
 from lockctl.geometry import Box
@@ -52,7 +52,6 @@ from lockctl.video import VideoFrame, open_source
 from recorder.records import ImuRecord
 
 _SEC = 1_000_000_000
-SWITCH_INTERVAL_S = 0.0005
 DEFAULT_VIDEO = "rtp://0.0.0.0:5600"  # BlueOS's camera stream
 
 
@@ -115,11 +114,12 @@ class Engine:
             stop=self._stop,
             clock=clock,
             mono=monotonic,
+            realtime=realtime_wanted(config.realtime),
         )
         self._bridge: SimBridge | None = None
         self._threads: list[threading.Thread] = []
         self._started = self._closed = False
-        self._switch: float | None = None
+        self._release_switch: Callable[[], None] | None = None
         self._names = NextName(monotonic)
         self.sim: SimProcess | None = None
         self.link: VehicleLink | None = None
@@ -133,11 +133,9 @@ class Engine:
         if self._started:
             return
         self._started = True
-        # Several Python threads share the GIL; at the default 5 ms switch interval a frame
-        # can wait that long for the control thread to run (docs/engine.md has the figures).
-        # Restored by close().
-        self._switch = sys.getswitchinterval()
-        sys.setswitchinterval(min(self._switch, SWITCH_INTERVAL_S))
+        # process-wide, released by close() on every path (lockctl/engine/tuning.py)
+        if self.config.switch_interval_s is not None:
+            self._release_switch = hold_switch_interval(self.config.switch_interval_s)
         try:
             source = self._open_parts(link_timeout_s)
         except BaseException:
@@ -146,6 +144,8 @@ class Engine:
             raise
         if self._closed:  # close() came from another thread while the parts were opening
             self._close_parts()
+            if self._release_switch is not None:
+                self._release_switch()  # close() may have run before the hold was taken
             return
         for name, run in (
             ("video", lambda: self._pump.run(source)),
@@ -190,20 +190,24 @@ class Engine:
             return
         self._closed = True
         self._thruster.halted = True
-        if self.link is not None:
-            self.link.neutral()
-        with self._core_lock:
-            out = self._core.unlock(self._clock(), reason="shutdown", frame_seq=self._last_seq())
-            self._recorder.emit(out)
-            self._core.state = "stopped"
-        self._recorder.finish()
-        self._stop.set()
-        self._mailbox.wake()
-        for t in self._threads:
-            t.join(timeout=2.0)
-        self._close_parts()
-        if self._switch is not None:
-            sys.setswitchinterval(self._switch)
+        try:
+            if self.link is not None:
+                self.link.neutral()
+            with self._core_lock:
+                out = self._core.unlock(
+                    self._clock(), reason="shutdown", frame_seq=self._last_seq()
+                )
+                self._recorder.emit(out)
+                self._core.state = "stopped"
+            self._recorder.finish()
+            self._stop.set()
+            self._mailbox.wake()
+            for t in self._threads:
+                t.join(timeout=2.0)
+            self._close_parts()
+        finally:
+            if self._release_switch is not None:
+                self._release_switch()  # idempotent; also when a part's close raised
 
     def _close_parts(self) -> None:
         """Idempotent: the link (neutral again, three times), the video, the simulator."""

@@ -22,13 +22,13 @@ raw MAVLink (to the recording); the writer's own thread writes the file.
 
 from __future__ import annotations
 
-import os
 import threading
 from collections.abc import Callable
 
 from lockctl.engine.alerts import Alert, Alerts
 from lockctl.engine.plumbing import Attitudes, FrameSource, Mailbox, Stats, Thruster
 from lockctl.engine.recording import LiveRecorder
+from lockctl.engine.tuning import realtime_priority
 from lockctl.engine.watchdog import Watchdog
 from lockctl.errors import LockctlError
 from lockctl.session import LockCore, StepOutput
@@ -89,6 +89,7 @@ class ControlLoop:
         stop: threading.Event,
         clock: Callable[[], int],
         mono: Callable[[], int],
+        realtime: bool = True,
     ) -> None:
         self._core, self._core_lock = core, core_lock
         self._mailbox, self._thruster, self._watchdog = mailbox, thruster, watchdog
@@ -96,10 +97,11 @@ class ControlLoop:
         self._stats, self._stop, self._clock, self._mono = stats, stop, clock, mono
         self.stepping: VideoFrame | None = None  # the frame being stepped (the oracle's)
         self.on_step: Callable[[VideoFrame, StepOutput], None] | None = None
+        self._want_realtime = realtime  # EngineConfig.realtime (and ROVLOCK_RT)
         self.realtime = False  # the control thread got SCHED_FIFO
 
     def run(self) -> None:
-        self.realtime = _realtime_priority(self._core)
+        self.realtime = self._want_realtime and realtime_priority(self._core)
         while not self._stop.is_set():
             vf = self._mailbox.take(WATCHDOG_S)
             try:
@@ -144,38 +146,3 @@ class ControlLoop:
         self._alerts.clear(Alert.TRACK_LOST)
         self._alerts.clear(Alert.ENGINE_ERROR)
         self._stats.busy_until = self._mono()
-
-
-def _set_fifo(on: bool) -> bool:
-    """SCHED_FIFO (on) or SCHED_OTHER for the calling thread; False when not permitted."""
-    try:
-        if on:
-            os.sched_setscheduler(0, os.SCHED_FIFO, os.sched_param(10))
-        else:
-            os.sched_setscheduler(0, os.SCHED_OTHER, os.sched_param(0))
-    except (AttributeError, OSError):
-        return False
-    return True
-
-
-def _realtime_priority(core: LockCore) -> bool:
-    """Run the control thread SCHED_FIFO while it waits for a frame and while it turns the
-    tracker's answer into a command, as real-time controllers do: on a busy machine the
-    frame's command is then not queued behind other processes (docs/engine.md has the
-    figures).  The tracker's CPU-bound update runs at normal priority (dropped and taken
-    back around it, two syscalls), so a slow tracker cannot starve the video thread or the
-    machine.  Needs root or CAP_SYS_NICE and two cores; otherwise nothing changes.
-    ROVLOCK_RT=0 turns it off."""
-    if os.environ.get("ROVLOCK_RT", "1") == "0" or (os.cpu_count() or 1) < 2:
-        return False
-    if not _set_fifo(True):
-        return False
-
-    def normal() -> None:
-        _set_fifo(False)
-
-    def fifo() -> None:
-        _set_fifo(True)
-
-    core.around_update = (normal, fifo)
-    return True
