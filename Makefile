@@ -4,7 +4,7 @@ VENV   ?= .venv
 BIN    := $(VENV)/bin
 STAMP  := $(VENV)/.installed
 
-.PHONY: run test lint bench gallery clean
+.PHONY: run test lint perf bench gallery clean
 
 $(BIN)/python:
 	$(PYTHON) -m venv $(VENV) || python3 -m venv $(VENV)
@@ -21,12 +21,15 @@ test: $(STAMP)
 	$(BIN)/python -m pytest -n 2 -q
 
 lint: $(STAMP)
-	$(BIN)/ruff check lockctl recorder replay tests bench examples
-	$(BIN)/ruff format --check lockctl recorder replay tests bench examples
+	$(BIN)/ruff check lockctl recorder replay tests perf examples
+	$(BIN)/ruff format --check lockctl recorder replay tests perf examples
 	$(BIN)/mypy lockctl recorder replay
 
-bench: $(STAMP)
-	$(BIN)/python bench/run.py --out bench-results.json
+# the performance benchmarks (perf/); not `rovlock bench`, the paper's experiment
+perf: $(STAMP)
+	$(BIN)/python perf/run.py --out perf-results.json
+
+bench: perf  # the old name of the target
 
 gallery: $(STAMP)
 	$(BIN)/python -m lockctl.sim.gallery docs/sim

@@ -27,7 +27,7 @@ CHUNK_HEAD = struct.Struct("<BQQQQII")
 _FOOTER = struct.Struct("<BQQQI")  # opcode, length, summary start, summary offset start, crc
 FOOTER_BYTES = _FOOTER.size + 8  # the footer record and the closing magic
 _OP_CHUNK, _OP_FOOTER, _OP_ATTACHMENT, _OP_METADATA = 0x06, 0x02, 0x09, 0x0C
-#: check chunk CRCs; only bench/bench_crc.py turns it off, to measure what checking costs
+#: check chunk CRCs; only perf/perf_crc.py turns it off, to measure what checking costs
 CHECK_CRC = True
 
 

@@ -12,7 +12,7 @@ A finished file is opened through its summary (mcap's seeking reader) and read c
 chunk in file order, each chunk parsed at once: the writer keeps ``log_time``
 non-decreasing in file order (stamped under its submit lock, written by one thread), so
 its chunks only touch in log time and file order is log-time order, ties included, the
-order mcap's merge of the chunk indexes gives at ~4x the cost (bench/bench_recorder.py,
+order mcap's merge of the chunk indexes gives at ~4x the cost (perf/perf_recorder.py,
 ``read_finished``).  The open checks the chunk indexes: a file whose chunks overlap in log
 time (another writer) is read through mcap's merge, and a chunk unsorted inside is
 sorted.  A ``.part`` left by a crash, or any file without a valid footer, is read as a

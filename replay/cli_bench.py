@@ -20,7 +20,7 @@ Each tracker update is charged a compute cost in virtual time (--costs), so a sl
 tracker sees as few frames as it would live. Same seeds and costs: the same table.md.
 
 example:
-  rovlock bench --out bench/
+  rovlock bench --out bench-results/
   rovlock bench --trackers csrt,kcf --objects s --disturbances with --duration 30 --jobs 2
   rovlock bench --costs measure --out bench-here/   # calibrate the costs on this machine
   rovlock bench --trackers csrt,kcf --repeats 6 --duration 20 --jobs 2 --out rep/
@@ -32,7 +32,7 @@ DEFAULT_OUT = "bench-results"
 #: ties among the trackers that are busy on every frame, broken by the wall time measured
 #: per run on this machine (docs/bench.md: MIL 135-275 s, CSRT 115-125 s, Boosting 46-130 s)
 _SLOW_ORDER = ("mil", "csrt", "boosting")
-_RENDER_MS = 6.0  # render + JPEG encode and decode of one frame (bench/bench_sim.py)
+_RENDER_MS = 6.0  # render + JPEG encode and decode of one frame (perf/perf_sim.py)
 
 
 def register(subparsers: Any) -> None:

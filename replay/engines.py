@@ -44,7 +44,7 @@ def run_safely(
     """Run a job; a known error becomes a JobFailure (one line), never a traceback.
 
     Workers read in line (``read_ahead=0``): their cores are busy with the other jobs,
-    and a reader thread there only adds switching (measured, bench/bench_replay.py).
+    and a reader thread there only adds switching (measured, perf/perf_replay.py).
     """
     import cv2
 
@@ -58,16 +58,6 @@ def run_safely(
         return JobFailure(job, str(exc))
     except MemoryError:
         return JobFailure(job, "out of memory")
-
-
-def warm_worker(_: object = None) -> int:
-    """Import what a job needs and pin OpenCV to one thread (to warm a pool up)."""
-    import cv2
-
-    import replay.runner  # noqa: F401
-
-    cv2.setNumThreads(1)
-    return 0
 
 
 class Progress:

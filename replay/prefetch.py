@@ -3,7 +3,7 @@
 Reading the MCAP file and the CDR is Python work; ``cv2.imdecode``, PyAV and the
 trackers' ``update`` release the GIL.  A reader thread that parses and decodes the
 next few frames while the main thread runs the tracker hides most of the reading
-(``bench/bench_replay.py`` measures the rest).  The frames come out in recorded
+(``perf/perf_replay.py`` measures the rest).  The frames come out in recorded
 order, each with the stamp of the frame after it (what ``--pace realtime`` needs)
 and its decode: H.264 frames are all decoded, in order, by one ``H264Decoder`` (a
 decoder's state is the frames before); a JPEG frame only when ``wanted(seq)`` says

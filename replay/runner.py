@@ -46,7 +46,7 @@ from replay.prefetch import AheadFrame, decode, frames_ahead
 from replay.source import Segment, SessionLog, damaged_text, load_session_cached
 
 PACES = ("recorded", "every", "realtime")
-#: frames read and decoded ahead in a thread (0: in line, no thread); bench/bench_replay.py
+#: frames read and decoded ahead in a thread (0: in line, no thread); perf/perf_replay.py
 READ_AHEAD = 8
 NAN4 = (math.nan,) * 4
 _KINDS: dict[str, Any] = {

@@ -8,7 +8,7 @@ from pathlib import Path
 import pytest
 
 _SPEC = importlib.util.spec_from_file_location(
-    "sim_step_response", Path(__file__).parents[2] / "bench" / "sim_step_response.py"
+    "sim_step_response", Path(__file__).parents[2] / "perf" / "sim_step_response.py"
 )
 assert _SPEC is not None and _SPEC.loader is not None
 probe = importlib.util.module_from_spec(_SPEC)

@@ -14,7 +14,7 @@ in open water.  ``predict_*`` integrate the identified single-axis model the sim
 is built on (Wu 2018, T200 thrust through the frame geometry: lockctl/sim/physics.py)
 and the demand of ArduSub's rate loop, on their own, independently of the simulator.
 
-Run: ``.venv/bin/python bench/sim_step_response.py`` (prints JSON; a few seconds).
+Run: ``.venv/bin/python perf/sim_step_response.py`` (prints JSON; a few seconds).
 """
 
 from __future__ import annotations

@@ -8,7 +8,7 @@
   structure, no disturbance, ``SECONDS`` of virtual time, recording on): virtual seconds
   per wall second, and the share of the wall time spent rendering the simulator frames.
 
-    .venv/bin/python bench/run.py --only control
+    .venv/bin/python perf/run.py --only control
 """
 
 from __future__ import annotations

@@ -1,7 +1,7 @@
 """Bench scaling: one sweep of short closed-loop runs on 1 local worker, 2 local workers
 and a Dask cluster of 2 worker processes on this machine.
 
-Usage: python bench/bench_bench.py [--duration S] [--out DIR]   (or bench/run.py --only bench)
+Usage: python perf/perf_bench.py [--duration S] [--out DIR]   (or perf/run.py --only bench)
 
 The sweep is 12 runs by default (mosse, kcf, medianflow, truth x no, bubble, with on the
 structure, seed 0, reference costs). Each configuration runs ``rovlock bench`` as a

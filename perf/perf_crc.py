@@ -13,7 +13,7 @@ this process, interleaved, best of ``repeats``, with the check on and off
   ``replay_cpu_cost`` the same from CPU time (steadier when other work loads the machine);
 - ``crc32_gb_s``: zlib.crc32 alone on the recording's bytes.
 
-Run: ``.venv/bin/python bench/bench_crc.py`` (about a minute).
+Run: ``.venv/bin/python perf/perf_crc.py`` (about a minute).
 """
 
 from __future__ import annotations

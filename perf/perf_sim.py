@@ -14,7 +14,7 @@ the machine counts less):
 - ``baseline_jpeg_ms``: JPEG q90 encode of the same frame, what the engine does to every
   simulator frame anyway; ``render_vs_jpeg`` is the ratio, comparable across machines.
 
-Run alone: ``.venv/bin/python bench/bench_sim.py``; or with the others: ``python bench/run.py``.
+Run alone: ``.venv/bin/python perf/perf_sim.py``; or with the others: ``python perf/run.py``.
 """
 
 from __future__ import annotations

@@ -8,7 +8,7 @@ figures are medians and 90th percentiles of ``time.perf_counter_ns`` around
 ``fps = 1000 / median_ms``.  MOSSE, the cheapest, is measured in the same
 process as the baseline: compare ratios across machines, not milliseconds.
 
-    .venv/bin/python bench/run.py --only trackers
+    .venv/bin/python perf/run.py --only trackers
 """
 
 from __future__ import annotations

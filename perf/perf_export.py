@@ -8,7 +8,7 @@ the fastest run of each is compared (the least disturbed by other load on the ma
 medians are reported too).  ``speed_ratio`` = rosbags' time / rovlock's time (issue 8
 asks for at least 0.8).
 
-Run: ``python bench/run.py --only export`` or ``python bench/bench_export.py``.
+Run: ``python perf/run.py --only export`` or ``python perf/perf_export.py``.
 """
 
 from __future__ import annotations
@@ -107,7 +107,7 @@ def run() -> dict:
     from replay.export import TARGETS, export_recording
 
     figures: dict[str, object] = {"recording_s": SECONDS, "fps": FPS, "repeats": REPEATS}
-    with tempfile.TemporaryDirectory(prefix="rovlock-bench-export-") as tmp:
+    with tempfile.TemporaryDirectory(prefix="rovlock-perf-export-") as tmp:
         folder = Path(tmp)
         src = write_recording(folder)
         size = src.stat().st_size

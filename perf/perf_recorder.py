@@ -1,6 +1,6 @@
 """Recorder benchmark: submit() latency on the caller's thread, and the writer's sustained rate.
 
-Usage: python bench/bench_recorder.py   (or python bench/run.py --only recorder)
+Usage: python perf/perf_recorder.py   (or python perf/run.py --only recorder)
 
 1. ``live``: a 1080p JPEG camera at 30 fps for ``LIVE_S`` seconds, each frame with the
    records of a locked session (image, IMU, track, deviation, command, MAVLink, truth),
@@ -16,7 +16,7 @@ Usage: python bench/bench_recorder.py   (or python bench/run.py --only recorder)
 3. ``read_finished``: a finished recording (600 frames x 7 topics, 1 MB chunks) read back
    in log-time order by ``Recording.raw()``, against mcap's log-time merge of the chunk
    indexes that it replaced (same file, same process, same order checked):
-   ``python bench/bench_recorder.py --read`` runs only this part.
+   ``python perf/perf_recorder.py --read`` runs only this part.
 """
 
 from __future__ import annotations
@@ -232,7 +232,7 @@ def bench_read(folder: Path) -> dict:
 
 
 def run(only_read: bool = False) -> dict:
-    with tempfile.TemporaryDirectory(prefix="rovlock-bench-") as tmp:
+    with tempfile.TemporaryDirectory(prefix="rovlock-perf-") as tmp:
         folder = Path(tmp)
         read = bench_read(folder)
         if only_read:

@@ -1,7 +1,7 @@
 """The RTP receive path under loss and reordering: share of frames decoded, decode time,
 and the receive path's CPU per frame (parse, jitter buffer, depacketiser, decode).
 
-Usage: python bench/bench_rtp.py [--frames 60] [--sizes 720p,1080p] [--rates 0,1,2,5]
+Usage: python perf/perf_rtp.py [--frames 60] [--sizes 720p,1080p] [--rates 0,1,2,5]
 
 Frames are encoded up front (libx264 ultrafast/zerolatency, an IDR a second, 3 Mbit/s at
 720p and 6 at 1080p, as a BlueOS camera sends), packetised by ``lockctl.sim.rtp`` (1200

@@ -8,7 +8,7 @@ For a few seconds each it measures, on the UI's own event loop:
 Baseline: the same engine streaming while idle (no tracker).  Then locked with
 Boosting, the slowest of the seven (~60 ms a frame at 640x480).
 
-    .venv/bin/python bench/run.py --only tui
+    .venv/bin/python perf/run.py --only tui
 """
 
 from __future__ import annotations

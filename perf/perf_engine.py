@@ -12,7 +12,7 @@ tracker in turn for ``seconds``.  Per processed frame the engine keeps (monotoni
 MOSSE is the baseline (the cheapest tracker): ``ratio_added_p99`` is each tracker's added
 p99 over MOSSE's, measured in the same process.
 
-    python bench/bench_engine.py [--seconds 4] [--trackers mosse,kcf,csrt]
+    python perf/perf_engine.py [--seconds 4] [--trackers mosse,kcf,csrt]
 """
 
 from __future__ import annotations

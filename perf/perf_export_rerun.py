@@ -1,13 +1,13 @@
 """Rerun export speed: ``rovlock export --to rerun`` against Rerun's own MCAP converter.
 
-The recording of ``bench_export`` (20 s, 30 fps, 640x480 JPEG frames, the lock topics, a
+The recording of ``perf_export`` (20 s, 30 fps, 640x480 JPEG frames, the lock topics, a
 200 Hz IMU) is exported by ``replay.export_rerun.export_rerun`` and by ``rerun mcap
 convert`` (rerun-sdk's own command, which decodes the same MCAP file but logs the lock
 topics as opaque messages), alternating, ``REPEATS`` times; the fastest runs are
 compared.  ``speed_ratio`` = Rerun's converter time / rovlock's time (above 1: rovlock is
 faster).  Needs rerun-sdk (``pip install 'rovlock[rerun]'``).
 
-Run: ``python bench/run.py --only export_rerun`` or ``python bench/bench_export_rerun.py``.
+Run: ``python perf/run.py --only export_rerun`` or ``python perf/perf_export_rerun.py``.
 """
 
 from __future__ import annotations
@@ -25,9 +25,9 @@ from pathlib import Path
 REPEATS = 3
 
 
-def _bench_export() -> object:
+def _perf_export() -> object:
     spec = importlib.util.spec_from_file_location(
-        "bench_export", Path(__file__).with_name("bench_export.py")
+        "perf_export", Path(__file__).with_name("perf_export.py")
     )
     assert spec and spec.loader
     module = importlib.util.module_from_spec(spec)
@@ -44,9 +44,9 @@ def run() -> dict:
     from replay.export_rerun import export_rerun
 
     figures: dict[str, object] = {"repeats": REPEATS}
-    with tempfile.TemporaryDirectory(prefix="rovlock-bench-rerun-") as tmp:
+    with tempfile.TemporaryDirectory(prefix="rovlock-perf-rerun-") as tmp:
         folder = Path(tmp)
-        src = _bench_export().write_recording(folder)  # type: ignore[attr-defined]
+        src = _perf_export().write_recording(folder)  # type: ignore[attr-defined]
         size = src.stat().st_size
         figures["recording_mb"] = round(size / 1e6, 1)
         ours: list[float] = []

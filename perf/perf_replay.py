@@ -17,7 +17,7 @@
    = time(1) / time(2) (target: at least 1.7 on 2 cores).  ``speedup_cold`` includes
    starting the pool, as ``rovlock replay --jobs 2`` pays it once per command.
 
-Run: ``.venv/bin/python bench/bench_replay.py`` (or through bench/run.py).
+Run: ``.venv/bin/python perf/perf_replay.py`` (or through perf/run.py).
 """
 
 from __future__ import annotations
@@ -93,11 +93,24 @@ def _parts(path: Path, tracker: str, repeats: int) -> dict[str, float]:
     return {k: round(v, 2) for k, v in best.items()}
 
 
+def warm_worker(_: object = None) -> int:
+    """Import what a job needs and pin OpenCV to one thread (to warm a pool up, so that
+    the pool's timing starts with workers ready). A worker unpickles it by name: this
+    module must be importable as ``perf_replay`` (perf/ on sys.path, as ``run.py`` and
+    ``python perf/perf_replay.py`` both have it)."""
+    import cv2
+
+    import replay.runner  # noqa: F401
+
+    cv2.setNumThreads(1)
+    return 0
+
+
 def _pool_time(jobs: list[Any], workers: int) -> tuple[float, float]:
     """(warm seconds, cold seconds incl. starting the pool) for the jobs."""
     import multiprocessing
 
-    from replay.engines import run_safely, warm_worker
+    from replay.engines import run_safely
 
     t_cold = time.perf_counter()
     ctx = multiprocessing.get_context("spawn")
