@@ -1,7 +1,10 @@
 """The live engine: video in, vehicle link, the control loop and the recorder, in threads.
 
-One small :class:`Engine` (``engine.py``) builds the collaborators, owns their lifecycle
-and takes the operator's actions.
+One :class:`Engine` builds the collaborators, owns their lifecycle and takes the
+operator's actions, in two halves by job: its base class
+:class:`~lockctl.engine.runtime.Runtime` (``runtime.py``: the collaborators, start and
+close, the snapshot and figures; every attribute declared there once) and the operator's
+actions (``engine.py``: lock, e-stop, arm, mode, gains, tracker, experiment, marks).
 
 Collaborators (one job each; the live data flow is drawn in :mod:`lockctl.engine.live`):
 
@@ -31,8 +34,9 @@ cycle, lazy imports included): ``alerts``, ``plumbing`` and ``tuning`` import no
 the package; ``config`` -> tuning; ``api`` (the UI's typed view of the Engine) -> config;
 ``recording`` -> alerts, config; ``watchdog`` -> alerts, plumbing, recording; ``live`` ->
 alerts, plumbing, recording, tuning, watchdog; ``simbridge`` nothing (``simchild`` is
-the simulator's process); ``engine`` -> all of them.  Outside it, ``lockctl.metadata``
-builds the session metadata (shared with the closed-loop bench).
+the simulator's process); ``runtime`` -> all of them; ``engine`` -> runtime and the
+ones its actions use; only ``engine`` imports ``runtime``.  Outside it,
+``lockctl.metadata`` builds the session metadata (shared with the closed-loop bench).
 """
 
 from __future__ import annotations

@@ -90,3 +90,5 @@ def test_only_the_package_front_imports_the_engine_class() -> None:
             assert PACKAGE not in deps and (
                 mod == "lockctl.engine.engine" or "lockctl.engine.engine" not in deps
             ), mod
+            # the Engine's runtime half (its base class) is the Engine's alone as well
+            assert mod == "lockctl.engine.engine" or "lockctl.engine.runtime" not in deps, mod
