@@ -8,7 +8,8 @@ structure, seed 0, reference costs). Each configuration runs ``rovlock bench`` a
 subprocess into its own folder; the figure is the bench's own wall time (``wall.json``:
 the runs, the report and the index) and the whole command's; the ratios are against the one
 worker run measured in the same call. The three table.md / summary.csv must be
-byte-identical (checked). Target: at least 1.8x from 1 to 2 workers.
+byte-identical (checked). Target: at least 1.8x from 1 to 2 workers (2.02x measured with the
+default 30 s runs on a quiet machine; docs/bench.md, "Scaling").
 """
 
 from __future__ import annotations
@@ -72,7 +73,7 @@ def _one(name: str, extra: list[str], duration: float, root: Path) -> dict[str, 
     }
 
 
-def run(duration: float = 5.0, out: Path | None = None) -> dict[str, object]:
+def run(duration: float = 30.0, out: Path | None = None) -> dict[str, object]:
     root = Path(tempfile.mkdtemp(prefix="bench-bench-")) if out is None else out
     try:
         got = {name: _one(name, extra, duration, root) for name, extra in CONFIGS.items()}
@@ -103,7 +104,7 @@ def run(duration: float = 5.0, out: Path | None = None) -> dict[str, object]:
 
 def main() -> int:
     parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
-    parser.add_argument("--duration", type=float, default=5.0, help="virtual s per run [5]")
+    parser.add_argument("--duration", type=float, default=30.0, help="virtual s per run [30]")
     parser.add_argument("--out", type=Path, help="keep the three bench folders here")
     args = parser.parse_args()
     print(json.dumps(run(args.duration, args.out), indent=1))

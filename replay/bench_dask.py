@@ -36,6 +36,9 @@ def run_bench_task(spec: Any) -> Any:
     """The task: remove a lost attempt's partial recording, then run the spec."""
     from recorder.writer import part_path_for
     from replay.closedloop import run_closed_loop
+    from replay.worker_heap import keep_frames_on_heap
+
+    keep_frames_on_heap()  # the nanny's MALLOC_TRIM_THRESHOLD_ made runs 2.4x slower
 
     part = part_path_for(spec.path)
     retried = part.exists()

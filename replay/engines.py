@@ -60,6 +60,15 @@ def run_safely(
         return JobFailure(job, "out of memory")
 
 
+def run_on_dask_worker(job: Job) -> Outcome:
+    """``run_safely`` as a Dask task: first undo the nanny's malloc setting
+    (replay.worker_heap: it made frame-heavy tasks 2.4x slower)."""
+    from replay.worker_heap import keep_frames_on_heap
+
+    keep_frames_on_heap()
+    return run_safely(job)
+
+
 def warm_worker(_: object = None) -> int:
     """Import what a job needs and pin OpenCV to one thread (to warm a pool up)."""
     import cv2
@@ -245,7 +254,7 @@ def _dask(
         # worker processes have their own working directory: a path relative to ours
         # would name another file there (or none), so they get it absolute
         shipped = [replace(job, path=os.path.abspath(job.path)) for job in jobs]
-        futures = client.map(run_safely, shipped, pure=False)
+        futures = client.map(run_on_dask_worker, shipped, pure=False)
         index = {f.key: i for i, f in enumerate(futures)}
         for fut in as_completed(futures):
             i = index[fut.key]
