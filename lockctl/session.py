@@ -6,7 +6,9 @@ and returns what the tracker saw, whether the failure check passed, the deviatio
 MANUAL_CONTROL to send and the records to write.  Its only state is the tracker, the
 failure detector and the PI integrators, so the same sequence of inputs gives the same
 outputs: the live engine drives it from its control thread, a benchmark drives it in
-virtual time (``lockctl.sim.lockstep``), replay can drive it on a recording.
+virtual time (``replay.closedloop``).  The tracker step inside it (init on the working
+image at scale, update, box back to camera pixels, the MOSSE box probe, the deviation
+reference) is ``lockctl.tracking``, which replay calls too, so both step the same way.
 
 States: ``idle`` (no lock: neutral), ``locked`` (tracking and commanding), ``lost``
 (the track, the link, the video or the disk failed: neutral, and it stays neutral until
@@ -33,7 +35,6 @@ The reference is recorded in ``lock_start`` (``ref_box``, ``ref_source``) and in
 from __future__ import annotations
 
 import json
-import math
 import time
 from collections.abc import Callable, Sequence
 from typing import Any, NamedTuple, Protocol
@@ -45,9 +46,19 @@ from lockctl.deviation import Deviation, compute_deviation
 from lockctl.errors import LockctlError
 from lockctl.failure import FailureConfig, FailureDetector
 from lockctl.geometry import Box
-from lockctl.tracker_registry import fixed_scale, tracker_name
-from lockctl.trackers import FIXED_SCALE, create_tracker
-from lockctl.video import RESIZE_METHOD, resize_for_tracker
+from lockctl.tracker_registry import tracker_name
+from lockctl.tracking import (
+    FIRST_UPDATE_PROBE,
+    PROBE_STEPS,
+    REF_ROI,
+    REF_TRACKER,
+    TRACKER_REFERENCE,
+    TrackerRun,
+    fmt_box,
+    lock_reference,
+    start_lock,
+)
+from lockctl.video import RESIZE_METHOD
 from recorder.records import (
     CommandRecord,
     DeviationRecord,
@@ -59,14 +70,22 @@ from recorder.records import (
 
 STATES = ("idle", "locked", "lost", "stopped")
 MAX_DT_S = 0.5
-#: trackers probed at lock start (fail from the first update for some sizes, see _probe_box)
-FIRST_UPDATE_PROBE = frozenset({"mosse"})
-PROBE_STEPS = (0, 4, -4, 8, -8, 12, -12, 16, -16)  # px added to width and height
-#: fixed-window trackers: their own box for the ROI is the deviation reference (see above)
-TRACKER_REFERENCE = FIXED_SCALE  # and plugins with fixed_scale = True (tracker_registry)
-#: where ``track_ref`` came from (the ``ref_source`` of lock_start)
-REF_TRACKER = "tracker_on_lock_frame"
-REF_ROI = "roi"
+#: the tracker step lives in lockctl.tracking; these names stay importable from here
+__all__ = [
+    "FIRST_UPDATE_PROBE",
+    "MAX_DT_S",
+    "PROBE_STEPS",
+    "REF_ROI",
+    "REF_TRACKER",
+    "TRACKER_REFERENCE",
+    "CoreFrame",
+    "Frame",
+    "LockCore",
+    "StepOutput",
+    "event",
+    "lock_reference",
+    "pick_attitude",
+]
 _ZERO4 = (0.0, 0.0, 0.0, 0.0)
 _NOSAT = (False, False, False, False)
 
@@ -158,7 +177,7 @@ class LockCore:
         self.gains = gains
         self.controller = controller or Controller(gains)
         self.state = "idle"
-        self.tracker: Any = None
+        self.run: TrackerRun | None = None  # the tracker of the current lock
         self.ref_box: Box | None = None  # the operator's box (after any MOSSE probe)
         # what dX, dY, dS are taken against: the tracker's own box for ref_box (see the
         # module docstring); ref_box when the tracker cannot give one (truth, probe failed)
@@ -170,10 +189,14 @@ class LockCore:
         self.command: ManualControl = NEUTRAL
         self._detector: FailureDetector | None = None
         self._last_stamp = 0
-        self._scale = (1.0, 1.0)  # work pixels per camera pixel
         self.frame_size: tuple[int, int] | None = None
         self.lock_seq = -1
         self._steps = 0  # tracker updates since the lock
+
+    @property
+    def tracker(self) -> Any:
+        """The current lock's tracker (its params, seeds, provenance), None when unlocked."""
+        return self.run.tracker if self.run is not None else None
 
     # -- operator actions ---------------------------------------------------------------
     def set_tracker(self, name: str) -> None:
@@ -200,31 +223,25 @@ class LockCore:
             msg = f"no usable box to lock on ({box!r}): give x, y, w, h"
             raise LockctlError(msg) from None
         if not box.is_valid() or not box.inside(w, h):
-            msg = f"box {_fmt(box)} is not inside the {w}x{h} camera frame"
+            msg = f"box {fmt_box(box)} is not inside the {w}x{h} camera frame"
             raise LockctlError(msg)
-        kw: dict[str, Any] = {"params": self.tracker_params or None, "seed": self.seed}
-        if self.tracker_name == "truth":
-            if self._truth is None:
-                msg = "tracker 'truth' exists only with the simulator"
-                raise LockctlError(msg)
-            kw = {"truth": self._truth}
-        work = self._work(img)
-        sx, sy = (work.shape[1] / w, work.shape[0] / h) if self.tracker_name != "truth" else (1, 1)
         requested = box
-        first: Box | None = None  # the tracker's box on the lock frame (camera pixels)
-        if self.tracker_name in FIRST_UPDATE_PROBE:
-            box, first = self._probe_box(work, box, (sx, sy), (w, h))
-        elif fixed_scale(self.tracker_name):
-            first = self._probe(work, box, (sx, sy), quiet=True)
-        tracker = create_tracker(self.tracker_name, **kw)
-        tracker.init(work if self.tracker_name != "truth" else img, box.scaled(sx, sy))
-        self.tracker, self._scale, self.frame_size = tracker, (sx, sy), (w, h)
+        started = start_lock(
+            self.tracker_name,
+            img,
+            box,
+            work_size=self.work_size,
+            params=self.tracker_params or None,
+            seed=self.seed,
+            truth=self._truth,
+        )
+        box = started.box
+        self.run, self.frame_size = started.run, (w, h)
         self._detector = FailureDetector(w, h, self.failure_config)
         self._detector.reset(box)  # the failure tests keep the operator's box, as replay's
         self.controller.reset()
         self.ref_box = self.box = box
-        self.track_ref = first if first is not None else box
-        self.ref_source = REF_TRACKER if first is not None else REF_ROI
+        self.track_ref, self.ref_source = started.reference, started.source
         self.ref_yaw = attitude.yaw if attitude is not None else 0.0
         self.deviation, self.command = None, NEUTRAL
         self._last_stamp = frame.stamp_ns
@@ -237,53 +254,15 @@ class LockCore:
         cmd = self._command_record(frame.stamp_ns, frame.seq, NEUTRAL, _ZERO4, _ZERO4, _NOSAT)
         return self._out(frame.seq, "", 0, (ev, cmd), (ev,))
 
-    def _probe(
-        self, work: np.ndarray, box: Box, scale: tuple[float, float], *, quiet: bool = False
-    ) -> Box | None:
-        try:
-            return lock_reference(
-                self.tracker_name,
-                work,
-                box,
-                scale,
-                params=self.tracker_params or None,
-                seed=self.seed,
-            )
-        except LockctlError:
-            if not quiet:
-                raise
-            return None  # the real init reports its own error; the reference falls back
-
-    def _probe_box(
-        self, work: np.ndarray, box: Box, scale: tuple[float, float], size: tuple[int, int]
-    ) -> tuple[Box, Box]:
-        """MOSSE fails from its very first update for some box sizes (measured: e.g. 76-80,
-        102-108, 126-128 px at 640x480).  Probe a throwaway instance on the lock frame and,
-        if it fails, grow or shrink the box about its centre by a few pixels until it holds;
-        the real tracker is then created fresh, so replay sees the same init.  Returns the
-        box to init on and the probe's box on the lock frame (the deviation reference)."""
-        for d in PROBE_STEPS:
-            cand = Box(box.x - d / 2, box.y - d / 2, box.w + d, box.h + d)
-            if not cand.is_valid() or not cand.inside(*size):
-                continue
-            first = self._probe(work, cand, scale)
-            if first is not None:
-                return cand, first
-        msg = (
-            f"{self.tracker_name} fails on its first update with this box "
-            f"({_fmt(box)}) and sizes near it: draw another box"
-        )
-        raise LockctlError(msg)
-
     def lock_detail(self, box: Box, attitude: ImuRecord | None) -> dict[str, Any]:
-        tr = self.tracker
+        run = self.run
         return {
             "roi": list(box),
             "ref_box": list(self.track_ref or box),
             "ref_source": self.ref_source,
             "tracker": self.tracker_name,
-            "params": dict(getattr(tr, "params", {}) or {}),
-            "seeds": dict(getattr(tr, "seeds", {}) or {}),
+            "params": run.params if run is not None else {},
+            "seeds": run.seeds if run is not None else {},
             "ref_yaw": self.ref_yaw,
             "attitude_stamp_ns": attitude.stamp_ns if attitude is not None else 0,
             "working_size": list(self.work_size) if self.work_size else None,
@@ -313,24 +292,15 @@ class LockCore:
     # -- the step -----------------------------------------------------------------------
     def step(self, frame: Frame, attitude: ImuRecord | None, now_ns: int) -> StepOutput:
         """One processed frame.  Not locked: neutral and no tracker work."""
-        if self.state != "locked" or self.tracker is None or frame.frame_bgr is None:
+        if self.state != "locked" or self.run is None or frame.frame_bgr is None:
             return self._neutral_out(frame.stamp_ns, frame.seq, (), with_command=False)
-        img = frame.frame_bgr
-        work = img if self.tracker_name == "truth" else self._work(img)
-        self._steps += 1
-        around = self.around_update
-        if around is not None:
-            around[0]()
-        t0 = self._perf()
-        raw_ok, raw = self.tracker.update(work)
-        update_ns = self._perf() - t0
-        if around is not None:
-            around[1]()
-        sx, sy = self._scale
-        raw_box = Box(*raw).scaled(1.0 / sx, 1.0 / sy)
         assert self._detector is not None
-        # a plugin's own fault (exception, malformed box) first: lockctl.tracker_protocol
-        reason = self.tracker.failure or self._detector.check(bool(raw_ok), raw_box)
+        self._steps += 1
+        # the failure: a plugin's own fault first (lockctl.tracker_protocol), then the tests
+        st = self.run.update(
+            frame.frame_bgr, self._detector.check, perf=self._perf, around=self.around_update
+        )
+        raw_box, raw_ok, reason, update_ns = st.box, st.tracker_ok, st.failure, st.update_ns
         ok = reason == ""
         used = raw_box if ok else (self.box or raw_box)
         stamp, seq = frame.stamp_ns, frame.seq
@@ -347,7 +317,7 @@ class LockCore:
         )
         if not ok:
             # the failsafe: neutral on this very frame, no thrust until the operator relocks
-            why = {"error": self.tracker.error} if self.tracker.error else {}
+            why = {"error": st.error} if st.error else {}
             self._drop_track("lost")
             ev = event(
                 now_ns,
@@ -384,12 +354,9 @@ class LockCore:
         return self._out(seq, "", update_ns, (track, devrec, cmd), ())
 
     # -- helpers ------------------------------------------------------------------------
-    def _work(self, img: np.ndarray) -> np.ndarray:
-        return resize_for_tracker(img, self.work_size)
-
     def _drop_track(self, state: str) -> None:
         self.state = state
-        self.tracker = None
+        self.run = None
         self.command = NEUTRAL
         self.controller.reset()
 
@@ -442,34 +409,6 @@ class LockCore:
         )
 
 
-def lock_reference(
-    name: str,
-    work: np.ndarray,
-    box: Box,
-    scale: tuple[float, float] = (1.0, 1.0),
-    *,
-    params: dict[str, Any] | None = None,
-    seed: int = 0,
-) -> Box | None:
-    """The tracker's own box for ``box`` (camera pixels): what a throwaway ``name`` tracker,
-    seeded ``seed``, reports when initialised on ``work`` (the working image, ``scale``
-    working pixels per camera pixel) and updated once on that same image.  None when that
-    update fails or gives no usable box.  Seeding is per call (lockctl.trackers), so a real
-    tracker created afterwards is unaffected; replay can call this on the recorded lock
-    frame and ``roi`` to get the recorded ``ref_box`` back."""
-    probe = create_tracker(name, params=params, seed=seed)
-    probe.init(work, box.scaled(*scale))
-    ok, raw = probe.update(work)
-    got = Box(*(float(v) for v in raw)).scaled(1.0 / scale[0], 1.0 / scale[1])
-    if not ok or not got.is_valid() or not all(math.isfinite(v) for v in got):
-        return None
-    return got
-
-
 def _b4(v: Sequence[float]) -> tuple[float, float, float, float]:
     """A box (or a per-axis quadruple) as the plain 4-tuple of floats the records take."""
     return (float(v[0]), float(v[1]), float(v[2]), float(v[3]))
-
-
-def _fmt(box: Box) -> str:
-    return ",".join(f"{v:g}" if math.isfinite(v) else str(v) for v in box)

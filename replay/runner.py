@@ -2,11 +2,13 @@
 
 Each lock segment (``replay.source``) is re-run from its recorded reference box on
 its first frame, on frames decoded exactly as they were live (``decode_jpeg`` or
-one ``H264Decoder`` fed every frame in order, then ``resize_for_tracker`` to the
-recorded working size) and with the box arithmetic of ``lockctl.session.LockCore``
-(init on ``roi.scaled(sx, sy)``, boxes back with ``scaled(1 / sx, 1 / sy)``), the
+one ``H264Decoder`` fed every frame in order) and with the live tracker step itself
+(``lockctl.tracking``: ``start_lock`` on the recorded ROI and working size, then
+``TrackerRun.update``, which resizes, times the update and scales the box back), the
 recorded parameters and seed when the tracker is the recorded one.  Hence
-``--pace recorded`` with the recorded tracker gives the live boxes bit for bit.
+``--pace recorded`` with the recorded tracker gives the live boxes bit for bit.  The
+deviation reference is the recorded ``ref_box`` for the recorded tracker, else the
+live rule applied to the tracker replayed (``start_lock``).
 
 Paces (which frames of a segment the tracker processes):
 
@@ -37,7 +39,7 @@ import pandas as pd
 
 from lockctl.errors import LockctlError
 from lockctl.geometry import Box
-from lockctl.video import resize_for_tracker
+from lockctl.tracking import TrackerRun, start_lock
 from recorder import records as R
 from replay import metrics as M
 from replay.criterion import FailCriterion, FailureJudge
@@ -118,14 +120,13 @@ class _SegmentRun:
         self.seg = seg
         self.name = name
         self.recorded = recorded  # the recorded tracker: its recorded params
-        self.tracker: Any = None
-        self.scale = (1.0, 1.0)
+        self.tracker: TrackerRun | None = None
         self.judge: FailureJudge | None = None
         self.box: Box | None = None  # last raw box, camera pixels
         self.stopped = False  # failed (without re-initialisation)
         self.wait = -1  # frames left before re-initialising; -1 when not waiting
         self.t_free = 0
-        self.ref = seg.roi  # the deviation reference (lockctl.session.lock_reference)
+        self.ref = seg.roi  # the deviation reference (lockctl.tracking.start_lock)
 
 
 def _truth_box(t: R.TruthRecord | None) -> Box | None:
@@ -209,24 +210,31 @@ class Runner:
         return RunResult(row, self._frame_table(cols))
 
     def _init(self, run: _SegmentRun, fr: R.FrameRecord, img: np.ndarray | None, box: Box) -> bool:
+        """Start the tracker on ``box``: the segment's ROI (the lock, with its deviation
+        reference as live) or a VOT re-initialisation's reference box."""
         from lockctl.failure import FailureConfig
-        from lockctl.trackers import create_tracker
 
         if img is None:
             return self._init_failed(run, fr, "no decodable frame to initialise on")
         h, w = img.shape[:2]
         seg = run.seg
+        opts: dict[str, Any] = {
+            "work_size": seg.working_size,
+            "params": self._params(run),
+            "seed": seg.seed,
+            "truth": lambda: self._truth_now,
+        }
         try:
-            if run.name == "truth":
-                run.tracker = create_tracker("truth", truth=lambda: self._truth_now)
-                work, run.scale = img, (1.0, 1.0)
-            else:
-                run.tracker = create_tracker(run.name, params=self._params(run), seed=seg.seed)
-                work = resize_for_tracker(img, seg.working_size)
-                run.scale = (work.shape[1] / w, work.shape[0] / h)
-            run.tracker.init(work, box.scaled(*run.scale))
             if box is seg.roi:  # the lock (not a VOT re-init): the reference, as live
-                run.ref = self._reference(run, work)
+                # the ROI recorded is the box the tracker started on (after any MOSSE probe);
+                # the recorded tracker's reference is the recorded one (older files: the ROI)
+                started = start_lock(
+                    run.name, img, box, probe_size=False, own_reference=not run.recorded, **opts
+                )
+                run.tracker = started.run
+                run.ref = (seg.ref_box or seg.roi) if run.recorded else started.reference
+            else:
+                run.tracker = TrackerRun.start(run.name, img, box, **opts)
         except LockctlError as exc:
             return self._init_failed(run, fr, str(exc))
         except cv2.error as exc:
@@ -243,23 +251,6 @@ class Runner:
         run.box, run.stopped, run.wait = box, False, -1
         run.t_free = fr.stamp_ns
         return True
-
-    def _reference(self, run: _SegmentRun, work: np.ndarray) -> Box:
-        """What LockCore takes the deviations against: the recorded ``ref_box`` for the
-        recorded tracker, else the same rule (its own box on the lock frame, fixed-window
-        trackers only) for the tracker replayed; the roi in older recordings."""
-        from lockctl.session import lock_reference
-        from lockctl.tracker_registry import fixed_scale
-
-        seg = run.seg
-        if run.recorded:
-            return seg.ref_box or seg.roi
-        if not fixed_scale(run.name):
-            return seg.roi
-        ref = lock_reference(
-            run.name, work, seg.roi, run.scale, params=self._params(run), seed=seg.seed
-        )
-        return ref or seg.roi
 
     def _params(self, run: _SegmentRun) -> dict[str, Any] | None:
         """The parameters given (``--tracker-param``), else the recorded parameters that
@@ -317,19 +308,14 @@ class Runner:
                 tracker_ok, failure = False, "degenerate"
                 self.notes.append(f"frame {seq} did not decode")
             else:
-                work = img if run.name == "truth" else resize_for_tracker(img, run.seg.working_size)
-                t0 = self.perf()
-                raw_ok, raw = run.tracker.update(work)
-                dt = self.perf() - t0
-                update_ms = dt / 1e6
-                run.t_free = max(fr.stamp_ns, run.t_free) + dt
-                sx, sy = run.scale
-                box = Box(*raw).scaled(1.0 / sx, 1.0 / sy)
-                tracker_ok = bool(raw_ok)
+                st = run.tracker.update(img, perf=self.perf)
+                update_ms = st.update_ns / 1e6
+                run.t_free = max(fr.stamp_ns, run.t_free) + st.update_ns
+                box, tracker_ok = st.box, st.tracker_ok
                 # a plugin's own fault (exception, malformed box) is this frame's failure
-                failure = run.tracker.failure
+                failure = st.failure
                 if failure:
-                    self.notes.append(f"frame {seq}: {self.name} {failure}: {run.tracker.error}")
+                    self.notes.append(f"frame {seq}: {self.name} {failure}: {st.error}")
             assert run.judge is not None and box is not None
             err = run.judge.position_error(box)
             failure = failure or run.judge.check(
