@@ -36,6 +36,8 @@ from collections.abc import Callable, Iterator
 from pathlib import Path
 from typing import Any, NamedTuple
 
+from recorder.files import STAGING_SUFFIX
+from recorder.naming import PART_SUFFIX, SUFFIX
 from replay.croissant import PublishInfo, check_croissant
 from replay.errors import ReplayError
 from replay.foxglove_layout import LAYOUT_FILE, check_layout
@@ -109,15 +111,15 @@ def scan(folder: Path) -> tuple[list[Path], list[Path]]:
     for root, dirs, files in os.walk(folder):
         here = Path(root)
         for d in list(dirs):
-            if d.endswith(".part"):
+            if d.endswith(STAGING_SUFFIX):
                 parts.append(here / d)
                 dirs.remove(d)
             elif _is_bag_folder(here / d):
                 dirs.remove(d)
         for name in files:
-            if name.endswith(".part"):
+            if name.endswith(STAGING_SUFFIX):
                 parts.append(here / name)
-            elif name.endswith(".mcap"):
+            elif name.endswith(SUFFIX):
                 recordings.append(here / name)
     return sorted(recordings), sorted(parts)
 
@@ -244,10 +246,10 @@ def summarize(folder: Path, path: Path) -> dict[str, Any]:
         )
     except RecorderError as exc:
         notes.append(str(exc))
-    from replay.source import open_source
+    from replay.source import open_log
 
     try:
-        with open_source(path) as rec:
+        with open_log(path) as rec:
             if rec.truncated:
                 msg = f"{rel} is incomplete (no MCAP footer): run rovlock recover {rel} first"
                 raise ReplayError(msg)
@@ -393,11 +395,11 @@ def _check_file(
     from recorder.errors import RecorderError
     from recorder.naming import parse_name
     from recorder.typestore import TOPIC_TYPES, msgdef, validate_metadata
-    from replay.source import open_source
+    from replay.source import open_log
 
     simulator = None
     try:
-        with open_source(path) as rec:
+        with open_log(path) as rec:
             if rec.truncated:
                 yield "incomplete: no valid MCAP footer (make it whole with rovlock recover)"
             simulator = "/sim/truth" in rec.topics
@@ -471,7 +473,7 @@ def check_dataset(folder: str | os.PathLike[str]) -> tuple[list[Problem], int]:
     recordings, parts = scan(folder)
     for p in parts:
         what = "a recording never finished: rovlock recover it, then index again"
-        if not p.name.endswith(".mcap.part"):
+        if not p.name.endswith(PART_SUFFIX):
             what = "an unfinished export or file: remove it or run the export again"
         problems.append(Problem(_rel(folder, p), f"leftover .part, {what}"))
     on_disk = {_rel(folder, p) for p in recordings}

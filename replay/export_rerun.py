@@ -37,6 +37,7 @@ from typing import Any
 import numpy as np
 
 from recorder import records as R
+from recorder.files import part_path_for
 from replay.errors import ReplayError
 
 RED = (230, 30, 30)
@@ -192,7 +193,7 @@ def export_rerun(
     replaced and a failed export leaves nothing behind.
     """
     from replay.export import ExportResult, _publish, _refuse_existing
-    from replay.source import open_source
+    from replay.source import open_log
 
     source, out = Path(source), Path(output)
     if out.suffix != ".rrd":
@@ -203,12 +204,12 @@ def export_rerun(
         msg = f"cannot write {out}: folder {out.parent} does not exist"
         raise ReplayError(msg)
     rr = _rerun()
-    part = out.with_name(out.name + ".part")
+    part = part_path_for(out)
     if part.exists():
         msg = f"{part} exists (a stopped export?); remove it and export again"
         raise ReplayError(msg)
     t0 = clock()
-    with open_source(source) as recording:
+    with open_log(source) as recording:
         if recording.truncated:
             msg = (
                 f"{source} is truncated (an unfinished recording, no MCAP footer); "

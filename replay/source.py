@@ -22,18 +22,21 @@ import os
 from collections.abc import Generator
 from dataclasses import dataclass, field
 from pathlib import Path
-from typing import Any
+from typing import TYPE_CHECKING, Any
 
 import numpy as np
 
 from lockctl.geometry import Box
 from recorder import records as R
 from recorder.errors import RecorderError
+from recorder.naming import PART_SUFFIX, SUFFIX, finished_name, parse_name, recording_stem
 from recorder.typestore import CAMERA_TOPICS
 from replay.errors import DamagedError, ReplayError
 
+if TYPE_CHECKING:
+    from recorder.reader import Recording
+
 SIDE_TOPICS = ("/lock/event", "/lock/track", "/lock/deviation", "/sim/truth")
-RECORDING_SUFFIXES = (".mcap", ".mcap.part")
 #: events after which the operator no longer locks: a segment ends there
 END_EVENTS = ("lock_stop", "estop")
 #: the start of a note about a damaged part left out of a run (``damaged_text``)
@@ -100,7 +103,7 @@ class SessionLog:
         if self._imu is None:
             imu: list[tuple[int, float]] = []
             if self.has_imu:
-                with open_source(self.path) as rec:
+                with open_log(self.path) as rec:
                     try:
                         for r in rec.records(["/vehicle/imu"], skip_damaged=True):
                             if isinstance(r, R.ImuRecord):
@@ -120,11 +123,8 @@ class SessionLog:
 
     @property
     def acquisition(self) -> str:
-        name = self.path.name
-        for suffix in (".mcap.part", ".mcap"):
-            if name.endswith(suffix):
-                return name[: -len(suffix)]
-        return self.path.stem
+        stem = recording_stem(self.path.name)
+        return self.path.stem if stem is None else stem
 
     @property
     def recorded_tracker(self) -> str:
@@ -139,10 +139,8 @@ class SessionLog:
         acq = self.metadata.get("acquisition") or {}
         dist, obj, rep = acq.get("disturbance"), acq.get("object"), acq.get("repeat", 1)
         if not (dist and obj):
-            from recorder.naming import parse_name
-
             try:
-                parsed = parse_name(self.acquisition + ".mcap")
+                parsed = parse_name(self.acquisition + SUFFIX)
                 dist, obj, rep = parsed.disturbance, parsed.object, parsed.repeat
             except RecorderError:
                 return {
@@ -184,11 +182,12 @@ def find_recordings(paths: list[str | Path]) -> tuple[list[Path], list[str]]:
     notes: list[str] = []
     for p in map(Path, paths):
         if p.is_dir():
-            inside = sorted(q for q in p.iterdir() if q.is_file() and q.name.endswith(".mcap"))
-            parts = sorted(q for q in p.iterdir() if q.name.endswith(".mcap.part"))
+            inside = sorted(q for q in p.iterdir() if q.is_file() and q.name.endswith(SUFFIX))
+            parts = sorted(q for q in p.iterdir() if q.name.endswith(PART_SUFFIX))
             for q in parts:
-                if q.with_name(q.name[: -len(".part")]).exists():
-                    notes.append(f"{q.name} left out: {q.name[:-5]} exists beside it")
+                final = finished_name(q.name)
+                if q.with_name(final).exists():
+                    notes.append(f"{q.name} left out: {final} exists beside it")
                 else:
                     inside.append(q)
             if not inside:
@@ -213,10 +212,11 @@ def find_recordings(paths: list[str | Path]) -> tuple[list[Path], list[str]]:
     return unique, notes
 
 
-def open_source(path: str | os.PathLike[str]) -> Any:
-    """Open a recording through the one reading path, ``recorder.reader.open_recording``;
-    ReplayError with the reader's one-line reason when it cannot (replay, export and the
-    dataset tools all open recordings here)."""
+def open_log(path: str | os.PathLike[str]) -> Recording:
+    """Open a recording file (a session log) through the one reading path,
+    ``recorder.reader.open_recording``; ReplayError with the reader's one-line reason when it
+    cannot (replay, export and the dataset tools all open recordings here).  Not
+    ``lockctl.video.open_source``, which opens a live video URL."""
     from recorder.errors import DamagedError as RecordingDamaged
     from recorder.reader import open_recording
 
@@ -316,7 +316,7 @@ def _segments(
 def load_session(path: str | Path) -> SessionLog:
     """Read the small topics of a recording; ReplayError with one line when it cannot."""
     path = Path(path)
-    with open_source(path) as rec:
+    with open_log(path) as rec:
         topics = rec.topics
         camera = next((t for t in CAMERA_TOPICS if t in topics), "")
         notes: list[str] = []
@@ -379,7 +379,7 @@ def iter_frames(log: SessionLog, notes: list[str] | None = None) -> Generator[R.
     """The camera frames in recorded order; a read error ends the stream with a note
     (appended to ``notes``, default ``log.notes``)."""
     out = log.notes if notes is None else notes
-    with open_source(log.path) as rec:
+    with open_log(log.path) as rec:
         try:
             for r in rec.records([log.camera_topic], skip_damaged=True):
                 if isinstance(r, R.FrameRecord):
