@@ -2,9 +2,11 @@
 
 One connection, two threads:
 
-- the reader parses every frame from the vehicle, keeps heartbeat, mode, armed, attitude
-  and depth, collects COMMAND_ACK, PARAM_VALUE (``lockctl.link_params``) and TIMESYNC
-  answers and hands each raw frame to ``on_record`` (the recorder's ``/vehicle/mavlink``);
+- the reader parses every frame from the vehicle, hands each raw frame to ``on_record``
+  (the recorder's ``/vehicle/mavlink``) and the parsed one to ``VehicleLink.rx``
+  (:class:`lockctl.link_state.LinkState`), which keeps heartbeat, mode, armed, attitude and
+  depth and collects COMMAND_ACK, PARAM_VALUE (``lockctl.link_params``) and TIMESYNC
+  answers;
 - the sender emits the GCS HEARTBEAT at 1 Hz (sysid 255, MAV_TYPE_GCS: ArduSub ignores
   MANUAL_CONTROL from any other sysid than its GCS) and repeats the current
   MANUAL_CONTROL at ``manual_hz``, far inside FS_PILOT_TIMEOUT.
@@ -18,7 +20,6 @@ from __future__ import annotations
 
 import threading
 import time
-from collections import deque
 from collections.abc import Callable
 from pathlib import Path
 from typing import Any
@@ -26,7 +27,8 @@ from typing import Any
 from lockctl import link_base, link_params
 from lockctl.errors import LockctlError
 from lockctl.link_base import MODE_NAMES, MODES, NEUTRAL, LinkStatus, mav, mode_number, parse_url
-from lockctl.link_params import PARAM_NAMES, ParamCache
+from lockctl.link_params import PARAM_NAMES
+from lockctl.link_state import LinkState
 from recorder.records import ImuRecord, MavlinkRecord
 
 __all__ = [
@@ -67,30 +69,24 @@ class VehicleLink:
         self._sysid, self._compid = sysid, compid
         self._key = load_signing_key(signing_key) if signing_key else None
         self._attitude_hz, self._manual_period = attitude_hz, int(1e9 / manual_hz)
-        self._lost_after, self._ttl = lost_after_ns, command_ttl_ns
+        self._ttl = command_ttl_ns
         self._clock, self._mono = clock, monotonic
-        self._on_record, self._on_attitude, self._on_event = on_record, on_attitude, on_event
+        self._on_record = on_record
+        #: what the vehicle has told us (heartbeat, attitude, answers), kept by the reader
+        self.rx = LinkState(
+            lost_after_ns=lost_after_ns,
+            monotonic=monotonic,
+            on_attitude=on_attitude,
+            on_event=on_event,
+        )
+        self.param_cache = self.rx.param_cache  # PARAM_VALUE answers (lockctl.link_params)
         self._conn: Any = None
         self._tx_lock = threading.Lock()  # pymavlink's packer (seq, signing) is not thread safe
-        self._state = threading.Condition()
         self._stop = threading.Event()
         self._threads: list[threading.Thread] = []
         self._cmd: tuple[int, int, int, int] = NEUTRAL
         self._cmd_set_ns = 0
         self._last_manual_ns = 0
-        self._target = (1, 1)
-        self._hb_ns = 0
-        self._hb_times: deque[int] = deque(maxlen=10)
-        self._hb: Any = None
-        self._att: ImuRecord | None = None
-        self._depth = float("nan")
-        self._acks: dict[int, int] = {}
-        self.param_cache = ParamCache()
-        self._timesync: dict[int, int] = {}  # ts1 sent -> monotonic ns answered
-        self._other_gcs_ns = 0
-        self.pilot_gain: float | None = None  # ArduSub's live joystick gain (PilotGain)
-        self.vehicle_signs = False  # its heartbeats come signed (MAVLink 2 signing)
-        self._was_ok = self._ever_ok = False
         self.closed = False
 
     # -- lifecycle ------------------------------------------------------------------------
@@ -129,14 +125,7 @@ class VehicleLink:
         self._request_streams()
 
     def wait_heartbeat(self, timeout_s: float) -> bool:
-        deadline = self._mono() + int(timeout_s * 1e9)
-        with self._state:
-            while self._hb_ns == 0 and not self._stop.is_set():
-                left = (deadline - self._mono()) / 1e9
-                if left <= 0:
-                    return False
-                self._state.wait(min(left, 0.1))
-        return self._hb_ns != 0
+        return self.rx.wait_heartbeat(timeout_s, self._stop)
 
     def close(self) -> None:
         """Neutral first (three times: UDP may drop one), then stop the threads. Idempotent."""
@@ -166,7 +155,7 @@ class VehicleLink:
     def _transmit(self, cmd: tuple[int, int, int, int]) -> int:
         if self._conn is None or self._stop.is_set():
             return self._mono()
-        self.send_msg(self._conn.mav.manual_control_encode(self._target[0], *cmd, 0))
+        self.send_msg(self._conn.mav.manual_control_encode(self.rx.target[0], *cmd, 0))
         self._last_manual_ns = self._mono()
         return self._last_manual_ns
 
@@ -208,7 +197,7 @@ class VehicleLink:
             raise LockctlError(msg)
         deadline = self._mono() + int(timeout_s * 1e9)
         while self._mono() < deadline:
-            if self._hb is not None and self._hb.custom_mode == num:
+            if (hb := self.rx.hb) is not None and hb.custom_mode == num:
                 return
             time.sleep(0.02)
         msg = (
@@ -220,18 +209,9 @@ class VehicleLink:
     def command_long(self, command: int, *params: float, timeout_s: float = 3.0) -> int | None:
         """Send COMMAND_LONG; return the MAV_RESULT of its COMMAND_ACK or None on timeout."""
         p = [float(v) for v in params] + [0.0] * (7 - len(params))
-        with self._state:
-            self._acks.pop(command, None)
-        msg = self._conn.mav.command_long_encode(*self._target, command, 0, *p)
-        self.send_msg(msg)
-        deadline = self._mono() + int(timeout_s * 1e9)
-        with self._state:
-            while command not in self._acks:
-                left = (deadline - self._mono()) / 1e9
-                if left <= 0 or self._stop.is_set():
-                    return None
-                self._state.wait(min(left, 0.1))
-            return self._acks.pop(command)
+        self.rx.forget_ack(command)
+        self.send_msg(self._conn.mav.command_long_encode(*self.rx.target, command, 0, *p))
+        return self.rx.wait_ack(command, timeout_s, self._stop)
 
     def read_params(
         self, names: tuple[str, ...] = PARAM_NAMES, timeout_s: float = 2.0, settle_s: float = 0.3
@@ -253,13 +233,11 @@ class VehicleLink:
 
     def timesync_answer(self, ts1: int, timeout_s: float) -> int | None:
         """Monotonic ns the answer to the request ``ts1`` arrived, None when none came."""
-        with self._state:
-            self._state.wait_for(lambda: ts1 in self._timesync, timeout_s)
-            return self._timesync.pop(ts1, None)
+        return self.rx.timesync_answer(ts1, timeout_s)
 
     @property
     def target(self) -> tuple[int, int]:
-        return self._target
+        return self.rx.target
 
     def encoder(self) -> Any:
         return self._conn.mav
@@ -281,12 +259,22 @@ class VehicleLink:
             (mav.MAV_DATA_STREAM_EXTRA1, self._attitude_hz),
             (mav.MAV_DATA_STREAM_EXTRA2, 5),
         ):
-            msg = self._conn.mav.request_data_stream_encode(*self._target, stream, int(hz), 1)
+            msg = self._conn.mav.request_data_stream_encode(*self.rx.target, stream, int(hz), 1)
             self.send_msg(msg)
 
     # -- observation ----------------------------------------------------------------------------
     def attitude(self) -> ImuRecord | None:
-        return self._att
+        return self.rx.att
+
+    @property
+    def pilot_gain(self) -> float | None:
+        """ArduSub's live joystick gain (its PilotGain NAMED_VALUE_FLOAT), None until sent."""
+        return self.rx.pilot_gain
+
+    @property
+    def vehicle_signs(self) -> bool:
+        """The vehicle's heartbeats come signed (MAVLink 2 signing)."""
+        return self.rx.vehicle_signs
 
     @property
     def manual_hz(self) -> float:
@@ -301,42 +289,17 @@ class VehicleLink:
     @property
     def lost_after_ns(self) -> int:
         """The link counts as lost after this long without a heartbeat."""
-        return self._lost_after
+        return self.rx.lost_after_ns
 
     def other_gcs(self) -> bool:
         """Another ground station sent MANUAL_CONTROL within the last 5 s."""
-        return self._other_gcs_ns != 0 and self._mono() - self._other_gcs_ns < 5_000_000_000
+        return self.rx.other_gcs()
 
     def link_ok(self) -> bool:
-        return self._hb_ns != 0 and self._mono() - self._hb_ns < self._lost_after
+        return self.rx.link_ok()
 
     def status(self) -> LinkStatus:
-        hb, att, now = self._hb, self._att, self._mono()
-        times = list(self._hb_times)
-        # one interval is enough for a rate: ArduSub beats at 1 Hz and a check cannot wait long
-        rate = (len(times) - 1) / ((times[-1] - times[0]) / 1e9) if len(times) > 1 else 0.0
-        num = int(hb.custom_mode) if hb is not None else -1
-        params = self.param_cache.values()
-        return LinkStatus(
-            url=self.url,
-            connected=self._hb_ns != 0,
-            link_ok=self.link_ok(),
-            heartbeat_age_s=(now - self._hb_ns) / 1e9 if self._hb_ns else float("inf"),
-            heartbeat_hz=rate,
-            armed=bool(hb and hb.base_mode & mav.MAV_MODE_FLAG_SAFETY_ARMED),
-            mode=MODE_NAMES.get(num, str(num)) if hb is not None else "?",
-            mode_number=num,
-            vehicle_type=int(hb.type) if hb is not None else -1,
-            autopilot=int(hb.autopilot) if hb is not None else -1,
-            sysid=self._target[0],
-            yaw=att.yaw if att else float("nan"),
-            roll=att.roll if att else float("nan"),
-            pitch=att.pitch if att else float("nan"),
-            depth=self._depth,
-            attitude_stamp_ns=att.stamp_ns if att else 0,
-            other_gcs=self.other_gcs(),
-            params=params,
-        )
+        return self.rx.status(self.url)
 
     # -- threads ---------------------------------------------------------------------------
     def send_msg(self, msg: Any) -> None:
@@ -371,7 +334,7 @@ class VehicleLink:
                 time.sleep(0.05)
                 continue
             if msg is None:
-                self._check_lost()
+                self.rx.check_lost()
                 continue
             kind = msg.get_type()
             if kind == "BAD_DATA":
@@ -379,77 +342,5 @@ class VehicleLink:
             stamp = self._clock()
             if self._on_record is not None:
                 self._on_record(MavlinkRecord(stamp, False, kind, bytes(msg.get_msgbuf())))
-            self._handle(kind, msg, stamp)
-            self._check_lost()
-
-    def _handle(self, kind: str, msg: Any, stamp: int) -> None:
-        src = (msg.get_srcSystem(), msg.get_srcComponent())
-        if kind == "HEARTBEAT":
-            if msg.type == mav.MAV_TYPE_GCS or msg.autopilot == mav.MAV_AUTOPILOT_INVALID:
-                return  # another GCS, a camera manager, ...: not the vehicle
-            now = self._mono()
-            buf = msg.get_msgbuf()  # MAVLink 2 with the "signed" incompat flag
-            self.vehicle_signs = len(buf) > 2 and buf[0] == 0xFD and bool(buf[2] & 0x01)
-            with self._state:
-                self._target, self._hb, self._hb_ns = src, msg, now
-                self._hb_times.append(now)
-                self._state.notify_all()
-            if not self._was_ok:
-                self._event(
-                    "link_restored" if self._ever_ok else "link_up",
-                    {"sysid": src[0], "compid": src[1]},
-                )
-                self._was_ok = self._ever_ok = True
-        elif kind == "ATTITUDE":
-            att = ImuRecord(
-                stamp,
-                msg.roll,
-                msg.pitch,
-                msg.yaw,
-                msg.rollspeed,
-                msg.pitchspeed,
-                msg.yawspeed,
-                int(msg.time_boot_ms),
-            )
-            self._att = att
-            if self._on_attitude is not None:
-                self._on_attitude(att)
-        elif kind == "VFR_HUD":
-            self._depth = -float(msg.alt)  # ArduSub reports depth as negative altitude
-        elif kind == "COMMAND_ACK":
-            with self._state:
-                self._acks[int(msg.command)] = int(msg.result)
-                self._state.notify_all()
-        elif kind == "PARAM_VALUE":
-            self.param_cache.on_value(msg)
-        elif kind == "TIMESYNC":
-            if msg.tc1 != 0:  # an answer to ours (a tc1 = 0 from the vehicle is its own request)
-                with self._state:
-                    self._timesync[int(msg.ts1)] = self._mono()
-                    self._state.notify_all()
-        elif kind == "NAMED_VALUE_FLOAT":
-            name = msg.name if isinstance(msg.name, str) else msg.name.decode()
-            if name.rstrip("\x00") == "PilotGain":
-                self.pilot_gain = float(msg.value)
-        elif kind == "MANUAL_CONTROL":
-            # we never receive our own frames, so this is another pilot on the same vehicle
-            now = self._mono()
-            if now - self._other_gcs_ns > 5_000_000_000:
-                self._event(
-                    "info",
-                    {
-                        "warning": "another ground station sends MANUAL_CONTROL",
-                        "sysid": src[0],
-                        "compid": src[1],
-                    },
-                )
-            self._other_gcs_ns = now
-
-    def _check_lost(self) -> None:
-        if self._was_ok and not self.link_ok():
-            self._was_ok = False
-            self._event("link_lost", {"heartbeat_age_s": (self._mono() - self._hb_ns) / 1e9})
-
-    def _event(self, kind: str, detail: dict[str, Any]) -> None:
-        if self._on_event is not None:
-            self._on_event(kind, detail)
+            self.rx.handle(kind, msg, stamp)
+            self.rx.check_lost()
