@@ -6,12 +6,13 @@ In both cases every address that sends us a packet is answered too, so a ``udpin
 ``udpout`` ground station both work against either.  The socket is our own (not a pymavlink
 connection) so that a port in use becomes one clear LockctlError.
 
-Telemetry (rates from SET_MESSAGE_INTERVAL, MAV_CMD_SET_MESSAGE_INTERVAL or
-REQUEST_DATA_STREAM; the defaults below are rovlock's, chosen so a ground station that asks for
-nothing still gets attitude at 10 Hz): HEARTBEAT 1 Hz; ATTITUDE; VFR_HUD (alt = -depth);
-GLOBAL_POSITION_INT (relative_alt = -depth in mm); SCALED_PRESSURE2 (the Bar30 depth sensor of
-a BlueROV2: absolute water pressure, fresh water); SYS_STATUS; NAMED_VALUE_FLOAT "PilotGain";
-STATUSTEXT whenever the autopilot has something to say.
+Telemetry (encoded in ``mavlink_telemetry.py``; rates from SET_MESSAGE_INTERVAL,
+MAV_CMD_SET_MESSAGE_INTERVAL or REQUEST_DATA_STREAM; the defaults are rovlock's, chosen so
+a ground station that asks for nothing still gets attitude at 10 Hz): HEARTBEAT 1 Hz;
+ATTITUDE; VFR_HUD (alt = -depth); GLOBAL_POSITION_INT (relative_alt = -depth in mm);
+SCALED_PRESSURE2 (the Bar30 depth sensor of a BlueROV2: absolute water pressure, fresh
+water); SYS_STATUS; NAMED_VALUE_FLOAT "PilotGain"; STATUSTEXT whenever the autopilot has
+something to say.
 
 With a signing key every outgoing packet is signed and every unsigned or wrongly signed packet
 is dropped (only RADIO_STATUS may come unsigned, as in ArduPilot).
@@ -20,7 +21,6 @@ is dropped (only RADIO_STATUS may come unsigned, as in ArduPilot).
 from __future__ import annotations
 
 import errno
-import math
 import re
 import select
 import socket
@@ -29,69 +29,22 @@ import time
 from collections.abc import Callable
 from pathlib import Path
 from types import SimpleNamespace
-from typing import NamedTuple
 
 from pymavlink.dialects.v20 import ardupilotmega as mavlink2
 
 from lockctl.errors import LockctlError
-from lockctl.sim.ardusub import MODES, PARAM_SPEC, ArduSub, VehicleState
+from lockctl.sim.ardusub import PARAM_SPEC, ArduSub
+from lockctl.sim.mavlink_telemetry import (
+    DEFAULT_RATES_HZ,
+    SENDABLE,
+    STREAMS,
+    Telemetry,
+    send_telemetry,
+)
 
 mav = mavlink2
 _SEC = 1_000_000_000
 PEER_TTL_NS = 10 * _SEC  # answer an address for this long after its last packet
-
-DEFAULT_RATES_HZ: dict[int, float] = {
-    mav.MAVLINK_MSG_ID_HEARTBEAT: 1.0,
-    mav.MAVLINK_MSG_ID_ATTITUDE: 10.0,
-    mav.MAVLINK_MSG_ID_VFR_HUD: 4.0,
-    mav.MAVLINK_MSG_ID_GLOBAL_POSITION_INT: 4.0,
-    mav.MAVLINK_MSG_ID_SCALED_PRESSURE2: 2.0,
-    mav.MAVLINK_MSG_ID_SYS_STATUS: 2.0,
-    mav.MAVLINK_MSG_ID_NAMED_VALUE_FLOAT: 1.0,
-}
-#: what AUTOPILOT_VERSION reports: the ArduSub release whose behaviour is modelled
-ARDUSUB_VERSION = (4, 1, 2)
-_BASE_MODE = (
-    mav.MAV_MODE_FLAG_STABILIZE_ENABLED
-    | mav.MAV_MODE_FLAG_MANUAL_INPUT_ENABLED
-    | mav.MAV_MODE_FLAG_CUSTOM_MODE_ENABLED
-)
-_SENSORS = (
-    mav.MAV_SYS_STATUS_SENSOR_3D_GYRO
-    | mav.MAV_SYS_STATUS_SENSOR_3D_ACCEL
-    | mav.MAV_SYS_STATUS_SENSOR_ABSOLUTE_PRESSURE
-    | mav.MAV_SYS_STATUS_SENSOR_MOTOR_OUTPUTS
-    | mav.MAV_SYS_STATUS_AHRS
-)
-_CAPS = (
-    mav.MAV_PROTOCOL_CAPABILITY_MAVLINK2
-    | mav.MAV_PROTOCOL_CAPABILITY_PARAM_FLOAT
-    | mav.MAV_PROTOCOL_CAPABILITY_COMMAND_INT
-)
-#: every message send_message() knows (periodic ones plus those sent on request)
-SENDABLE = frozenset(DEFAULT_RATES_HZ) | {mav.MAVLINK_MSG_ID_AUTOPILOT_VERSION}
-# REQUEST_DATA_STREAM stream ids -> the messages ArduPilot puts in them (that we have).
-STREAMS: dict[int, tuple[int, ...]] = {
-    mav.MAV_DATA_STREAM_RAW_SENSORS: (mav.MAVLINK_MSG_ID_SCALED_PRESSURE2,),
-    mav.MAV_DATA_STREAM_EXTENDED_STATUS: (mav.MAVLINK_MSG_ID_SYS_STATUS,),
-    mav.MAV_DATA_STREAM_POSITION: (mav.MAVLINK_MSG_ID_GLOBAL_POSITION_INT,),
-    mav.MAV_DATA_STREAM_EXTRA1: (mav.MAVLINK_MSG_ID_ATTITUDE,),
-    mav.MAV_DATA_STREAM_EXTRA2: (mav.MAVLINK_MSG_ID_VFR_HUD,),
-    mav.MAV_DATA_STREAM_EXTRA3: (mav.MAVLINK_MSG_ID_NAMED_VALUE_FLOAT,),
-}
-
-
-class Telemetry(NamedTuple):
-    """A consistent snapshot of the simulated vehicle for one round of telemetry."""
-
-    roll: float
-    pitch: float
-    yaw: float  # rad, NED
-    rollspeed: float
-    pitchspeed: float
-    yawspeed: float
-    state: VehicleState  # depth (+ down), climb rate (+ up), ...
-    throttle: float = 0.0  # last heave demand, -1..1
 
 
 def load_signing_key(path: Path | str) -> bytes:
@@ -237,54 +190,9 @@ class MavlinkServer:
     def send_message(self, msg_id: int, t: Telemetry, now: int) -> bool:
         """Send one message of the kinds we have; False for a kind we do not send."""
         boot_ms = (now - self.boot_ns) // 1_000_000 & 0xFFFFFFFF
-        depth, climb = t.state.depth, t.state.climb_rate
-        ap = self.autopilot
-        if msg_id == mav.MAVLINK_MSG_ID_HEARTBEAT:
-            with self.lock:
-                armed, mode, fs = ap.armed, ap.mode, ap.failsafe_pilot
-            base = _BASE_MODE
-            if mode == MODES["POSHOLD"]:
-                base |= mav.MAV_MODE_FLAG_GUIDED_ENABLED
-            if armed:
-                base |= mav.MAV_MODE_FLAG_SAFETY_ARMED
-            status = mav.MAV_STATE_ACTIVE if armed else mav.MAV_STATE_STANDBY
-            status = mav.MAV_STATE_CRITICAL if fs else status
-            self.mav.heartbeat_send(
-                mav.MAV_TYPE_SUBMARINE, mav.MAV_AUTOPILOT_ARDUPILOTMEGA, base, mode, status
-            )
-        elif msg_id == mav.MAVLINK_MSG_ID_ATTITUDE:
-            self.mav.attitude_send(
-                boot_ms, t.roll, t.pitch, t.yaw, t.rollspeed, t.pitchspeed, t.yawspeed
-            )
-        elif msg_id == mav.MAVLINK_MSG_ID_VFR_HUD:
-            heading = int(round(math.degrees(t.yaw))) % 360
-            throttle = int(round(abs(t.throttle) * 100))
-            self.mav.vfr_hud_send(0.0, 0.0, heading, throttle, -depth, climb)
-        elif msg_id == mav.MAVLINK_MSG_ID_GLOBAL_POSITION_INT:
-            hdg = int(round(math.degrees(t.yaw) * 100)) % 36000
-            alt_mm = int(round(-depth * 1000))
-            self.mav.global_position_int_send(
-                boot_ms, 0, 0, alt_mm, alt_mm, 0, 0, int(round(-climb * 100)), hdg
-            )
-        elif msg_id == mav.MAVLINK_MSG_ID_SCALED_PRESSURE2:
-            # fresh water (ArduSub BARO_SPEC_GRAV 1.0): 997 kg/m3 * 9.81 m/s2 per metre
-            press = 1013.25 + max(depth, 0.0) * 997.0 * 9.80665 / 100.0
-            self.mav.scaled_pressure2_send(boot_ms, press, 0.0, 2200)
-        elif msg_id == mav.MAVLINK_MSG_ID_SYS_STATUS:
-            # all present, enabled and healthy; a 4S battery at 16.0 V, 2.5 A, 90 %
-            ss = _SENSORS
-            self.mav.sys_status_send(ss, ss, ss, 150, 16000, 250, 90, 0, 0, 0, 0, 0, 0)
-        elif msg_id == mav.MAVLINK_MSG_ID_NAMED_VALUE_FLOAT:
-            self.mav.named_value_float_send(boot_ms, b"PilotGain", float(ap.gain))
-        elif msg_id == mav.MAVLINK_MSG_ID_AUTOPILOT_VERSION:
-            # flight_sw_version: major, minor, patch, FIRMWARE_VERSION_TYPE_OFFICIAL (255)
-            major, minor, patch = ARDUSUB_VERSION
-            version = major << 24 | minor << 16 | patch << 8 | 255
-            zeros = [0] * 8
-            self.mav.autopilot_version_send(_CAPS, version, 0, 0, 0, zeros, zeros, zeros, 0, 0, 0)
-        else:
-            return False
-        return True
+        return send_telemetry(
+            self.mav, msg_id, t, boot_ms=boot_ms, ap=self.autopilot, lock=self.lock
+        )
 
     # -- incoming -------------------------------------------------------------------------
     def handle(self, msg: mavlink2.MAVLink_message) -> None:
