@@ -126,6 +126,12 @@ def _broken_pipe() -> int:
 
 
 def main(argv: Sequence[str] | None = None) -> int:
+    from lockctl.distribution import foreign_package
+
+    clash = foreign_package()  # before any subcommand module imports recorder or replay
+    if clash is not None:
+        print(f"rovlock: {clash}", file=sys.stderr)
+        return 2
     try:
         try:
             return _main(argv)
