@@ -18,7 +18,14 @@ import sys
 import threading
 import time
 from pathlib import Path
-from typing import Any
+from typing import TYPE_CHECKING, Any
+
+from lockctl.errors import LockctlError
+
+if TYPE_CHECKING:
+    from lockctl.engine import EngineConfig
+    from lockctl.geometry import Box
+    from lockctl.lock_summary import LockSummary
 
 EPILOG = """example:
   rovlock lock --tracker csrt --object s --disturbance with --duration 60 --out recordings
@@ -28,6 +35,7 @@ EPILOG = """example:
 
 
 def register(subparsers: Any) -> None:
+    # one flat list of options, as --help shows them: longer than 60 lines, read as a table
     p = subparsers.add_parser(
         "lock",
         help="run one headless locking session and record it",
@@ -139,8 +147,6 @@ def _status(engine: Any, t: float) -> str:
 def check_seconds(option: str, value: float, *, zero_ok: bool = False) -> float:
     """A duration option is a finite number of seconds > 0 (>= 0 with ``zero_ok``):
     refused here, before anything connects, rather than blamed on the vehicle later."""
-    from lockctl.errors import LockctlError
-
     if not math.isfinite(value) or value < 0 or (value == 0 and not zero_ok):
         least = ">= 0" if zero_ok else "> 0"
         msg = f"{option} {value:g} must be a number of seconds {least}"
@@ -149,40 +155,68 @@ def check_seconds(option: str, value: float, *, zero_ok: bool = False) -> float:
 
 
 def run(args: argparse.Namespace) -> int:
-    from lockctl.control import DEFAULT_GAINS, Gains
-    from lockctl.engine import Engine, EngineConfig
-    from lockctl.engine.simbridge import SimBridge, truth_pose
-    from lockctl.errors import LockctlError
-    from lockctl.geometry import Box
+    from lockctl.engine import Engine
     from lockctl.lock_summary import LockSummary
     from lockctl.lock_summary import result as lock_result
+
+    sim = args.vehicle == "sim"
+    cfg, box = _config(args, sim)  # every bad option refused before anything connects
+    engine = Engine(cfg)
+    stop = threading.Event()
+    caught: list[int] = []
+
+    def on_signal(signum: int, _frame: Any) -> None:
+        caught.append(signum)
+        stop.set()
+
+    old = {s: signal.signal(s, on_signal) for s in (signal.SIGINT, signal.SIGTERM, signal.SIGHUP)}
+    out = sys.stderr if args.json else sys.stdout
+    summary = LockSummary()
+    engine.on_step = summary.on_step  # the control thread: LockSummary never blocks it
+    try:
+        engine.start(link_timeout_s=args.link_timeout)
+        _prepare(engine, args, sim, out)
+        if _wait_for_target(engine, box, stop):
+            _lock(engine, args, box, summary, out)
+        _hold(engine, args, stop, out)
+    finally:
+        fault = _vehicle_fault(engine, at_end=True)
+        engine.close()  # neutral first, then the recording finished
+        summary.finish()
+        for s, h in old.items():
+            signal.signal(s, h)
+    result = lock_result(engine, summary, sim, caught)
+    if fault is not None:
+        result["vehicle_error"] = fault
+    if args.json:
+        _say(json.dumps(result, sort_keys=True), sys.stdout)
+    else:
+        for k, v in result.items():
+            _say(f"{k}: {v}", sys.stdout)
+    if engine.recording is not None and engine.recording.final is None:
+        return 1  # the recording could not be finished (the reason is in "recording_error")
+    if fault is not None:
+        return 1  # the vehicle went away (the reason is in "vehicle_error")
+    return 128 + caught[0] if caught else 0
+
+
+def _config(args: argparse.Namespace, sim: bool) -> tuple[EngineConfig, Box | None]:
+    """The engine's config and the box to lock on (None: the simulator's true box), or
+    LockctlError for the first bad option; the recording folder is created."""
+    from lockctl.control import DEFAULT_GAINS, Gains
+    from lockctl.engine import EngineConfig
+    from lockctl.link import mode_number, parse_url
     from lockctl.sim.config import parse_size
     from lockctl.tracker_registry import parse_params, tracker_name
 
-    sim = args.vehicle == "sim"
     check_seconds("--duration", args.duration)
     check_seconds("--link-timeout", args.link_timeout)
     check_seconds("--status-every", args.status_every, zero_ok=True)
-    from lockctl.link import mode_number, parse_url
-
     if not sim:
         parse_url(args.vehicle)  # a malformed URL is the first thing to say
     if args.mode is not None:
         mode_number(args.mode)  # refused before connecting, not after
-    roi = args.roi or ("auto" if sim else None)
-    if roi is None:
-        msg = "--roi x,y,w,h is needed with a real vehicle (auto is for the simulator)"
-        raise LockctlError(msg)
-    box: Box | None = None
-    if roi in ("auto", "truth"):
-        if not sim:
-            msg = f"--roi {roi} takes the simulator's true box: it needs --vehicle sim"
-            raise LockctlError(msg)
-    else:
-        try:
-            box = Box.parse(roi)
-        except ValueError as exc:
-            raise LockctlError(str(exc)) from None
+    box = _box(args.roi, sim)
     gains = Gains.load(args.gains) if args.gains else DEFAULT_GAINS
     work = parse_size(args.work_size) if args.work_size else None
     try:
@@ -205,73 +239,77 @@ def run(args: argparse.Namespace) -> int:
         signing_key=args.signing_key,
         tracker_params=parse_params(args.tracker_param) or None,
     )
-    engine = Engine(cfg)
-    stop = threading.Event()
-    caught: list[int] = []
+    return cfg, box
 
-    def on_signal(signum: int, _frame: Any) -> None:
-        caught.append(signum)
-        stop.set()
 
-    old = {s: signal.signal(s, on_signal) for s in (signal.SIGINT, signal.SIGTERM, signal.SIGHUP)}
-    out = sys.stderr if args.json else sys.stdout
-    summary = LockSummary()
-    engine.on_step = summary.on_step  # the control thread: LockSummary never blocks it
+def _box(roi: str | None, sim: bool) -> Box | None:
+    """``--roi`` as a Box; None for ``auto``/``truth`` (the simulator's true box)."""
+    from lockctl.geometry import Box
+
+    roi = roi or ("auto" if sim else None)
+    if roi is None:
+        msg = "--roi x,y,w,h is needed with a real vehicle (auto is for the simulator)"
+        raise LockctlError(msg)
+    if roi in ("auto", "truth"):
+        if not sim:
+            msg = f"--roi {roi} takes the simulator's true box: it needs --vehicle sim"
+            raise LockctlError(msg)
+        return None
     try:
-        engine.start(link_timeout_s=args.link_timeout)
-        _prepare(engine, args, sim, out)
-        deadline = time.monotonic() + 10.0
-        while engine.latest_frame() is None or (box is None and engine.truth_box() is None):
-            if (fault := _vehicle_fault(engine)) is not None:
-                raise LockctlError(fault, status=1)
-            if stop.is_set() or time.monotonic() > deadline:
-                if stop.is_set():
-                    break
-                msg = "no camera frame (or no visible target) within 10 s: nothing to lock on"
-                raise LockctlError(msg)
-            stop.wait(0.05)
-        if not stop.is_set():
-            target = box if box is not None else engine.truth_box()
-            if target is None:
-                msg = "the simulator's target left the view before the lock"
-                raise LockctlError(msg)
-            if engine.sim is not None:
-                summary.measure_truth(SimBridge(engine.sim), truth_pose(engine.sim.truth()))
-            engine.start_lock(target)
-            rec = engine.recording
-            _say(
-                f"locked on {','.join(f'{v:.0f}' for v in target)} with {args.tracker}, "
-                f"recording {rec.path if rec is not None else '-'}",
-                out,
-            )
-        t0 = time.monotonic()
-        next_status = t0 + args.status_every if args.status_every > 0 else math.inf
-        while not stop.is_set() and time.monotonic() - t0 < args.duration:
-            if (fault := _vehicle_fault(engine)) is not None:
-                break  # the engine sent neutral already; holding on for nothing helps no one
-            stop.wait(min(0.05, max(0.0, next_status - time.monotonic())))
-            if time.monotonic() >= next_status:
-                _say(_status(engine, time.monotonic() - t0), out)
-                next_status += args.status_every
-    finally:
-        fault = _vehicle_fault(engine, at_end=True)
-        engine.close()  # neutral first, then the recording finished
-        summary.finish()
-        for s, h in old.items():
-            signal.signal(s, h)
-    result = lock_result(engine, summary, sim, caught)
-    if fault is not None:
-        result["vehicle_error"] = fault
-    if args.json:
-        _say(json.dumps(result, sort_keys=True), sys.stdout)
-    else:
-        for k, v in result.items():
-            _say(f"{k}: {v}", sys.stdout)
-    if engine.recording is not None and engine.recording.final is None:
-        return 1  # the recording could not be finished (the reason is in "recording_error")
-    if fault is not None:
-        return 1  # the vehicle went away (the reason is in "vehicle_error")
-    return 128 + caught[0] if caught else 0
+        return Box.parse(roi)
+    except ValueError as exc:
+        raise LockctlError(str(exc)) from None
+
+
+def _wait_for_target(engine: Any, box: Box | None, stop: threading.Event) -> bool:
+    """Wait (10 s at most) for a camera frame and, without a box, a visible true target;
+    False when a signal came first."""
+    deadline = time.monotonic() + 10.0
+    while engine.latest_frame() is None or (box is None and engine.truth_box() is None):
+        if (fault := _vehicle_fault(engine)) is not None:
+            raise LockctlError(fault, status=1)
+        if stop.is_set():
+            return False
+        if time.monotonic() > deadline:
+            msg = "no camera frame (or no visible target) within 10 s: nothing to lock on"
+            raise LockctlError(msg)
+        stop.wait(0.05)
+    return not stop.is_set()
+
+
+def _lock(
+    engine: Any, args: argparse.Namespace, box: Box | None, summary: LockSummary, out: Any
+) -> None:
+    """Lock on the box (or the simulator's true box now), the true pose noted first."""
+    from lockctl.engine.simbridge import SimBridge, truth_pose
+
+    target = box if box is not None else engine.truth_box()
+    if target is None:
+        msg = "the simulator's target left the view before the lock"
+        raise LockctlError(msg)
+    if engine.sim is not None:
+        summary.measure_truth(SimBridge(engine.sim), truth_pose(engine.sim.truth()))
+    engine.start_lock(target)
+    rec = engine.recording
+    _say(
+        f"locked on {','.join(f'{v:.0f}' for v in target)} with {args.tracker}, "
+        f"recording {rec.path if rec is not None else '-'}",
+        out,
+    )
+
+
+def _hold(engine: Any, args: argparse.Namespace, stop: threading.Event, out: Any) -> None:
+    """``--duration`` seconds (or until a signal, or the vehicle goes), a status line every
+    ``--status-every`` seconds."""
+    t0 = time.monotonic()
+    next_status = t0 + args.status_every if args.status_every > 0 else math.inf
+    while not stop.is_set() and time.monotonic() - t0 < args.duration:
+        if _vehicle_fault(engine) is not None:
+            break  # the engine sent neutral already; holding on for nothing helps no one
+        stop.wait(min(0.05, max(0.0, next_status - time.monotonic())))
+        if time.monotonic() >= next_status:
+            _say(_status(engine, time.monotonic() - t0), out)
+            next_status += args.status_every
 
 
 def _vehicle_fault(engine: Any, *, at_end: bool = False) -> str | None:
@@ -298,7 +336,6 @@ def _vehicle_fault(engine: Any, *, at_end: bool = False) -> str | None:
 def _prepare(engine: Any, args: argparse.Namespace, sim: bool, out: Any) -> None:
     """Mode, the preflight check said (after the mode, so it checks that one), then arm."""
     from lockctl import preflight
-    from lockctl.errors import LockctlError
 
     mode = args.mode or ("ALT_HOLD" if sim else None)
     if mode:
