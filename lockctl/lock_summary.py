@@ -23,6 +23,7 @@ from lockctl import preflight
 from lockctl.deviation import wrap_pi
 from lockctl.engine.simbridge import SimBridge, truth_pose
 from lockctl.errors import LockctlError
+from lockctl.lock_state import LockState
 
 if TYPE_CHECKING:
     from lockctl.session import StepOutput
@@ -67,7 +68,7 @@ class LockSummary:
         self.processed += 1
         if out.failure and not self.fail:
             self.fail = out.failure
-        if out.deviation is not None and out.state == "locked":
+        if out.deviation is not None and out.state == LockState.LOCKED:
             self.pos_px.append(math.hypot(out.deviation.dx, out.deviation.dy))
             self.yaw.append(abs(out.deviation.dyaw))
         if self._thread is not None:

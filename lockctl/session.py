@@ -10,9 +10,10 @@ virtual time (``replay.closedloop``).  The tracker step inside it (init on the w
 image at scale, update, box back to camera pixels, the MOSSE box probe, the deviation
 reference) is ``lockctl.tracking``, which replay calls too, so both step the same way.
 
-States: ``idle`` (no lock: neutral), ``locked`` (tracking and commanding), ``lost``
-(the track, the link, the video or the disk failed: neutral, and it stays neutral until
-the operator locks again), ``stopped`` (e-stop or shut down: neutral).
+States (``lockctl.lock_state.LockState``): ``idle`` (no lock: neutral), ``locked``
+(tracking and commanding), ``lost`` (the track, the link, the video or the disk failed:
+neutral, and it stays neutral until the operator locks again), ``stopped`` (e-stop or
+shut down: neutral).
 
 The PI integral is scaled by the real time step, taken from the stamps of the frames the
 tracker processed (clamped to ``MAX_DT_S`` so a stall cannot wind the integral up).
@@ -46,6 +47,7 @@ from lockctl.deviation import Deviation, compute_deviation
 from lockctl.errors import LockctlError
 from lockctl.failure import FailureConfig, FailureDetector
 from lockctl.geometry import Box
+from lockctl.lock_state import LockState
 from lockctl.tracker_registry import tracker_name
 from lockctl.tracking import (
     FIRST_UPDATE_PROBE,
@@ -68,7 +70,6 @@ from recorder.records import (
     TrackRecord,
 )
 
-STATES = ("idle", "locked", "lost", "stopped")
 MAX_DT_S = 0.5
 #: the tracker step lives in lockctl.tracking; these names stay importable from here
 __all__ = [
@@ -110,7 +111,7 @@ class CoreFrame(NamedTuple):
 
 
 class StepOutput(NamedTuple):
-    state: str
+    state: LockState
     command: ManualControl
     frame_seq: int
     box: Box | None  # the box used (camera pixels), None when nothing was tracked
@@ -176,7 +177,7 @@ class LockCore:
         self.around_update = around_update
         self.gains = gains
         self.controller = controller or Controller(gains)
-        self.state = "idle"
+        self.state: LockState = LockState.IDLE
         self.run: TrackerRun | None = None  # the tracker of the current lock
         self.ref_box: Box | None = None  # the operator's box (after any MOSSE probe)
         # what dX, dY, dS are taken against: the tracker's own box for ref_box (see the
@@ -200,7 +201,7 @@ class LockCore:
 
     # -- operator actions ---------------------------------------------------------------
     def set_tracker(self, name: str) -> None:
-        if self.state == "locked":
+        if self.state == LockState.LOCKED:
             msg = "change the tracker only while not locked"
             raise LockctlError(msg)
         self.tracker_name = tracker_name(name)
@@ -246,7 +247,7 @@ class LockCore:
         self.deviation, self.command = None, NEUTRAL
         self._last_stamp = frame.stamp_ns
         self.lock_seq, self._steps = frame.seq, 0
-        self.state = "locked"
+        self.state = LockState.LOCKED
         detail = self.lock_detail(box, attitude)
         if box != requested:
             detail["requested_roi"] = list(requested)
@@ -272,27 +273,27 @@ class LockCore:
     def unlock(self, now_ns: int, reason: str = "operator", frame_seq: int = -1) -> StepOutput:
         """The operator stops: neutral, state idle."""
         was = self.state
-        self._drop_track("idle")
+        self._drop_track(LockState.IDLE)
         ev = event(now_ns, "lock_stop", frame_seq, reason=reason, was=was)
         return self._neutral_out(now_ns, frame_seq, (ev,))
 
     def fail(self, now_ns: int, kind: str, frame_seq: int = -1, **detail: Any) -> StepOutput:
         """An outside failsafe (link_lost, video_stalled, disk_error, ...): neutral, lost."""
         evs: tuple[EventRecord, ...] = ()
-        if self.state == "locked":
-            self._drop_track("lost")
+        if self.state == LockState.LOCKED:
+            self._drop_track(LockState.LOST)
             evs = (event(now_ns, kind, frame_seq, **detail),)
         return self._neutral_out(now_ns, frame_seq, evs)
 
     def estop(self, now_ns: int, frame_seq: int = -1) -> StepOutput:
         was = self.state
-        self._drop_track("stopped")
+        self._drop_track(LockState.STOPPED)
         return self._neutral_out(now_ns, frame_seq, (event(now_ns, "estop", frame_seq, was=was),))
 
     # -- the step -----------------------------------------------------------------------
     def step(self, frame: Frame, attitude: ImuRecord | None, now_ns: int) -> StepOutput:
         """One processed frame.  Not locked: neutral and no tracker work."""
-        if self.state != "locked" or self.run is None or frame.frame_bgr is None:
+        if self.state != LockState.LOCKED or self.run is None or frame.frame_bgr is None:
             return self._neutral_out(frame.stamp_ns, frame.seq, (), with_command=False)
         assert self._detector is not None
         self._steps += 1
@@ -318,7 +319,7 @@ class LockCore:
         if not ok:
             # the failsafe: neutral on this very frame, no thrust until the operator relocks
             why = {"error": st.error} if st.error else {}
-            self._drop_track("lost")
+            self._drop_track(LockState.LOST)
             ev = event(
                 now_ns,
                 "track_lost",
@@ -354,7 +355,7 @@ class LockCore:
         return self._out(seq, "", update_ns, (track, devrec, cmd), ())
 
     # -- helpers ------------------------------------------------------------------------
-    def _drop_track(self, state: str) -> None:
+    def _drop_track(self, state: LockState) -> None:
         self.state = state
         self.run = None
         self.command = NEUTRAL
@@ -374,7 +375,7 @@ class LockCore:
             _b4(p),
             _b4(i),
             (bool(sat[0]), bool(sat[1]), bool(sat[2]), bool(sat[3])),
-            self.state,
+            self.state.value,  # the plain string, as recorded before the enum
             neutral,
         )
 

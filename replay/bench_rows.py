@@ -18,6 +18,7 @@ import numpy as np
 import pandas as pd
 
 from lockctl.deviation import wrap_pi
+from lockctl.lock_state import LockState
 from replay import metrics as M
 
 PACE = "closedloop"
@@ -55,7 +56,7 @@ def frame_row(
         ),
         "true_yaw_error_rad": abs(wrap_pi(truth.yaw - yaw0)),
         "phase": truth.phase,
-        "state": core.state,
+        "state": LockState(core.state).value,  # a plain string column, as before the enum
     }
 
 
@@ -88,7 +89,7 @@ def summary_row(
     locked_s = (n_frames - lock_k - 1) / fps  # the frames after the lock frame
     true_pos = df["true_position_error_m"].to_numpy(float)
     true_yaw = df["true_yaw_error_rad"].to_numpy(float)
-    lost = df[df["state"] != "locked"]
+    lost = df[df["state"] != LockState.LOCKED]
     return {
         "recording": name.filename,
         "acquisition": name.stem,

@@ -46,6 +46,7 @@ import pandas as pd
 from lockctl.control import NEUTRAL, Controller, Gains
 from lockctl.failure import FailureConfig
 from lockctl.geometry import Box
+from lockctl.lock_state import LockState
 from lockctl.metadata import (
     SafetyTimings,
     SessionInfo,
@@ -257,7 +258,7 @@ def _run(spec: RunSpec) -> RunOutcome:
     def start(rec: _Recorder, item: dict[str, Any]) -> None:
         """The tracker takes ``item`` now; its command lands cost_ns later."""
         state["newest"] = None
-        if core.state != "locked":
+        if core.state != LockState.LOCKED:
             item["row"]["processed"] = False
             return
         frame = CoreFrame(item["seq"], item["stamp"], decode_jpeg(item["data"]))

@@ -12,6 +12,7 @@ from lockctl.engine.tuning import SWITCH_INTERVAL_S
 from lockctl.errors import LockctlError
 from lockctl.geometry import Box
 from lockctl.link import parse_url
+from lockctl.lock_state import LockState
 from lockctl.tracker_registry import choices, is_known
 from lockctl.video import open_source
 from recorder.errors import RecorderError
@@ -40,7 +41,7 @@ class EngineConfig:
 
 @dataclass(frozen=True)
 class EngineSnapshot:
-    state: str  # idle | locked | lost | stopped
+    state: LockState
     vehicle: str  # "built-in simulator" or the URL
     link_ok: bool
     armed: bool

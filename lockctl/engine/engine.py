@@ -44,6 +44,7 @@ from lockctl.engine.watchdog import Watchdog
 from lockctl.errors import LockctlError
 from lockctl.geometry import Box
 from lockctl.link import VehicleLink
+from lockctl.lock_state import LockState
 from lockctl.metadata import vehicle_params
 from lockctl.preflight import Preflight, checks_of, pairs_of
 from lockctl.preflight import to_json as preflight_json
@@ -198,7 +199,7 @@ class Engine:
                     self._clock(), reason="shutdown", frame_seq=self._last_seq()
                 )
                 self._recorder.emit(out)
-                self._core.state = "stopped"
+                self._core.state = LockState.STOPPED
             self._recorder.finish()
             self._stop.set()
             self._mailbox.wake()
@@ -249,7 +250,7 @@ class Engine:
     def _lock_on(self, box: Box) -> None:
         """Under the core lock, with the GOP pinned."""
         frame = self._watchdog.lockable_frame()
-        if self._core.state == "locked":
+        if self._core.state == LockState.LOCKED:
             self._thruster.neutral()
             out = self._core.unlock(self._clock(), reason="relock", frame_seq=frame.seq)
             self._recorder.emit(out)
@@ -357,7 +358,7 @@ class Engine:
 
     def set_experiment(self, *, object: str, disturbance: str) -> None:
         with self._core_lock:
-            if self._core.state == "locked":
+            if self._core.state == LockState.LOCKED:
                 msg = "change the experiment only while not locked"
                 raise LockctlError(msg)
             check_experiment(disturbance, object, self.config.tracker)

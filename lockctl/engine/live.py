@@ -31,6 +31,7 @@ from lockctl.engine.recording import LiveRecorder
 from lockctl.engine.tuning import realtime_priority
 from lockctl.engine.watchdog import Watchdog
 from lockctl.errors import LockctlError
+from lockctl.lock_state import LockState
 from lockctl.session import LockCore, StepOutput
 from lockctl.video import VideoFrame
 
@@ -113,11 +114,11 @@ class ControlLoop:
 
     def _step(self, vf: VideoFrame) -> None:
         with self._core_lock:
-            if self._core.state != "locked":
+            if self._core.state != LockState.LOCKED:
                 return
             self.stepping = vf
             out = self._core.step(vf, self._attitudes.for_frame(vf), self._clock())
-            if out.state == "locked":
+            if out.state == LockState.LOCKED:
                 sent = self._thruster.send(out.command)
             else:
                 sent = self._thruster.neutral()

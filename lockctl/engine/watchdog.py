@@ -18,6 +18,7 @@ from lockctl.engine.alerts import Alert, Alerts
 from lockctl.engine.plumbing import Mailbox, Thruster
 from lockctl.engine.recording import LiveRecorder
 from lockctl.errors import LockctlError
+from lockctl.lock_state import LockState
 from lockctl.metadata import SafetyTimings
 from lockctl.session import MAX_DT_S, LockCore, event
 from lockctl.video import VideoFrame
@@ -53,7 +54,7 @@ class Watchdog:
         lost_now = self._link_was_ok and not link_ok  # the one link_lost event of a loss
         self._link_was_ok = link_ok
         age = link.status().heartbeat_age_s if link is not None and not link_ok else -1.0
-        if self._core.state == "locked":
+        if self._core.state == LockState.LOCKED:
             kind, detail = "", dict[str, Any]()
             if not link_ok:
                 kind, detail = "link_lost", {"heartbeat_age_s": age}

@@ -5,14 +5,15 @@ from __future__ import annotations
 from rich.text import Text
 
 from lockctl.engine.config import EngineSnapshot
+from lockctl.lock_state import LockState
 from lockctl.tui.fmt import num
 from lockctl.tui.snapshot_panel import SnapshotPanel
 
 STATE_STYLES = {
-    "idle": "bold",
-    "locked": "bold black on green",
-    "lost": "bold white on red",
-    "stopped": "dim",
+    LockState.IDLE: "bold",
+    LockState.LOCKED: "bold black on green",
+    LockState.LOST: "bold white on red",
+    LockState.STOPPED: "dim",
 }
 
 

@@ -18,6 +18,7 @@ from textual.widgets import Footer
 
 from lockctl.engine.config import EngineSnapshot
 from lockctl.geometry import Box
+from lockctl.lock_state import LockState
 from lockctl.tui.alert_bar import AlertBar
 from lockctl.tui.camera_view import CameraView
 from lockctl.tui.graphics_view import make_camera_view
@@ -95,8 +96,8 @@ class MainScreen(Screen[None]):
         camera.set_boxes(_box(snap.ref_box), _box(snap.box))
         camera.set_video_counters(snap.video_counters)
         state = snap.state
-        camera.set_class(state == "locked", "-locked")
-        camera.set_class(state == "lost", "-lost")
+        camera.set_class(state == LockState.LOCKED, "-locked")
+        camera.set_class(state == LockState.LOST, "-lost")
         self.show_alerts()
 
     def show_alerts(self) -> None:
@@ -105,19 +106,19 @@ class MainScreen(Screen[None]):
         self.alert_bar.show(alerts)
 
     @property
-    def state(self) -> str:
-        return self.snapshot.state if self.snapshot is not None else "idle"
+    def state(self) -> LockState:
+        return self.snapshot.state if self.snapshot is not None else LockState.IDLE
 
     # ------------------------------------------------------------------ requests
     def on_box_confirmed(self, message: BoxConfirmed) -> None:
         message.stop()
-        if self.state == "locked":
+        if self.state == LockState.LOCKED:
             self.notify("Already locked: press s to stop first", severity="warning")
             return
         self.rovlock.request_lock(message.box)
 
     def action_stop_lock(self) -> None:
-        if self.state not in ("locked", "lost"):
+        if self.state not in (LockState.LOCKED, LockState.LOST):
             self.notify("Not locked", severity="information")
             return
         app = self.rovlock
@@ -127,7 +128,7 @@ class MainScreen(Screen[None]):
         self.rovlock.ask_arm(self.snapshot is not None and self.snapshot.armed)
 
     def action_setup(self) -> None:
-        if self.state == "locked":
+        if self.state == LockState.LOCKED:
             self.notify("Stop the lock (s) before changing the experiment", severity="warning")
             return
         self.rovlock.open_setup()

@@ -5,6 +5,7 @@ from __future__ import annotations
 from rich.text import Text
 
 from lockctl.engine.config import EngineSnapshot
+from lockctl.lock_state import LockState
 from lockctl.tui.fmt import duration, size_bytes
 from lockctl.tui.snapshot_panel import SnapshotPanel
 
@@ -18,7 +19,7 @@ class RecordingPanel(SnapshotPanel):
     def render_snapshot(snap: EngineSnapshot) -> Text:
         t = Text(no_wrap=True, overflow="ellipsis")
         state = snap.state
-        recording = state in ("locked", "lost")
+        recording = state in (LockState.LOCKED, LockState.LOST)
         name = snap.recording or "–"
         if recording:
             t.append(" ● REC ", style="bold white on red")
