@@ -28,6 +28,7 @@ from lockctl.engine.watchdog import Watchdog
 from lockctl.errors import LockctlError
 from lockctl.geometry import Box
 from lockctl.link import VehicleLink
+from lockctl.lock_state import LockState
 from lockctl.preflight import Preflight, pairs_of
 from lockctl.session import LockCore, StepOutput, event
 from lockctl.video import VideoFrame, open_source
@@ -180,7 +181,7 @@ class Runtime:
                     self._clock(), reason="shutdown", frame_seq=self._last_seq()
                 )
                 self._recorder.emit(out)
-                self._core.state = "stopped"
+                self._core.state = LockState.STOPPED
             self._recorder.finish()
             self._stop.set()
             self._mailbox.wake()
