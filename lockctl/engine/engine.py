@@ -20,6 +20,7 @@ from lockctl.engine.runtime import Runtime
 from lockctl.errors import LockctlError
 from lockctl.geometry import Box
 from lockctl.link import VehicleLink
+from lockctl.lock_state import LockState
 from lockctl.metadata import vehicle_params
 from lockctl.preflight import checks_of
 from lockctl.preflight import to_json as preflight_json
@@ -44,7 +45,7 @@ class Engine(Runtime):
     def _lock_on(self, box: Box) -> None:
         """Under the core lock, with the GOP pinned."""
         frame = self._watchdog.lockable_frame()
-        if self._core.state == "locked":
+        if self._core.state == LockState.LOCKED:
             self._thruster.neutral()
             out = self._core.unlock(self._clock(), reason="relock", frame_seq=frame.seq)
             self._recorder.emit(out)
@@ -145,7 +146,7 @@ class Engine(Runtime):
 
     def set_experiment(self, *, object: str, disturbance: str) -> None:
         with self._core_lock:
-            if self._core.state == "locked":
+            if self._core.state == LockState.LOCKED:
                 msg = "change the experiment only while not locked"
                 raise LockctlError(msg)
             check_experiment(disturbance, object, self.config.tracker)
