@@ -64,23 +64,11 @@ def register(subparsers: Any) -> None:
             help="frames processed: as live, every frame, or as the tracker's "
             "measured speed allows [recorded]",
         )
-        p.add_argument(
-            "--jobs",
-            type=int,
-            default=os.cpu_count() or 1,
-            help="parallel jobs (processes or Dask workers) [CPU count]",
-        )
-        p.add_argument(
-            "--engine",
-            default="local",
-            choices=("local", "dask"),
-            help="local process pool, or a Dask distributed cluster [local]",
-        )
-        p.add_argument(
-            "--scheduler",
-            metavar="ADDRESS",
-            help="Dask scheduler address, e.g. tcp://host:8786 (default: a local "
-            "cluster of --jobs workers)",
+        add_parallel_options(
+            p,
+            jobs_default=os.cpu_count() or 1,
+            jobs_help="parallel jobs (processes or Dask workers) [CPU count]",
+            engine_help="local process pool, or a Dask distributed cluster [local]",
         )
         p.add_argument(
             "--out", default=DEFAULT_OUT, metavar="DIR", help=f"results folder [{DEFAULT_OUT}]"
@@ -118,6 +106,39 @@ def register(subparsers: Any) -> None:
         )
         r.add_argument("dir", metavar="DIR", help="a folder written by rovlock replay")
         r.set_defaults(func=run_report)
+
+
+def add_parallel_options(
+    parser: argparse.ArgumentParser,
+    *,
+    jobs_default: int,
+    jobs_help: str,
+    engine_help: str,
+    scheduler_note: str = "",
+) -> None:
+    """``--jobs``, ``--engine`` and ``--scheduler``: how ``replay.engines.run_jobs`` spreads
+    the work, for ``rovlock replay`` and ``rovlock bench`` alike (``check_parallel``)."""
+    parser.add_argument("--jobs", type=int, default=jobs_default, metavar="N", help=jobs_help)
+    parser.add_argument("--engine", default="local", choices=("local", "dask"), help=engine_help)
+    parser.add_argument(
+        "--scheduler",
+        metavar="ADDRESS",
+        help="Dask scheduler address, e.g. tcp://host:8786 (default: a local cluster of "
+        f"--jobs workers){scheduler_note}",
+    )
+
+
+def check_parallel(args: argparse.Namespace) -> None:
+    """ReplayError for options of ``add_parallel_options`` that cannot work together."""
+    from replay.errors import ReplayError
+
+    if args.jobs < 1:
+        msg = f"--jobs must be at least 1, got {args.jobs}"
+        raise ReplayError(msg)
+    # a Namespace built by a caller (plan() in tests) may leave the Dask options out
+    if getattr(args, "scheduler", None) and getattr(args, "engine", "local") != "dask":
+        msg = "--scheduler needs --engine dask"
+        raise ReplayError(msg)
 
 
 def run(args: argparse.Namespace) -> int:
@@ -239,10 +260,8 @@ def run_replay(args: argparse.Namespace) -> int:
 
     t0 = time.monotonic()
     warn: list[str] = []
+    check_parallel(args)  # before any recording is read
     jobs, logs = _plan(args, warn)
-    if args.jobs < 1:
-        msg = f"--jobs must be at least 1, got {args.jobs}"
-        raise ReplayError(msg)
     out = Path(args.out)
     _prepare_out(out)
     for w in warn:

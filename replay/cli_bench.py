@@ -15,6 +15,8 @@ import time
 from pathlib import Path
 from typing import Any
 
+from replay.cli import add_parallel_options
+
 EPILOG = """\
 Each tracker update is charged a compute cost in virtual time (--costs), so a slow
 tracker sees as few frames as it would live. Same seeds and costs: the same table.md.
@@ -78,24 +80,12 @@ def register(subparsers: Any) -> None:
         "paper's protocol) into DIR/severity-S/, and write robustness.csv and "
         "robustness.png [off: severity 1]",
     )
-    p.add_argument(
-        "--jobs",
-        type=int,
-        default=1,
-        metavar="N",
-        help="parallel processes, or the local Dask cluster's workers [1]",
-    )
-    p.add_argument(
-        "--engine",
-        default="local",
-        choices=("local", "dask"),
-        help="local processes, or one Dask task per run [local]",
-    )
-    p.add_argument(
-        "--scheduler",
-        metavar="ADDRESS",
-        help="Dask scheduler, e.g. tcp://host:8786 (default: a local cluster of "
-        "--jobs workers); --out must be on storage the workers share",
+    add_parallel_options(
+        p,
+        jobs_default=1,
+        jobs_help="parallel processes, or the local Dask cluster's workers [1]",
+        engine_help="local processes, or one Dask task per run [local]",
+        scheduler_note="; --out must be on storage the workers share",
     )
     p.add_argument(
         "--out",
@@ -201,6 +191,7 @@ def plan(args: argparse.Namespace) -> tuple[list[Any], dict[str, Any]]:
     from lockctl.trackers import ALL_TRACKERS
     from recorder.files import part_path_for
     from replay.bench_report import load_costs, measure_costs, reference_costs
+    from replay.cli import check_parallel
     from replay.closedloop import RunSpec
     from replay.errors import ReplayError
 
@@ -213,12 +204,7 @@ def plan(args: argparse.Namespace) -> tuple[list[Any], dict[str, Any]]:
     if not 1.0 <= args.duration <= 3600.0:
         msg = f"--duration {args.duration:g} must be from 1 to 3600 seconds"
         raise ReplayError(msg)
-    if args.jobs < 1:
-        msg = f"--jobs {args.jobs} must be at least 1"
-        raise ReplayError(msg)
-    if getattr(args, "scheduler", None) and getattr(args, "engine", "local") != "dask":
-        msg = "--scheduler needs --engine dask"
-        raise ReplayError(msg)
+    check_parallel(args)
     gains = None
     if args.gains is not None:
         try:

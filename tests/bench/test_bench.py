@@ -158,6 +158,26 @@ def test_bad_input(tmp_path: Path, capsys: pytest.CaptureFixture[str]) -> None:
     assert (taken / "no-disturb-s-mosse.mcap").read_bytes() == b"precious"
 
 
+@pytest.mark.parametrize(
+    ("options", "says"),
+    [
+        (["--jobs", "0"], "--jobs must be at least 1, got 0"),
+        (["--scheduler", "tcp://127.0.0.1:1"], "--scheduler needs --engine dask"),
+    ],
+)
+def test_parallel_options_are_checked_like_replays(
+    tmp_path: Path, capsys: pytest.CaptureFixture[str], options: list[str], says: str
+) -> None:
+    """bench and replay share --jobs/--engine/--scheduler and their checks (replay/cli.py)."""
+    for command in ("bench", "replay"):
+        out = str(tmp_path / command)
+        extra = [str(tmp_path)] if command == "replay" else []  # not read: options first
+        assert main([command, *extra, *options, "--out", out]) == 2
+        (line,) = capsys.readouterr().err.strip().splitlines()
+        assert line == f"rovlock {command}: error: {says}"
+        assert not (tmp_path / command).exists()
+
+
 def test_measured_costs_are_saved_in_the_costs_format(tmp_path: Path) -> None:
     from replay.bench_report import load_costs, measure_costs
     from replay.errors import ReplayError
