@@ -3,20 +3,12 @@
 A recording is read twice through ``recorder.reader.open_recording``: once for the
 small topics (events, tracks, deviations, truth, attitude), kept in memory, and
 once streaming the camera topic, so a long session never sits in memory whole.
-
-A *lock segment* starts at a ``lock_start`` event (its frame is the frame the live
-tracker was initialised on, its ``roi`` the operator's box in camera pixels, with
-the tracker's parameters, seeds, reference yaw and working size as
-``lockctl.session.LockCore.lock_detail`` writes them) and runs until the next
-``lock_start`` or ``lock_stop``, or the end of the recording.  ``track_lost`` does
-not end it: the live tracker stopped there, but the frames go on and another
-tracker may well have held the target.
+Its lock segments are cut from the events by ``replay.segments.lock_segments``.
 """
 
 from __future__ import annotations
 
 import functools
-import json
 import math
 import os
 from collections.abc import Generator
@@ -26,46 +18,19 @@ from typing import TYPE_CHECKING, Any
 
 import numpy as np
 
-from lockctl.geometry import Box
 from recorder import records as R
 from recorder.errors import RecorderError
 from recorder.naming import PART_SUFFIX, SUFFIX, finished_name, parse_name, recording_stem
 from recorder.typestore import CAMERA_TOPICS
 from replay.errors import DamagedError, ReplayError
+from replay.segments import Segment, lock_segments
 
 if TYPE_CHECKING:
     from recorder.reader import Recording
 
 SIDE_TOPICS = ("/lock/event", "/lock/track", "/lock/deviation", "/sim/truth")
-#: events after which the operator no longer locks: a segment ends there
-END_EVENTS = ("lock_stop", "estop")
 #: the start of a note about a damaged part left out of a run (``damaged_text``)
 DAMAGED_NOTE = "DAMAGED"
-
-
-@dataclass(frozen=True)
-class Segment:
-    index: int
-    start_seq: int  # the frame the tracker is initialised on
-    end_seq: int | None  # first frame after the segment (None: to the end)
-    end_stamp: int | None  # a stop without a frame: frames stamped after it are out
-    roi: Box  # camera pixels
-    tracker: str
-    params: dict[str, Any]
-    seed: int
-    ref_yaw: float
-    working_size: tuple[int, int] | None
-    #: the deviation reference LockCore used (lock_start ``ref_box``), None in recordings
-    #: made before it was recorded (the reference was then the roi)
-    ref_box: Box | None = None
-
-    def contains(self, seq: int, stamp_ns: int) -> bool:
-        """Whether a frame after the init frame belongs to the segment."""
-        return (
-            seq > self.start_seq
-            and (self.end_seq is None or seq < self.end_seq)
-            and (self.end_stamp is None or stamp_ns <= self.end_stamp)
-        )
 
 
 @dataclass
@@ -233,86 +198,6 @@ def open_log(path: str | os.PathLike[str]) -> Recording:
         raise ReplayError(msg) from None
 
 
-def _detail(ev: R.EventRecord) -> dict[str, Any]:
-    try:
-        out = json.loads(ev.detail or "{}")
-    except ValueError:
-        return {}
-    return out if isinstance(out, dict) else {}
-
-
-def _seed(seeds: Any) -> int:
-    """The ``seed`` given to ``create_tracker`` from the recorded seeds (cv2_rng = seed)."""
-    if isinstance(seeds, dict):
-        for key in ("seed", "cv2_rng", "srand"):
-            if isinstance(seeds.get(key), int):
-                return int(seeds[key])
-    return 0
-
-
-def _segments(
-    log_events: list[R.EventRecord],
-    metadata: dict[str, Any],
-    deviations: dict[int, R.DeviationRecord],
-    notes: list[str],
-) -> list[Segment]:
-    meta_trk = metadata.get("tracker") or {}
-    ws = metadata.get("working_size")
-    meta_ws = (int(ws["width"]), int(ws["height"])) if isinstance(ws, dict) else None
-    # positions in the log, not stamps, order a stop against a start: on a relock the old
-    # segment's lock_stop and the new lock_start can share both frame and stamp
-    starts: list[tuple[int, R.EventRecord, dict[str, Any]]] = []
-    ends: list[tuple[int, R.EventRecord]] = []
-    for pos, ev in enumerate(log_events):
-        if ev.kind == "lock_start" and ev.frame_seq >= 0:
-            starts.append((pos, ev, _detail(ev)))
-        elif ev.kind in END_EVENTS:
-            ends.append((pos, ev))
-    out: list[Segment] = []
-    for i, (pos, ev, d) in enumerate(starts):
-        roi = d.get("roi") or d.get("box")
-        try:
-            box = Box(*(float(v) for v in roi))  # type: ignore[union-attr]
-        except (TypeError, ValueError):
-            notes.append(f"lock_start at frame {ev.frame_seq} has no usable roi: left out")
-            continue
-        nxt_pos = starts[i + 1][0] if i + 1 < len(starts) else len(log_events)
-        nxt = starts[i + 1][1].frame_seq if i + 1 < len(starts) else None
-        stops = [e for p, e in ends if pos < p < nxt_pos]
-        end, end_stamp = nxt, None
-        if stops:
-            stop = stops[0]
-            if stop.frame_seq >= 0:  # the stop's own frame may still have been processed
-                end = stop.frame_seq + 1 if end is None else min(end, stop.frame_seq + 1)
-            else:
-                end_stamp = stop.stamp_ns
-        ref_yaw = d.get("ref_yaw")
-        if not isinstance(ref_yaw, int | float):
-            first = next((v for k, v in sorted(deviations.items()) if k > ev.frame_seq), None)
-            ref_yaw = first.ref_yaw if first is not None else math.nan
-        dws = d.get("working_size", meta_ws) if "working_size" in d else meta_ws
-        try:
-            ref_box = Box(*(float(v) for v in d["ref_box"])) if d.get("ref_box") else None
-        except (TypeError, ValueError):
-            ref_box = None
-        out.append(
-            Segment(
-                index=len(out),
-                start_seq=int(ev.frame_seq),
-                end_seq=end,
-                end_stamp=end_stamp,
-                roi=box,
-                tracker=str(d.get("tracker") or meta_trk.get("name") or ""),
-                params=dict((d["params"] if "params" in d else meta_trk.get("params")) or {}),
-                seed=_seed(d["seeds"] if "seeds" in d else meta_trk.get("seeds")),
-                ref_yaw=float(ref_yaw),
-                working_size=(int(dws[0]), int(dws[1])) if isinstance(dws, list | tuple) else dws,
-                ref_box=ref_box,
-            )
-        )
-    return out
-
-
 def load_session(path: str | Path) -> SessionLog:
     """Read the small topics of a recording; ReplayError with one line when it cannot."""
     path = Path(path)
@@ -344,7 +229,7 @@ def load_session(path: str | Path) -> SessionLog:
     if not camera:
         msg = f"{path.name}: no camera topic ({' or '.join(CAMERA_TOPICS)}): nothing to replay"
         raise ReplayError(msg)
-    segments = _segments(events, metadata, deviations, notes)
+    segments = lock_segments(events, metadata, deviations, notes)
     if not segments and damage:  # the lock_start may be in a damaged part: say so
         notes.append("no lock_start event could be read (the recording is damaged)")
     elif not segments:

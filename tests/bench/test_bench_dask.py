@@ -126,7 +126,7 @@ def test_dask_bench_is_identical_and_survives_a_killed_worker(tmp_path: Path) ->
 @pytest.mark.timeout(120)
 def test_no_worker_left_reports_the_runs_as_not_run(tmp_path: Path) -> None:
     from replay.bench_dask import run_specs_dask
-    from replay.cli_bench import plan
+    from replay.bench_plan import plan
 
     args = argparse.Namespace(
         trackers="mosse",

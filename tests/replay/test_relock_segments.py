@@ -6,7 +6,7 @@ from __future__ import annotations
 import json
 
 from recorder import records as R
-from replay.source import _segments
+from replay.segments import lock_segments
 
 
 def _ev(kind: str, seq: int, stamp: int, **detail: object) -> R.EventRecord:
@@ -22,7 +22,7 @@ def test_relock_with_equal_stamps_gives_two_full_segments() -> None:
         _ev("lock_stop", 90, 9_000, reason="operator"),
     ]
     notes: list[str] = []
-    segs = _segments(events, {}, {}, notes)
+    segs = lock_segments(events, {}, {}, notes)
     assert [(s.start_seq, s.end_seq, s.end_stamp) for s in segs] == [
         (10, 50, None),
         (50, 91, None),
@@ -37,5 +37,5 @@ def test_a_stop_before_its_start_in_the_log_does_not_end_it() -> None:
         _ev("lock_start", 10, 1_000, roi=roi, tracker="kcf", ref_yaw=0.0),
         _ev("estop", -1, 2_000),
     ]
-    segs = _segments(events, {}, {}, [])
+    segs = lock_segments(events, {}, {}, [])
     assert [(s.start_seq, s.end_seq, s.end_stamp) for s in segs] == [(10, None, 2_000)]
