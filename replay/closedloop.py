@@ -11,11 +11,14 @@ Timeline (virtual time, integer ns; nothing happens between events):
   attitude and the ground truth of that instant.  The tracker sees the decode of those
   bytes (the one rule), so ``rovlock replay`` reproduces the boxes;
 - at ``lock_s`` the operator's box is the true target box; the lock starts there;
-- a tracker that is free takes the newest captured frame it has not processed; its
+- a tracker that is free takes the newest captured frame it has not processed (the
+  newest-frame rule, ``lockctl.newest_frame``, as replay's ``--pace realtime``); its
   update is *charged* ``cost_ms`` of virtual time (see ``COST MODEL``): the command it
   yields reaches the autopilot only then, and frames that arrive meanwhile are recorded
-  but not processed.  So at 30 fps a tracker charged 60 ms processes about every other
-  frame, as it would live, and steers with that latency;
+  but not processed (a frame captured at the very instant the tracker is free counts as
+  arrived).  So at 30 fps a tracker charged 60 ms processes about every other frame, as
+  it would live, and steers with that latency; the run ends at ``duration_s``, and a
+  frame the tracker would start on only then is not processed;
 - MANUAL_CONTROL is sent at every frame (the engine streams it continuously), the
   newest command, neutral before the lock and after a loss.
 
@@ -43,28 +46,20 @@ from typing import Any, NamedTuple
 import numpy as np
 import pandas as pd
 
-from lockctl.control import NEUTRAL, Controller, Gains
+from lockctl.control import NEUTRAL, Gains
 from lockctl.failure import FailureConfig
 from lockctl.geometry import Box
 from lockctl.lock_state import LockState
-from lockctl.metadata import (
-    SafetyTimings,
-    SessionInfo,
-    VehicleInfo,
-    VideoInfo,
-    config_text,
-    session_metadata,
-)
-from lockctl.session import MAX_DT_S, CoreFrame, LockCore
+from lockctl.newest_frame import NewestFrame
+from lockctl.session import CoreFrame, LockCore, StepOutput
 from lockctl.sim.config import SimConfig
 from recorder.naming import AcquisitionName
-from recorder.records import FrameRecord, Record, TrackRecord
+from recorder.records import FrameRecord, ImuRecord, TrackRecord
 from replay.bench_rows import frame_row, frame_table, summary_row
+from replay.closedloop_record import BENCH_EPOCH_NS, Recorder, VirtualClock, open_recorder
 from replay.criterion import FailCriterion, FailureJudge
 from replay.errors import ReplayError
 
-#: virtual time 0 is stamped as 2026-01-01T00:00:00Z, so recordings are deterministic
-BENCH_EPOCH_NS = 1_767_225_600 * 10**9
 #: median update ms per tracker at 640x480, ~120 px target (docs/bench.md, measured here)
 REFERENCE_COSTS_MS: dict[str, float] = {
     "boosting": 60.0,
@@ -77,7 +72,6 @@ REFERENCE_COSTS_MS: dict[str, float] = {
     "truth": 0.0,
 }
 OVERHEAD_MS = 1.0
-_RETRY_S = 30.0
 
 
 @dataclass(frozen=True)
@@ -116,79 +110,6 @@ class RunOutcome(NamedTuple):
     wall: dict[str, Any]  # wall-clock figures of this run (not deterministic)
 
 
-class _VirtualClock:
-    """The writer's clock: log_time follows virtual time."""
-
-    def __init__(self) -> None:
-        self.now_ns = 0
-
-    def __call__(self) -> int:
-        return BENCH_EPOCH_NS + self.now_ns
-
-
-def _metadata(spec: RunSpec, core: LockCore, cfg: SimConfig, gains: Gains) -> dict:
-    """The one session-metadata builder of lockctl.metadata, as the live engine uses it."""
-    # MANUAL_CONTROL goes out at every frame; no link to lose, no stream to stall here
-    timings = SafetyTimings(
-        max_dt_s=MAX_DT_S,
-        manual_control_hz=float(cfg.fps),
-        command_ttl_s=None,
-        video_stall_s=None,
-        link_lost_s=None,
-    )
-    return session_metadata(
-        SessionInfo(
-            path=spec.path,
-            object=spec.object,
-            disturbance=spec.disturbance,
-            severity=spec.severity,
-            core=core,
-            gains=gains,
-            timings=timings,
-            vehicle=VehicleInfo(
-                url="sim", autopilot="ArduSub (rovlock simulator, lockstep)", mode=spec.mode
-            ),
-            video=VideoInfo(
-                "rovlock simulator (lockstep)", "jpeg", cfg.width, cfg.height, float(cfg.fps)
-            ),
-            started_ns=BENCH_EPOCH_NS,
-            host="lockstep",
-            simulator=cfg,
-            bench={
-                "cost_ms": spec.cost_ms,
-                "overhead_ms": spec.overhead_ms,
-                "lock_s": spec.lock_s,
-                "duration_s": spec.duration_s,
-                "cost_model": "fixed virtual time per tracker update (replay/closedloop.py)",
-            },
-        )
-    )
-
-
-class _Recorder:
-    """SessionWriter with back-pressure: the lockstep loop outruns the disk at times, and a
-    benchmark must not drop records, so a full queue is waited on (bounded)."""
-
-    def __init__(self, writer: Any) -> None:
-        self.writer = writer
-
-    def put(self, record: Record) -> None:
-        if self.writer.submit(record):
-            return
-        deadline = time.monotonic() + _RETRY_S
-        while not self.writer.submit(record):
-            if self.writer.error is not None:
-                raise ReplayError(str(self.writer.error))
-            if time.monotonic() > deadline:
-                msg = f"{self.writer.path.name}: the writer did not drain in {_RETRY_S:g} s"
-                raise ReplayError(msg)
-            time.sleep(0.002)
-
-    def put_all(self, records: tuple[Record, ...]) -> None:
-        for r in records:
-            self.put(r)
-
-
 def run_closed_loop(spec: RunSpec) -> RunOutcome:
     """Run one combination and record it; see the module doc."""
     import cv2
@@ -196,231 +117,246 @@ def run_closed_loop(spec: RunSpec) -> RunOutcome:
     threads = cv2.getNumThreads()
     cv2.setNumThreads(1)  # results must not depend on --jobs (and 2 jobs share 2 cores)
     try:
-        return _run(spec)
+        return _ClosedLoopRun(spec).run()
     finally:
         cv2.setNumThreads(threads)
 
 
-def _run(spec: RunSpec) -> RunOutcome:
-    from lockctl.sim.lockstep import Lockstep
-    from lockctl.tracker_protocol import PLUGIN_REASONS
-    from lockctl.video import decode_jpeg, encode_jpeg
-    from recorder.errors import RecorderError
-    from recorder.writer import SessionWriter
+class _Item(NamedTuple):
+    """A captured frame the tracker takes (its update starts when the tracker is free)."""
 
-    wall0 = time.perf_counter()
-    cfg = SimConfig(
-        object=spec.object, disturbance=spec.disturbance, seed=spec.seed, severity=spec.severity
-    )
-    sim = Lockstep(cfg)
-    sim.set_mode(spec.mode)
-    sim.arm()
-    gains = Gains.from_dict(spec.gains) if spec.gains else None
-    if gains is None:
+    seq: int
+    t_ns: int  # virtual time of its capture
+    stamp: int  # its stamp (BENCH_EPOCH_NS + t_ns)
+    data: bytes  # the JPEG recorded; the tracker gets its decode
+    att: ImuRecord
+    truth: Any  # lockctl.sim Truth of that instant
+    row: dict[str, Any]  # its per-frame row (replay/bench_rows.py), filled in when processed
+
+
+class _ClosedLoopRun:
+    """One run: the simulator, the lock, the tracker's schedule and the recording."""
+
+    def __init__(self, spec: RunSpec) -> None:
         from lockctl.control import DEFAULT_GAINS
+        from lockctl.sim.lockstep import Lockstep
 
-        gains = DEFAULT_GAINS
-    ctl = Controller(gains)
-    core = LockCore(
-        tracker=spec.tracker_spec or spec.tracker,
-        gains=gains,
-        seed=spec.seed,
-        controller=ctl,
-        failure=FailureConfig(),
-        truth=lambda: sim.truth().box,
-    )
-    period = cfg.frame_period_ns
-    n_frames = max(1, round(spec.duration_s * cfg.fps))
-    lock_k = min(round(spec.lock_s * cfg.fps), n_frames - 1)
-    cost_ns = round((spec.cost_ms + spec.overhead_ms) * 1e6)
-    clock = _VirtualClock()
-    path = spec.path
-    if path.exists():
-        msg = f"{path} exists already; it is never overwritten (choose another --out)"
-        raise ReplayError(msg)
+        self.spec = spec
+        if spec.path.exists():
+            msg = f"{spec.path} exists already; it is never overwritten (choose another --out)"
+            raise ReplayError(msg)
+        cfg = SimConfig(
+            object=spec.object, disturbance=spec.disturbance, seed=spec.seed, severity=spec.severity
+        )
+        self.cfg = cfg
+        self.sim = Lockstep(cfg)
+        self.sim.set_mode(spec.mode)
+        self.sim.arm()
+        self.gains = Gains.from_dict(spec.gains) if spec.gains else DEFAULT_GAINS
+        self.core = LockCore(
+            tracker=spec.tracker_spec or spec.tracker,
+            gains=self.gains,
+            seed=spec.seed,
+            failure=FailureConfig(),
+            truth=lambda: self.sim.truth().box,
+        )
+        self.period = cfg.frame_period_ns
+        self.n_frames = max(1, round(spec.duration_s * cfg.fps))
+        self.lock_k = min(round(spec.lock_s * cfg.fps), self.n_frames - 1)
+        self.cost_ns = round((spec.cost_ms + spec.overhead_ms) * 1e6)
+        self.clock = VirtualClock()
+        self.judge = FailureJudge(cfg.width, cfg.height, spec.criterion, FailureConfig().to_dict())
+        self.rows: list[dict[str, Any]] = []
+        self.update_ms: list[float] = []  # wall-clock, reported apart (not deterministic)
+        self.rec: Recorder | None = None  # opened at the lock
+        self.newest = NewestFrame(0)  # the tracker's schedule, virtual time
+        self.pending: StepOutput | None = None  # the update under way; lands at busy_until
+        self.waiting: _Item | None = None  # taken while busy: started when the tracker is free
+        self.cmd = NEUTRAL  # the newest command, sent at every frame
+        self.fail: tuple[int, str] | None = None  # the first failed frame and its reason
+        self.lock_pose: tuple[float, float, float, float] | None = None
 
-    judge = FailureJudge(cfg.width, cfg.height, spec.criterion, FailureConfig().to_dict())
-    rows: list[dict[str, Any]] = []
-    update_ms: list[float] = []
-    state: dict[str, Any] = {
-        "busy_until": None,
-        "pending": None,
-        "newest": None,
-        "cmd": NEUTRAL,
-        "fail": None,
-        "ref": None,
-    }
-    lock_pose: tuple[float, float, float, float] | None = None
+    def run(self) -> RunOutcome:
+        wall0 = time.perf_counter()
+        try:
+            for k in range(self.n_frames):
+                self._frame(k)
+            if self.rec is not None:
+                self._advance_to(self.n_frames * self.period)
+                if self.pending is not None:
+                    self._complete()
+                end = self.core.unlock(BENCH_EPOCH_NS + self.sim.time_ns, reason="end of run")
+                self.rec.put_all(end.records)
+        finally:
+            self.sim.manual_control(*NEUTRAL)  # every exit path: neutral first, then the file
+            self._finish_recording()
+        frames = frame_table(self.spec, self.rows)
+        row = summary_row(self.spec, frames, self.fail, self.lock_k, self.n_frames, self.cfg.fps)
+        return RunOutcome(row, frames, self._wall(time.perf_counter() - wall0))
 
-    def stamp(t_ns: int) -> int:
-        return BENCH_EPOCH_NS + t_ns
-
-    def start(rec: _Recorder, item: dict[str, Any]) -> None:
-        """The tracker takes ``item`` now; its command lands cost_ns later."""
-        state["newest"] = None
-        if core.state != LockState.LOCKED:
-            item["row"]["processed"] = False
+    # -- the timeline ----------------------------------------------------------------------
+    def _frame(self, k: int) -> None:
+        """Frame ``k``: the updates that end by its capture, then its capture and offer."""
+        t_ns = k * self.period
+        if self.rec is not None:
+            self._advance_to(t_ns)
+        else:
+            self._tick(t_ns)
+        if k < self.lock_k:  # before the lock: nothing is recorded (render changes no state)
+            self.sim.manual_control(*NEUTRAL)
             return
-        frame = CoreFrame(item["seq"], item["stamp"], decode_jpeg(item["data"]))
+        item = self._capture(k, t_ns)
+        if k != self.lock_k:
+            self._offer(item)
+        self.sim.manual_control(*self.cmd)
+
+    def _tick(self, t_ns: int) -> None:
+        self.sim.advance(t_ns - self.sim.time_ns)
+        self.clock.now_ns = self.sim.time_ns
+
+    def _advance_to(self, t_ns: int) -> None:
+        """Up to ``t_ns``: each update that ends by then lands (its command to the autopilot),
+        and the frame taken meanwhile starts at once."""
+        while self.pending is not None and self.newest.busy_until <= t_ns:
+            self._tick(self.newest.busy_until)
+            self._complete()
+            if self.waiting is not None:
+                self._start(self.waiting)
+        self._tick(t_ns)
+
+    def _offer(self, item: _Item) -> None:
+        """The newest-frame rule: the frame is taken unless the next one (or the end of the
+        run) comes by the time the tracker is free; taken, it starts now or when free."""
+        if not self.newest.takes((item.seq + 1) * self.period):
+            return  # skipped: recorded, not processed
+        assert self.waiting is None, "the rule takes at most one frame while busy"
+        if self.pending is None:
+            self._start(item)
+        else:
+            self.waiting = item
+
+    def _capture(self, k: int, t_ns: int) -> _Item:
+        """Render, encode and record frame ``k`` with its attitude and truth; at the lock
+        frame, lock on the true box and open the recording."""
+        from lockctl.video import encode_jpeg
+
+        data = encode_jpeg(self.sim.render())
+        att = self.sim.attitude()
+        att = att._replace(stamp_ns=BENCH_EPOCH_NS + att.stamp_ns)
+        truth = self.sim.truth()
+        st = BENCH_EPOCH_NS + self.sim.time_ns
+        lock_out = self._lock(k, st, data, att, truth) if k == self.lock_k else None
+        rec = self.rec
+        assert rec is not None and self.lock_pose is not None
+        rec.put(FrameRecord(k, st, "jpeg", data, self.cfg.width, self.cfg.height))
+        rec.put(att)
+        rec.put(truth.record(k)._replace(stamp_ns=st))
+        row = frame_row(self.spec, k, st, truth, self.lock_pose, att.yaw, self.core)
+        self.rows.append(row)
+        if lock_out is not None:
+            rec.put_all(lock_out.records)
+        return _Item(k, t_ns, st, data, att, truth, row)
+
+    def _lock(self, k: int, st: int, data: bytes, att: ImuRecord, truth: Any) -> StepOutput:
+        from lockctl.video import decode_jpeg
+
+        if truth.box is None or not truth.visible:
+            msg = f"{self.spec.name.filename}: the target is not in view at the lock"
+            raise ReplayError(msg)
+        out = self.core.lock(CoreFrame(k, st, decode_jpeg(data)), truth.box, att, st)
+        assert self.core.ref_box is not None
+        # the position error is what the controller sees: against the deviation
+        # reference (the tracker's own box for fixed-window trackers, LockCore)
+        self.judge.reset(self.core.ref_box, self.core.track_ref or self.core.ref_box)
+        self.lock_pose = (truth.x, truth.y, truth.z, truth.yaw)
+        self.newest = NewestFrame(self.sim.time_ns)  # the lock costs no tracker time
+        self.rec = open_recorder(self.spec, self.core, self.cfg, self.gains, self.clock)
+        return out
+
+    # -- the tracker -----------------------------------------------------------------------
+    def _start(self, item: _Item) -> None:
+        """The tracker takes ``item`` now; its command lands cost_ns later."""
+        from lockctl.video import decode_jpeg
+
+        self.waiting = None
+        if self.core.state != LockState.LOCKED:
+            return  # lost: no tracker work, not processed
+        frame = CoreFrame(item.seq, item.stamp, decode_jpeg(item.data))
         t0 = time.perf_counter_ns()
-        out = core.step(frame, item["att"], stamp(sim.time_ns))
-        update_ms.append((time.perf_counter_ns() - t0) / 1e6)
+        out = self.core.step(frame, item.att, BENCH_EPOCH_NS + self.sim.time_ns)
+        self.update_ms.append((time.perf_counter_ns() - t0) / 1e6)
         track = next((r for r in out.records if isinstance(r, TrackRecord)), None)
-        row = item["row"]
-        row["processed"] = track is not None
+        item.row["processed"] = track is not None
         if track is not None:
-            raw = Box(*track.raw_box)
-            err = judge.position_error(raw)
-            tb = item["truth"].box
-            row.update(dict(zip(("x", "y", "w", "h"), raw, strict=True)))
-            row["tracker_ok"] = bool(track.tracker_ok)
-            row["position_error_px"] = err
-            row["iou_truth"] = tb.iou(raw) if tb is not None else math.nan
-            row["centre_error_truth_px"] = (
-                math.hypot(tb.cx - raw.cx, tb.cy - raw.cy) if tb is not None else math.nan
-            )
-            if state["fail"] is None:
-                # the truth test counts only while the target is visible (criterion.py)
-                visible = tb is not None and item["truth"].visible
-                # a plugin's own fault (exception, malformed) is the reason, as live
-                own = track.failure if track.failure in PLUGIN_REASONS else ""
-                reason = own or judge.check(
-                    item["stamp"],
-                    bool(track.tracker_ok),
-                    raw,
-                    err,
-                    row["iou_truth"] if visible else None,
-                )
-                if reason:
-                    state["fail"] = (item["seq"], reason)
-                    row["failure"] = reason
-        state["pending"] = out
-        state["busy_until"] = sim.time_ns + cost_ns
+            self._judge(item, track)
+        self.pending = out
+        begin = self.newest.took(item.t_ns, self.cost_ns)
+        assert begin == self.sim.time_ns, "an update starts when its frame and the tracker are"
 
-    def complete(rec: _Recorder) -> None:
-        out = state["pending"]
-        state["pending"] = state["busy_until"] = None
-        rec.put_all(out.records)
-        state["cmd"] = out.command
-        sim.manual_control(*state["cmd"])
+    def _judge(self, item: _Item, track: TrackRecord) -> None:
+        """The frame's row, and the replay criterion on it until the first failure."""
+        from lockctl.tracker_protocol import PLUGIN_REASONS
 
-    def advance_to(rec: _Recorder, t_ns: int) -> None:
-        while state["busy_until"] is not None and state["busy_until"] <= t_ns:
-            sim.advance(state["busy_until"] - sim.time_ns)
-            clock.now_ns = sim.time_ns
-            complete(rec)
-            if state["newest"] is not None:  # the newest frame captured while busy
-                start(rec, state["newest"])
-        sim.advance(t_ns - sim.time_ns)
-        clock.now_ns = sim.time_ns
+        row, raw, tb = item.row, Box(*track.raw_box), item.truth.box
+        err = self.judge.position_error(raw)
+        row.update(dict(zip(("x", "y", "w", "h"), raw, strict=True)))
+        row["tracker_ok"] = bool(track.tracker_ok)
+        row["position_error_px"] = err
+        row["iou_truth"] = tb.iou(raw) if tb is not None else math.nan
+        row["centre_error_truth_px"] = (
+            math.hypot(tb.cx - raw.cx, tb.cy - raw.cy) if tb is not None else math.nan
+        )
+        if self.fail is not None:
+            return
+        # the truth test counts only while the target is visible (criterion.py)
+        visible = tb is not None and item.truth.visible
+        # a plugin's own fault (exception, malformed) is the reason, as live
+        own = track.failure if track.failure in PLUGIN_REASONS else ""
+        reason = own or self.judge.check(
+            item.stamp, bool(track.tracker_ok), raw, err, row["iou_truth"] if visible else None
+        )
+        if reason:
+            self.fail = (item.seq, reason)
+            row["failure"] = reason
 
-    writer = None
-    rec: _Recorder | None = None
-    try:
-        for k in range(n_frames):
-            if rec is not None:
-                advance_to(rec, k * period)
-            else:
-                sim.advance(k * period - sim.time_ns)
-                clock.now_ns = sim.time_ns
-            if k < lock_k:  # before the lock: nothing is recorded (render changes no state)
-                sim.manual_control(*NEUTRAL)
-                continue
-            data = encode_jpeg(sim.render())
-            att = sim.attitude()
-            att = att._replace(stamp_ns=stamp(att.stamp_ns))
-            truth = sim.truth()
-            st = stamp(sim.time_ns)
-            if k == lock_k:
-                if truth.box is None or not truth.visible:
-                    msg = f"{spec.name.filename}: the target is not in view at the lock"
-                    raise ReplayError(msg)
-                frame = CoreFrame(k, st, decode_jpeg(data))
-                out = core.lock(frame, truth.box, att, st)
-                assert core.ref_box is not None
-                # the position error is what the controller sees: against the deviation
-                # reference (the tracker's own box for fixed-window trackers, LockCore)
-                state["ref"] = core.track_ref or core.ref_box
-                judge.reset(core.ref_box, state["ref"])
-                lock_pose = (truth.x, truth.y, truth.z, truth.yaw)
-                try:
-                    writer = SessionWriter(
-                        path,
-                        metadata=_metadata(spec, core, cfg, gains),
-                        config_text=_config_text(spec, gains),
-                        clock=clock,
-                    ).open()
-                except RecorderError as exc:
-                    raise ReplayError(str(exc)) from None
-                rec = _Recorder(writer)
-            assert rec is not None
-            rec.put(FrameRecord(k, st, "jpeg", data, cfg.width, cfg.height))
-            rec.put(att)
-            rec.put(truth.record(k)._replace(stamp_ns=st))
-            assert lock_pose is not None
-            row = frame_row(spec, k, st, truth, lock_pose, att.yaw, core)
-            rows.append(row)
-            if k == lock_k:
-                rec.put_all(out.records)
-                row["processed"] = False
-            else:
-                item = {"seq": k, "stamp": st, "data": data, "att": att, "truth": truth, "row": row}
-                state["newest"] = item
-                if state["busy_until"] is None:
-                    start(rec, item)
-                else:
-                    row["processed"] = False
-            sim.manual_control(*state["cmd"])
-        if rec is not None:
-            advance_to(rec, n_frames * period)
-            if state["pending"] is not None:
-                complete(rec)
-            rec.put_all(core.unlock(stamp(sim.time_ns), reason="end of run").records)
-    finally:
-        sim.manual_control(*NEUTRAL)  # every exit path: neutral first, then the recording
-        if writer is not None:
-            try:
-                writer.finish(timeout=120)
-            except RecorderError as exc:
-                raise ReplayError(str(exc)) from None
-    frames = frame_table(spec, rows)
-    wall_s = time.perf_counter() - wall0
-    row = summary_row(spec, frames, state["fail"], lock_k, n_frames, cfg.fps)
-    upd = np.asarray(update_ms, float)
-    wall = {
-        "recording": spec.name.filename,
-        "tracker": spec.tracker,
-        "wall_s": round(wall_s, 3),
-        "update_ms_median": round(float(np.median(upd)), 3) if upd.size else None,
-        "update_ms_mean": round(float(upd.mean()), 3) if upd.size else None,
-        "real_fps": round(1000.0 / float(np.median(upd)), 1) if upd.size and upd.any() else None,
-        "virtual_s_per_wall_s": round(spec.duration_s / wall_s, 2) if wall_s > 0 else None,
-        "writer": {
-            "records": writer.stats.records,
-            "bytes": writer.stats.bytes,
-            "drops": writer.stats.drops,
+    def _complete(self) -> None:
+        """The pending update lands: its records, and its command to the autopilot."""
+        out, self.pending = self.pending, None
+        assert out is not None and self.rec is not None
+        self.rec.put_all(out.records)
+        self.cmd = out.command
+        self.sim.manual_control(*self.cmd)
+
+    # -- the end ---------------------------------------------------------------------------
+    def _finish_recording(self) -> None:
+        from recorder.errors import RecorderError
+
+        if self.rec is None:
+            return
+        try:
+            self.rec.writer.finish(timeout=120)
+        except RecorderError as exc:
+            raise ReplayError(str(exc)) from None
+
+    def _wall(self, wall_s: float) -> dict[str, Any]:
+        """The wall-clock figures of this run (not deterministic: kept out of the row)."""
+        upd = np.asarray(self.update_ms, float)
+        writer = self.rec.writer if self.rec is not None else None
+        return {
+            "recording": self.spec.name.filename,
+            "tracker": self.spec.tracker,
+            "wall_s": round(wall_s, 3),
+            "update_ms_median": round(float(np.median(upd)), 3) if upd.size else None,
+            "update_ms_mean": round(float(upd.mean()), 3) if upd.size else None,
+            "real_fps": round(1000.0 / float(np.median(upd)), 1)
+            if upd.size and upd.any()
+            else None,
+            "virtual_s_per_wall_s": round(self.spec.duration_s / wall_s, 2) if wall_s > 0 else None,
+            "writer": {
+                "records": writer.stats.records,
+                "bytes": writer.stats.bytes,
+                "drops": writer.stats.drops,
+            }
+            if writer is not None
+            else None,
         }
-        if writer is not None
-        else None,
-    }
-    return RunOutcome(row, frames, wall)
-
-
-def _config_text(spec: RunSpec, gains: Gains) -> str:
-    keys = (
-        "tracker",
-        "object",
-        "disturbance",
-        "seed",
-        "duration_s",
-        "cost_ms",
-        "overhead_ms",
-        "lock_s",
-        "mode",
-        "severity",
-    )
-    return config_text(
-        "rovlock bench run (closed loop, lockstep virtual time)",
-        {k: getattr(spec, k) for k in keys},
-        gains,
-    )

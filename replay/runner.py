@@ -15,7 +15,8 @@ Paces (which frames of a segment the tracker processes):
 - ``recorded``: the frames the live tracker processed (those with a ``/lock/track``);
 - ``every``: every frame;
 - ``realtime``: as the tracker's measured speed would have allowed at the recorded
-  frame times (VOT's realtime protocol): when busy until ``t``, the next frame it takes
+  frame times (VOT's realtime protocol; ``lockctl.newest_frame``, the rule the bench's
+  closed loop applies in virtual time): when busy until ``t``, the next frame it takes
   is the newest frame stamped at or before ``t`` (or the next one to arrive); skipped
   frames keep the last box and are *counted* in the statistics.
 
@@ -39,6 +40,7 @@ import pandas as pd
 
 from lockctl.errors import LockctlError
 from lockctl.geometry import Box
+from lockctl.newest_frame import NewestFrame
 from lockctl.tracking import TrackerRun, start_lock
 from recorder import records as R
 from replay import metrics as M
@@ -125,7 +127,7 @@ class _SegmentRun:
         self.box: Box | None = None  # last raw box, camera pixels
         self.stopped = False  # failed (without re-initialisation)
         self.wait = -1  # frames left before re-initialising; -1 when not waiting
-        self.t_free = 0
+        self.newest = NewestFrame(0)  # --pace realtime: when the tracker is free again
         self.ref = seg.roi  # the deviation reference (lockctl.tracking.start_lock)
 
 
@@ -249,7 +251,7 @@ class Runner:
         # is measured from the lock's deviation reference, as reported and as the bench does
         run.judge.reset(box, run.ref)
         run.box, run.stopped, run.wait = box, False, -1
-        run.t_free = fr.stamp_ns
+        run.newest = NewestFrame(fr.stamp_ns)  # the init costs no tracker time
         return True
 
     def _params(self, run: _SegmentRun) -> dict[str, Any] | None:
@@ -310,7 +312,7 @@ class Runner:
             else:
                 st = run.tracker.update(img, perf=self.perf)
                 update_ms = st.update_ns / 1e6
-                run.t_free = max(fr.stamp_ns, run.t_free) + st.update_ns
+                run.newest.took(fr.stamp_ns, st.update_ns)
                 box, tracker_ok = st.box, st.tracker_ok
                 # a plugin's own fault (exception, malformed box) is this frame's failure
                 failure = st.failure
@@ -359,8 +361,8 @@ class Runner:
             return True
         if self.pace == "recorded":
             return fr.seq in self.log.tracks
-        # realtime: take this frame unless a newer one is there by the time we are free
-        return next_stamp is None or next_stamp > run.t_free
+        # realtime: the newest-frame rule at the recorded stamps and the measured updates
+        return run.newest.takes(next_stamp)
 
     # -- results ------------------------------------------------------------------------
     def _ident(self) -> dict[str, Any]:

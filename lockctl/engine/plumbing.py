@@ -31,6 +31,11 @@ class Mailbox:
     with every decoded frame, the control loop takes whatever is newest when it is free,
     so a slow tracker skips frames instead of falling behind.
 
+    This is the threaded form of the rule in ``lockctl.newest_frame`` (which the bench's
+    closed loop and replay's ``--pace realtime`` apply to known stamps): live, the stamps
+    of later frames are not known ahead, so the rule is applied by arrival itself, the
+    slot holding the newest frame that has arrived when the loop is free.
+
     ``latest`` is the newest decoded frame whether taken or not (for the UI and for a
     lock); ``last_arrival_ns`` its monotonic arrival (0 before any: the watchdog's clock).
     """
