@@ -16,6 +16,8 @@ import pytest
 
 ROOT = Path(__file__).resolve().parents[2]
 TOP_LEVEL = {"lockctl", "recorder", "replay", "rovlock_schema"}
+#: building takes ~10 s on a quiet machine; minutes when the disk is shared with a benchmark
+WHEEL_TIMEOUT_S = 600
 
 
 def _pip_wheel(out: Path, *isolation: str) -> subprocess.CompletedProcess[str]:
@@ -24,7 +26,7 @@ def _pip_wheel(out: Path, *isolation: str) -> subprocess.CompletedProcess[str]:
         + [str(ROOT)],
         capture_output=True,
         text=True,
-        timeout=230,
+        timeout=WHEEL_TIMEOUT_S - 20,
         check=False,
     )
 
@@ -32,9 +34,10 @@ def _pip_wheel(out: Path, *isolation: str) -> subprocess.CompletedProcess[str]:
 @pytest.fixture(scope="module")
 def wheel(tmp_path_factory: pytest.TempPathFactory) -> Path:
     out = tmp_path_factory.mktemp("wheel")
-    proc = _pip_wheel(out, "--no-build-isolation")
-    if proc.returncode != 0:  # the venv's setuptools is older than the build needs: isolated
-        proc = _pip_wheel(out)  # (needs the index or pip's cache)
+    # the venv's own setuptools when it is new enough (>= 77): no network
+    proc = _pip_wheel(out, "--no-build-isolation", "--no-index")
+    if proc.returncode != 0:  # a venv with an older setuptools: isolated (needs the index)
+        proc = _pip_wheel(out)
     assert proc.returncode == 0, proc.stderr[-2000:]
     (built,) = out.glob("rovlock-*.whl")
     return built
@@ -48,7 +51,7 @@ def _record(wheel: Path) -> list[str]:
     return [row[0] for row in csv.reader(io.StringIO(text)) if row]
 
 
-@pytest.mark.timeout(240)
+@pytest.mark.timeout(WHEEL_TIMEOUT_S)
 def test_wheel_installs_exactly_the_four_packages_and_all_their_modules(wheel: Path) -> None:
     files = _record(wheel)
     top = {f.split("/", 1)[0] for f in files if not f.split("/", 1)[0].endswith(".dist-info")}
@@ -65,7 +68,7 @@ def test_wheel_installs_exactly_the_four_packages_and_all_their_modules(wheel: P
     assert "lockctl/engine/engine.py" in expected
 
 
-@pytest.mark.timeout(240)
+@pytest.mark.timeout(WHEEL_TIMEOUT_S)
 def test_wheel_contains_schema_files(wheel: Path, tmp_path: Path) -> None:
     names = set(zipfile.ZipFile(wheel).namelist())
     expected = {
