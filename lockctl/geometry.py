@@ -62,6 +62,3 @@ class Box(NamedTuple):
             msg = f"box {text!r} must have a positive width and height"
             raise ValueError(msg)
         return box
-
-
-NO_BOX = Box(0.0, 0.0, 0.0, 0.0)

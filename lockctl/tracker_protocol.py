@@ -171,10 +171,6 @@ class Tracker:
         return bool(value) if value is not None else None
 
     @property
-    def initialized(self) -> bool:
-        return self._last is not None
-
-    @property
     def last_box(self) -> Box | None:
         return self._last
 

@@ -57,7 +57,6 @@ from recorder.mcap_out import (
 )
 from recorder.naming import create_part
 from recorder.records import EventRecord, FrameRecord, Record
-from recorder.typestore import metadata_from_mcap, metadata_to_mcap
 
 __all__ = [
     "CONFIG_ATTACHMENT",
@@ -65,17 +64,11 @@ __all__ = [
     "STATS_METADATA",
     "SessionWriter",
     "WriterStats",
-    "decode_metadata",
-    "encode_metadata",
     "publish",
 ]
 
 _STOP = object()
 _SMALL_RECORD_BYTES = 256  # queue accounting for records without a payload
-
-#: MCAP metadata values are strings: each top-level value is stored as JSON text
-encode_metadata = metadata_to_mcap
-decode_metadata = metadata_from_mcap
 
 
 class SessionWriter:

@@ -141,10 +141,6 @@ def check_parallel(args: argparse.Namespace) -> None:
         raise ReplayError(msg)
 
 
-def run(args: argparse.Namespace) -> int:
-    return int(args.func(args))
-
-
 def _trackers(text: str) -> list[str]:
     from lockctl.errors import LockctlError
     from lockctl.tracker_registry import choices, resolve

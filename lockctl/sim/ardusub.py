@@ -201,9 +201,6 @@ class ArduSub:
             self.gain = self._boot_gain()
         return True
 
-    def param_type(self, name: str) -> int:
-        return PARAM_SPEC[name][1]
-
     def _boot_gain(self) -> float:
         p = self.params
         return _clamp(_clamp(p["JS_GAIN_DEFAULT"], p["JS_GAIN_MIN"], p["JS_GAIN_MAX"]), 0.1, 1.0)

@@ -73,10 +73,6 @@ class Fit:
     def camera_to_grid(self, x: float, y: float) -> tuple[float, float]:
         return self.off_x + x * self.scale, self.off_y + y * self.scale
 
-    @property
-    def camera_px_per_cell(self) -> float:
-        return 1.0 / self.scale
-
 
 def resize_for(frame_bgr: np.ndarray, fit: Fit) -> np.ndarray:
     """The frame shrunk to the fitted size, as RGB (INTER_AREA: no aliasing shimmer)."""

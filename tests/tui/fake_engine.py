@@ -41,10 +41,6 @@ class FakeConfig:
     seed: int = 0
 
 
-# the real snapshot type: the fake differs in behaviour only, never in what it reports
-FakeSnapshot = EngineSnapshot
-
-
 def target_box(seq: int) -> Box:
     """Where the structure is in frame ``seq``: a slow figure of eight."""
     return Box(260.0 + 40.0 * math.sin(seq / 9.0), 170.0 + 25.0 * math.sin(seq / 7.0), 120.0, 110.0)
@@ -125,9 +121,10 @@ class FakeEngine:
             self.state = "stopped"
             self.closed = True
 
-    def snapshot(self) -> FakeSnapshot:
+    def snapshot(self) -> EngineSnapshot:
+        # the real snapshot type: the fake differs in behaviour only, never in what it reports
         rec = self.recording if self.recording else self._next_name()
-        return FakeSnapshot(
+        return EngineSnapshot(
             state=self.state,
             vehicle="built-in simulator" if self.config.vehicle == "sim" else self.config.vehicle,
             link_ok=self.link_ok,
@@ -248,4 +245,4 @@ class FakeEngine:
         self.rec_frames = 0
 
 
-__all__ = ["FakeConfig", "FakeEngine", "FakeSnapshot", "make_frame", "replace", "target_box"]
+__all__ = ["FakeConfig", "FakeEngine", "make_frame", "replace", "target_box"]
