@@ -35,7 +35,6 @@ The reference is recorded in ``lock_start`` (``ref_box``, ``ref_source``) and in
 
 from __future__ import annotations
 
-import json
 import time
 from collections.abc import Callable, Sequence
 from typing import Any, NamedTuple, Protocol
@@ -47,6 +46,7 @@ from lockctl.deviation import Deviation, compute_deviation
 from lockctl.errors import LockctlError
 from lockctl.failure import FailureConfig, FailureDetector
 from lockctl.geometry import Box
+from lockctl.lock_records import command_record, deviation_record, event, track_record
 from lockctl.lock_state import LockState
 from lockctl.tracker_registry import tracker_name
 from lockctl.tracking import (
@@ -61,14 +61,7 @@ from lockctl.tracking import (
     start_lock,
 )
 from lockctl.video import RESIZE_METHOD
-from recorder.records import (
-    CommandRecord,
-    DeviationRecord,
-    EventRecord,
-    ImuRecord,
-    Record,
-    TrackRecord,
-)
+from recorder.records import EventRecord, ImuRecord, Record
 
 MAX_DT_S = 0.5
 #: the tracker step lives in lockctl.tracking; these names stay importable from here
@@ -87,8 +80,6 @@ __all__ = [
     "lock_reference",
     "pick_attitude",
 ]
-_ZERO4 = (0.0, 0.0, 0.0, 0.0)
-_NOSAT = (False, False, False, False)
 
 
 class Frame(Protocol):
@@ -125,10 +116,6 @@ class StepOutput(NamedTuple):
     @property
     def neutral(self) -> bool:
         return tuple(self.command) == tuple(NEUTRAL)
-
-
-def event(stamp_ns: int, kind: str, frame_seq: int = -1, **detail: Any) -> EventRecord:
-    return EventRecord(stamp_ns, kind, frame_seq, json.dumps(detail, sort_keys=True, default=str))
 
 
 def pick_attitude(history: Sequence[ImuRecord], stamp_ns: int) -> ImuRecord | None:
@@ -252,7 +239,7 @@ class LockCore:
         if box != requested:
             detail["requested_roi"] = list(requested)
         ev = event(now_ns, "lock_start", frame.seq, **detail)
-        cmd = self._command_record(frame.stamp_ns, frame.seq, NEUTRAL, _ZERO4, _ZERO4, _NOSAT)
+        cmd = command_record(frame.stamp_ns, frame.seq, self.state)
         return self._out(frame.seq, "", 0, (ev, cmd), (ev,))
 
     def lock_detail(self, box: Box, attitude: ImuRecord | None) -> dict[str, Any]:
@@ -305,16 +292,8 @@ class LockCore:
         ok = reason == ""
         used = raw_box if ok else (self.box or raw_box)
         stamp, seq = frame.stamp_ns, frame.seq
-        track = TrackRecord(
-            stamp,
-            seq,
-            self.tracker_name,
-            bool(raw_ok),
-            ok,
-            reason,
-            _b4(used),
-            _b4(raw_box),
-            int(update_ns),
+        track = track_record(
+            stamp, seq, self.tracker_name, raw_ok, reason, used, raw_box, update_ns
         )
         if not ok:
             # the failsafe: neutral on this very frame, no thrust until the operator relocks
@@ -329,7 +308,7 @@ class LockCore:
                 first_update=self._steps == 1,
                 **why,
             )
-            cmd = self._command_record(stamp, seq, NEUTRAL, _ZERO4, _ZERO4, _NOSAT)
+            cmd = command_record(stamp, seq, self.state)
             return self._out(seq, reason, update_ns, (track, ev, cmd), (ev,), box=used)
         yaw = attitude.yaw if attitude is not None else self.ref_yaw
         assert self.track_ref is not None
@@ -338,20 +317,10 @@ class LockCore:
         self._last_stamp = stamp
         command, p, i, sat = _parts(self.controller.update(dev, dt))
         self.box, self.deviation, self.command = used, dev, command
-        devrec = DeviationRecord(
-            stamp,
-            seq,
-            _b4(self.track_ref),
-            _b4(used),
-            dev.dx,
-            dev.dy,
-            dev.ds,
-            yaw,
-            self.ref_yaw,
-            dev.dyaw,
-            attitude.stamp_ns if attitude is not None else 0,
+        devrec = deviation_record(
+            stamp, seq, self.track_ref, used, dev, yaw, self.ref_yaw, attitude
         )
-        cmd = self._command_record(stamp, seq, command, p, i, sat)
+        cmd = command_record(stamp, seq, self.state, command, p, i, sat)
         return self._out(seq, "", update_ns, (track, devrec, cmd), ())
 
     # -- helpers ------------------------------------------------------------------------
@@ -361,30 +330,12 @@ class LockCore:
         self.command = NEUTRAL
         self.controller.reset()
 
-    def _command_record(
-        self, stamp: int, seq: int, cmd: ManualControl, p: tuple, i: tuple, sat: tuple
-    ) -> CommandRecord:
-        neutral = tuple(cmd) == tuple(NEUTRAL)
-        return CommandRecord(
-            stamp,
-            seq,
-            int(cmd[0]),
-            int(cmd[1]),
-            int(cmd[2]),
-            int(cmd[3]),
-            _b4(p),
-            _b4(i),
-            (bool(sat[0]), bool(sat[1]), bool(sat[2]), bool(sat[3])),
-            self.state.value,  # the plain string, as recorded before the enum
-            neutral,
-        )
-
     def _neutral_out(
         self, stamp: int, seq: int, evs: tuple[EventRecord, ...], *, with_command: bool = True
     ) -> StepOutput:
         recs: tuple[Record, ...] = evs
         if with_command and seq >= 0:
-            recs = (*evs, self._command_record(stamp, seq, NEUTRAL, _ZERO4, _ZERO4, _NOSAT))
+            recs = (*evs, command_record(stamp, seq, self.state))
         return self._out(seq, "", 0, recs, evs)
 
     def _out(
@@ -408,8 +359,3 @@ class LockCore:
             recs,
             evs,
         )
-
-
-def _b4(v: Sequence[float]) -> tuple[float, float, float, float]:
-    """A box (or a per-axis quadruple) as the plain 4-tuple of floats the records take."""
-    return (float(v[0]), float(v[1]), float(v[2]), float(v[3]))

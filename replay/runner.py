@@ -43,21 +43,16 @@ from lockctl.geometry import Box
 from lockctl.newest_frame import NewestFrame
 from lockctl.tracking import TrackerRun, start_lock
 from recorder import records as R
-from replay import metrics as M
 from replay.criterion import FailCriterion, FailureJudge
 from replay.errors import ReplayError
 from replay.prefetch import AheadFrame, decode, frames_ahead
-from replay.source import Segment, SessionLog, damaged_text, load_session_cached
+from replay.run_table import columns, frame_table, summary_row
+from replay.source import Segment, SessionLog, load_session_cached
 
 PACES = ("recorded", "every", "realtime")
 #: frames read and decoded ahead in a thread (0: in line, no thread); perf/perf_replay.py
 READ_AHEAD = 8
 NAN4 = (math.nan,) * 4
-_KINDS: dict[str, Any] = {
-    **dict.fromkeys(("segment", "frame_seq", "stamp_ns"), np.int64),
-    **dict.fromkeys(("processed", "counted", "reinit", "tracker_ok", "ok", "live_ok"), bool),
-    "failure": object,
-}
 
 
 @dataclass(frozen=True)
@@ -80,39 +75,6 @@ class RunResult(NamedTuple):
 def _image(af: AheadFrame) -> np.ndarray | None:
     """The frame's decode: done ahead by the reader thread, else now (JPEG only)."""
     return af.image if af.decoded else decode(af.frame)
-
-
-#: per-frame columns as the loop collects them (one tuple a frame, columns at the end)
-ROW_NAMES = (
-    "segment",
-    "frame_seq",
-    "stamp_ns",
-    "processed",
-    "counted",
-    "reinit",
-    "tracker_ok",
-    "ok",
-    "failure",
-    "x",
-    "y",
-    "w",
-    "h",
-    "ref_x",
-    "ref_y",
-    "ref_w",
-    "ref_h",
-    "live_x",
-    "live_y",
-    "live_w",
-    "live_h",
-    "live_ok",
-    "truth_x",
-    "truth_y",
-    "truth_w",
-    "truth_h",
-    "yaw_error_rad",
-    "update_ms",
-)
 
 
 class _SegmentRun:
@@ -377,84 +339,21 @@ class Runner:
         }
 
     def _columns(self) -> dict[str, np.ndarray]:
-        """The per-frame columns as numpy arrays, with the derived metrics."""
-        n = len(self.rows)
-        raw = list(zip(*self.rows, strict=True)) if n else [()] * len(ROW_NAMES)
-        c: dict[str, np.ndarray] = {}
-        for name, col in zip(ROW_NAMES, raw, strict=True):
-            kind = _KINDS.get(name, float)
-            c[name] = np.array(col, dtype=kind)
-        box, ref, live, truth = (
-            np.stack([c[p + k] for k in "xywh"], axis=1) for p in ("", "ref_", "live_", "truth_")
-        )
-        c_ref, c_box = M.centres(ref), M.centres(box)
-        c["dx"] = c_ref[:, 0] - c_box[:, 0]
-        c["dy"] = c_ref[:, 1] - c_box[:, 1]
-        c["ds"] = (ref[:, 2] - box[:, 2]) / 2.0 + (ref[:, 3] - box[:, 3]) / 2.0
-        c["position_error_px"] = M.position_error(c["dx"], c["dy"])
-        c["iou_live"] = M.iou(box, live)
-        c["iou_truth"] = M.iou(box, truth)
-        c["centre_error_truth_px"] = M.centre_error(box, truth)
-        c["centre_error_live_px"] = M.centre_error(box, live)
-        return c
+        return columns(self.rows)
 
     def _frame_table(self, cols: dict[str, np.ndarray] | None = None) -> pd.DataFrame:
-        cols = self._columns() if cols is None else cols
-        n = len(cols["frame_seq"])
-        ident = {k: np.full(n, v, dtype=object) for k, v in self._ident().items()}
-        return pd.DataFrame({**ident, **cols})
+        return frame_table(self._ident(), self._columns() if cols is None else cols)
 
     def _summary(self, cols: dict[str, np.ndarray], wall_s: float) -> dict[str, Any]:
-        log = self.log
-        counted, proc = cols["counted"], cols["processed"]
-        first = self.failures[0] if self.failures else None
-        if log.truth:
-            reference = "truth"
-            ious, errs = cols["iou_truth"][counted], cols["centre_error_truth_px"][counted]
-        else:
-            sel = counted & cols["live_ok"]
-            reference, ious, errs = "live", cols["iou_live"][sel], cols["centre_error_live_px"][sel]
-        both = proc & ~np.isnan(cols["live_x"])
-        fid, fid_n = M.fidelity(
-            np.stack([cols[k][both] for k in "xywh"], axis=1),
-            np.stack([cols["live_" + k][both] for k in "xywh"], axis=1),
+        return summary_row(
+            self.log,
+            self._ident(),
+            cols,
+            failures=self.failures,
+            notes=self.notes,
+            reinit=self.job.criterion.reinit,
+            wall_s=wall_s,
         )
-        upd = cols["update_ms"][proc]
-        upd = upd[np.isfinite(upd)]
-        n_proc = int(proc.sum())
-        fields = log.acq_fields
-        pos = cols["position_error_px"][counted]
-        return {
-            **self._ident(),
-            "disturbance": fields["disturbance"],
-            "object": fields["object"],
-            "repeat": fields["repeat"],
-            "segments": len(log.segments),
-            "frames": int(len(proc)),
-            "processed": n_proc,
-            "median_position_error_px": M.nan_stat(pos, "median"),
-            "mean_position_error_px": M.nan_stat(pos, "mean"),
-            "p95_position_error_px": M.nan_stat(pos, "p95"),
-            "median_yaw_error_rad": M.nan_stat(np.abs(cols["yaw_error_rad"][counted]), "median"),
-            "fail": first is not None,
-            "first_failed_frame": first[0] if first else None,
-            "fail_reason": first[1] if first else "",
-            "failures": len(self.failures),
-            "failures_per_100": M.failures_per_100(len(self.failures), n_proc),
-            "reinit": self.job.criterion.reinit,
-            "reference": reference,
-            "success_auc": M.success_auc(ious),
-            "precision_20px": M.precision_at(errs),
-            "fidelity": fid,
-            "fidelity_frames": fid_n,
-            "truncated": log.truncated,
-            "damaged": damaged_text(self.notes),
-            "note": "; ".join(dict.fromkeys(self.notes)),
-            "fps": len(upd) / (upd.sum() / 1e3) if upd.size and upd.sum() > 0 else math.nan,
-            "update_ms_median": M.nan_stat(upd, "median"),
-            "update_ms_mean": M.nan_stat(upd, "mean"),
-            "wall_s": wall_s,
-        }
 
 
 def run_job(

@@ -1,0 +1,147 @@
+"""The per-frame table and the summary row of one replay run (replay/runner.py).
+
+The loop collects one tuple a frame (``ROW_NAMES``); here they become numpy columns with
+the derived metrics (dX, dY, dS and the position error against the deviation reference,
+IoU and centre errors against the live and the true boxes), the per-frame table
+(``FRAME_COLUMNS`` in docs/replay.md) and the summary row with its statistics.
+"""
+
+from __future__ import annotations
+
+import math
+from typing import Any
+
+import numpy as np
+import pandas as pd
+
+from replay import metrics as M
+from replay.source import SessionLog, damaged_text
+
+#: per-frame columns as the loop collects them (one tuple a frame, columns at the end)
+ROW_NAMES = (
+    "segment",
+    "frame_seq",
+    "stamp_ns",
+    "processed",
+    "counted",
+    "reinit",
+    "tracker_ok",
+    "ok",
+    "failure",
+    "x",
+    "y",
+    "w",
+    "h",
+    "ref_x",
+    "ref_y",
+    "ref_w",
+    "ref_h",
+    "live_x",
+    "live_y",
+    "live_w",
+    "live_h",
+    "live_ok",
+    "truth_x",
+    "truth_y",
+    "truth_w",
+    "truth_h",
+    "yaw_error_rad",
+    "update_ms",
+)
+_KINDS: dict[str, Any] = {
+    **dict.fromkeys(("segment", "frame_seq", "stamp_ns"), np.int64),
+    **dict.fromkeys(("processed", "counted", "reinit", "tracker_ok", "ok", "live_ok"), bool),
+    "failure": object,
+}
+
+
+def columns(rows: list[tuple[Any, ...]]) -> dict[str, np.ndarray]:
+    """The per-frame columns as numpy arrays, with the derived metrics."""
+    n = len(rows)
+    raw = list(zip(*rows, strict=True)) if n else [()] * len(ROW_NAMES)
+    c: dict[str, np.ndarray] = {}
+    for name, col in zip(ROW_NAMES, raw, strict=True):
+        kind = _KINDS.get(name, float)
+        c[name] = np.array(col, dtype=kind)
+    box, ref, live, truth = (
+        np.stack([c[p + k] for k in "xywh"], axis=1) for p in ("", "ref_", "live_", "truth_")
+    )
+    c_ref, c_box = M.centres(ref), M.centres(box)
+    c["dx"] = c_ref[:, 0] - c_box[:, 0]
+    c["dy"] = c_ref[:, 1] - c_box[:, 1]
+    c["ds"] = (ref[:, 2] - box[:, 2]) / 2.0 + (ref[:, 3] - box[:, 3]) / 2.0
+    c["position_error_px"] = M.position_error(c["dx"], c["dy"])
+    c["iou_live"] = M.iou(box, live)
+    c["iou_truth"] = M.iou(box, truth)
+    c["centre_error_truth_px"] = M.centre_error(box, truth)
+    c["centre_error_live_px"] = M.centre_error(box, live)
+    return c
+
+
+def frame_table(ident: dict[str, Any], cols: dict[str, np.ndarray]) -> pd.DataFrame:
+    """The per-frame table: the run's identification columns, then ``cols``."""
+    n = len(cols["frame_seq"])
+    ident = {k: np.full(n, v, dtype=object) for k, v in ident.items()}
+    return pd.DataFrame({**ident, **cols})
+
+
+def summary_row(
+    log: SessionLog,
+    ident: dict[str, Any],
+    cols: dict[str, np.ndarray],
+    *,
+    failures: list[tuple[int, str]],
+    notes: list[str],
+    reinit: bool,
+    wall_s: float,
+) -> dict[str, Any]:
+    """The run's summary row (``replay.tables.SUMMARY_COLUMNS`` and the timing columns)."""
+    counted, proc = cols["counted"], cols["processed"]
+    first = failures[0] if failures else None
+    if log.truth:
+        reference = "truth"
+        ious, errs = cols["iou_truth"][counted], cols["centre_error_truth_px"][counted]
+    else:
+        sel = counted & cols["live_ok"]
+        reference, ious, errs = "live", cols["iou_live"][sel], cols["centre_error_live_px"][sel]
+    both = proc & ~np.isnan(cols["live_x"])
+    fid, fid_n = M.fidelity(
+        np.stack([cols[k][both] for k in "xywh"], axis=1),
+        np.stack([cols["live_" + k][both] for k in "xywh"], axis=1),
+    )
+    upd = cols["update_ms"][proc]
+    upd = upd[np.isfinite(upd)]
+    n_proc = int(proc.sum())
+    fields = log.acq_fields
+    pos = cols["position_error_px"][counted]
+    return {
+        **ident,
+        "disturbance": fields["disturbance"],
+        "object": fields["object"],
+        "repeat": fields["repeat"],
+        "segments": len(log.segments),
+        "frames": int(len(proc)),
+        "processed": n_proc,
+        "median_position_error_px": M.nan_stat(pos, "median"),
+        "mean_position_error_px": M.nan_stat(pos, "mean"),
+        "p95_position_error_px": M.nan_stat(pos, "p95"),
+        "median_yaw_error_rad": M.nan_stat(np.abs(cols["yaw_error_rad"][counted]), "median"),
+        "fail": first is not None,
+        "first_failed_frame": first[0] if first else None,
+        "fail_reason": first[1] if first else "",
+        "failures": len(failures),
+        "failures_per_100": M.failures_per_100(len(failures), n_proc),
+        "reinit": reinit,
+        "reference": reference,
+        "success_auc": M.success_auc(ious),
+        "precision_20px": M.precision_at(errs),
+        "fidelity": fid,
+        "fidelity_frames": fid_n,
+        "truncated": log.truncated,
+        "damaged": damaged_text(notes),
+        "note": "; ".join(dict.fromkeys(notes)),
+        "fps": len(upd) / (upd.sum() / 1e3) if upd.size and upd.sum() > 0 else math.nan,
+        "update_ms_median": M.nan_stat(upd, "median"),
+        "update_ms_mean": M.nan_stat(upd, "mean"),
+        "wall_s": wall_s,
+    }
