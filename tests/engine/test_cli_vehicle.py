@@ -3,26 +3,11 @@
 from __future__ import annotations
 
 import json
-import os
-import subprocess
-import sys
 
 import pytest
-from engine_fakes import free_udp_port
+from vehicle_cli import free_udp_port, rovlock, sim_vehicle
 
 from lockctl.control import NEUTRAL
-
-ENV = {**os.environ, "PYTHONUNBUFFERED": "1"}
-
-
-def rovlock(*args: str, timeout: float = 60) -> subprocess.CompletedProcess[str]:
-    return subprocess.run(
-        [sys.executable, "-m", "lockctl", *args],
-        capture_output=True,
-        text=True,
-        timeout=timeout,
-        env=ENV,
-    )
 
 
 def test_status_arm_and_mode_against_the_fake(fake) -> None:
@@ -41,36 +26,17 @@ def test_status_arm_and_mode_against_the_fake(fake) -> None:
 
 
 def test_against_the_simulator() -> None:
-    port = free_udp_port()
-    sim = subprocess.Popen(
-        [
-            sys.executable,
-            "-m",
-            "lockctl",
-            "sim",
-            "--no-video",
-            "--mavlink",
-            f"udpout:127.0.0.1:{port}",
-        ],
-        stdout=subprocess.DEVNULL,
-        stderr=subprocess.PIPE,
-        text=True,
-        env=ENV,
-    )
-    try:
+    with sim_vehicle() as url:
         res = rovlock(
             "vehicle",
             "--vehicle",
-            f"udpin:127.0.0.1:{port}",
+            url,
             "--timeout",
             "30",
             "--mode",
             "STABILIZE",
             "--json",
         )
-    finally:
-        sim.terminate()
-        sim.communicate(timeout=20)
     assert res.returncode == 0, res.stderr
     out = json.loads(res.stdout)
     assert out["type"] == "SUBMARINE" and out["mode"] == "STABILIZE" and not out["armed"]
@@ -92,26 +58,7 @@ def test_unreachable_and_bad_input_are_one_line() -> None:
 def test_signing_against_the_simulator(tmp_path) -> None:
     key = tmp_path / "key.txt"
     key.write_text("a passphrase both sides know\n")
-    port = free_udp_port()
-    sim = subprocess.Popen(
-        [
-            sys.executable,
-            "-m",
-            "lockctl",
-            "sim",
-            "--no-video",
-            "--mavlink",
-            f"udpout:127.0.0.1:{port}",
-            "--signing-key",
-            str(key),
-        ],
-        stdout=subprocess.DEVNULL,
-        stderr=subprocess.PIPE,
-        text=True,
-        env=ENV,
-    )
-    url = f"udpin:127.0.0.1:{port}"
-    try:
+    with sim_vehicle("--signing-key", str(key)) as url:
         signed = rovlock(
             "vehicle",
             "--vehicle",
@@ -138,9 +85,6 @@ def test_signing_against_the_simulator(tmp_path) -> None:
             "POSHOLD",
             "--json",
         )
-    finally:
-        sim.terminate()
-        sim.communicate(timeout=20)
     assert signed.returncode == 0, signed.stderr
     assert json.loads(signed.stdout)["mode"] == "ALT_HOLD"
     assert unsigned.returncode == 2 and "signs its MAVLink" in unsigned.stderr

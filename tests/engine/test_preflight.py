@@ -4,22 +4,18 @@ real UDP against `rovlock sim` and against the fake ArduSub."""
 from __future__ import annotations
 
 import json
-import os
-import subprocess
-import sys
 from collections.abc import Iterator
 from pathlib import Path
 from typing import Any
 
 import pytest
-from engine_fakes import free_udp_port
+from vehicle_cli import free_udp_port, rovlock, sim_vehicle
 
 from lockctl import preflight
 from lockctl.errors import LockctlError
 from lockctl.link_params import RANGES, check_value, parse_assignment, same_float32
 from lockctl.preflight import FAIL, OK, WARN, Measured, evaluate
 
-ENV = {**os.environ, "PYTHONUNBUFFERED": "1"}
 SUB_DEFAULTS = {
     "FS_PILOT_INPUT": 2.0,
     "FS_PILOT_TIMEOUT": 3.0,
@@ -121,41 +117,10 @@ def test_set_parsing_and_ranges() -> None:
     assert same_float32(0.1, 0.10000000149011612) and not same_float32(1.0, 1.1)
 
 
-def rovlock(*args: str, timeout: float = 60) -> subprocess.CompletedProcess[str]:
-    return subprocess.run(
-        [sys.executable, "-m", "lockctl", *args],
-        capture_output=True,
-        text=True,
-        timeout=timeout,
-        env=ENV,
-    )
-
-
 @pytest.fixture
 def sim_url() -> Iterator[str]:
-    port = free_udp_port()
-    sim = subprocess.Popen(
-        [
-            sys.executable,
-            "-m",
-            "lockctl",
-            "sim",
-            "--no-video",
-            "--mavlink",
-            f"udpout:127.0.0.1:{port}",
-            "--status-every",
-            "0",
-        ],
-        stdout=subprocess.DEVNULL,
-        stderr=subprocess.PIPE,
-        text=True,
-        env=ENV,
-    )
-    try:
-        yield f"udpin:127.0.0.1:{port}"
-    finally:
-        sim.terminate()
-        sim.communicate(timeout=20)
+    with sim_vehicle() as url:
+        yield url
 
 
 def test_check_and_set_against_the_simulator(sim_url: str, tmp_path: Path) -> None:

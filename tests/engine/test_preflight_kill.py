@@ -7,31 +7,19 @@ process, so the test reads the autopilot's own state."""
 from __future__ import annotations
 
 import json
-import os
 import signal
 import subprocess
 import sys
 import time
 from pathlib import Path
 
-from engine_fakes import free_udp_port
+from vehicle_cli import ENV, free_udp_port, rovlock
 
 from lockctl.control import NEUTRAL
 from lockctl.sim.config import SimConfig
 from lockctl.sim.vehicle import SimVehicle
 
-ENV = {**os.environ, "PYTHONUNBUFFERED": "1"}
 TIMEOUT_S = 1.5  # FS_PILOT_TIMEOUT set for the test: neither the default 3 s nor 1 s
-
-
-def rovlock(*args: str) -> subprocess.CompletedProcess[str]:
-    return subprocess.run(
-        [sys.executable, "-m", "lockctl", *args],
-        capture_output=True,
-        text=True,
-        timeout=60,
-        env=ENV,
-    )
 
 
 def wait_until(cond, timeout_s: float, what, state=str) -> None:

@@ -3,27 +3,16 @@ Engine, `rovlock sim` as the vehicle over loopback UDP."""
 
 from __future__ import annotations
 
-import os
-import socket
-import subprocess
-import sys
 from collections.abc import Iterator
 from pathlib import Path
 
 import pytest
 from tui_helpers import wait_for
+from vehicle_cli import free_udp_port, rovlock, sim_vehicle
 
 from lockctl.cli import build_parser
 from lockctl.tui.app import make_app
 from lockctl.tui.cli import build_config
-
-ENV = {**os.environ, "PYTHONUNBUFFERED": "1"}
-
-
-def free_udp_port() -> int:
-    with socket.socket(socket.AF_INET, socket.SOCK_DGRAM) as s:
-        s.bind(("127.0.0.1", 0))
-        return int(s.getsockname()[1])
 
 
 @pytest.fixture
@@ -31,28 +20,8 @@ def signing_sim(tmp_path: Path) -> Iterator[tuple[str, Path]]:
     """`rovlock sim` with MAVLink 2 signing on, sending to a free port: (url, key file)."""
     key = tmp_path / "key.txt"
     key.write_text("the pool's passphrase\n")
-    port = free_udp_port()
-    sim = subprocess.Popen(
-        [
-            sys.executable,
-            "-m",
-            "lockctl",
-            "sim",
-            "--no-video",
-            "--mavlink",
-            f"udpout:127.0.0.1:{port}",
-            "--signing-key",
-            str(key),
-        ],
-        stdout=subprocess.DEVNULL,
-        stderr=subprocess.DEVNULL,
-        env=ENV,
-    )
-    try:
-        yield f"udpin:127.0.0.1:{port}", key
-    finally:
-        sim.terminate()
-        sim.wait(timeout=20)
+    with sim_vehicle("--signing-key", str(key)) as url:
+        yield url, key
 
 
 def live_app(tmp_path: Path, *argv: str):
@@ -91,22 +60,7 @@ async def test_live_without_the_key_is_refused_as_lock_refuses(signing_sim, tmp_
 
 
 def test_live_with_an_unreadable_key_is_one_line_before_the_ui(tmp_path: Path) -> None:
-    res = subprocess.run(
-        [
-            sys.executable,
-            "-m",
-            "lockctl",
-            "live",
-            "--signing-key",
-            str(tmp_path / "missing.key"),
-            "--out",
-            str(tmp_path),
-        ],
-        capture_output=True,
-        text=True,
-        timeout=60,
-        env=ENV,
-    )
+    res = rovlock("live", "--signing-key", str(tmp_path / "missing.key"), "--out", str(tmp_path))
     assert res.returncode == 2
     assert res.stderr.strip().splitlines() == [
         f"rovlock live: error: signing key {tmp_path / 'missing.key'}: No such file or directory"
