@@ -1,7 +1,7 @@
 """The simulated vehicle's step responses, beside ArduSub SITL's and the identified model's.
 
-The probe is the one used against ArduPilot's ArduSub SITL (/work/shared/
-ardusub-sitl-reference.md, copied into docs/sim-vehicle.md): armed, a mode, then a
+The probe is the one used against ArduPilot's ArduSub SITL (its measured figures are
+copied, with their source, into docs/sim-vehicle.md): armed, a mode, then a
 constant MANUAL_CONTROL at 20 Hz from sysid 255 (JS gain 0.5) for 3 s;
 
 - yaw: the steady yaw rate after 3 s, ATTITUDE.yawspeed (the IMU's, as reported);
@@ -31,7 +31,7 @@ from lockctl.sim.physics import STANDARD, AxisParams, PoolLimits
 PROBE_S = 3.0
 PERIOD_NS = 50_000_000  # MANUAL_CONTROL at 20 Hz, as the SITL probe
 GAIN = 0.5  # JS_GAIN_DEFAULT
-#: ArduSub SITL (ArduPilot 90700977c5, frame vectored), /work/shared/ardusub-sitl-reference.md
+#: ArduSub SITL (ArduPilot 90700977c5, frame vectored), as copied into docs/sim-vehicle.md
 SITL = {
     ("yaw", "ALT_HOLD", 300): 16.1,
     ("yaw", "ALT_HOLD", 500): 33.6,
