@@ -2,9 +2,9 @@
 
 rovlock sends neutral on every exit path it controls, but a killed or hung topside, or a
 cut tether, leaves ArduSub on the last MANUAL_CONTROL until its own failsafes act.  Measured
-against ArduSub SITL (ArduPilot 90700977c5; docs/engine.md, "The preflight check"): after a kill -9 of the
-ground station it kept the last command for 2.98 s (FS_PILOT_TIMEOUT 3 s), then "Lost
-manual control" and a disarm; with FS_PILOT_INPUT 0 it never stops.
+against ArduSub SITL (ArduPilot 90700977c5; docs/engine.md, "The preflight check"): after
+a kill -9 of the ground station it kept the last command for 2.98 s (FS_PILOT_TIMEOUT
+3 s), then "Lost manual control" and a disarm; with FS_PILOT_INPUT 0 it never stops.
 
 :func:`evaluate` (in :mod:`lockctl.preflight_rules`, with every threshold as a named
 constant and its reason; docs/engine.md lists them) turns the vehicle's parameters and
