@@ -10,25 +10,18 @@ from __future__ import annotations
 import os
 import subprocess
 import sys
+from pathlib import Path
 
 import pytest
 
 pytestmark = pytest.mark.skipif(not sys.platform.startswith("linux"), reason="glibc malloc")
 
-# 60 frames of 640x480 RGB as float32 (3.7 MB each), allocated, touched and freed in turn
-PROBE = """
-import resource, sys
-import numpy as np
-from replay.worker_heap import keep_frames_on_heap
-if sys.argv[1] == "fix":
-    assert keep_frames_on_heap()
-np.ones((480, 640, 3), np.float32)  # the first one faults in either way
-before = resource.getrusage(resource.RUSAGE_SELF).ru_minflt
-for _ in range(60):
-    a = np.ones((480, 640, 3), np.float32)
-    a *= 2.0
-    del a
-print(resource.getrusage(resource.RUSAGE_SELF).ru_minflt - before)
+# the probe below, run in a fresh interpreter with the nanny's environment
+PROBE = f"""
+import sys
+sys.path.insert(0, {str(Path(__file__).parent)!r})
+from test_worker_heap import _probe_in_task
+print(_probe_in_task(sys.argv[1] == "fix")[1])
 """
 
 
@@ -53,6 +46,8 @@ def test_frames_fault_in_anew_under_the_nanny_setting_and_not_after_the_fix() ->
 
 
 def _probe_in_task(fix: bool) -> tuple[str | None, int]:
+    """60 frames of 640x480 RGB as float32 (3.7 MB each) allocated, touched and freed in
+    turn: (this process's MALLOC_TRIM_THRESHOLD_, the minor page faults they cost)."""
     import resource
 
     import numpy as np
@@ -60,7 +55,7 @@ def _probe_in_task(fix: bool) -> tuple[str | None, int]:
     from replay.worker_heap import keep_frames_on_heap
 
     if fix:
-        keep_frames_on_heap()
+        assert keep_frames_on_heap()
     np.ones((480, 640, 3), np.float32)
     before = resource.getrusage(resource.RUSAGE_SELF).ru_minflt
     for _ in range(60):
