@@ -8,6 +8,7 @@ from __future__ import annotations
 import time
 from pathlib import Path
 
+import pytest
 from engine_fakes import wait_for
 
 from lockctl.control import NEUTRAL
@@ -34,12 +35,29 @@ def events(path: Path) -> list[str]:
         return [r.kind for r in rec.records(["/lock/event"]) if isinstance(r, EventRecord)]
 
 
+def lock_and_cover(eng: Engine, camera, tries: int = 3) -> None:
+    """Lock, cover the target, and wait for the lock to end by TRACK LOST.
+
+    On a loaded machine (the suite on two cores) another failsafe can end the lock first,
+    e.g. VIDEO STALLED when no frame was decoded for 0.5 s: then uncover, relock, try again,
+    and fail saying what ended each lock."""
+    ended = []
+    for _ in range(tries):
+        camera.covered = False
+        time.sleep(0.3)  # the lock starts on a frame that shows the target
+        eng.start_lock(Box(*camera.box))
+        camera.covered = True
+        wait_for(lambda: eng.state != "locked", 5, "the covered lock to end")
+        if shown(eng, Alert.TRACK_LOST):
+            return
+        ended.append(eng.snapshot().alerts)
+    pytest.fail(f"{tries} locks ended, none by TRACK LOST; alerts then: {ended}")
+
+
 def test_track_lost_shows_until_the_next_lock(fake, camera, tmp_path) -> None:
     eng = make_engine(fake, camera, tmp_path)
     try:
-        eng.start_lock(Box(*camera.box))
-        camera.covered = True
-        wait_for(lambda: shown(eng, Alert.TRACK_LOST), 3, "TRACK LOST")
+        lock_and_cover(eng, camera)
         camera.covered = False
         time.sleep(0.2)
         assert shown(eng, Alert.TRACK_LOST)  # the target is back, the lock is not

@@ -5,13 +5,12 @@ from __future__ import annotations
 
 import signal
 import subprocess
-import sys
 import time
 from pathlib import Path
 
 import pytest
 from export_recordings import write_recording
-from fault_helpers import ENV, rovlock
+from fault_helpers import ENV, LOCKCTL_INTERRUPTIBLE, rovlock
 
 
 @pytest.fixture(scope="module")
@@ -41,7 +40,7 @@ def test_a_signal_during_export_leaves_nothing(
     out = tmp_path / "bags"
     out.mkdir()
     proc = subprocess.Popen(
-        [sys.executable, "-m", "lockctl", "export", str(big), "--to", target, "-o", str(out)],
+        [*LOCKCTL_INTERRUPTIBLE, "export", str(big), "--to", target, "-o", str(out)],
         stdout=subprocess.PIPE,
         stderr=subprocess.PIPE,
         text=True,
