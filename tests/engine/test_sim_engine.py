@@ -2,8 +2,11 @@
 
 from __future__ import annotations
 
+import bisect
 import json
 import os
+import re
+import signal
 import subprocess
 import sys
 import time
@@ -33,8 +36,15 @@ FIELDS = (
 )
 
 
-def lock_session(tmp: Path, tracker: str, seconds: float = 6.0) -> dict:
-    res = subprocess.run(
+HOLD_FRAMES = 180  # 6 s of the simulator's 30 fps camera
+
+
+def lock_session(tmp: Path, tracker: str, frames: int = HOLD_FRAMES, most_s: float = 60.0) -> dict:
+    """`rovlock lock` held until it has recorded ``frames`` frames, then stopped with SIGINT
+    (an operator's Ctrl-C).  A count, not a duration: on a loaded machine the simulator
+    renders slower than real time and a fixed duration records fewer frames; ``most_s``
+    only bounds a session that never gets there (it then ends by itself, status 0)."""
+    proc = subprocess.Popen(
         [
             sys.executable,
             "-m",
@@ -47,20 +57,33 @@ def lock_session(tmp: Path, tracker: str, seconds: float = 6.0) -> dict:
             "--disturbance",
             "no",
             "--duration",
-            str(seconds),
+            str(most_s),
             "--out",
             str(tmp),
             "--json",
             "--status-every",
-            "0",
+            "0.25",  # status lines on stderr with --json: rec=NNNf/...
         ],
-        capture_output=True,
+        stdout=subprocess.PIPE,
+        stderr=subprocess.PIPE,
         text=True,
-        timeout=120,
         env=ENV,
     )
-    assert res.returncode == 0, res.stderr
-    return json.loads(res.stdout)
+    try:
+        assert proc.stderr is not None
+        for line in proc.stderr:
+            if (m := re.search(r" rec=(\d+)f/", line)) and int(m.group(1)) >= frames:
+                proc.send_signal(signal.SIGINT)
+                break
+        out, err = proc.communicate(timeout=60)
+    finally:
+        if proc.poll() is None:
+            proc.kill()  # only on a timeout: ours, by its id
+            proc.wait(5)
+    assert proc.returncode == 128 + signal.SIGINT, err
+    res = json.loads(out)
+    assert res["stopped_by"] == "SIGINT", res
+    return res
 
 
 @pytest.mark.parametrize("tracker", ["csrt", "truth"])
@@ -174,12 +197,20 @@ def test_with_the_disturbance_the_oracle_brings_the_vehicle_back_after_each_push
             pushes.append([])
         if t.phase:
             pushes[-1].append(i)
-    done = [p for p in pushes if p[-1] + 90 < len(truth)]  # 3 s of pause recorded after it
+    # windows in the frames' own time, not in frame counts: on a loaded machine the camera
+    # delivers fewer than 30 frames a second and 90 frames would be more than 3 s
+    stamps = [t.stamp_ns for t in truth]
+
+    def until(i: int, seconds: float) -> int:
+        """The index just past the frames within ``seconds`` after frame ``i``."""
+        return bisect.bisect_right(stamps, stamps[i] + round(seconds * 1e9))
+
+    done = [p for p in pushes if until(p[-1], 3.0) < len(truth)]  # 3 s of pause recorded
     phases = [truth[p[0]].phase for p in done]
     assert {"yaw+", "yaw-", "surge+"} <= set(phases), phases
     for p in done:
         kind = 1 if truth[p[0]].phase.startswith("yaw") else 0
-        peak = max(err(truth[i])[kind] for i in range(p[0], p[-1] + 30))
-        after = min(err(truth[i])[kind] for i in range(p[-1] + 1, p[-1] + 90))
+        peak = max(err(truth[i])[kind] for i in range(p[0], until(p[-1], 1.0)))
+        after = min(err(truth[i])[kind] for i in range(p[-1] + 1, until(p[-1], 3.0)))
         assert peak > (0.01 if kind else 0.02), (truth[p[0]].phase, peak)  # the push was felt
         assert after < peak / 3, (truth[p[0]].phase, peak, after)

@@ -218,24 +218,9 @@ def test_bench_replay_and_dask_with_plugins(plugin_env, tmp_path) -> None:
     pd.testing.assert_frame_equal(got, deterministic_part(summary))
 
     # --tracker-param: the named tracker with other parameters; a bad one is one line
-    res = _run(
-        [
-            "replay",
-            recs[0],
-            "--trackers",
-            "ncc",
-            "--tracker-param",
-            "scales=0",
-            "--jobs",
-            "1",
-            "--out",
-            "p0",
-            "--no-progress",
-        ],
-        plugin_env,
-        tmp_path,
-    )
-    assert res.returncode == 0, res.stderr
+    # in this process (the fresh-process replay of a plugin is shown above and below)
+    p0_args = ["replay", recs[0], "--trackers", "ncc", "--tracker-param", "scales=0"]
+    assert main([*p0_args, "--jobs", "1", "--out", str(tmp_path / "p0"), "--no-progress"]) == 0
     assert json.loads((tmp_path / "p0" / "replay.json").read_text())["tracker_params"] == {
         "scales": 0
     }

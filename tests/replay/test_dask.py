@@ -33,6 +33,11 @@ distributed = pytest.importorskip("distributed")
 
 TRACKERS = "csrt,kcf,mosse,mil"
 CLI_S = 60.0  # one replay through the CLI, or it is killed
+# A refused or silent scheduler is given up after its 10 s connect timeout; the rest of a
+# failing CLI run is start-up (pandas, OpenCV, Dask imported), which a loaded 2-core
+# machine stretches to tens of seconds.  This bound only tells "gave up" from "hung" (a
+# hang runs into CLI_S or the test's timeout), so it is generous.
+GAVE_UP_S = 50.0
 
 
 @pytest.fixture
@@ -103,7 +108,7 @@ def test_dask_cluster_in_other_processes_matches_local(
     wrong, took = _replay(
         [*common, "--engine", "dask", "--scheduler", worker, "--out", "w"], run_dir
     )
-    assert wrong.returncode == 2 and took < 30.0, wrong.stderr
+    assert wrong.returncode == 2 and took < GAVE_UP_S, wrong.stderr
     assert wrong.stderr.strip().splitlines() == [wrong.stderr.strip()]
     assert "cannot reach the Dask scheduler" in wrong.stderr
     assert "is it a Dask scheduler?" in wrong.stderr
@@ -136,7 +141,7 @@ def silent_port() -> Iterator[int]:
         yield sock.getsockname()[1]
 
 
-@pytest.mark.timeout(60)
+@pytest.mark.timeout(120)
 def test_unreachable_scheduler_cli_is_one_line_exit_2(
     recording: Callable[..., Path], tmp_path: Path, silent_port: int
 ) -> None:
@@ -169,7 +174,7 @@ def test_unreachable_scheduler_cli_is_one_line_exit_2(
         for n, addr in enumerate(addresses)
     ]
     try:
-        results = [proc.communicate(timeout=40.0) for proc in procs]
+        results = [proc.communicate(timeout=CLI_S) for proc in procs]
     finally:
         for proc in procs:  # only on a timeout: kill what we started, by its id
             if proc.poll() is None:
@@ -184,7 +189,7 @@ def test_unreachable_scheduler_cli_is_one_line_exit_2(
         assert not (tmp_path / f"out{n}" / "summary.csv").exists()
     assert "Timed out trying to connect" in results[0][1]
     assert "no answer from it as a Dask server within 11 s" in results[1][1]
-    assert took < 30.0  # bounded: 10 s for the connection and handshake, plus start-up
+    assert took < GAVE_UP_S  # bounded: 10 s for the connection and handshake, plus start-up
 
 
 @pytest.mark.timeout(30)

@@ -201,14 +201,27 @@ async def _drag(engine: FakeEngine, graphics: str, size: tuple[int, int]) -> tup
         return dragged, camera.draft, hit
 
 
-@pytest.mark.parametrize("size", SIZES)
+#: the half-block view's drag per terminal size, the reference both graphics modes are
+#: compared with: the same FakeEngine picture and the same drag give the same boxes, so it
+#: is run once per size (per test process) instead of once per graphics mode
+_HALF_BLOCK: dict[tuple[int, int], tuple[Box, Box, bool]] = {}
+
+
+async def _half_block_drag(engine: FakeEngine, size: tuple[int, int]) -> tuple[Box, Box, bool]:
+    if size not in _HALF_BLOCK:
+        dragged, keyed, hit = await _drag(FakeEngine(engine.config), "halfblock", size)
+        _HALF_BLOCK[size] = (dragged, keyed, isinstance(hit, CameraView))
+    return _HALF_BLOCK[size]
+
+
 @pytest.mark.parametrize("graphics", ["kitty", "sixel"])
+@pytest.mark.parametrize("size", SIZES)
 async def test_graphics_drag_gives_the_half_block_views_camera_box(
     engine: FakeEngine, tty_out: io.StringIO, graphics: str, size: tuple[int, int]
 ) -> None:
     dragged, keyed, hit = await _drag(engine, graphics, size)
-    half_dragged, half_keyed, half_hit = await _drag(FakeEngine(engine.config), "halfblock", size)
-    assert isinstance(half_hit, CameraView)
+    half_dragged, half_keyed, half_hit_view = await _half_block_drag(engine, size)
+    assert half_hit_view  # the half-block view itself took the press
     # the press landed on textual-image's widget and reached the view through it
     assert not isinstance(hit, CameraView)
     assert dragged == half_dragged and keyed == half_keyed
