@@ -17,10 +17,10 @@ import signal
 import sys
 import threading
 import time
-from pathlib import Path
 from typing import TYPE_CHECKING, Any
 
 from lockctl.errors import LockctlError
+from lockctl.session_options import add_session_options, session_config
 
 if TYPE_CHECKING:
     from lockctl.engine import EngineConfig
@@ -43,36 +43,7 @@ def register(subparsers: Any) -> None:
         epilog=EPILOG,
         formatter_class=argparse.RawDescriptionHelpFormatter,
     )
-    p.add_argument(
-        "--vehicle",
-        default="sim",
-        help="'sim' (built-in simulator, default) or a pymavlink URL, e.g. udpin:0.0.0.0:14550",
-    )
-    p.add_argument(
-        "--video",
-        default=None,
-        help="video URL: rtp://HOST:PORT[?latency_ms=50&damage=conceal|drop], an "
-        ".sdp file, rtsp://HOST/PATH[?transport=tcp|udp], an H.264 or MJPEG "
-        "file, or anything OpenCV opens (default: the simulator's stream, or "
-        "rtp://0.0.0.0:5600)",
-    )
-    p.add_argument(
-        "--tracker",
-        default="csrt",
-        help="boosting, mil, medianflow, mosse, tld, kcf, csrt, truth (sim only), "
-        "a plugin's name or module:attribute (rovlock trackers lists them)",
-    )
-    p.add_argument(
-        "--tracker-param",
-        action="append",
-        default=[],
-        metavar="KEY=VALUE",
-        help="a tracker parameter (repeatable; VALUE as JSON, else a string)",
-    )
-    p.add_argument("--object", default="s", help="s (structure), l (ladder) or your own code")
-    p.add_argument(
-        "--disturbance", default="no", help="no | bubble | with (the simulator also applies it)"
-    )
+    add_session_options(p)
     p.add_argument("--duration", type=float, default=30.0, help="seconds locked (default 30)")
     p.add_argument(
         "--roi",
@@ -83,11 +54,6 @@ def register(subparsers: Any) -> None:
         help="the box to lock on, camera pixels; 'auto' (or 'truth'): the "
         "simulator's true target box (the default with the simulator)",
     )
-    p.add_argument("--gains", type=Path, default=None, help="PI gains JSON file")
-    p.add_argument("--seed", type=int, default=0, help="simulator and tracker seed")
-    p.add_argument("--out", type=Path, default=Path("recordings"), help="recording folder")
-    p.add_argument("--work-size", default=None, metavar="WxH", help="tracker working size")
-    p.add_argument("--signing-key", type=Path, default=None, help="MAVLink 2 signing key file")
     p.add_argument(
         "--mode",
         default=None,
@@ -203,11 +169,7 @@ def run(args: argparse.Namespace) -> int:
 def _config(args: argparse.Namespace, sim: bool) -> tuple[EngineConfig, Box | None]:
     """The engine's config and the box to lock on (None: the simulator's true box), or
     LockctlError for the first bad option; the recording folder is created."""
-    from lockctl.control import DEFAULT_GAINS, Gains
-    from lockctl.engine import EngineConfig
     from lockctl.link import mode_number, parse_url
-    from lockctl.sim.config import parse_size
-    from lockctl.tracker_registry import parse_params, tracker_name
 
     check_seconds("--duration", args.duration)
     check_seconds("--link-timeout", args.link_timeout)
@@ -217,29 +179,7 @@ def _config(args: argparse.Namespace, sim: bool) -> tuple[EngineConfig, Box | No
     if args.mode is not None:
         mode_number(args.mode)  # refused before connecting, not after
     box = _box(args.roi, sim)
-    gains = Gains.load(args.gains) if args.gains else DEFAULT_GAINS
-    work = parse_size(args.work_size) if args.work_size else None
-    try:
-        args.out.mkdir(parents=True, exist_ok=True)
-    except OSError as exc:
-        msg = f"cannot create the recording folder {args.out}: {exc.strerror or exc}"
-        raise LockctlError(msg) from None
-    # a plugin given as module:attribute is imported here and goes on by its name
-    tracker = args.tracker if args.tracker == "truth" else tracker_name(args.tracker)
-    cfg = EngineConfig(
-        vehicle=args.vehicle,
-        video=args.video,
-        out_dir=args.out,
-        tracker=tracker,
-        object=args.object,
-        disturbance=args.disturbance,
-        gains=gains,
-        seed=args.seed,
-        work_size=work,
-        signing_key=args.signing_key,
-        tracker_params=parse_params(args.tracker_param) or None,
-    )
-    return cfg, box
+    return session_config(args), box
 
 
 def _box(roi: str | None, sim: bool) -> Box | None:

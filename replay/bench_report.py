@@ -60,12 +60,14 @@ def sim_table(summary: pd.DataFrame) -> str:
     trks = sorted(summary["tracker"].astype(str).unique(), key=tracker_sort_key)
     lines = [SIM_HEADER, "| experiment | " + " | ".join(trks) + " |", "|---|" + "---|" * len(trks)]
 
-    def cell(sel: pd.DataFrame) -> str:
+    def cell(sel: pd.DataFrame, *, pooled: bool = False) -> str:
         if sel.empty:
             return ""
         pos_v = pd.to_numeric(sel["true_position_error_m"], errors="coerce").to_numpy(float)
         pos = float(np.nanmedian(pos_v)) if np.isfinite(pos_v).any() else math.nan
-        ci = bootstrap_median_ci(pos_v)  # as stats.csv: over every run
+        # as stats.csv: over every run; the pooled row resamples within each experiment
+        strata = sel["experiment"].astype(str).tolist() if pooled else None
+        ci = bootstrap_median_ci(pos_v, strata=strata)
         pos_text = _f(pos, 3) + (
             f" [{_f(ci.low, 3)}, {_f(ci.high, 3)}]"
             if len(sel) > 1 and math.isfinite(ci.low)
@@ -83,7 +85,9 @@ def sim_table(summary: pd.DataFrame) -> str:
             f"| {exp} | " + " | ".join(cell(sel[sel["tracker"] == t]) for t in trks) + " |"
         )
     lines.append(
-        "| **all** | " + " | ".join(cell(summary[summary["tracker"] == t]) for t in trks) + " |"
+        "| **all** | "
+        + " | ".join(cell(summary[summary["tracker"] == t], pooled=True) for t in trks)
+        + " |"
     )
     return "\n".join(lines) + "\n"
 

@@ -295,7 +295,7 @@ class Runtime:
         )
 
     @property
-    def state(self) -> str:
+    def state(self) -> LockState:
         return self._core.state
 
     @property

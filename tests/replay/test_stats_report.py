@@ -144,3 +144,35 @@ def test_replay_pairs_by_recording() -> None:
     assert pos["pairs"].iloc[0] == 6
     md = ranking_markdown(summary, cell_stats(summary), comp)
     assert "the unit is the recording" in " ".join(md.split())
+
+
+def test_the_simulator_tables_intervals_are_stats_csvs() -> None:
+    """table.md's simulator table and stats.csv give the same interval of the true
+    displacement, in each experiment and in the pooled row, which resamples within each
+    experiment (the experiments here differ, so pooling them unstratified would not do)."""
+    import re
+
+    from replay.bench_report import sim_table
+
+    summary = _summary(5)
+    summary["true_position_error_m"] += np.where(summary["experiment"] == EXPS[1], 0.5, 0.0)
+    summary["true_yaw_error_rad"] = 0.01
+    summary["processed_fps"] = 30.0
+    stats = cell_stats(summary)
+    lines = sim_table(summary).splitlines()
+    rows = {r.split("|")[1].strip(): r for r in lines if r.startswith("| ")}
+    header = [c.strip() for c in rows["experiment"].strip("|").split("|")]
+    for exp, label in ((EXPS[0], EXPS[0]), (EXPS[1], EXPS[1]), ("all", "**all**")):
+        cells = [c.strip() for c in rows[label].strip("|").split("|")]
+        for trk in ("truth", "twin_a"):
+            text = cells[header.index(trk)]
+            found = re.search(r"\[([\d.]+), ([\d.]+)\]", text)
+            assert found, text
+            low, high = (float(v) for v in found.groups())
+            want = stats[(stats["experiment"] == exp) & (stats["tracker"] == trk)].iloc[0]
+            assert low == round(want["true_position_error_m_ci_low"], 3), (exp, trk, text)
+            assert high == round(want["true_position_error_m_ci_high"], 3), (exp, trk, text)
+    pooled = summary[summary["tracker"] == "twin_a"]["true_position_error_m"].to_numpy(float)
+    unstratified = S.bootstrap_median_ci(pooled)
+    want = stats[(stats["experiment"] == "all") & (stats["tracker"] == "twin_a")].iloc[0]
+    assert round(unstratified.low, 3) != round(want["true_position_error_m_ci_low"], 3)

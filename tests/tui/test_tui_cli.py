@@ -51,4 +51,55 @@ def test_out_folder_that_is_a_file(tmp_path: Path, capsys: pytest.CaptureFixture
     blocker = tmp_path / "file"
     blocker.write_text("x")
     assert main(["live", "--out", str(blocker / "sub")]) == 2
-    assert "cannot use" in capsys.readouterr().err
+    assert "cannot create the recording folder" in capsys.readouterr().err  # as lock says
+
+
+SESSION = [
+    "--tracker",
+    "kcf",
+    "--tracker-param",
+    "detect_thresh=0.4",
+    "--object",
+    "l",
+    "--disturbance",
+    "with",
+    "--seed",
+    "3",
+    "--work-size",
+    "320x240",
+]
+
+
+def test_live_and_lock_make_the_same_session_from_the_same_options(tmp_path: Path) -> None:
+    """The session options are declared once (lockctl/session_options.py): the same argv
+    gives `rovlock live` and `rovlock lock` the same EngineConfig."""
+    from lockctl.cli import build_parser
+    from lockctl.cli_lock import _config
+    from lockctl.tui.cli import build_config
+
+    argv = [*SESSION, "--out", str(tmp_path / "rec")]
+    live = build_config(build_parser().parse_args(["live", *argv]))
+    lock, box = _config(build_parser().parse_args(["lock", *argv]), sim=True)
+    assert live == lock and box is None
+    assert (live.tracker, live.object, live.disturbance, live.seed) == ("kcf", "l", "with", 3)
+    assert live.work_size == (320, 240) and live.tracker_params == {"detect_thresh": 0.4}
+    assert (tmp_path / "rec").is_dir()
+
+
+@pytest.mark.parametrize("command", ["live", "lock"])
+@pytest.mark.parametrize(
+    ("option", "value", "said"),
+    [("--disturbance", "storm", "storm"), ("--object", "Big Rock", "Big Rock")],
+)
+def test_a_bad_experiment_name_is_one_line_in_both_commands(
+    command: str,
+    option: str,
+    value: str,
+    said: str,
+    tmp_path: Path,
+    capsys: pytest.CaptureFixture[str],
+) -> None:
+    assert main([command, "--out", str(tmp_path / "rec"), option, value]) == 2
+    err = capsys.readouterr().err
+    assert err.startswith(f"rovlock {command}: error: ") and said in err, err
+    assert err.count("\n") == 1 and not (tmp_path / "rec").exists()
