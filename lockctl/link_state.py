@@ -80,14 +80,16 @@ class LinkState:
         now = self._mono()
         buf = msg.get_msgbuf()  # MAVLink 2 with the "signed" incompat flag
         self.vehicle_signs = len(buf) > 2 and buf[0] == 0xFD and bool(buf[2] & 0x01)
+        if not self._was_ok:
+            # said before the link counts as up: whoever sees it up (the watchdog clearing
+            # LINK LOST, an operator's stop right after) finds the event already recorded
+            kind = "link_restored" if self._ever_ok else "link_up"
+            self._event(kind, {"sysid": src[0], "compid": src[1]})
+            self._was_ok = self._ever_ok = True
         with self.cond:
             self.target, self.hb, self.hb_ns = src, msg, now
             self._hb_times.append(now)
             self.cond.notify_all()
-        if not self._was_ok:
-            kind = "link_restored" if self._ever_ok else "link_up"
-            self._event(kind, {"sysid": src[0], "compid": src[1]})
-            self._was_ok = self._ever_ok = True
 
     def _attitude(self, msg: Any, stamp: int) -> None:
         att = ImuRecord(

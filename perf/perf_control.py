@@ -1,9 +1,10 @@
 """The locking math and the closed-loop bench loop: what they cost beside a tracker.
 
 - ``core_us``: per call of ``compute_deviation``, ``FailureDetector.check``,
-  ``Controller.update`` and ``LockCore.step`` with the ``truth`` oracle (the pure step
-  without tracker work), in microseconds, and each over MOSSE's update (the cheapest
-  tracker, measured in the same process on 640x480 simulator frames);
+  ``Controller.update``, ``LockCore.step`` with the ``truth`` oracle (the pure step
+  without tracker work) and the engine's attitude pick for a frame (a full window of 200
+  ATTITUDE messages at 50 Hz, the frame 70 ms old), in microseconds, and each over MOSSE's
+  update (the cheapest tracker, measured in the same process on 640x480 simulator frames);
 - ``closedloop``: one ``rovlock bench`` run (replay.closedloop, truth tracker, the
   structure, no disturbance, ``SECONDS`` of virtual time, recording on): virtual seconds
   per wall second, and the share of the wall time spent rendering the simulator frames.
@@ -36,13 +37,15 @@ def run() -> dict:
 
     from lockctl.control import DEFAULT_GAINS, Controller
     from lockctl.deviation import compute_deviation
+    from lockctl.engine.plumbing import Attitudes
     from lockctl.failure import FailureDetector
     from lockctl.geometry import Box
     from lockctl.session import CoreFrame, LockCore
     from lockctl.sim.config import SimConfig
     from lockctl.sim.lockstep import Lockstep
     from lockctl.trackers import create_tracker
-    from lockctl.video import decode_jpeg, encode_jpeg
+    from lockctl.video import VideoFrame, decode_jpeg, encode_jpeg
+    from recorder.records import ImuRecord
     from replay.closedloop import RunSpec, run_closed_loop
 
     ref, cur = Box(260.0, 180.0, 120.0, 120.0), Box(263.5, 178.0, 118.0, 121.0)
@@ -50,6 +53,10 @@ def run() -> dict:
     det.reset(ref)
     ctl = Controller(DEFAULT_GAINS)
     dev = compute_deviation(ref, cur, 0.1, 0.05)
+    atts = Attitudes()
+    for i in range(400):
+        atts.add(ImuRecord(i * 20_000_000, 0.0, 0.0, 0.1, 0.0, 0.0, 0.0))
+    late = VideoFrame(0, 399 * 20_000_000 - 70_000_000, "h264", b"", None, 640, 480, True, 0)
 
     sim = Lockstep(SimConfig(object="s", disturbance="no", seed=0))
     sim.advance(500_000_000)
@@ -78,6 +85,7 @@ def run() -> dict:
             "failure_check": _us(lambda: det.check(True, cur)),
             "controller_update": _us(lambda: ctl.update(dev, 1 / 30)),
             "lockcore_step_truth": _us(step),
+            "attitude_pick": _us(lambda: atts.for_frame(late)),
         }
     finally:
         cv2.setNumThreads(threads)

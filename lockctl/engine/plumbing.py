@@ -90,16 +90,38 @@ class Thruster:
 
 
 class Attitudes:
-    """The vehicle's recent ATTITUDE messages, to pick the one for a frame."""
+    """The vehicle's recent ATTITUDE messages, to pick the one for a frame: added by the
+    link's reader thread, picked by the control thread on its way to the command."""
 
     def __init__(self, keep: int = 200) -> None:
+        if keep < 2:
+            msg = f"keep {keep} attitudes: at least 2"
+            raise ValueError(msg)
         self._atts: deque[ImuRecord] = deque(maxlen=keep)
+        self._lock = threading.Lock()
+        self._descents = 0  # neighbours in the window whose stamps go backwards
 
     def add(self, att: ImuRecord) -> None:
-        self._atts.append(att)
+        with self._lock:
+            atts = self._atts
+            if len(atts) == atts.maxlen and atts[0].stamp_ns > atts[1].stamp_ns:
+                self._descents -= 1  # the oldest pair leaves with the oldest
+            if atts and att.stamp_ns < atts[-1].stamp_ns:
+                self._descents += 1
+            atts.append(att)
 
     def for_frame(self, vf: VideoFrame) -> ImuRecord | None:
-        return pick_attitude(list(self._atts), vf.stamp_ns)
+        """``pick_attitude`` of the window.  While the stamps are in order (one vehicle
+        clock: always, but for a reboot) that is the newest at or before the frame, found
+        from the newest end a few entries in, not by copying and scanning the whole
+        window (~20 us of the frame-to-command path, measured at 200)."""
+        with self._lock:
+            if self._descents:
+                return pick_attitude(list(self._atts), vf.stamp_ns)
+            for att in reversed(self._atts):
+                if att.stamp_ns <= vf.stamp_ns:
+                    return att
+            return self._atts[0] if self._atts else None
 
 
 class Timing(NamedTuple):

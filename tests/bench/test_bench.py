@@ -7,6 +7,7 @@ import json
 from pathlib import Path
 
 import pytest
+from bench_argv import one_run
 
 from lockctl.cli import main
 
@@ -98,26 +99,7 @@ def test_a_slow_tracker_processes_fewer_frames(tmp_path: Path) -> None:
     costs = tmp_path / "costs.json"
     costs.write_text(json.dumps({"costs_ms": {"mosse": 99.0}, "overhead_ms": 1.0}))
     out = tmp_path / "slow"
-    assert (
-        main(
-            [
-                "bench",
-                "--trackers",
-                "mosse",
-                "--objects",
-                "s",
-                "--disturbances",
-                "no",
-                "--duration",
-                "1.5",
-                "--costs",
-                str(costs),
-                "--out",
-                str(out),
-            ]
-        )
-        == 0
-    )
+    assert main(one_run(out, duration=1.5, extra=("--costs", str(costs)))) == 0
     row = json.loads((out / "summary.json").read_text())[0]
     # lock at frame 15 (0.5 s); the first update starts at frame 16, then one every
     # 100 ms of virtual time until 1.5 s: ceil((1.5 - 16/30) / 0.1) = 10 updates
@@ -136,24 +118,7 @@ def test_bad_input(tmp_path: Path, capsys: pytest.CaptureFixture[str]) -> None:
     taken.mkdir()
     (taken / "no-disturb-s-mosse.mcap").write_bytes(b"precious")
     capsys.readouterr()
-    assert (
-        main(
-            [
-                "bench",
-                "--trackers",
-                "mosse",
-                "--objects",
-                "s",
-                "--disturbances",
-                "no",
-                "--duration",
-                "1",
-                "--out",
-                str(taken),
-            ]
-        )
-        == 2
-    )
+    assert main(one_run(taken)) == 2
     assert "never overwritten" in capsys.readouterr().err
     assert (taken / "no-disturb-s-mosse.mcap").read_bytes() == b"precious"
 

@@ -13,6 +13,7 @@ from pathlib import Path
 import numpy as np
 import pandas as pd
 import pytest
+from bench_argv import one_run
 
 from lockctl.cli import main
 from lockctl.control import NEUTRAL
@@ -275,24 +276,7 @@ def test_a_broken_plugin_breaks_no_other_command(plugin_env, tmp_path, capsys) -
     assert main(["lock", "--tracker", "rovlock_nowhere:T", "--out", str(tmp_path)]) == 2
     err = capsys.readouterr().err.strip()
     assert err.count("\n") == 0 and "ModuleNotFoundError" in err
-    assert (
-        main(
-            [
-                "bench",
-                "--trackers",
-                "mosse",
-                "--objects",
-                "s",
-                "--disturbances",
-                "no",
-                "--duration",
-                "1",
-                "--out",
-                str(tmp_path / "y"),
-            ]
-        )
-        == 0
-    )
+    assert main(one_run(tmp_path / "y")) == 0
 
 
 def test_the_live_setup_screen_lists_the_plugins(plugin_env) -> None:
