@@ -74,7 +74,7 @@ class TrackRecord(NamedTuple):
     failure: str  # "" when ok, else the reason (e.g. "tracker", "outside", "shrink")
     box: BoxT  # the box used (last good box when the tracker failed)
     raw_box: BoxT  # what the tracker returned
-    update_ns: int  # wall time of the tracker update
+    update_ns: int  # the tracker update's time: measured live, its charged cost in the bench
 
 
 class DeviationRecord(NamedTuple):

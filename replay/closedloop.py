@@ -27,7 +27,10 @@ update time at 640x480 on these 2-core machines, or a calibration measured on th
 machine with ``rovlock bench --costs measure``; both saved in the output), plus
 ``OVERHEAD_MS`` for the deviation, control and command (measured well under 0.1 ms;
 1 ms is charged to stay on the safe side).  A fixed cost, not the measured time of
-each update, so the same seeds give the same table on any machine.
+each update, so the same seeds give the same table on any machine.  The recording says
+so too: ``/lock/track``'s ``update_ns`` is the charged ``cost_ms`` (the tracker's clock
+is ``charged_perf``), so the same seeds and costs give the same recording, byte for
+byte, on any machine, engine and ``--jobs``; the measured time is in wall.json.
 
 The run is judged like a replay (``replay.criterion.FailureJudge``, the default
 criterion) on the frames the tracker processed, and beside that by what only the
@@ -37,8 +40,10 @@ and its true yaw error (rad), over every frame after the lock.
 
 from __future__ import annotations
 
+import itertools
 import math
 import time
+from collections.abc import Callable
 from dataclasses import dataclass, field
 from pathlib import Path
 from typing import Any, NamedTuple
@@ -134,6 +139,13 @@ class _Item(NamedTuple):
     row: dict[str, Any]  # its per-frame row (replay/bench_rows.py), filled in when processed
 
 
+def charged_perf(cost_ns: int) -> Callable[[], int]:
+    """The clock LockCore times the tracker's update with in the bench: every read
+    advances by the charged cost, and an update is timed by two reads
+    (``lockctl.tracking.TrackerRun.update``), so each one took exactly ``cost_ns``."""
+    return itertools.count(cost_ns, cost_ns).__next__
+
+
 class _ClosedLoopRun:
     """One run: the simulator, the lock, the tracker's schedule and the recording."""
 
@@ -159,6 +171,7 @@ class _ClosedLoopRun:
             seed=spec.seed,
             failure=FailureConfig(),
             truth=lambda: self.sim.truth().box,
+            perf=charged_perf(round(spec.cost_ms * 1e6)),
         )
         self.period = cfg.frame_period_ns
         self.n_frames = max(1, round(spec.duration_s * cfg.fps))

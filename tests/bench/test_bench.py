@@ -39,6 +39,10 @@ def test_tiny_bench_twice(two_runs: tuple[Path, Path], tmp_path: Path) -> None:
     assert table == (b / "table.md").read_text()
     assert (a / "table.tex").read_text() == (b / "table.tex").read_text()
     assert (a / "summary.csv").read_text() == (b / "summary.csv").read_text()
+    # the recordings too, byte for byte: /lock/track's update_ns is the charged cost
+    recs = sorted(p.name for p in a.glob("*.mcap"))
+    assert recs == sorted(p.name for p in b.glob("*.mcap")) and len(recs) == 2
+    assert all((a / n).read_bytes() == (b / n).read_bytes() for n in recs)
     assert "| with-disturb-s |" in table and "What only the simulator knows" in table
     for name in ("mosse", "truth"):
         assert name in table.splitlines()[4]
@@ -105,6 +109,11 @@ def test_a_slow_tracker_processes_fewer_frames(tmp_path: Path) -> None:
     # 100 ms of virtual time until 1.5 s: ceil((1.5 - 16/30) / 0.1) = 10 updates
     assert row["processed"] == 10
     assert json.loads((out / "costs.json").read_text())["costs_ms"] == {"mosse": 99.0}
+    from recorder.reader import open_recording
+
+    with open_recording(out / "no-disturb-s-mosse.mcap") as rec:
+        charged = [r.update_ns for r in rec.records(["/lock/track"])]
+    assert charged == [99_000_000] * 10  # each update recorded as the cost it was charged
 
 
 def test_bad_input(tmp_path: Path, capsys: pytest.CaptureFixture[str]) -> None:

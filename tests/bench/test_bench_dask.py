@@ -48,19 +48,10 @@ def _files(out: Path) -> dict[str, bytes]:
     return {n: (out / n).read_bytes() for n in SAME}
 
 
-def _recordings(out: Path) -> dict[str, tuple[dict, list]]:
-    """Each recording's metadata and records; /lock/track's ``update_ns`` is the tracker's
-    measured wall time (the one thing in a recording the seeds do not fix) and is zeroed."""
-    from recorder.reader import open_recording
-
-    got = {}
-    for path in sorted(out.glob("*.mcap")):
-        with open_recording(path) as rec:
-            records = [
-                r._replace(update_ns=0) if hasattr(r, "update_ns") else r for r in rec.records()
-            ]
-            got[path.name] = (rec.metadata, records)
-    return got
+def _recordings(out: Path) -> dict[str, bytes]:
+    """Each recording's bytes: the seeds and costs fix every one (``update_ns`` is the
+    charged cost, replay/closedloop.py), so a retried run is the same file too."""
+    return {p.name: p.read_bytes() for p in sorted(out.glob("*.mcap"))}
 
 
 @pytest.mark.timeout(400)
@@ -114,7 +105,8 @@ def test_dask_bench_is_identical_and_survives_a_killed_worker(tmp_path: Path) ->
     dask = tmp_path / "dask"
     assert not list(dask.glob("*.part"))
     assert _files(dask) == _files(tmp_path / "local")  # byte for byte
-    assert _recordings(dask) == _recordings(tmp_path / "local")
+    recordings = _recordings(dask)
+    assert len(recordings) == 4 and recordings == _recordings(tmp_path / "local")
     wall = json.loads((dask / "wall.json").read_text())
     assert wall["engine"] == "dask" and len(wall["runs"]) == 4
     assert len({r["recording"] for r in wall["runs"]}) == 4  # each run once
