@@ -6,6 +6,7 @@ owner of each).  ENGINE ERROR is shown appearing and clearing in test_engine.py
 from __future__ import annotations
 
 import time
+from collections.abc import Callable
 from pathlib import Path
 
 import pytest
@@ -36,22 +37,51 @@ def events(path: Path) -> list[str]:
 
 
 def lock_and_cover(eng: Engine, camera, tries: int = 3) -> None:
-    """Lock, cover the target, and wait for the lock to end by TRACK LOST.
+    """Lock, let the tracker follow the target a few frames, cover it, and wait for the
+    lock to end by TRACK LOST.
 
-    On a loaded machine (the suite on two cores) another failsafe can end the lock first,
-    e.g. VIDEO STALLED when no frame was decoded for 0.5 s: then uncover, relock, try again,
-    and fail saying what ended each lock."""
+    The few frames matter: legacy KCF says ok on its first update if that frame is blank
+    (measured: init on the target, then a uniform frame: True, then False), and then adapts
+    to the blank patch and never fails.  Covered before the tracker's first update, the
+    lock could hold a blank view forever (it did in CI: 150 blank frames, all ok).
+    On a loaded machine another failsafe can end the lock first (VIDEO STALLED when no
+    frame was decoded for 0.5 s): then uncover, relock, try again, and fail saying what
+    ended each lock."""
     ended = []
     for _ in range(tries):
         camera.covered = False
         time.sleep(0.3)  # the lock starts on a frame that shows the target
         eng.start_lock(Box(*camera.box))
+        wait_for(_stepped(eng, len(eng.timings_ns) + 3), 5, "three steps on the target")
         camera.covered = True
-        wait_for(lambda: eng.state != "locked", 5, "the covered lock to end")
+        at = _progress(eng, camera)
+        deadline = time.monotonic() + 5
+        while eng.state == "locked":
+            if time.monotonic() > deadline:
+                pytest.fail(
+                    f"the covered lock did not end in 5 s: {at} -> {_progress(eng, camera)}"
+                )
+            time.sleep(0.01)
         if shown(eng, Alert.TRACK_LOST):
             return
         ended.append(eng.snapshot().alerts)
     pytest.fail(f"{tries} locks ended, none by TRACK LOST; alerts then: {ended}")
+
+
+def _stepped(eng: Engine, steps: int) -> Callable[[], bool]:
+    """The tracker has made ``steps`` steps (a fresh engine keeps all its timings), or the
+    lock has ended."""
+    return lambda: len(eng.timings_ns) >= steps or eng.state != "locked"
+
+
+def _progress(eng: Engine, camera) -> str:
+    """What the engine had done (for a failure message: which part stopped)."""
+    snap, stats = eng.snapshot(), eng._stats
+    alive = [t.name for t in eng._threads if t.is_alive()]
+    return (
+        f"camera sent {camera.frames}, engine received {stats.frames} and stepped "
+        f"{stats.steps}, box {snap.box}, alerts {snap.alerts}, threads {alive}"
+    )
 
 
 def test_track_lost_shows_until_the_next_lock(fake, camera, tmp_path) -> None:
