@@ -19,7 +19,9 @@ meanwhile (two locks started at once into one folder) moves this one to the next
 ``-rN`` (``recorder.naming.create_part``).  Chunks are closed by size (``chunk_bytes``) and
 by time (``chunk_seconds``); once per ``chunk_seconds`` the file is flushed and
 ``fdatasync``-ed, so a SIGKILL or a power cut loses at most about the last
-``chunk_seconds``; ``rovlock recover`` salvages the rest.  The session metadata (MCAP
+``chunk_seconds``; ``rovlock recover`` salvages the rest.  That time is the wall clock's;
+with ``chunk_by_log_time`` it is the records' own log time (the bench's virtual time),
+so that the same records always make the same file.  The session metadata (MCAP
 metadata ``rovlock.session``, checked against ``schema/session.schema.json``) and the
 configuration attachment are written at ``open`` so that even a salvaged file describes
 itself; ``finish`` adds a ``rovlock.stats`` metadata record (counts, drops, first and last
@@ -90,6 +92,7 @@ class SessionWriter:
         converter: Any = None,
         opener: Callable[[Path], Any] | None = None,
         next_free: bool = False,
+        chunk_by_log_time: bool = False,
     ) -> None:
         self.path = Path(path)
         if not self.path.name.endswith(".mcap"):
@@ -104,6 +107,7 @@ class SessionWriter:
         self._queue_bytes = queue_bytes
         self._chunk_bytes = chunk_bytes
         self._chunk_seconds = chunk_seconds
+        self._chunk_by_log = chunk_by_log_time
         self._clock = clock
         self._on_error = on_error
         self._converter = converter
@@ -301,7 +305,10 @@ class SessionWriter:
 
     def _next_item(self) -> Any:
         opened = self._chunk_open
-        timeout = 1.0 if opened is None else opened + self._chunk_seconds - time.monotonic()
+        if opened is None or self._chunk_by_log:
+            timeout = 1.0  # (by log time a chunk closes after a write, never while idle)
+        else:
+            timeout = opened + self._chunk_seconds - time.monotonic()
         try:
             return self._queue.get(timeout=min(max(0.0, timeout), 1.0))
         except queue.Empty:
@@ -318,11 +325,15 @@ class SessionWriter:
         self._out.add(messages, log_time, frame_seq)
         self._written_log = max(self._written_log, log_time)
         if self._chunk_open is None:
-            self._chunk_open = time.monotonic()
+            self._chunk_open = self._chunk_time()
         self._records += 1
         if frame_seq is not None:
             self._frames += 1
         self._bytes = self._fh.tell()
+
+    def _chunk_time(self) -> float:
+        """Seconds on the clock chunks close by: the last log time written, or wall time."""
+        return self._written_log / 1e9 if self._chunk_by_log else time.monotonic()
 
     def _reject(self, log_time: int, record: Record, exc: Exception) -> None:
         """A record that cannot be converted: counted as a drop and said so in the file."""
@@ -345,7 +356,7 @@ class SessionWriter:
     def _housekeeping(self) -> None:
         self._report_drops(force=False)
         opened = self._chunk_open
-        if opened is not None and time.monotonic() - opened >= self._chunk_seconds:
+        if opened is not None and self._chunk_time() - opened >= self._chunk_seconds:
             self._flush()
             assert self._out is not None
             self._out.sync()  # a power cut then costs about a chunk; a removed file shows

@@ -119,6 +119,7 @@ def open_recorder(
             metadata=run_metadata(spec, core, cfg, gains),
             config_text=run_config_text(spec, gains),
             clock=clock,
+            chunk_by_log_time=True,  # virtual time: the same run is the same file
         ).open()
     except RecorderError as exc:
         raise ReplayError(str(exc)) from None

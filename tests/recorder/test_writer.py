@@ -318,3 +318,39 @@ def test_sustained_overload_is_reported_while_recording(tmp_path: Path) -> None:
 
         stream = [m.log_time for _, _, m in NonSeekingReader(f).iter_messages(log_time_order=False)]
     assert stream == sorted(log_times)
+
+
+def _write_by_log_time(path: Path) -> bytes:
+    """40 frames 100 ms apart in log time (an injected clock, as the bench's virtual one)."""
+    now = [T0]
+    w = SessionWriter(
+        path,
+        metadata=sample_metadata(),
+        chunk_seconds=1.0,
+        clock=lambda: now[0],
+        chunk_by_log_time=True,
+    ).open()
+    try:
+        for seq in range(40):
+            now[0] = T0 + seq * 100_000_000
+            for r in frame_records(seq, now[0], make_jpeg(seq)):
+                assert w.submit(r)
+    finally:
+        w.finish()
+    return path.read_bytes()
+
+
+def test_chunks_close_by_log_time_and_the_same_records_are_the_same_file(tmp_path: Path) -> None:
+    """The bench's recordings: chunks close every chunk_seconds of the records' log time,
+    never by the wall clock, so a run gives the same bytes however fast it was written."""
+    (tmp_path / "a").mkdir()
+    (tmp_path / "b").mkdir()
+    first = _write_by_log_time(tmp_path / "a" / "no-disturb-s-csrt.mcap")
+    assert first == _write_by_log_time(tmp_path / "b" / "no-disturb-s-csrt.mcap")
+    with open(tmp_path / "a" / "no-disturb-s-csrt.mcap", "rb") as f:
+        summary = SeekingReader(f).get_summary()
+    assert summary is not None
+    spans = [(c.message_start_time - T0, c.message_end_time - T0) for c in summary.chunk_indexes]
+    # 0-3.9 s of log time, each closed by the first record written 1 s past its first
+    assert [s for s, _ in spans] == [0, 1_000_000_000, 2_000_000_000, 3_000_000_000], spans
+    assert all(end - start <= 1_000_000_000 for start, end in spans), spans
