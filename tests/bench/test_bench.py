@@ -42,7 +42,8 @@ def test_tiny_bench_twice(two_runs: tuple[Path, Path], tmp_path: Path) -> None:
     # the recordings too, byte for byte: /lock/track's update_ns is the charged cost
     recs = sorted(p.name for p in a.glob("*.mcap"))
     assert recs == sorted(p.name for p in b.glob("*.mcap")) and len(recs) == 2
-    assert all((a / n).read_bytes() == (b / n).read_bytes() for n in recs)
+    differ = [n for n in recs if (a / n).read_bytes() != (b / n).read_bytes()]
+    assert not differ, f"--jobs 1 and --jobs 2 recorded other bytes: {differ}"
     assert "| with-disturb-s |" in table and "What only the simulator knows" in table
     for name in ("mosse", "truth"):
         assert name in table.splitlines()[4]

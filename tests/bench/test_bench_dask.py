@@ -105,8 +105,10 @@ def test_dask_bench_is_identical_and_survives_a_killed_worker(tmp_path: Path) ->
     dask = tmp_path / "dask"
     assert not list(dask.glob("*.part"))
     assert _files(dask) == _files(tmp_path / "local")  # byte for byte
-    recordings = _recordings(dask)
-    assert len(recordings) == 4 and recordings == _recordings(tmp_path / "local")
+    recordings, local_recordings = _recordings(dask), _recordings(tmp_path / "local")
+    assert len(recordings) == 4 and sorted(recordings) == sorted(local_recordings)
+    differ = [n for n, data in recordings.items() if data != local_recordings[n]]
+    assert not differ, f"not byte-identical to --jobs 2: {differ}"  # names, not megabytes
     wall = json.loads((dask / "wall.json").read_text())
     assert wall["engine"] == "dask" and len(wall["runs"]) == 4
     assert len({r["recording"] for r in wall["runs"]}) == 4  # each run once
