@@ -40,10 +40,11 @@ def lock_and_cover(eng: Engine, camera, tries: int = 3) -> None:
     """Lock, let the tracker follow the target a few frames, cover it, and wait for the
     lock to end by TRACK LOST.
 
-    The few frames matter: legacy KCF says ok on its first update if that frame is blank
-    (measured: init on the target, then a uniform frame: True, then False), and then adapts
-    to the blank patch and never fails.  Covered before the tracker's first update, the
-    lock could hold a blank view forever (it did in CI: 150 blank frames, all ok).
+    The few frames matter: when legacy KCF's first update after its init is a blank frame
+    it can go on saying ok (measured on this scene: 30 of 30 blank frames at the decoded
+    grey of 37, 1 of 30 at 40), while after one update on the target it fails on the first
+    blank frame (0 of 30).  Covered before the tracker's first update, the lock could hold
+    a blank view (it did in CI: 150 blank frames, all ok).
     On a loaded machine another failsafe can end the lock first (VIDEO STALLED when no
     frame was decoded for 0.5 s): then uncover, relock, try again, and fail saying what
     ended each lock."""
