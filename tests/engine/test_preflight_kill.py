@@ -108,7 +108,8 @@ def test_sigkill_leaves_the_last_command_for_the_set_timeout(tmp_path: Path) -> 
                     ap.pop_texts(),
                 ),
             )
-            time.sleep(0.3)
+            # killed at once: the lock's commands come and go with the deviation (a still
+            # vehicle gets neutral), and the test needs a thrust to be the last one
             lock.send_signal(signal.SIGKILL)
             t_kill = time.monotonic()
             lock.wait(5)
@@ -124,7 +125,7 @@ def test_sigkill_leaves_the_last_command_for_the_set_timeout(tmp_path: Path) -> 
         last_cmd_ns, last_cmd, fired_ns = ap.last_pilot_ns, samples[0][2], ap.failsafe_pilot_ns
         assert not ap.armed, "still armed 3 s after the set timeout"
         assert ap.pilot_command == NEUTRAL and ap.failsafe_pilot
-    assert last_cmd != NEUTRAL
+    assert last_cmd != NEUTRAL, "the vehicle's last command before the kill was neutral"
     # on the last command, armed, the whole time; measured from the last MANUAL_CONTROL
     # received (the simulator's clock) to the disarm
     assert all(cmd == last_cmd and armed for _, _, cmd, armed in samples)
