@@ -97,6 +97,10 @@ def start_cluster(folder: Path, n_workers: int = 2) -> Iterator[Cluster]:
                         *local,
                         "--death-timeout",
                         "20s",
+                        # and should the test process die mid-task (a pytest crash in CI
+                        # left one running for 35 min), the worker ends itself anyway
+                        "--lifetime",
+                        "600s",
                         "--local-directory",
                         str(wdir),
                         "--name",
