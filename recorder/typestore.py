@@ -165,11 +165,18 @@ def session_schema() -> dict[str, Any]:
     return json.loads(schema_text("session.schema.json"))
 
 
-def validate_metadata(meta: Mapping[str, Any]) -> None:
-    """Check session metadata against ``session.schema.json``; RecorderError with the reason."""
+@functools.cache
+def session_validator() -> Any:
+    """The validator of ``session.schema.json`` (cached: jsonschema's import alone is ~0.3 s,
+    which a live lock would otherwise pay when it opens its first recording)."""
     import jsonschema
 
-    validator = jsonschema.Draft202012Validator(session_schema())
+    return jsonschema.Draft202012Validator(session_schema())
+
+
+def validate_metadata(meta: Mapping[str, Any]) -> None:
+    """Check session metadata against ``session.schema.json``; RecorderError with the reason."""
+    validator = session_validator()
     errors = sorted(validator.iter_errors(dict(meta)), key=lambda e: list(e.absolute_path))
     if errors:
         first = errors[0]

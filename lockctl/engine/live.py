@@ -116,6 +116,11 @@ class ControlLoop:
         with self._core_lock:
             if self._core.state != LockState.LOCKED:
                 return
+            if vf.seq <= self._core.lock_seq:
+                # taken from the mailbox before a lock on it (or on a newer frame) got the
+                # core lock: the tracker was initialised there, so stepping on it would
+                # update it on its own init frame (or the past), which replay cannot redo
+                return
             self.stepping = vf
             out = self._core.step(vf, self._attitudes.for_frame(vf), self._clock())
             if out.state == LockState.LOCKED:

@@ -34,6 +34,7 @@ from lockctl.video import VideoFrame
 from recorder.errors import RecorderError
 from recorder.naming import next_free_path
 from recorder.records import FrameRecord, Record
+from recorder.typestore import get_typestore, session_validator
 from recorder.writer import SessionWriter
 
 _SEC = 1_000_000_000
@@ -69,6 +70,15 @@ class LiveRecording:
         except RecorderError as exc:
             return str(exc)
         return ""
+
+
+def prepare_recordings() -> None:
+    """Build once what every recording's writer needs (rosbags' typestore with rovlock's
+    message types, ~0.7 s of imports and .msg parsing; the metadata's validator, ~0.3 s),
+    at engine start: the first lock would otherwise do it while it holds the core lock,
+    and the control loop would step no frame for that long."""
+    get_typestore()
+    session_validator()
 
 
 def start_recording(

@@ -21,7 +21,7 @@ from lockctl.engine.alerts import Alerts
 from lockctl.engine.config import EngineConfig, EngineSnapshot, validate_config
 from lockctl.engine.live import ControlLoop, VideoPump
 from lockctl.engine.plumbing import Attitudes, FrameSource, Mailbox, Stats, Thruster, Timing
-from lockctl.engine.recording import LiveRecorder, LiveRecording, NextName
+from lockctl.engine.recording import LiveRecorder, LiveRecording, NextName, prepare_recordings
 from lockctl.engine.simbridge import SimBridge, SimProcess, start_sim
 from lockctl.engine.tuning import hold_switch_interval, realtime_wanted
 from lockctl.engine.watchdog import Watchdog
@@ -121,6 +121,7 @@ class Runtime:
             self._release_switch = hold_switch_interval(self.config.switch_interval_s)
         try:
             source = self._open_parts(link_timeout_s)
+            prepare_recordings()
         except BaseException:
             self._closed = False
             self.close()

@@ -340,3 +340,88 @@ def test_estop_during_a_slow_lock_start_wins(fake, camera, tmp_path) -> None:
     finally:
         release.set()
         eng.close()
+
+
+def test_a_frame_taken_before_the_lock_is_not_stepped(fake, camera, tmp_path) -> None:
+    """The control loop can take a frame from the mailbox just before a lock on that very
+    frame gets the core lock (a CI failure: a replay of the recording matched 0 % of the
+    live boxes). The tracker must not be updated on its own init frame: the first track
+    record is for a later frame, as replay's lock segment assumes."""
+    import threading
+
+    eng = make_engine(fake, camera, tmp_path)
+    real_lock, mailbox = eng.core.lock, eng._mailbox
+    real_post, real_take = mailbox.post, mailbox.take
+    post_lock, gate_open = threading.Lock(), threading.Event()
+    gate_open.set()
+    handed_back: list[object] = []
+    taken_back = threading.Event()
+
+    def gated_post(vf) -> None:  # the video pump's: held while the init frame waits
+        deadline, held = time.monotonic() + 5, False
+        while time.monotonic() < deadline:
+            with post_lock:
+                if gate_open.is_set():
+                    # a frame this harness held back arrives now (else: a video stall)
+                    real_post(vf._replace(arrival_ns=eng._mono()) if held else vf)
+                    return
+            held = True
+            gate_open.wait(0.05)
+        real_post(vf)
+
+    def recorded_take(timeout_s: float):
+        vf = real_take(timeout_s)
+        if vf is not None and any(vf is f for f in handed_back):
+            taken_back.set()
+            gate_open.set()
+        return vf
+
+    def lock_then_hand_back(frame, *args, **kw):
+        out = real_lock(frame, *args, **kw)
+        # as if the loop had taken the init frame a moment before the lock; arrived now
+        # for the watchdog, which would otherwise count the tracker's init as a stall
+        again = frame._replace(arrival_ns=eng._mono())
+        with post_lock:
+            gate_open.clear()
+            handed_back.append(again)
+            real_post(again)
+        return out
+
+    real_step, stepped = eng.core.step, list[int]()
+
+    def counted_step(frame, *args, **kw):
+        stepped.append(frame.seq)
+        return real_step(frame, *args, **kw)
+
+    mailbox.post, mailbox.take = gated_post, recorded_take  # type: ignore[method-assign]
+    eng.core.lock = lock_then_hand_back  # type: ignore[method-assign]
+    eng.core.step = counted_step  # type: ignore[method-assign]
+    try:
+        eng.start_lock(Box(*camera.box))
+        wait_for(taken_back.is_set, 3, "the loop to take the init frame")
+        wait_for(lambda: len(stepped) >= 10, 8, "10 tracker steps")
+        eng.stop_lock()
+    finally:
+        gate_open.set()
+        eng.close()
+    with open_recording(tmp_path / "no-disturb-s-kcf.mcap") as rec:
+        records = list(rec.records(["/lock/track", "/lock/event"]))
+    start = next(r for r in records if isinstance(r, EventRecord) and r.kind == "lock_start")
+    tracks = [r.frame_seq for r in records if isinstance(r, TrackRecord)]
+    kinds = [(r.kind, r.frame_seq) for r in records if isinstance(r, EventRecord)]
+    assert tracks and min(tracks) > start.frame_seq, (start.frame_seq, tracks[:3], kinds)
+
+
+def test_the_writer_is_prepared_when_the_engine_starts(fake, camera, tmp_path, monkeypatch) -> None:
+    """The typestore and the metadata validator are built at start, not by the first lock
+    (which holds the core lock while it opens its file: ~0.7 s of no steps)."""
+    import lockctl.engine.runtime as runtime
+
+    calls: list[int] = []
+    real = runtime.prepare_recordings
+    monkeypatch.setattr(runtime, "prepare_recordings", lambda: (calls.append(1), real())[1])
+    eng = make_engine(fake, camera, tmp_path)
+    try:
+        assert calls == [1] and eng.state == "idle"
+    finally:
+        eng.close()
