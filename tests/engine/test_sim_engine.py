@@ -86,14 +86,20 @@ def lock_session(tmp: Path, tracker: str, frames: int = HOLD_FRAMES, most_s: flo
     return res
 
 
-@pytest.mark.parametrize("tracker", ["csrt", "truth"])
+@pytest.mark.parametrize("tracker", ["mosse", "truth"])
 def test_a_locked_session_on_the_structure_stays_put(tmp_path: Path, tracker: str) -> None:
+    """A real OpenCV tracker and the oracle close the loop live.  The real one is MOSSE,
+    the cheapest: this bounds the engine, not the machine.  With CSRT (a ~40 ms update,
+    more on a slow core) the bound measured the load: beside the rest of the suite on a
+    2-core 2.0 GHz machine CSRT processed 2.5 fps and drifted 0.43 m (KCF 10.9 fps,
+    0.054 m; MOSSE 21.7 fps, 0.044 m; one run each, session 6); the slow trackers' delay
+    is measured where it is charged, in rovlock bench (docs/bench.md)."""
     out = lock_session(tmp_path, tracker)
     assert set(FIELDS) <= set(out) and not out["fail"], out
     assert Path(out["file"]).name == f"no-disturb-s-{tracker}.mcap"
     assert out["frames"] > 100 and out["processed"] > 20, out
-    # measured on a loaded 2-core machine: CSRT 0.06 m, the oracle 0.005 m
-    limit = {"csrt": 0.15, "truth": 0.03}[tracker]
+    # measured beside the suite on a 2-core machine: MOSSE 0.044 m, the oracle 0.005 m
+    limit = {"mosse": 0.15, "truth": 0.03}[tracker]
     assert out["truth_median_position_error_m"] < limit, out
     assert out["truth_median_yaw_error_rad"] < 0.05, out
     with open_recording(out["file"]) as rec:

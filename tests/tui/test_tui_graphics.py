@@ -76,7 +76,12 @@ async def test_kitty_forced_draws_through_the_kitty_protocol(
         assert camera.image_view._Renderable.__mro__[1] is TGPImage._Renderable
         await wait_for(pilot, lambda: camera.last_encode_s > 0, what="picture on screen")
         assert camera.border_title == "camera · kitty"
-        assert camera.image_view.region == camera.content_region
+        # shown by the handler that counts the picture; laid out on the next refresh
+        await wait_for(
+            pilot,
+            lambda: camera.image_view.region == camera.content_region,
+            what="the picture in the camera's cells",
+        )
         payload = camera.image_view.image.info[PAYLOAD_KEY]  # the PNG made in the thread
     written = tty_out.getvalue()
     assert payload[:4096] in written
@@ -165,9 +170,13 @@ async def test_graphics_picture_follows_a_terminal_resize(
             ).shape
             return camera.image_view.image.size == (want[1], want[0])
 
-        await wait_for(pilot, lambda: camera.size.width > 100 and refitted(), what="refit")
+        def laid_out() -> bool:  # the refitted picture fills the cells on the next refresh
+            return camera.image_view.region == camera.content_region
+
+        await wait_for(
+            pilot, lambda: camera.size.width > 100 and refitted() and laid_out(), what="refit"
+        )
         assert camera.image_view.image.size != small
-        assert camera.image_view.region == camera.content_region
         assert camera.draft == box  # kept in camera pixels
 
 
