@@ -8,8 +8,9 @@ structure, seed 0, reference costs). Each configuration runs ``rovlock bench`` a
 subprocess into its own folder; the figure is the bench's own wall time (``wall.json``:
 the runs, the report and the index) and the whole command's; the ratios are against the one
 worker run measured in the same call. The three table.md / summary.csv must be
-byte-identical (checked). Target: at least 1.8x from 1 to 2 workers (2.02x measured with the
-default 30 s runs on a quiet machine; docs/bench.md, "Scaling").
+byte-identical (checked). Target: at least 1.8x from 1 to 2 workers (with the default
+30 s runs on a quiet machine: 2.02x and, in another call, 2.18x local, 1.71x on the Dask
+cluster; docs/bench.md, "Scaling").
 """
 
 from __future__ import annotations
