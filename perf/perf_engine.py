@@ -12,6 +12,10 @@ tracker in turn for ``seconds``.  Per processed frame the engine keeps (monotoni
 MOSSE is the baseline (the cheapest tracker): ``ratio_added_p99`` is each tracker's added
 p99 over MOSSE's, measured in the same process.
 
+``start_lock_ms``: how long ``Engine.start_lock`` held the engine (the control loop steps
+no frame meanwhile): the process's first lock (``first_start_lock_ms``) and each
+tracker's, with the first over the median of the others (``ratio_first_start_lock``).
+
     python perf/perf_engine.py [--seconds 4] [--trackers mosse,kcf,csrt]
 """
 
@@ -35,15 +39,23 @@ def _pct(values: list[int], q: float) -> float:
     return v[min(len(v) - 1, int(q * len(v)))] / 1e6
 
 
-def _recentre(engine, home, seconds: float = 3.0) -> None:
+def _timed_lock(engine, box) -> float:
+    """``engine.start_lock(box)``, and how long it took in ms."""
+    t0 = time.perf_counter()
+    engine.start_lock(box)
+    return (time.perf_counter() - t0) * 1e3
+
+
+def _recentre(engine, home, seconds: float = 3.0) -> float:
     """Let the oracle steer the vehicle back to where the target was framed at the start
-    (a tracker that lost the target leaves the vehicle adrift)."""
+    (a tracker that lost the target leaves the vehicle adrift); the lock's start in ms."""
     engine.set_tracker("truth")
-    engine.start_lock(home)
+    took = _timed_lock(engine, home)
     t0 = time.monotonic()
     while time.monotonic() - t0 < seconds and engine.state == "locked":
         time.sleep(0.05)
     engine.stop_lock()
+    return took
 
 
 def _lock_for(engine, tracker: str, seconds: float, home) -> dict:
@@ -53,7 +65,7 @@ def _lock_for(engine, tracker: str, seconds: float, home) -> dict:
     while engine.truth_box() is None and time.monotonic() < deadline:
         time.sleep(0.05)
     before = len(engine.timings_ns)
-    engine.start_lock(engine.truth_box())
+    lock_ms = _timed_lock(engine, engine.truth_box())
     t0 = time.monotonic()
     while time.monotonic() - t0 < seconds and engine.state == "locked":
         time.sleep(0.05)
@@ -73,6 +85,7 @@ def _lock_for(engine, tracker: str, seconds: float, home) -> dict:
         "added_ms_p50": round(_pct(added, 0.5), 3),
         "added_ms_p99": round(_pct(added, 0.99), 3),
         "ended_state": state,
+        "start_lock_ms": round(lock_ms, 1),
     }
 
 
@@ -92,6 +105,7 @@ def run(seconds: float = 4.0, trackers: tuple[str, ...] = TRACKERS) -> dict:
             while engine.truth_box() is None and time.monotonic() < deadline:
                 time.sleep(0.05)
             home = engine.truth_box()
+            first_lock_ms = _recentre(engine, home, seconds=0.5)  # the process's first lock
             for name in ("mosse", *[t for t in trackers if t != "mosse"]):
                 results[name] = _lock_for(engine, name, seconds, home)
             realtime = engine.realtime
@@ -101,6 +115,7 @@ def run(seconds: float = 4.0, trackers: tuple[str, ...] = TRACKERS) -> dict:
     for r in results.values():
         r["ratio_added_p99"] = round(r["added_ms_p99"] / base, 2) if base else None
     worst = max(r["added_ms_p99"] for r in results.values())
+    later = statistics.median(r["start_lock_ms"] for r in results.values())
     import os
 
     return {
@@ -112,6 +127,9 @@ def run(seconds: float = 4.0, trackers: tuple[str, ...] = TRACKERS) -> dict:
         "target_added_ms_p99": 3.0,
         "meets_target": worst < 3.0,
         "seconds_per_tracker": seconds,
+        "first_start_lock_ms": round(first_lock_ms, 1),
+        "median_start_lock_ms": round(later, 1),
+        "ratio_first_start_lock": round(first_lock_ms / later, 2) if later else None,
     }
 
 
