@@ -369,7 +369,10 @@ def test_a_frame_taken_before_the_lock_is_not_stepped(fake, camera, tmp_path) ->
             gate_open.wait(0.05)
         real_post(vf)
 
+    through_harness = threading.Event()
+
     def recorded_take(timeout_s: float):
+        through_harness.set()
         vf = real_take(timeout_s)
         if vf is not None and any(vf is f for f in handed_back):
             taken_back.set()
@@ -397,6 +400,10 @@ def test_a_frame_taken_before_the_lock_is_not_stepped(fake, camera, tmp_path) ->
     eng.core.lock = lock_then_hand_back  # type: ignore[method-assign]
     eng.core.step = counted_step  # type: ignore[method-assign]
     try:
+        # a take the loop entered before the harness was installed returns to the loop
+        # unseen: the init frame handed back into it would never count as taken (a CI
+        # failure, the loop starved on its way into that take); lock once it is through
+        wait_for(through_harness.is_set, 3, "the loop to take through the harness")
         eng.start_lock(Box(*camera.box))
         wait_for(taken_back.is_set, 3, "the loop to take the init frame")
         wait_for(lambda: len(stepped) >= 10, 8, "10 tracker steps")

@@ -25,9 +25,12 @@ def test_recover_refuses_a_part_whose_session_metadata_is_lost(
     if how == "cut":
         meta = _session_meta(src)
         part.write_bytes(src.read_bytes()[: meta.offset + meta.length // 2])
-    else:  # a byte of the metadata's JSON: MCAP metadata has no CRC, its form shows it
+    else:  # a byte of the metadata's JSON: MCAP metadata has no CRC, its form shows it.
+        # Zeroed, as a bad sector would: JSON allows no raw control character anywhere,
+        # while a "}" in the middle may land inside a key or a string and leave valid JSON
+        # (it did, in "max_patch_size" of the tracker's parameters, a free-form mapping)
         data = bytearray(src.read_bytes())
-        data[spots(src)["session_metadata"]] = ord("}")
+        data[spots(src)["session_metadata"]] = 0
         part.write_bytes(bytes(data[: len(data) * 2 // 3]))
     code = main(["recover", str(part)])
     out, err = capsys.readouterr()
