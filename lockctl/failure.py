@@ -12,8 +12,7 @@ processed frame is checked, in this order, and the first reason wins:
 ``shrink``      the box's linear scale sqrt(area / reference area) fell below ``min_scale``;
 ``grow``        ... or rose above ``max_scale``;
 ``jump``        from the last good frame, the centre moved more than ``max_jump`` reference
-                diagonals per frame interval of a 30 fps camera (up to ``max_jump_frames``
-                intervals), or the linear scale changed by more than ``max_step_scale`` times.
+                diagonals, or the linear scale changed by more than ``max_step_scale`` times.
 
 Defaults, and why: a position lock holds the target near its reference box, so a
 box at half or twice the reference size (``min_scale`` 0.5, ``max_scale`` 2.0)
@@ -22,18 +21,8 @@ tracker has latched onto part of the target or the background.  A target of
 ~120 px moving with the paper's 30 cm / 30 deg disturbances at 30 fps moves a few
 pixels a frame; half its diagonal in one frame (``max_jump`` 0.5, ~85 px) is a
 re-detection elsewhere, not motion.  Likewise a 1.5x size step between two
-frames.  The bound is per 1/30 s, not per processed frame, when the caller gives
-the frames' stamps: a box that comes 66 ms after the last good one (a camera or a
-tracker at 15 fps) may have moved twice as far.  Measured: with the oracle tracker
-and the paper's yaw push, the controller turned the vehicle back at 133 deg/s; the
-simulator, beside a loaded machine, rendered at 15 fps, and the true box moved
-83.2 px in the 66 ms between two frames, over the 83.1 px a frame but half the
-bound per 1/30 s.  Capped at ``max_jump_frames`` 3 (1.5 diagonals): past that a
-far box is more likely a re-detection than motion.  The scale step stays per frame:
-the size changed 5 % a frame in that run.  Without stamps (``check(ok, box)``) each
-call is one interval, as before.  ``min_inside`` 0.5: a target may sit partly past
-the edge while the lock pulls it back, but a box mostly outside the frame tracks
-nothing we can see.
+frames.  ``min_inside`` 0.5: a target may sit partly past the edge while the lock
+pulls it back, but a box mostly outside the frame tracks nothing we can see.
 
 The detector is not latching: the caller decides what a failure does (the engine
 goes to ``lost`` and sends neutral).  A failed frame does not move the "last good"
@@ -49,8 +38,6 @@ from typing import Any
 from lockctl.errors import LockctlError
 from lockctl.geometry import Box
 
-# the interval the jump bound is per: the paper's camera, and the simulator's, is 30 fps
-FRAME_INTERVAL_NS = 1e9 / 30
 REASONS: tuple[str, ...] = ("tracker", "degenerate", "outside", "shrink", "grow", "jump")
 
 
@@ -62,7 +49,6 @@ class FailureConfig:
     max_scale: float = 2.0
     max_jump: float = 0.5
     max_step_scale: float = 1.5
-    max_jump_frames: float = 3.0
 
     def __post_init__(self) -> None:
         for f in fields(self):
@@ -79,9 +65,6 @@ class FailureConfig:
         if not self.min_scale < 1 < self.max_scale:
             msg = f"failure thresholds need min_scale < 1 < max_scale, got {self.min_scale}, "
             msg += f"{self.max_scale}"
-            raise LockctlError(msg)
-        if self.max_jump_frames < 1:
-            msg = f"failure threshold max_jump_frames={self.max_jump_frames} must be at least 1"
             raise LockctlError(msg)
         if self.max_step_scale <= 1:
             msg = f"failure threshold max_step_scale={self.max_step_scale} must be > 1"
@@ -118,43 +101,31 @@ class FailureDetector:
         self.config = config or FailureConfig()
         self._ref: Box | None = None
         self._last: Box | None = None
-        self._last_ns: int | None = None
 
     @property
     def ref_box(self) -> Box | None:
         return self._ref
 
-    def reset(self, ref_box: Box, *, stamp_ns: int | None = None) -> None:
-        """Start a lock on ``ref_box`` (the operator's box), on the frame of ``stamp_ns``."""
+    def reset(self, ref_box: Box) -> None:
+        """Start a lock on ``ref_box`` (the operator's box)."""
         ref = Box(*(float(v) for v in ref_box))
         if not ref.is_valid():
             msg = f"reference box {tuple(ref)} must be finite with a positive size"
             raise LockctlError(msg)
         self._ref = ref
         self._last = ref
-        self._last_ns = stamp_ns
 
-    def check(self, tracker_ok: bool, box: Box, *, stamp_ns: int | None = None) -> str:
-        """ "" when the frame is fine, else the reason (one of ``REASONS``).  ``stamp_ns``,
-        the frame's stamp, makes the jump bound per 1/30 s since the last good frame."""
+    def check(self, tracker_ok: bool, box: Box) -> str:
+        """ "" when the frame is fine, else the reason (one of ``REASONS``)."""
         if self._ref is None or self._last is None:
             msg = "FailureDetector.check() before reset(ref_box)"
             raise LockctlError(msg)
-        reason = self._reason(bool(tracker_ok), Box(*(float(v) for v in box)), stamp_ns)
+        reason = self._reason(bool(tracker_ok), Box(*(float(v) for v in box)))
         if not reason:
             self._last = Box(*(float(v) for v in box))
-            if stamp_ns is not None:
-                self._last_ns = stamp_ns
         return reason
 
-    def _intervals(self, stamp_ns: int | None) -> float:
-        """Frame intervals since the last good frame, 1 to ``max_jump_frames``."""
-        if stamp_ns is None or self._last_ns is None:
-            return 1.0
-        n = (stamp_ns - self._last_ns) / FRAME_INTERVAL_NS
-        return min(max(n, 1.0), self.config.max_jump_frames)
-
-    def _reason(self, tracker_ok: bool, box: Box, stamp_ns: int | None) -> str:
+    def _reason(self, tracker_ok: bool, box: Box) -> str:
         cfg, ref, last = self.config, self._ref, self._last
         assert ref is not None and last is not None
         if not tracker_ok:
@@ -172,8 +143,7 @@ class FailureDetector:
         if scale > cfg.max_scale:
             return "grow"
         diag = math.hypot(ref.w, ref.h)
-        bound = cfg.max_jump * diag * self._intervals(stamp_ns)
-        if math.hypot(box.cx - last.cx, box.cy - last.cy) > bound:
+        if math.hypot(box.cx - last.cx, box.cy - last.cy) > cfg.max_jump * diag:
             return "jump"
         step = math.sqrt(box.area / last.area)
         if step > cfg.max_step_scale or step < 1.0 / cfg.max_step_scale:

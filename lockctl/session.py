@@ -226,8 +226,7 @@ class LockCore:
         box = started.box
         self.run, self.frame_size = started.run, (w, h)
         self._detector = FailureDetector(w, h, self.failure_config)
-        # the failure tests keep the operator's box, as replay's
-        self._detector.reset(box, stamp_ns=frame.stamp_ns)
+        self._detector.reset(box)  # the failure tests keep the operator's box, as replay's
         self.controller.reset()
         self.ref_box = self.box = box
         self.track_ref, self.ref_source = started.reference, started.source
@@ -286,12 +285,8 @@ class LockCore:
         assert self._detector is not None
         self._steps += 1
         # the failure: a plugin's own fault first (lockctl.tracker_protocol), then the tests
-        detector, stamp = self._detector, frame.stamp_ns
         st = self.run.update(
-            frame.frame_bgr,
-            lambda ok, box: detector.check(ok, box, stamp_ns=stamp),
-            perf=self._perf,
-            around=self.around_update,
+            frame.frame_bgr, self._detector.check, perf=self._perf, around=self.around_update
         )
         raw_box, raw_ok, reason, update_ns = st.box, st.tracker_ok, st.failure, st.update_ns
         ok = reason == ""

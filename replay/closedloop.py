@@ -280,7 +280,7 @@ class _ClosedLoopRun:
         assert self.core.ref_box is not None
         # the position error is what the controller sees: against the deviation
         # reference (the tracker's own box for fixed-window trackers, LockCore)
-        self.judge.reset(self.core.ref_box, self.core.track_ref or self.core.ref_box, stamp_ns=st)
+        self.judge.reset(self.core.ref_box, self.core.track_ref or self.core.ref_box)
         self.lock_pose = (truth.x, truth.y, truth.z, truth.yaw)
         self.newest = NewestFrame(self.sim.time_ns)  # the lock costs no tracker time
         self.rec = open_recorder(self.spec, self.core, self.cfg, self.gains, self.clock)

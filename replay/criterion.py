@@ -79,16 +79,13 @@ class FailureJudge:
         self._lost_since: int | None = None
         self._reference: Box | None = None
 
-    def reset(
-        self, ref_box: Box, reference: Box | None = None, *, stamp_ns: int | None = None
-    ) -> None:
+    def reset(self, ref_box: Box, reference: Box | None = None) -> None:
         """A new start: the detector's scale and jump tests start from ``ref_box`` (the box
         the tracker starts on); the position error is measured from ``reference``, the
         deviation reference of the lock (``LockCore.track_ref`` or the ROI; default
-        ``ref_box``), by replay and the closed-loop bench alike.  ``stamp_ns``, the stamp
-        of the frame of the start, begins the jump test's clock (lockctl.failure)."""
+        ``ref_box``), by replay and the closed-loop bench alike."""
         if self._detector is not None:
-            self._detector.reset(ref_box, stamp_ns=stamp_ns)
+            self._detector.reset(ref_box)
         if reference is not None or self._reference is None:
             self._reference = reference if reference is not None else ref_box
         self._over_since = None
@@ -112,7 +109,7 @@ class FailureJudge:
         """ "" when the frame is fine, else the failure reason."""
         reason = ""
         if self._detector is not None:
-            reason = self._detector.check(tracker_ok, box, stamp_ns=stamp_ns) or ""
+            reason = self._detector.check(tracker_ok, box) or ""
         elif not tracker_ok:
             reason = "tracker"
         if reason:

@@ -118,8 +118,6 @@ def live_result(log: Any, frame_size: tuple[int, int]) -> dict[str, Any]:
     processed = 0
     for seg in log.segments:
         judge = FailureJudge(frame_size[0], frame_size[1], FailCriterion(), cfg)
-        # no stamp of the init frame here (tracks only): the first frame's jump bound is
-        # one interval, live's may have been more (lockctl.failure); later frames agree
         judge.reset(seg.roi)
         for seq in sorted(log.tracks):
             track = log.tracks[seq]

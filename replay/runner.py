@@ -211,7 +211,7 @@ class Runner:
         # the detector's scale and jump tests start from the box the tracker starts on (the
         # operator's box, or the reference box of a re-initialisation); the position error
         # is measured from the lock's deviation reference, as reported and as the bench does
-        run.judge.reset(box, run.ref, stamp_ns=fr.stamp_ns)
+        run.judge.reset(box, run.ref)
         run.box, run.stopped, run.wait = box, False, -1
         run.newest = NewestFrame(fr.stamp_ns)  # the init costs no tracker time
         return True

@@ -49,37 +49,6 @@ def test_jump_is_measured_from_the_last_good_box(det: FailureDetector) -> None:
     assert det.check(True, Box(270.0 + 185, 190.0, 100, 100)) == ""
 
 
-FRAME = 33_333_333  # ns, one interval of a 30 fps camera
-
-
-def test_with_stamps_the_jump_bound_is_per_thirtieth_of_a_second() -> None:
-    """The oracle's box in the yaw push of a loaded run: 83.2 px in 66 ms (docstring)."""
-    step = Box(270.0 + 100, 190.0, 100, 100)  # 100 px: over 70.7 a frame, under 141.4 per 2
-    timed = FailureDetector(640, 480)
-    timed.reset(REF, stamp_ns=0)
-    assert timed.check(True, step, stamp_ns=2 * FRAME) == ""
-    assert timed.check(True, Box(270.0 + 200, 190.0, 100, 100), stamp_ns=3 * FRAME) == "jump"
-    # the failed frame did not move the clock either: 2 intervals since the last good one
-    assert timed.check(True, Box(270.0 + 200, 190.0, 100, 100), stamp_ns=4 * FRAME) == ""
-    untimed = FailureDetector(640, 480)
-    untimed.reset(REF)
-    assert untimed.check(True, step) == "jump"  # no stamps: one interval, as before
-    early = FailureDetector(640, 480)  # a frame sooner than 1/30 s: still one interval
-    early.reset(REF, stamp_ns=0)
-    assert early.check(True, Box(270.0 + 60, 190.0, 100, 100), stamp_ns=FRAME // 3) == ""
-
-
-def test_the_jump_bound_stops_growing_at_max_jump_frames() -> None:
-    d = FailureDetector(640, 480)
-    d.reset(REF, stamp_ns=0)
-    second = 1_000_000_000  # 30 intervals, capped at 3: 1.5 diagonals, 212 px
-    assert d.check(True, Box(270.0 + 205, 190.0, 100, 100), stamp_ns=second) == ""
-    assert d.check(True, Box(270.0 + 205 - 215, 190.0, 100, 100), stamp_ns=2 * second) == "jump"
-    wide = FailureDetector(640, 480, FailureConfig(max_jump_frames=10.0))
-    wide.reset(REF, stamp_ns=0)
-    assert wide.check(True, Box(270.0 - 215, 190.0, 100, 100), stamp_ns=second) == ""
-
-
 def test_a_sudden_scale_step_is_a_jump(det: FailureDetector) -> None:
     assert det.check(True, Box(280.0, 200.0, 80, 80)) == ""  # scale 0.8 of the reference
     assert det.check(True, Box(255.0, 175.0, 130, 130)) == "jump"  # 1.625x in one frame
@@ -111,7 +80,6 @@ def test_config_round_trip_and_validation() -> None:
         {"min_inside": 1.5},
         {"max_jump": -1.0},
         {"max_step_scale": 1.0},
-        {"max_jump_frames": 0.5},
         {"min_size_px": float("nan")},
     ):
         with pytest.raises(LockctlError):

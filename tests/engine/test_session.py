@@ -122,20 +122,6 @@ def test_truth_oracle_needs_the_simulator_and_follows_the_true_box() -> None:
     assert core.step(frame(2), None, 2).command == NEUTRAL and core.state == "lost"
 
 
-def test_a_late_frame_may_move_further_before_it_is_a_jump() -> None:
-    """The jump bound is per 1/30 s of the frames' stamps (lockctl.failure): the same
-    move is motion two intervals after the last frame and a jump one interval after."""
-    move = Box(BOX.x + 0.7 * 84.9, BOX.y, S, S)  # 0.7 of the reference diagonal, 84.9 px
-    for gap, state in ((2, "locked"), (1, "lost")):
-        true_box = [BOX]
-        core = LockCore(tracker="truth", gains=DEFAULT_GAINS, truth=lambda b=true_box: b[0])
-        core.lock(frame(0), BOX, None, 0)
-        true_box[0] = move
-        out = core.step(frame(gap), None, 1)
-        assert out.state == state, (gap, out.failure)
-        assert out.failure == ("" if state == "locked" else "jump")
-
-
 def test_estop_unlock_and_outside_failures_are_neutral() -> None:
     for action in ("estop", "unlock", "fail"):
         core = LockCore(tracker="kcf", gains=DEFAULT_GAINS)
