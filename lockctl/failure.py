@@ -24,6 +24,16 @@ re-detection elsewhere, not motion.  Likewise a 1.5x size step between two
 frames.  ``min_inside`` 0.5: a target may sit partly past the edge while the lock
 pulls it back, but a box mostly outside the frame tracks nothing we can see.
 
+The simulator's oracle (``truth``, the projected true box) is checked without the jump
+test (``jump_test=False``): its box cannot be a re-detection, and a jump of the true box
+is motion the camera saw too coarsely.  Measured: beside a loaded machine the
+simulator rendered at 15 fps while its physics kept real time, the oracle's controller
+turned the vehicle back from the yaw push at 133 deg/s, and the true box moved 83.2 px
+between two frames, over the 83.1 px bound: a false failure of the oracle.  The bound
+stays per processed frame for the real trackers: made per 1/30 s of the stamps, it let
+a lost Boosting (every second frame in the bench) wander on unflagged with the target
+out of view (docs/core.md).
+
 The detector is not latching: the caller decides what a failure does (the engine
 goes to ``lost`` and sends neutral).  A failed frame does not move the "last good"
 box the jump test compares with.
@@ -92,13 +102,21 @@ def _inside_fraction(box: Box, width: int, height: int) -> float:
 class FailureDetector:
     """Checks each tracked box against the reference box of the lock."""
 
-    def __init__(self, frame_w: int, frame_h: int, config: FailureConfig | None = None) -> None:
+    def __init__(
+        self,
+        frame_w: int,
+        frame_h: int,
+        config: FailureConfig | None = None,
+        *,
+        jump_test: bool = True,
+    ) -> None:
         if frame_w <= 0 or frame_h <= 0:
             msg = f"frame size {frame_w}x{frame_h} must be positive"
             raise LockctlError(msg)
         self.frame_w = int(frame_w)
         self.frame_h = int(frame_h)
         self.config = config or FailureConfig()
+        self.jump_test = jump_test  # False for the oracle (module docstring)
         self._ref: Box | None = None
         self._last: Box | None = None
 
@@ -142,6 +160,8 @@ class FailureDetector:
             return "shrink"
         if scale > cfg.max_scale:
             return "grow"
+        if not self.jump_test:
+            return ""
         diag = math.hypot(ref.w, ref.h)
         if math.hypot(box.cx - last.cx, box.cy - last.cy) > cfg.max_jump * diag:
             return "jump"

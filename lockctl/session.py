@@ -55,6 +55,7 @@ from lockctl.tracking import (
     REF_ROI,
     REF_TRACKER,
     TRACKER_REFERENCE,
+    TRUTH,
     TrackerRun,
     fmt_box,
     lock_reference,
@@ -225,7 +226,9 @@ class LockCore:
         )
         box = started.box
         self.run, self.frame_size = started.run, (w, h)
-        self._detector = FailureDetector(w, h, self.failure_config)
+        self._detector = FailureDetector(
+            w, h, self.failure_config, jump_test=self.tracker_name != TRUTH
+        )
         self._detector.reset(box)  # the failure tests keep the operator's box, as replay's
         self.controller.reset()
         self.ref_box = self.box = box

@@ -58,6 +58,7 @@ from lockctl.lock_state import LockState
 from lockctl.newest_frame import NewestFrame
 from lockctl.session import CoreFrame, LockCore, StepOutput
 from lockctl.sim.config import SimConfig
+from lockctl.tracking import TRUTH
 from recorder.naming import AcquisitionName
 from recorder.records import FrameRecord, ImuRecord, TrackRecord
 from replay.bench_rows import frame_row, frame_table, summary_row
@@ -178,7 +179,13 @@ class _ClosedLoopRun:
         self.lock_k = min(round(spec.lock_s * cfg.fps), self.n_frames - 1)
         self.cost_ns = round((spec.cost_ms + spec.overhead_ms) * 1e6)
         self.clock = VirtualClock()
-        self.judge = FailureJudge(cfg.width, cfg.height, spec.criterion, FailureConfig().to_dict())
+        self.judge = FailureJudge(
+            cfg.width,
+            cfg.height,
+            spec.criterion,
+            FailureConfig().to_dict(),
+            oracle=spec.tracker == TRUTH,
+        )
         self.rows: list[dict[str, Any]] = []
         self.update_ms: list[float] = []  # wall-clock, reported apart (not deterministic)
         self.rec: Recorder | None = None  # opened at the lock

@@ -48,8 +48,11 @@ class FailCriterion:
         return cls(**{k: v for k, v in data.items() if k in names})
 
 
-def make_detector(frame_w: int, frame_h: int, config: dict[str, Any] | None) -> Any:
-    """The live FailureDetector with the recorded (or default) configuration."""
+def make_detector(
+    frame_w: int, frame_h: int, config: dict[str, Any] | None, *, jump_test: bool = True
+) -> Any:
+    """The live FailureDetector with the recorded (or default) configuration (no jump test
+    for the oracle, as live: lockctl.failure)."""
     from lockctl.failure import FailureConfig, FailureDetector
 
     if config:
@@ -57,11 +60,13 @@ def make_detector(frame_w: int, frame_h: int, config: dict[str, Any] | None) -> 
         cfg = FailureConfig(**{k: v for k, v in config.items() if k in names})
     else:
         cfg = FailureConfig()
-    return FailureDetector(frame_w, frame_h, cfg)
+    return FailureDetector(frame_w, frame_h, cfg, jump_test=jump_test)
 
 
 class FailureJudge:
-    """Applies ``FailCriterion`` frame by frame; one judge per lock segment."""
+    """Applies ``FailCriterion`` frame by frame; one judge per lock segment.  ``oracle``:
+    the judged boxes are the simulator's true boxes (the detector without its jump test,
+    as live: lockctl.failure)."""
 
     def __init__(
         self,
@@ -69,11 +74,15 @@ class FailureJudge:
         frame_h: int,
         criterion: FailCriterion,
         detector_config: dict[str, Any] | None = None,
+        *,
+        oracle: bool = False,
     ) -> None:
         self.criterion = criterion
         self.bound_px = criterion.error_bound * math.hypot(frame_w, frame_h)
         self._detector = (
-            make_detector(frame_w, frame_h, detector_config) if criterion.use_detector else None
+            make_detector(frame_w, frame_h, detector_config, jump_test=not oracle)
+            if criterion.use_detector
+            else None
         )
         self._over_since: int | None = None
         self._lost_since: int | None = None

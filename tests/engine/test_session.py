@@ -122,6 +122,19 @@ def test_truth_oracle_needs_the_simulator_and_follows_the_true_box() -> None:
     assert core.step(frame(2), None, 2).command == NEUTRAL and core.state == "lost"
 
 
+def test_the_oracle_follows_a_fast_true_motion_that_would_be_a_jump() -> None:
+    """A true box that moved 0.7 of its diagonal in one frame (a fast turn seen at a low
+    frame rate) does not end the oracle's lock; it still fails when the box leaves."""
+    true_box = [BOX]
+    core = LockCore(tracker="truth", gains=DEFAULT_GAINS, truth=lambda: true_box[0])
+    core.lock(frame(0), BOX, None, 0)
+    true_box[0] = Box(BOX.x + 0.7 * 84.9, BOX.y, S, S)  # the diagonal is 84.9 px
+    out = core.step(frame(1), None, 1)
+    assert out.state == "locked" and out.failure == ""
+    true_box[0] = Box(W - 10, BOX.y, S, S)  # mostly past the right edge
+    assert core.step(frame(2), None, 2).failure == "outside" and core.state == "lost"
+
+
 def test_estop_unlock_and_outside_failures_are_neutral() -> None:
     for action in ("estop", "unlock", "fail"):
         core = LockCore(tracker="kcf", gains=DEFAULT_GAINS)

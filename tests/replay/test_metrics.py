@@ -90,6 +90,15 @@ def test_judge_truth_overlap() -> None:
     assert judge.check(2_000_000_000, True, box, 0.0, truth_iou=math.nan) == ""
 
 
+def test_the_oracle_is_judged_without_the_jump_test() -> None:
+    """As live (lockctl.failure): the judge of the oracle's true boxes has no jump test."""
+    ref, far = Box(270, 190, 100, 100), Box(390, 190, 100, 100)  # 120 px in one frame
+    for oracle, reason in ((False, "jump"), (True, "")):
+        judge = FailureJudge(640, 480, FailCriterion(), oracle=oracle)
+        judge.reset(ref)
+        assert judge.check(0, True, far, judge.position_error(far)) == reason
+
+
 def test_criterion_round_trip() -> None:
     c = FailCriterion(hold_s=2.0, reinit=True)
     assert FailCriterion.from_dict({**c.to_dict(), "unknown": 1}) == c
