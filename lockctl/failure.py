@@ -31,8 +31,8 @@ simulator rendered at 15 fps while its physics kept real time, the oracle's cont
 turned the vehicle back from the yaw push at 133 deg/s, and the true box moved 83.2 px
 between two frames, over the 83.1 px bound: a false failure of the oracle.  The bound
 stays per processed frame for the real trackers: made per 1/30 s of the stamps, it let
-a lost Boosting (every second frame in the bench) wander on unflagged with the target
-out of view (docs/core.md).
+a lost Boosting (every second frame in the bench) wander on unflagged while the target
+was not visible (docs/core.md).
 
 The detector is not latching: the caller decides what a failure does (the engine
 goes to ``lost`` and sends neutral).  A failed frame does not move the "last good"
