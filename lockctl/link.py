@@ -128,7 +128,9 @@ class VehicleLink:
         return self.rx.wait_heartbeat(timeout_s, self._stop)
 
     def close(self) -> None:
-        """Neutral first (three times: UDP may drop one), then stop the threads. Idempotent."""
+        """Neutral first (three times: UDP may drop one), then stop the threads, then neutral
+        once more: a repeat that read the old command just before ``_cmd`` became neutral
+        may have gone out after the burst, and the vehicle keeps the last one. Idempotent."""
         if self.closed:
             return
         self.closed = True
@@ -140,6 +142,7 @@ class VehicleLink:
         for t in self._threads:
             t.join(timeout=1.0)
         if self._conn is not None:
+            self.send_msg(self._conn.mav.manual_control_encode(self.rx.target[0], *NEUTRAL, 0))
             try:
                 self._conn.close()
             except OSError:

@@ -2,6 +2,7 @@
 
 from __future__ import annotations
 
+import threading
 import time
 
 import pytest
@@ -69,16 +70,55 @@ def test_command_falls_back_to_neutral_without_refresh(fake) -> None:
         link.close()
 
 
+def _neutrals_after_thrust(fake) -> int:
+    first = next(i for i, (_, c) in enumerate(fake.manual) if c != NEUTRAL)
+    return sum(c == NEUTRAL for _, c in fake.manual[first:])
+
+
 def test_close_sends_neutral_last(fake) -> None:
     link = VehicleLink(fake.url)
     link.open(timeout_s=3)
     link.send_manual(500, -200, 700, 100)
     wait_for(lambda: any(c != NEUTRAL for _, c in fake.manual), 2, "a thrust command")
     link.close()
-    wait_for(lambda: fake.manual[-1][1] == NEUTRAL, 2, "neutral after close")
+    # the burst of three and the one after the threads stopped: all sent before close
+    # returned, but the fake takes them one by one (the first alone was once seen as all)
+    wait_for(lambda: _neutrals_after_thrust(fake) >= 4, 2, "close's four neutrals")
     n = len(fake.manual)
-    time.sleep(0.15)  # nothing is sent after close
-    assert len(fake.manual) == n
+    time.sleep(max(0.3, 5 / link.manual_hz))  # a repeater still running would send 5+
+    assert len(fake.manual) - n <= 1, fake.manual[n:]  # at most a repeat that raced close
+    assert fake.manual[-1][1] == NEUTRAL
+
+
+def test_a_repeat_that_raced_close_is_followed_by_neutral(fake) -> None:
+    """The repeater reads the thrust command, then is held (preempted) before it sends it,
+    while close sends its burst: the thrust goes out after the burst, and close's last
+    neutral, after the threads stopped, must still be the vehicle's last command."""
+    link = VehicleLink(fake.url, command_ttl_ns=10_000_000_000)  # repeats stay the thrust
+    link.open(timeout_s=3)
+    thrust = (500, -200, 700, 100)
+    link.send_manual(*thrust)
+    real_send, held = link.send_msg, threading.Event()
+
+    def held_repeat(msg) -> None:
+        repeat = threading.current_thread().name == "mav-tx"
+        if repeat and msg.get_type() == "MANUAL_CONTROL" and msg.x == thrust[0]:
+            if not held.is_set():
+                held.set()
+                time.sleep(0.2)  # close's burst goes out meanwhile
+        real_send(msg)
+
+    link.send_msg = held_repeat  # type: ignore[method-assign]
+    wait_for(held.is_set, 2, "the repeater to hold a thrust repeat")
+    link.close()
+
+    def raced() -> bool:  # the held thrust arrived after a neutral of the burst
+        cmds = [c for _, c in fake.manual]
+        at = [i for i, c in enumerate(cmds) if c == thrust]
+        return NEUTRAL in cmds[at[0] : at[-1]]
+
+    wait_for(raced, 2, "the held thrust after close's burst")
+    wait_for(lambda: fake.manual[-1][1] == NEUTRAL, 1, "a neutral after the raced thrust")
 
 
 def test_link_lost_when_the_vehicle_goes_silent(fake) -> None:
