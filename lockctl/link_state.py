@@ -80,6 +80,9 @@ class LinkState:
         now = self._mono()
         buf = msg.get_msgbuf()  # MAVLink 2 with the "signed" incompat flag
         self.vehicle_signs = len(buf) > 2 and buf[0] == 0xFD and bool(buf[2] & 0x01)
+        # a loss the heartbeat's age shows but the reader has not polled for yet (it polls
+        # between frames): the watchdog may have seen it, so it is reported with its end
+        self.check_lost()
         if not self._was_ok:
             # said before the link counts as up: whoever sees it up (the watchdog clearing
             # LINK LOST, an operator's stop right after) finds the event already recorded
