@@ -24,15 +24,10 @@ re-detection elsewhere, not motion.  Likewise a 1.5x size step between two
 frames.  ``min_inside`` 0.5: a target may sit partly past the edge while the lock
 pulls it back, but a box mostly outside the frame tracks nothing we can see.
 
-The simulator's oracle (``truth``, the projected true box) is checked without the jump
-test (``jump_test=False``): its box cannot be a re-detection, and a jump of the true box
-is motion the camera saw too coarsely.  Measured: beside a loaded machine the
-simulator rendered at 15 fps while its physics kept real time, the oracle's controller
-turned the vehicle back from the yaw push at 133 deg/s, and the true box moved 83.2 px
-between two frames, over the 83.1 px bound: a false failure of the oracle.  The bound
-stays per processed frame for the real trackers: made per 1/30 s of the stamps, it let
-a lost Boosting (every second frame in the bench) wander on unflagged while the target
-was not visible (docs/core.md).
+The simulator's oracle (``tracker=ORACLE``, the projected true box) is checked without
+the jump test: its box cannot be a re-detection, so a jump of it is true motion seen
+at a low frame rate.  The measurement, and why the bound stays per processed frame for
+the real trackers, are in docs/core.md.
 
 The detector is not latching: the caller decides what a failure does (the engine
 goes to ``lost`` and sends neutral).  A failed frame does not move the "last good"
@@ -48,6 +43,7 @@ from typing import Any
 from lockctl.errors import LockctlError
 from lockctl.geometry import Box
 
+ORACLE = "truth"  # the simulator's oracle tracker (lockctl.tracking.TRUTH)
 REASONS: tuple[str, ...] = ("tracker", "degenerate", "outside", "shrink", "grow", "jump")
 
 
@@ -108,7 +104,7 @@ class FailureDetector:
         frame_h: int,
         config: FailureConfig | None = None,
         *,
-        jump_test: bool = True,
+        tracker: str = "",
     ) -> None:
         if frame_w <= 0 or frame_h <= 0:
             msg = f"frame size {frame_w}x{frame_h} must be positive"
@@ -116,7 +112,7 @@ class FailureDetector:
         self.frame_w = int(frame_w)
         self.frame_h = int(frame_h)
         self.config = config or FailureConfig()
-        self.jump_test = jump_test  # False for the oracle (module docstring)
+        self.jump_test = tracker != ORACLE  # the tracker whose boxes are checked
         self._ref: Box | None = None
         self._last: Box | None = None
 

@@ -142,7 +142,7 @@ class VehicleLink:
         for t in self._threads:
             t.join(timeout=1.0)
         if self._conn is not None:
-            self.send_msg(self._conn.mav.manual_control_encode(self.rx.target[0], *NEUTRAL, 0))
+            self._send_manual(NEUTRAL)
             try:
                 self._conn.close()
             except OSError:
@@ -158,6 +158,9 @@ class VehicleLink:
     def _transmit(self, cmd: tuple[int, int, int, int]) -> int:
         if self._conn is None or self._stop.is_set():
             return self._mono()
+        return self._send_manual(cmd)
+
+    def _send_manual(self, cmd: tuple[int, int, int, int]) -> int:
         self.send_msg(self._conn.mav.manual_control_encode(self.rx.target[0], *cmd, 0))
         self._last_manual_ns = self._mono()
         return self._last_manual_ns

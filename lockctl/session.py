@@ -55,7 +55,6 @@ from lockctl.tracking import (
     REF_ROI,
     REF_TRACKER,
     TRACKER_REFERENCE,
-    TRUTH,
     TrackerRun,
     fmt_box,
     lock_reference,
@@ -226,9 +225,7 @@ class LockCore:
         )
         box = started.box
         self.run, self.frame_size = started.run, (w, h)
-        self._detector = FailureDetector(
-            w, h, self.failure_config, jump_test=self.tracker_name != TRUTH
-        )
+        self._detector = FailureDetector(w, h, self.failure_config, tracker=self.tracker_name)
         self._detector.reset(box)  # the failure tests keep the operator's box, as replay's
         self.controller.reset()
         self.ref_box = self.box = box

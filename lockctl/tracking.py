@@ -31,6 +31,7 @@ from typing import Any, NamedTuple
 import numpy as np
 
 from lockctl.errors import LockctlError
+from lockctl.failure import ORACLE
 from lockctl.geometry import Box
 from lockctl.tracker_registry import fixed_scale
 from lockctl.trackers import FIXED_SCALE, create_tracker
@@ -44,7 +45,7 @@ TRACKER_REFERENCE = FIXED_SCALE  # and plugins with fixed_scale = True (tracker_
 #: where the deviation reference came from (the ``ref_source`` of lock_start)
 REF_TRACKER = "tracker_on_lock_frame"
 REF_ROI = "roi"
-TRUTH = "truth"
+TRUTH = ORACLE
 
 Check = Callable[[bool, Box], str]
 Around = tuple[Callable[[], None], Callable[[], None]]

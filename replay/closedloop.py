@@ -58,7 +58,6 @@ from lockctl.lock_state import LockState
 from lockctl.newest_frame import NewestFrame
 from lockctl.session import CoreFrame, LockCore, StepOutput
 from lockctl.sim.config import SimConfig
-from lockctl.tracking import TRUTH
 from recorder.naming import AcquisitionName
 from recorder.records import FrameRecord, ImuRecord, TrackRecord
 from replay.bench_rows import frame_row, frame_table, summary_row
@@ -184,7 +183,7 @@ class _ClosedLoopRun:
             cfg.height,
             spec.criterion,
             FailureConfig().to_dict(),
-            oracle=spec.tracker == TRUTH,
+            tracker=spec.tracker,
         )
         self.rows: list[dict[str, Any]] = []
         self.update_ms: list[float] = []  # wall-clock, reported apart (not deterministic)

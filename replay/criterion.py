@@ -49,10 +49,10 @@ class FailCriterion:
 
 
 def make_detector(
-    frame_w: int, frame_h: int, config: dict[str, Any] | None, *, jump_test: bool = True
+    frame_w: int, frame_h: int, config: dict[str, Any] | None, *, tracker: str = ""
 ) -> Any:
-    """The live FailureDetector with the recorded (or default) configuration (no jump test
-    for the oracle, as live: lockctl.failure)."""
+    """The live FailureDetector with the recorded (or default) configuration, for the boxes
+    of ``tracker`` (the oracle's get no jump test, as live: lockctl.failure)."""
     from lockctl.failure import FailureConfig, FailureDetector
 
     if config:
@@ -60,13 +60,12 @@ def make_detector(
         cfg = FailureConfig(**{k: v for k, v in config.items() if k in names})
     else:
         cfg = FailureConfig()
-    return FailureDetector(frame_w, frame_h, cfg, jump_test=jump_test)
+    return FailureDetector(frame_w, frame_h, cfg, tracker=tracker)
 
 
 class FailureJudge:
-    """Applies ``FailCriterion`` frame by frame; one judge per lock segment.  ``oracle``:
-    the judged boxes are the simulator's true boxes (the detector without its jump test,
-    as live: lockctl.failure)."""
+    """Applies ``FailCriterion`` frame by frame; one judge per lock segment.  ``tracker``:
+    whose boxes are judged (the oracle's get no jump test, as live: lockctl.failure)."""
 
     def __init__(
         self,
@@ -75,12 +74,12 @@ class FailureJudge:
         criterion: FailCriterion,
         detector_config: dict[str, Any] | None = None,
         *,
-        oracle: bool = False,
+        tracker: str = "",
     ) -> None:
         self.criterion = criterion
         self.bound_px = criterion.error_bound * math.hypot(frame_w, frame_h)
         self._detector = (
-            make_detector(frame_w, frame_h, detector_config, jump_test=not oracle)
+            make_detector(frame_w, frame_h, detector_config, tracker=tracker)
             if criterion.use_detector
             else None
         )

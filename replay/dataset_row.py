@@ -103,7 +103,6 @@ def live_result(log: Any, frame_size: tuple[int, int]) -> dict[str, Any]:
     import numpy as np
 
     from lockctl.geometry import Box
-    from lockctl.tracking import TRUTH
     from replay import metrics as M
     from replay.criterion import FailCriterion, FailureJudge
 
@@ -119,7 +118,7 @@ def live_result(log: Any, frame_size: tuple[int, int]) -> dict[str, Any]:
     processed = 0
     for seg in log.segments:
         judge = FailureJudge(
-            frame_size[0], frame_size[1], FailCriterion(), cfg, oracle=seg.tracker == TRUTH
+            frame_size[0], frame_size[1], FailCriterion(), cfg, tracker=seg.tracker
         )
         judge.reset(seg.roi)
         for seq in sorted(log.tracks):

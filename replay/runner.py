@@ -41,7 +41,7 @@ import pandas as pd
 from lockctl.errors import LockctlError
 from lockctl.geometry import Box
 from lockctl.newest_frame import NewestFrame
-from lockctl.tracking import TRUTH, TrackerRun, start_lock
+from lockctl.tracking import TrackerRun, start_lock
 from recorder import records as R
 from replay.criterion import FailCriterion, FailureJudge
 from replay.errors import ReplayError
@@ -207,7 +207,7 @@ class Runner:
         if cfg is not None:
             cfg = {k: v for k, v in cfg.items() if k in FailureConfig.__dataclass_fields__}
         if run.judge is None:
-            run.judge = FailureJudge(w, h, self.job.criterion, cfg, oracle=run.name == TRUTH)
+            run.judge = FailureJudge(w, h, self.job.criterion, cfg, tracker=run.name)
         # the detector's scale and jump tests start from the box the tracker starts on (the
         # operator's box, or the reference box of a re-initialisation); the position error
         # is measured from the lock's deviation reference, as reported and as the bench does

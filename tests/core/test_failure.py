@@ -52,10 +52,10 @@ def test_jump_is_measured_from_the_last_good_box(det: FailureDetector) -> None:
 def test_the_oracle_is_checked_without_the_jump_test() -> None:
     """The simulator's true box cannot be a re-detection: a fast true motion seen at a low
     frame rate is not a failure (lockctl.failure); the other tests still apply."""
-    oracle = FailureDetector(640, 480, jump_test=False)
+    oracle = FailureDetector(640, 480, tracker="truth")
     oracle.reset(REF)
     assert oracle.check(True, Box(270.0 + 120, 190.0, 100, 100)) == ""  # 120 px > 70.7
-    assert oracle.check(True, Box(255.0, 175.0, 130, 130)) == ""  # a 1.3x step: fine too
+    assert oracle.check(True, Box(360.0, 160.0, 160, 160)) == ""  # a 1.6x step in place too
     assert oracle.check(True, Box(570, 410, 100, 100)) == "outside"
     assert oracle.check(True, Box(300, 220, 45, 45)) == "shrink"
     assert oracle.check(False, REF) == "tracker"

@@ -93,8 +93,8 @@ def test_judge_truth_overlap() -> None:
 def test_the_oracle_is_judged_without_the_jump_test() -> None:
     """As live (lockctl.failure): the judge of the oracle's true boxes has no jump test."""
     ref, far = Box(270, 190, 100, 100), Box(390, 190, 100, 100)  # 120 px in one frame
-    for oracle, reason in ((False, "jump"), (True, "")):
-        judge = FailureJudge(640, 480, FailCriterion(), oracle=oracle)
+    for tracker, reason in (("kcf", "jump"), ("truth", "")):
+        judge = FailureJudge(640, 480, FailCriterion(), tracker=tracker)
         judge.reset(ref)
         assert judge.check(0, True, far, judge.position_error(far)) == reason
 
