@@ -2,6 +2,6 @@ from __future__ import annotations
 
 import sys
 
-from lockctl.cli import main
+from lockctl.cli.main import main
 
 sys.exit(main())

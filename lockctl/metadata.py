@@ -1,6 +1,6 @@
 """Session metadata (``schema/session.schema.json``) and the config attachment's text: one
 builder for the live engine (``lockctl.engine``) and the closed-loop bench
-(``replay.closedloop``), so both describe their recordings with the same keys.
+(``replay.bench.closed_loop``), so both describe their recordings with the same keys.
 
 Every key is written by both; what a kind of session does not have is ``None`` (the bench
 has no link to time out, the live camera states no frame rate, a live session has no
@@ -20,13 +20,13 @@ from typing import TYPE_CHECKING, Any, NamedTuple
 
 import cv2
 
-from lockctl.control import Gains
-from lockctl.video import JPEG_QUALITY, RESIZE_METHOD
+from lockctl.core.control import Gains
+from lockctl.video.sources import JPEG_QUALITY, RESIZE_METHOD
 from recorder.naming import parse_name
 from recorder.typestore import SCHEMA_VERSION
 
 if TYPE_CHECKING:
-    from lockctl.session import LockCore
+    from lockctl.core.lock_core import LockCore
 
 SYSID = 255  # the ground station's MAVLink system id (VehicleLink's default)
 
@@ -34,7 +34,7 @@ SYSID = 255  # the ground station's MAVLink system id (VehicleLink's default)
 class SafetyTimings(NamedTuple):
     """The timings in force for a session (s, Hz); None where nothing enforces one."""
 
-    max_dt_s: float  # the PI step is clamped to this (lockctl.session.MAX_DT_S)
+    max_dt_s: float  # the PI step is clamped to this (lockctl.core.lock_core.MAX_DT_S)
     manual_control_hz: float  # MANUAL_CONTROL rate (the link's, or the bench's frame rate)
     command_ttl_s: float | None  # the link sends neutral when not refreshed for this
     video_stall_s: float | None  # the watchdog fails the lock after this without a frame
@@ -58,7 +58,7 @@ class VideoInfo:
     width: int
     height: int
     fps: float | None = None  # None: the source does not state one
-    # RTP: the jitter window, the damage policy and the counters (lockctl.video_rtp)
+    # RTP: the jitter window, the damage policy and the counters (lockctl.video.rtp_source)
     receive: Mapping[str, Any] | None = None
 
 
@@ -134,7 +134,7 @@ def _tracker(core: LockCore) -> dict[str, Any]:
 
 
 def _provenance(tracker: Any) -> dict[str, Any]:
-    """A plugin's spec, kind, distribution and version (lockctl.tracker_registry)."""
+    """A plugin's spec, kind, distribution and version (lockctl.trackers.registry)."""
     source = getattr(tracker, "source", None)
     return source.provenance() if source is not None else {}
 

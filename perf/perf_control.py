@@ -5,7 +5,7 @@
   without tracker work) and the engine's attitude pick for a frame (a full window of 200
   ATTITUDE messages at 50 Hz, the frame 70 ms old), in microseconds, and each over MOSSE's
   update (the cheapest tracker, measured in the same process on 640x480 simulator frames);
-- ``closedloop``: one ``rovlock bench`` run (replay.closedloop, truth tracker, the
+- ``closedloop``: one ``rovlock bench`` run (replay.bench.closed_loop, truth tracker, the
   structure, no disturbance, ``SECONDS`` of virtual time, recording on): virtual seconds
   per wall second, and the share of the wall time spent rendering the simulator frames.
 
@@ -35,18 +35,18 @@ def _us(fn: Any, n: int = N) -> float:
 def run() -> dict:
     import cv2
 
-    from lockctl.control import DEFAULT_GAINS, Controller
-    from lockctl.deviation import compute_deviation
+    from lockctl.core.control import DEFAULT_GAINS, Controller
+    from lockctl.core.deviation import compute_deviation
+    from lockctl.core.failure import FailureDetector
+    from lockctl.core.geometry import Box
+    from lockctl.core.lock_core import CoreFrame, LockCore
     from lockctl.engine.plumbing import Attitudes
-    from lockctl.failure import FailureDetector
-    from lockctl.geometry import Box
-    from lockctl.session import CoreFrame, LockCore
     from lockctl.sim.config import SimConfig
     from lockctl.sim.lockstep import Lockstep
-    from lockctl.trackers import create_tracker
-    from lockctl.video import VideoFrame, decode_jpeg, encode_jpeg
+    from lockctl.trackers.opencv import create_tracker
+    from lockctl.video.sources import VideoFrame, decode_jpeg, encode_jpeg
     from recorder.records import ImuRecord
-    from replay.closedloop import RunSpec, run_closed_loop
+    from replay.bench.closed_loop import RunSpec, run_closed_loop
 
     ref, cur = Box(260.0, 180.0, 120.0, 120.0), Box(263.5, 178.0, 118.0, 121.0)
     det = FailureDetector(640, 480)

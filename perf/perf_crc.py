@@ -1,10 +1,10 @@
 """What checking every chunk's CRC costs on reading (issue 12).
 
 The reader checks each chunk's CRC-32 of its uncompressed records when it parses the
-chunk (``recorder.integrity.chunk_records``).  Measured on a 1080p JPEG recording made
+chunk (``recorder.read.integrity.chunk_records``).  Measured on a 1080p JPEG recording made
 by the real writer (``tests/replay/make_recording.py``, MOSSE, every frame tracked), in
 this process, interleaved, best of ``repeats``, with the check on and off
-(``recorder.integrity.CHECK_CRC``, which only this benchmark turns off):
+(``recorder.read.integrity.CHECK_CRC``, which only this benchmark turns off):
 
 - ``read_*``: ``Recording.raw()`` over every message (reading alone: the worst case, no
   decoding to hide the cost); ``read_cost`` = time(on) / time(off) - 1;
@@ -31,7 +31,7 @@ sys.path.insert(0, str(ROOT / "tests" / "replay"))
 
 
 def _read(path: Path) -> tuple[float, int]:
-    from recorder.reader import open_recording
+    from recorder.read.reader import open_recording
 
     t0 = time.perf_counter()
     with open_recording(path) as rec:
@@ -50,7 +50,7 @@ def _replay(path: Path, tracker: str) -> tuple[float, float, dict[str, Any]]:
 
 
 def _with_crc(on: bool, fn: Any, *args: Any) -> Any:
-    from recorder import integrity
+    from recorder.read import integrity
 
     integrity.CHECK_CRC = on
     try:

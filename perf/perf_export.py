@@ -2,7 +2,7 @@
 
 One recording is written (30 fps, 640x480 JPEG q90 frames of noise-textured content, so
 ~100+ KB a frame, with the per-frame lock topics and a 200 Hz IMU), then converted to
-each target by ``replay.export.export_recording`` and by ``rosbags.convert.converter.
+each target by ``replay.export.bags.export_recording`` and by ``rosbags.convert.converter.
 convert`` (what the ``rosbags-convert`` command runs), alternating, ``REPEATS`` times;
 the fastest run of each is compared (the least disturbed by other load on the machine;
 medians are reported too).  ``speed_ratio`` = rosbags' time / rovlock's time (issue 8
@@ -104,7 +104,7 @@ def _rosbags_convert(src: Path, dst: Path, target: str) -> None:
 
 
 def run() -> dict:
-    from replay.export import TARGETS, export_recording
+    from replay.export.bags import TARGETS, export_recording
 
     figures: dict[str, object] = {"recording_s": SECONDS, "fps": FPS, "repeats": REPEATS}
     with tempfile.TemporaryDirectory(prefix="rovlock-perf-export-") as tmp:

@@ -1,7 +1,7 @@
 """Rerun export speed: ``rovlock export --to rerun`` against Rerun's own MCAP converter.
 
 The recording of ``perf_export`` (20 s, 30 fps, 640x480 JPEG frames, the lock topics, a
-200 Hz IMU) is exported by ``replay.export_rerun.export_rerun`` and by ``rerun mcap
+200 Hz IMU) is exported by ``replay.export.rerun.export_rerun`` and by ``rerun mcap
 convert`` (rerun-sdk's own command, which decodes the same MCAP file but logs the lock
 topics as opaque messages), alternating, ``REPEATS`` times; the fastest runs are
 compared.  ``speed_ratio`` = Rerun's converter time / rovlock's time (above 1: rovlock is
@@ -41,7 +41,7 @@ def _rerun_cli() -> str:
 
 
 def run() -> dict:
-    from replay.export_rerun import export_rerun
+    from replay.export.rerun import export_rerun
 
     figures: dict[str, object] = {"repeats": REPEATS}
     with tempfile.TemporaryDirectory(prefix="rovlock-perf-rerun-") as tmp:

@@ -186,7 +186,7 @@ def bench_read(folder: Path) -> dict:
     the same file in the same process, alternating, best of ``READ_REPEATS``."""
     from mcap.reader import SeekingReader
 
-    from recorder.reader import open_recording
+    from recorder.read.reader import open_recording
 
     path = _read_recording(folder)
 

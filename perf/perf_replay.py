@@ -37,9 +37,9 @@ sys.path.insert(0, str(ROOT / "tests" / "replay"))
 
 def _bare_loop(path: Path, tracker: str) -> tuple[int, float, float]:
     """(frames, seconds, CPU seconds) of decode + resize + update on frames read before."""
-    from lockctl.trackers import create_tracker
-    from lockctl.video import decode_jpeg, resize_for_tracker
-    from recorder.reader import open_recording
+    from lockctl.trackers.opencv import create_tracker
+    from lockctl.video.sources import decode_jpeg, resize_for_tracker
+    from recorder.read.reader import open_recording
     from replay.source import load_session
 
     log = load_session(path)
@@ -110,7 +110,7 @@ def _pool_time(jobs: list[Any], workers: int) -> tuple[float, float]:
     """(warm seconds, cold seconds incl. starting the pool) for the jobs."""
     import multiprocessing
 
-    from replay.engines import run_safely
+    from replay.executors import run_safely
 
     t_cold = time.perf_counter()
     ctx = multiprocessing.get_context("spawn")

@@ -7,7 +7,7 @@ Frames are encoded up front (libx264 ultrafast/zerolatency, an IDR a second, 3 M
 720p and 6 at 1080p, as a BlueOS camera sends), packetised by ``lockctl.sim.rtp`` (1200
 byte packets), then impaired in virtual time with a seeded model: each packet is dropped
 with probability p and, with probability p, delayed 2-20 ms (so later ones overtake it).
-The receiver (``lockctl.video_rtp``) is fed in arrival order with the virtual clock, so
+The receiver (``lockctl.video.rtp_source``) is fed in arrival order with the virtual clock, so
 the jitter window acts as it would live while the figures do not depend on the machine's
 load; CPU is ``time.process_time``.  The 0 % row is the baseline the others' ratios are
 against.  ``decoded`` = frames that gave a picture (what the tracker can process),
@@ -29,10 +29,10 @@ import numpy as np
 
 sys.path.insert(0, str(Path(__file__).resolve().parents[1]))
 
-from lockctl.jitter import JitterBuffer, Out, parse_rtp
 from lockctl.sim.rtp import RtpPacketizer
-from lockctl.video import H264Decoder
-from lockctl.video_rtp import H264Depacketizer
+from lockctl.video.jitter import JitterBuffer, Out, parse_rtp
+from lockctl.video.rtp_source import H264Depacketizer
+from lockctl.video.sources import H264Decoder
 
 SIZES = {"720p": (1280, 720, 3000), "1080p": (1920, 1080, 6000)}
 FPS = 30

@@ -44,8 +44,8 @@ def _frames(n: int, seed: int = 11) -> tuple[list[np.ndarray], list[tuple[float,
 
 
 def measure(name: str, frames: list[np.ndarray], box0: tuple[float, ...]) -> dict[str, float]:
-    from lockctl.geometry import Box
-    from lockctl.trackers import create_tracker
+    from lockctl.core.geometry import Box
+    from lockctl.trackers.opencv import create_tracker
 
     tracker = create_tracker(name)
     tracker.init(frames[0], Box(*box0))
@@ -68,7 +68,7 @@ def measure(name: str, frames: list[np.ndarray], box0: tuple[float, ...]) -> dic
 
 
 def run() -> dict:
-    from lockctl.trackers import TRACKER_NAMES
+    from lockctl.trackers.opencv import TRACKER_NAMES
 
     frames, boxes = _frames(N_FRAMES)
     per = {name: measure(name, frames, boxes[0]) for name in TRACKER_NAMES}

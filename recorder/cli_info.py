@@ -36,7 +36,7 @@ def register(subparsers: Any) -> None:
 
 def run(args: argparse.Namespace) -> int:
     from recorder.inspect import format_text, summarize
-    from recorder.reader import open_recording
+    from recorder.read.reader import open_recording
 
     with open_recording(args.file) as rec:
         summary = summarize(rec)

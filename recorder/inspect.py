@@ -14,7 +14,7 @@ import json
 from collections import Counter
 from typing import Any
 
-from recorder.reader import CAMERA_TOPICS, Damage, RawMessage, Recording
+from recorder.read.reader import CAMERA_TOPICS, Damage, RawMessage, Recording
 
 #: events after which the vehicle no longer holds the lock (neutral until locked again)
 SEGMENT_END = ("lock_stop", "track_lost", "link_lost", "estop", "disk_error")

@@ -8,7 +8,7 @@
   32 characters;
 - tracker: one of the seven (``boosting mil medianflow mosse tld kcf csrt``), ``truth``, the
   simulator's oracle tracker, or a plugin tracker's name (a lowercase letter, then lowercase
-  letters and digits, at most 32 characters: ``lockctl.tracker_registry``).  ``truth`` is
+  letters and digits, at most 32 characters: ``lockctl.trackers.registry``).  ``truth`` is
   valid for simulator recordings only: pass ``allow_truth=False`` wherever the recording
   comes from a real vehicle (the default accepts it, so tools that read any dataset can
   parse every name);

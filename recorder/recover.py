@@ -30,7 +30,7 @@ from mcap.writer import CompressionType, IndexType, Writer
 
 from recorder.errors import DamagedError, RecorderError
 from recorder.files import create_exclusive, final_path_for, publish
-from recorder.scan import MAGIC, Scan
+from recorder.read.scan import MAGIC, Scan
 from recorder.typestore import METADATA_NAME, metadata_to_mcap
 
 __all__ = ["MAGIC", "RECOVERY_METADATA", "RecoveryReport", "Scan", "default_output", "recover"]

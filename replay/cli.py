@@ -116,7 +116,7 @@ def add_parallel_options(
     engine_help: str,
     scheduler_note: str = "",
 ) -> None:
-    """``--jobs``, ``--engine`` and ``--scheduler``: how ``replay.engines.run_jobs`` spreads
+    """``--jobs``, ``--engine`` and ``--scheduler``: how ``replay.executors.run_jobs`` spreads
     the work, for ``rovlock replay`` and ``rovlock bench`` alike (``check_parallel``)."""
     parser.add_argument("--jobs", type=int, default=jobs_default, metavar="N", help=jobs_help)
     parser.add_argument("--engine", default="local", choices=("local", "dask"), help=engine_help)
@@ -143,8 +143,8 @@ def check_parallel(args: argparse.Namespace) -> None:
 
 def _trackers(text: str) -> list[str]:
     from lockctl.errors import LockctlError
-    from lockctl.tracker_registry import choices, resolve
-    from lockctl.trackers import TRACKER_NAMES
+    from lockctl.trackers.opencv import TRACKER_NAMES
+    from lockctl.trackers.registry import choices, resolve
     from replay.errors import ReplayError
 
     # module:attribute keeps its case; names are lowercase
@@ -176,7 +176,7 @@ def _trackers(text: str) -> list[str]:
 def _plan(args: argparse.Namespace, warn: list[str]) -> tuple[list[Any], list[Any]]:
     """(jobs, logs) for the paths and trackers; bad files named explicitly are errors."""
     from lockctl.errors import LockctlError
-    from lockctl.tracker_registry import parse_params, recorded_spec
+    from lockctl.trackers.registry import parse_params, recorded_spec
     from replay.criterion import FailCriterion
     from replay.errors import ReplayError
     from replay.runner import Job
@@ -251,8 +251,8 @@ def _old_results(out: Path) -> list[Path]:
 
 def run_replay(args: argparse.Namespace) -> int:
     from recorder.files import StagedFiles
-    from replay.engines import JobFailure, run_jobs
     from replay.errors import ReplayError
+    from replay.executors import JobFailure, run_jobs
 
     t0 = time.monotonic()
     warn: list[str] = []
@@ -303,8 +303,8 @@ def _write_results(root: Path, done: list[Any], meta: dict[str, Any]) -> Any:
     """Per-frame Parquet, the summary and the report of the runs ``done`` under ``root``."""
     import pandas as pd
 
-    from replay import results
-    from replay.tables import build_summary
+    from replay.report import results
+    from replay.report.tables import build_summary
 
     rows, frames, used = [], [], set()
     for res in done:
@@ -353,7 +353,7 @@ def _meta(
 
 
 def run_report(args: argparse.Namespace) -> int:
-    from replay.results import rebuild_report
+    from replay.report.results import rebuild_report
 
     out = Path(args.dir)
     written = rebuild_report(out)

@@ -2,7 +2,7 @@
 
 A processed frame is *failed* when the first of these holds:
 
-1. the live failure detector (``lockctl.failure.FailureDetector``, with the
+1. the live failure detector (``lockctl.core.failure.FailureDetector``, with the
    configuration recorded at lock start when there is one, else its documented
    defaults) reports a reason: ``tracker`` (the tracker's own flag),
    ``outside`` (box out of the frame), ``degenerate`` (empty or non-finite box),
@@ -27,7 +27,7 @@ import math
 from dataclasses import asdict, dataclass, fields
 from typing import Any
 
-from lockctl.geometry import Box
+from lockctl.core.geometry import Box
 
 
 @dataclass(frozen=True)
@@ -52,8 +52,8 @@ def make_detector(
     frame_w: int, frame_h: int, config: dict[str, Any] | None, *, tracker: str = ""
 ) -> Any:
     """The live FailureDetector with the recorded (or default) configuration, for the boxes
-    of ``tracker`` (the oracle's get no jump test, as live: lockctl.failure)."""
-    from lockctl.failure import FailureConfig, FailureDetector
+    of ``tracker`` (the oracle's get no jump test, as live: lockctl.core.failure)."""
+    from lockctl.core.failure import FailureConfig, FailureDetector
 
     if config:
         names = {f.name for f in fields(FailureConfig)}
@@ -65,7 +65,7 @@ def make_detector(
 
 class FailureJudge:
     """Applies ``FailCriterion`` frame by frame; one judge per lock segment.  ``tracker``:
-    whose boxes are judged (the oracle's get no jump test, as live: lockctl.failure)."""
+    whose boxes are judged (the oracle's get no jump test, as live: lockctl.core.failure)."""
 
     def __init__(
         self,

@@ -95,7 +95,7 @@ def summary_row(
     reinit: bool,
     wall_s: float,
 ) -> dict[str, Any]:
-    """The run's summary row (``replay.tables.SUMMARY_COLUMNS`` and the timing columns)."""
+    """The run's summary row (``replay.report.tables.SUMMARY_COLUMNS`` and the timing columns)."""
     counted, proc = cols["counted"], cols["processed"]
     first = failures[0] if failures else None
     if log.truth:

@@ -3,7 +3,7 @@
 Each lock segment (``replay.source``) is re-run from its recorded reference box on
 its first frame, on frames decoded exactly as they were live (``decode_jpeg`` or
 one ``H264Decoder`` fed every frame in order) and with the live tracker step itself
-(``lockctl.tracking``: ``start_lock`` on the recorded ROI and working size, then
+(``lockctl.core.tracking``: ``start_lock`` on the recorded ROI and working size, then
 ``TrackerRun.update``, which resizes, times the update and scales the box back), the
 recorded parameters and seed when the tracker is the recorded one.  Hence
 ``--pace recorded`` with the recorded tracker gives the live boxes bit for bit.  The
@@ -15,7 +15,7 @@ Paces (which frames of a segment the tracker processes):
 - ``recorded``: the frames the live tracker processed (those with a ``/lock/track``);
 - ``every``: every frame;
 - ``realtime``: as the tracker's measured speed would have allowed at the recorded
-  frame times (VOT's realtime protocol; ``lockctl.newest_frame``, the rule the bench's
+  frame times (VOT's realtime protocol; ``lockctl.core.newest_frame``, the rule the bench's
   closed loop applies in virtual time): when busy until ``t``, the next frame it takes
   is the newest frame stamped at or before ``t`` (or the next one to arrive); skipped
   frames keep the last box and are *counted* in the statistics.
@@ -38,10 +38,10 @@ import cv2
 import numpy as np
 import pandas as pd
 
+from lockctl.core.geometry import Box
+from lockctl.core.newest_frame import NewestFrame
+from lockctl.core.tracking import TrackerRun, start_lock
 from lockctl.errors import LockctlError
-from lockctl.geometry import Box
-from lockctl.newest_frame import NewestFrame
-from lockctl.tracking import TrackerRun, start_lock
 from recorder import records as R
 from replay.criterion import FailCriterion, FailureJudge
 from replay.errors import ReplayError
@@ -60,7 +60,7 @@ class Job:
     """One run; picklable, so the process pool and Dask ship it as it is."""
 
     path: str
-    tracker: str  # a name of lockctl.trackers.ALL_TRACKERS, or "recorded"
+    tracker: str  # a name of lockctl.trackers.opencv.ALL_TRACKERS, or "recorded"
     pace: str = "recorded"
     criterion: FailCriterion = field(default_factory=FailCriterion)
     #: ``--tracker-param`` (key, value) pairs: the tracker's parameters instead of the recorded
@@ -68,7 +68,7 @@ class Job:
 
 
 class RunResult(NamedTuple):
-    row: dict[str, Any]  # one summary row (replay.tables.SUMMARY_COLUMNS + timing)
+    row: dict[str, Any]  # one summary row (replay.report.tables.SUMMARY_COLUMNS + timing)
     frames: pd.DataFrame  # per-frame rows (see FRAME_COLUMNS in docs/replay.md)
 
 
@@ -90,7 +90,7 @@ class _SegmentRun:
         self.stopped = False  # failed (without re-initialisation)
         self.wait = -1  # frames left before re-initialising; -1 when not waiting
         self.newest = NewestFrame(0)  # --pace realtime: when the tracker is free again
-        self.ref = seg.roi  # the deviation reference (lockctl.tracking.start_lock)
+        self.ref = seg.roi  # the deviation reference (lockctl.core.tracking.start_lock)
 
 
 def _truth_box(t: R.TruthRecord | None) -> Box | None:
@@ -111,14 +111,14 @@ class Runner:
         perf: Callable[[], int] = time.perf_counter_ns,
         read_ahead: int = READ_AHEAD,
     ) -> None:
-        from lockctl.tracker_registry import recorded_spec, resolve, resolve_recorded
+        from lockctl.trackers.registry import recorded_spec, resolve, resolve_recorded
 
         if job.pace not in PACES:
             msg = f"unknown pace {job.pace!r}: choose one of {', '.join(PACES)}"
             raise ReplayError(msg)
         self.job = job
         self.log: SessionLog = load_session_cached(job.path)
-        # a plugin is imported here, in the worker, by its spec (lockctl.tracker_registry)
+        # a plugin is imported here, in the worker, by its spec (lockctl.trackers.registry)
         spec = self.log.recorded_tracker if job.tracker == "recorded" else job.tracker
         try:
             meta_trk = self.log.metadata.get("tracker")
@@ -176,7 +176,7 @@ class Runner:
     def _init(self, run: _SegmentRun, fr: R.FrameRecord, img: np.ndarray | None, box: Box) -> bool:
         """Start the tracker on ``box``: the segment's ROI (the lock, with its deviation
         reference as live) or a VOT re-initialisation's reference box."""
-        from lockctl.failure import FailureConfig
+        from lockctl.core.failure import FailureConfig
 
         if img is None:
             return self._init_failed(run, fr, "no decodable frame to initialise on")
@@ -224,7 +224,7 @@ class Runner:
             return dict(self.job.params)
         if not run.recorded or not run.seg.params:
             return None
-        from lockctl.trackers import default_params
+        from lockctl.trackers.opencv import default_params
 
         defaults = default_params(run.name)
         changed = {k: v for k, v in run.seg.params.items() if defaults.get(k) != v}

@@ -3,7 +3,7 @@
 A *lock segment* starts at a ``lock_start`` event (its frame is the frame the live
 tracker was initialised on, its ``roi`` the operator's box in camera pixels, with
 the tracker's parameters, seeds, reference yaw and working size as
-``lockctl.session.LockCore.lock_detail`` writes them) and runs until the next
+``lockctl.core.lock_core.LockCore.lock_detail`` writes them) and runs until the next
 ``lock_start`` or ``lock_stop``, or the end of the recording.  ``track_lost`` does
 not end it: the live tracker stopped there, but the frames go on and another
 tracker may well have held the target.
@@ -16,7 +16,7 @@ import math
 from dataclasses import dataclass
 from typing import Any
 
-from lockctl.geometry import Box
+from lockctl.core.geometry import Box
 from recorder import records as R
 
 #: events after which the operator no longer locks: a segment ends there

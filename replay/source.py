@@ -1,6 +1,6 @@
 """What replay needs of one recording: its lock segments, live outputs and frames.
 
-A recording is read twice through ``recorder.reader.open_recording``: once for the
+A recording is read twice through ``recorder.read.reader.open_recording``: once for the
 small topics (events, tracks, deviations, truth, attitude), kept in memory, and
 once streaming the camera topic, so a long session never sits in memory whole.
 Its lock segments are cut from the events by ``replay.segments.lock_segments``.
@@ -26,7 +26,7 @@ from replay.errors import DamagedError, ReplayError
 from replay.segments import Segment, lock_segments
 
 if TYPE_CHECKING:
-    from recorder.reader import Recording
+    from recorder.read.reader import Recording
 
 SIDE_TOPICS = ("/lock/event", "/lock/track", "/lock/deviation", "/sim/truth")
 #: the start of a note about a damaged part left out of a run (``damaged_text``)
@@ -179,11 +179,11 @@ def find_recordings(paths: list[str | Path]) -> tuple[list[Path], list[str]]:
 
 def open_log(path: str | os.PathLike[str]) -> Recording:
     """Open a recording file (a session log) through the one reading path,
-    ``recorder.reader.open_recording``; ReplayError with the reader's one-line reason when it
+    ``recorder.read.reader.open_recording``; ReplayError with the reader's one-line reason when it
     cannot (replay, export and the dataset tools all open recordings here).  Not
-    ``lockctl.video.open_source``, which opens a live video URL."""
+    ``lockctl.video.sources.open_source``, which opens a live video URL."""
     from recorder.errors import DamagedError as RecordingDamaged
-    from recorder.reader import open_recording
+    from recorder.read.reader import open_recording
 
     try:
         return open_recording(path)

@@ -6,7 +6,7 @@ import sys
 import pytest
 
 from lockctl import __version__
-from lockctl.cli import COMMANDS, build_parser, main
+from lockctl.cli.main import COMMANDS, build_parser, main
 
 
 def test_version(capsys: pytest.CaptureFixture[str]) -> None:

@@ -17,7 +17,7 @@ Collaborators (one job each; the live data flow is drawn in :mod:`lockctl.engine
 - :class:`~lockctl.engine.recording.LiveRecorder`: the recording (writer, metadata);
 - :class:`~lockctl.engine.simbridge.SimBridge`: the simulator's ground truth, with
   ``--vehicle sim`` only (the simulator itself runs in a child process, over real UDP);
-- the link's own reader and sender threads (``lockctl.link``), which repeat the command
+- the link's own reader and sender threads (``lockctl.link.vehicle``), which repeat the command
   at 25 Hz and fall back to neutral by themselves if the control loop stops refreshing it;
   the writer's thread (``recorder.writer``);
 - :mod:`~lockctl.engine.tuning`: what a running engine changes beyond itself (the GIL

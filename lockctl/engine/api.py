@@ -12,13 +12,13 @@ from typing import Any, Protocol
 
 import numpy as np
 
-from lockctl.control import Gains
+from lockctl.core.control import Gains
+from lockctl.core.geometry import Box
 from lockctl.engine.config import EngineSnapshot
-from lockctl.geometry import Box
 
 
 class EngineAPI(Protocol):
-    #: the link's preflight checklist (lockctl.preflight.Preflight), None before it connected
+    #: the link's preflight checklist (lockctl.link.preflight.Preflight), None before it connected
     preflight: Any
 
     def start(self) -> None: ...

@@ -6,15 +6,15 @@ from dataclasses import dataclass, field
 from pathlib import Path
 from typing import Any
 
-from lockctl.control import DEFAULT_GAINS, Gains, ManualControl
-from lockctl.deviation import Deviation
+from lockctl.core.control import DEFAULT_GAINS, Gains, ManualControl
+from lockctl.core.deviation import Deviation
+from lockctl.core.geometry import Box
+from lockctl.core.lock_state import LockState
 from lockctl.engine.tuning import SWITCH_INTERVAL_S
 from lockctl.errors import LockctlError
-from lockctl.geometry import Box
-from lockctl.link import parse_url
-from lockctl.lock_state import LockState
-from lockctl.tracker_registry import choices, is_known
-from lockctl.video import open_source
+from lockctl.link.vehicle import parse_url
+from lockctl.trackers.registry import choices, is_known
+from lockctl.video.sources import open_source
 from recorder.errors import RecorderError
 from recorder.naming import AcquisitionName
 
@@ -67,14 +67,14 @@ class EngineSnapshot:
     object: str
     disturbance: str
     gains: Gains
-    # the RTP receive counters (lockctl.video_rtp.counters); empty for other sources
+    # the RTP receive counters (lockctl.video.rtp_source.counters); empty for other sources
     video_counters: dict[str, int] = field(default_factory=dict)
-    preflight: tuple[tuple[str, str], ...] = ()  # (item, ok|warn|fail), lockctl.preflight
+    preflight: tuple[tuple[str, str], ...] = ()  # (item, ok|warn|fail), lockctl.link.preflight
 
 
 def trackers_for(vehicle: str) -> tuple[str, ...]:
     """The trackers a session with this vehicle can use (the oracle needs the simulator),
-    plugins included (lockctl.tracker_registry)."""
+    plugins included (lockctl.trackers.registry)."""
     return choices(vehicle == "sim")
 
 

@@ -12,20 +12,20 @@ from collections.abc import Callable
 from dataclasses import replace
 from typing import Any
 
-from lockctl.control import Gains
+from lockctl.core.control import Gains
+from lockctl.core.geometry import Box
+from lockctl.core.lock_core import event
+from lockctl.core.lock_state import LockState
 from lockctl.engine.alerts import Alert
 from lockctl.engine.config import check_experiment, check_tracker
 from lockctl.engine.recording import LiveRecording, open_live_recording
 from lockctl.engine.runtime import Runtime
 from lockctl.errors import LockctlError
-from lockctl.geometry import Box
-from lockctl.link import VehicleLink
-from lockctl.lock_state import LockState
+from lockctl.link.preflight import checks_of
+from lockctl.link.preflight import to_json as preflight_json
+from lockctl.link.vehicle import VehicleLink
 from lockctl.metadata import vehicle_params
-from lockctl.preflight import checks_of
-from lockctl.preflight import to_json as preflight_json
-from lockctl.session import event
-from lockctl.video import VideoFrame
+from lockctl.video.sources import VideoFrame
 
 
 class Engine(Runtime):

@@ -25,15 +25,15 @@ from __future__ import annotations
 import threading
 from collections.abc import Callable
 
+from lockctl.core.lock_core import LockCore, StepOutput
+from lockctl.core.lock_state import LockState
 from lockctl.engine.alerts import Alert, Alerts
 from lockctl.engine.plumbing import Attitudes, FrameSource, Mailbox, Stats, Thruster
 from lockctl.engine.recording import LiveRecorder
 from lockctl.engine.tuning import realtime_priority
 from lockctl.engine.watchdog import Watchdog
 from lockctl.errors import LockctlError
-from lockctl.lock_state import LockState
-from lockctl.session import LockCore, StepOutput
-from lockctl.video import VideoFrame
+from lockctl.video.sources import VideoFrame
 
 WATCHDOG_S = 0.02  # the control loop runs the watchdog at least this often
 

@@ -9,15 +9,15 @@ from collections.abc import Callable
 from dataclasses import dataclass, field
 from typing import NamedTuple, Protocol
 
-from lockctl.control import NEUTRAL, ManualControl
-from lockctl.link import VehicleLink
-from lockctl.session import pick_attitude
-from lockctl.video import VideoFrame
+from lockctl.core.control import NEUTRAL, ManualControl
+from lockctl.core.lock_core import pick_attitude
+from lockctl.link.vehicle import VehicleLink
+from lockctl.video.sources import VideoFrame
 from recorder.records import ImuRecord
 
 
 class FrameSource(Protocol):
-    """What the engine needs of a video source (``lockctl.video.open_source``)."""
+    """What the engine needs of a video source (``lockctl.video.sources.open_source``)."""
 
     describe: str
 
@@ -31,7 +31,7 @@ class Mailbox:
     with every decoded frame, the control loop takes whatever is newest when it is free,
     so a slow tracker skips frames instead of falling behind.
 
-    This is the threaded form of the rule in ``lockctl.newest_frame`` (which the bench's
+    This is the threaded form of the rule in ``lockctl.core.newest_frame`` (which the bench's
     closed loop and replay's ``--pace realtime`` apply to known stamps): live, the stamps
     of later frames are not known ahead, so the rule is applied by arrival itself, the
     slot holding the newest frame that has arrived when the loop is free.

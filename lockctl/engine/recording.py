@@ -18,6 +18,7 @@ from collections.abc import Callable
 from pathlib import Path
 from typing import Any
 
+from lockctl.core.lock_core import LockCore, StepOutput, event
 from lockctl.engine.alerts import Alert, Alerts
 from lockctl.engine.config import EngineConfig
 from lockctl.errors import LockctlError
@@ -29,8 +30,7 @@ from lockctl.metadata import (
     config_text,
     session_metadata,
 )
-from lockctl.session import LockCore, StepOutput, event
-from lockctl.video import VideoFrame
+from lockctl.video.sources import VideoFrame
 from recorder.errors import RecorderError
 from recorder.naming import next_free_path
 from recorder.records import FrameRecord, Record

@@ -17,6 +17,9 @@ from typing import Any, Self
 
 import numpy as np
 
+from lockctl.core.geometry import Box
+from lockctl.core.lock_core import LockCore, StepOutput, event
+from lockctl.core.lock_state import LockState
 from lockctl.engine.alerts import Alerts
 from lockctl.engine.config import EngineConfig, EngineSnapshot, validate_config
 from lockctl.engine.live import ControlLoop, VideoPump
@@ -26,12 +29,9 @@ from lockctl.engine.simbridge import SimBridge, SimProcess, start_sim
 from lockctl.engine.tuning import hold_switch_interval, realtime_wanted
 from lockctl.engine.watchdog import Watchdog
 from lockctl.errors import LockctlError
-from lockctl.geometry import Box
-from lockctl.link import VehicleLink
-from lockctl.lock_state import LockState
-from lockctl.preflight import Preflight, pairs_of
-from lockctl.session import LockCore, StepOutput, event
-from lockctl.video import VideoFrame, open_source
+from lockctl.link.preflight import Preflight, pairs_of
+from lockctl.link.vehicle import VehicleLink
+from lockctl.video.sources import VideoFrame, open_source
 from recorder.records import ImuRecord
 
 _SEC = 1_000_000_000
@@ -280,7 +280,7 @@ class Runtime:
         )
 
     def video_counters(self) -> dict[str, int]:
-        """The receive counters since the source opened (RTP: lockctl.video_rtp.counters)."""
+        """The receive counters since the source opened (RTP: lockctl.video.rtp_source.counters)."""
         fn = getattr(self.source, "counters", None)
         return dict(fn()) if fn is not None else {}
 

@@ -16,7 +16,7 @@ Two settings keep the frame-to-command path short on a busy machine (docs/engine
   in the environment, for the CLI) turns it off.
 
 The MAVLink 2 choice pymavlink reads from ``MAVLINK20`` is the link's, made where the
-link is created (:func:`lockctl.link_base.mavlink2_connection`).
+link is created (:func:`lockctl.link.base.mavlink2_connection`).
 """
 
 from __future__ import annotations
@@ -26,7 +26,7 @@ import sys
 import threading
 from collections.abc import Callable
 
-from lockctl.session import LockCore
+from lockctl.core.lock_core import LockCore
 
 #: the switch interval an engine runs with by default, seconds
 SWITCH_INTERVAL_S = 0.0005

@@ -14,14 +14,14 @@ import threading
 from collections.abc import Callable
 from typing import Any
 
+from lockctl.core.lock_core import MAX_DT_S, LockCore, event
+from lockctl.core.lock_state import LockState
 from lockctl.engine.alerts import Alert, Alerts
 from lockctl.engine.plumbing import Mailbox, Thruster
 from lockctl.engine.recording import LiveRecorder
 from lockctl.errors import LockctlError
-from lockctl.lock_state import LockState
 from lockctl.metadata import SafetyTimings
-from lockctl.session import MAX_DT_S, LockCore, event
-from lockctl.video import VideoFrame
+from lockctl.video.sources import VideoFrame
 
 _SEC = 1_000_000_000
 STALL_NS = _SEC // 2  # no decoded frame for this long: the video has stalled

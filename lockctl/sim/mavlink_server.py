@@ -51,7 +51,7 @@ def load_signing_key(path: Path | str) -> bytes:
     """The 32-byte MAVLink 2 key of a key file, read exactly as the engine's link reads it
     (32 raw bytes, 64 hex digits, or a passphrase hashed with SHA-256), so the simulator and
     the controller given the same file always agree."""
-    from lockctl.link import load_signing_key as link_load_signing_key
+    from lockctl.link.vehicle import load_signing_key as link_load_signing_key
 
     return link_load_signing_key(Path(path))
 

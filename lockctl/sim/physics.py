@@ -7,7 +7,7 @@ diagonal hydrodynamics cited below)::
                       + (m + m_a) dv_w/dt + tau_coupling
 
 with ``v_r`` the velocity relative to the water (the current and the turbulence of
-:mod:`lockctl.sim.water` enter there), ``(m + m_a) dv_w/dt`` the force that accelerates
+:mod:`lockctl.sim.render.water` enter there), ``(m + m_a) dv_w/dt`` the force that accelerates
 the water around a neutrally buoyant body (Froude-Krylov plus added mass; in surge, sway
 and heave: the water's rotation acts on yaw through the damping only), and
 ``tau_coupling`` the horizontal rigid-body Coriolis-centripetal terms (Fossen 2011,
@@ -68,7 +68,7 @@ import math
 from dataclasses import dataclass
 from typing import NamedTuple
 
-from lockctl.sim.water import Flow
+from lockctl.sim.render.water import Flow
 
 _KGF = 9.80665
 _THRUSTER_N = 4.0 * _KGF  # mean of forward and reverse T200 thrust at 14.8 V

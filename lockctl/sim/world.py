@@ -2,7 +2,7 @@
 
 ``World(config)`` joins the physics (:mod:`lockctl.sim.physics`), the disturbances
 (:mod:`lockctl.sim.disturbance`: the current always, the pushes in ``with``) and the
-renderer (:mod:`lockctl.sim.scene`, plus the pole and bubbles of ``bubble``).  Time is
+renderer (:mod:`lockctl.sim.render.scene`, plus the pole and bubbles of ``bubble``).  Time is
 integer nanoseconds from 0, advanced only by :meth:`World.step`; the physics runs at the
 fixed ``physics_hz`` whatever ``dt`` the caller steps by, and everything else
 (current, pushes, bubbles, caustics, sensor noise) is a closed-form function of the seed
@@ -21,17 +21,17 @@ from typing import NamedTuple
 
 import numpy as np
 
+from lockctl.core.geometry import Box
 from lockctl.errors import LockctlError
-from lockctl.geometry import Box
 from lockctl.sim import ardusub
-from lockctl.sim.camera_fx import CameraEffects
 from lockctl.sim.config import DISTURBANCES, SimConfig
 from lockctl.sim.disturbance import Current, Disturbance
 from lockctl.sim.imu import Imu
 from lockctl.sim.physics import VEHICLES, PoolLimits, Thrust, Vehicle, VehicleState, Wrench
-from lockctl.sim.scene import POOL, Camera, Scene, start_camera
-from lockctl.sim.scene_bubbles import BubbleField
-from lockctl.sim.water import Flow, Tether, Turbulence
+from lockctl.sim.render.bubbles import BubbleField
+from lockctl.sim.render.camera_fx import CameraEffects
+from lockctl.sim.render.scene import POOL, Camera, Scene, start_camera
+from lockctl.sim.render.water import Flow, Tether, Turbulence
 
 VISIBLE_FRACTION = 0.5
 """The target counts as visible when at least this fraction of its box is in the frame

@@ -26,21 +26,21 @@ from textual import work
 from textual.app import App
 from textual.binding import Binding
 
-from lockctl.control import Gains
+from lockctl.core.control import Gains
+from lockctl.core.geometry import Box
 from lockctl.engine.api import EngineAPI
 from lockctl.engine.config import EngineConfig
-from lockctl.geometry import Box
-from lockctl.tui.confirm_screen import ConfirmScreen
-from lockctl.tui.gains_screen import GainsScreen
 from lockctl.tui.graphics import DEFAULT_CELL, Detection
 from lockctl.tui.graphics import detect as detect_graphics
-from lockctl.tui.help_screen import HelpScreen
-from lockctl.tui.main_screen import MainScreen
 from lockctl.tui.messages import CommandDone, EngineFailed, EngineStarted, FrameReady
-from lockctl.tui.mode_screen import ModeScreen
-from lockctl.tui.preflight_screen import PreflightScreen, field
-from lockctl.tui.recordings_screen import RecordingsScreen
-from lockctl.tui.setup_screen import Experiment, SetupScreen
+from lockctl.tui.screens.confirm import ConfirmScreen
+from lockctl.tui.screens.gains import GainsScreen
+from lockctl.tui.screens.help import HelpScreen
+from lockctl.tui.screens.main import MainScreen
+from lockctl.tui.screens.mode import ModeScreen
+from lockctl.tui.screens.preflight import PreflightScreen, field
+from lockctl.tui.screens.recordings import RecordingsScreen
+from lockctl.tui.screens.setup import Experiment, SetupScreen
 
 CAMERA_FPS = 10.0  # the view's own rate: plenty to aim a box, light over SSH
 POLL_HZ = 10.0
@@ -244,7 +244,7 @@ class RovlockApp(App[int]):
 
     def preflight_checks(self) -> list[Any]:
         """The engine's preflight checklist now ([] before it connected)."""
-        pf = self.engine.preflight  # lockctl.preflight.Preflight
+        pf = self.engine.preflight  # lockctl.link.preflight.Preflight
         try:
             return list(pf.checks()) if pf is not None else []
         except Exception:  # noqa: BLE001 - a checklist that cannot be read is shown as none

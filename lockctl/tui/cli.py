@@ -5,7 +5,7 @@ from __future__ import annotations
 import argparse
 from typing import TYPE_CHECKING, Any
 
-from lockctl.session_options import add_session_options, session_config
+from lockctl.cli.session_options import add_session_options, session_config
 
 if TYPE_CHECKING:
     from lockctl.engine import EngineConfig

@@ -15,7 +15,7 @@ view is half-blocks; ``--graphics kitty|sixel`` forces a protocol anyway.
 
 The cell size in pixels (needed to size the image) comes from the window-size
 ioctl or, failing that, from the ``CSI 16 t`` reply read in the same round trip;
-lockctl.tui.image_widgets hands it to textual-image, which then never queries the
+lockctl.tui.widgets.image_widgets hands it to textual-image, which then never queries the
 terminal itself.
 """
 

@@ -9,7 +9,7 @@ from pathlib import Path
 import pytest
 from bench_argv import one_run
 
-from lockctl.cli import main
+from lockctl.cli.main import main
 
 TINY = [
     "--trackers",
@@ -57,8 +57,8 @@ def test_tiny_bench_twice(two_runs: tuple[Path, Path], tmp_path: Path) -> None:
 
 
 def _recordings_are_a_dataset_that_replays(a: Path, tmp_path: Path) -> None:
-    from recorder.reader import open_recording
-    from replay.dataset import check_dataset
+    from recorder.read.reader import open_recording
+    from replay.dataset.index import check_dataset
 
     files = sorted(p.name for p in a.glob("*.mcap"))
     assert files == ["with-disturb-s-mosse.mcap", "with-disturb-s-truth.mcap"]
@@ -110,7 +110,7 @@ def test_a_slow_tracker_processes_fewer_frames(tmp_path: Path) -> None:
     # 100 ms of virtual time until 1.5 s: ceil((1.5 - 16/30) / 0.1) = 10 updates
     assert row["processed"] == 10
     assert json.loads((out / "costs.json").read_text())["costs_ms"] == {"mosse": 99.0}
-    from recorder.reader import open_recording
+    from recorder.read.reader import open_recording
 
     with open_recording(out / "no-disturb-s-mosse.mcap") as rec:
         charged = [r.update_ns for r in rec.records(["/lock/track"])]
@@ -154,7 +154,7 @@ def test_parallel_options_are_checked_like_replays(
 
 
 def test_measured_costs_are_saved_in_the_costs_format(tmp_path: Path) -> None:
-    from replay.bench_report import load_costs, measure_costs
+    from replay.bench.report import load_costs, measure_costs
     from replay.errors import ReplayError
 
     costs = measure_costs(["mosse", "kcf", "truth"], n_frames=6)
@@ -254,7 +254,7 @@ def test_severities_write_robustness_csv_and_plot(tmp_path: Path) -> None:
     for sev in ("0.25", "1"):
         rec = out / f"severity-{sev}" / "bubble-disturb-s-truth.mcap"
         assert rec.is_file()
-        from recorder.reader import open_recording
+        from recorder.read.reader import open_recording
 
         with open_recording(rec) as r:
             assert r.metadata["simulator"]["severity"] == float(sev)

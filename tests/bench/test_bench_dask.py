@@ -50,7 +50,7 @@ def _files(out: Path) -> dict[str, bytes]:
 
 def _recordings(out: Path) -> dict[str, bytes]:
     """Each recording's bytes: the seeds and costs fix every one (``update_ns`` is the
-    charged cost, replay/closedloop.py), so a retried run is the same file too."""
+    charged cost, replay/bench/closed_loop.py), so a retried run is the same file too."""
     return {p.name: p.read_bytes() for p in sorted(out.glob("*.mcap"))}
 
 
@@ -119,8 +119,8 @@ def test_dask_bench_is_identical_and_survives_a_killed_worker(tmp_path: Path) ->
 
 @pytest.mark.timeout(120)
 def test_no_worker_left_reports_the_runs_as_not_run(tmp_path: Path) -> None:
-    from replay.bench_dask import run_specs_dask
-    from replay.bench_plan import plan
+    from replay.bench.dask_cluster import run_specs_dask
+    from replay.bench.plan import plan
 
     args = argparse.Namespace(
         trackers="mosse",

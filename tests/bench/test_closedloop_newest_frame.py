@@ -6,9 +6,9 @@ from pathlib import Path
 
 import pytest
 
-from lockctl.newest_frame import schedule
+from lockctl.core.newest_frame import schedule
 from lockctl.sim.config import SimConfig
-from replay.closedloop import RunSpec, run_closed_loop
+from replay.bench.closed_loop import RunSpec, run_closed_loop
 
 
 @pytest.mark.parametrize("cost_ms", [49.0, 65.5])  # charged 50 and 66.5 ms a frame

@@ -6,7 +6,7 @@ from pathlib import Path
 
 import pytest
 
-from replay.closedloop import REFERENCE_COSTS_MS, RunSpec, run_closed_loop
+from replay.bench.closed_loop import REFERENCE_COSTS_MS, RunSpec, run_closed_loop
 
 
 @pytest.mark.parametrize("tracker", ["truth", "kcf"])

@@ -4,7 +4,7 @@ from __future__ import annotations
 
 import argparse
 
-from replay.bench_plan import expected_wall_s, plan, schedule
+from replay.bench.plan import expected_wall_s, plan, schedule
 
 
 def _args(tmp_path, trackers: str = "all") -> argparse.Namespace:

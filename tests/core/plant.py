@@ -12,8 +12,8 @@ from __future__ import annotations
 
 import math
 
-from lockctl.control import ManualControl
-from lockctl.geometry import Box
+from lockctl.core.control import ManualControl
+from lockctl.core.geometry import Box
 
 
 class Plant:

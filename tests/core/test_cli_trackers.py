@@ -7,8 +7,8 @@ import json
 import cv2
 import pytest
 
-from lockctl.cli import main
-from lockctl.trackers import TRACKER_NAMES
+from lockctl.cli.main import main
+from lockctl.trackers.opencv import TRACKER_NAMES
 
 
 def test_json_lists_all_seven_available(capsys: pytest.CaptureFixture[str]) -> None:

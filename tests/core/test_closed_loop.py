@@ -5,9 +5,9 @@ from __future__ import annotations
 
 import pytest
 
-from lockctl import control
-from lockctl.control import AxisGains, Controller, Gains
-from lockctl.deviation import compute_deviation
+from lockctl.core import control
+from lockctl.core.control import AxisGains, Controller, Gains
+from lockctl.core.deviation import compute_deviation
 
 from .plant import Plant
 

@@ -7,7 +7,7 @@ from pathlib import Path
 
 import pytest
 
-from lockctl.control import (
+from lockctl.core.control import (
     DEFAULT_GAINS,
     NEUTRAL,
     AxisGains,
@@ -15,7 +15,7 @@ from lockctl.control import (
     Gains,
     ManualControl,
 )
-from lockctl.deviation import Deviation
+from lockctl.core.deviation import Deviation
 from lockctl.errors import LockctlError
 
 P_ONLY = Gains(x=AxisGains(2, 0), y=AxisGains(3, 0), z=AxisGains(4, 0), r=AxisGains(500, 0))

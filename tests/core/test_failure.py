@@ -4,9 +4,9 @@ from __future__ import annotations
 
 import pytest
 
+from lockctl.core.failure import REASONS, FailureConfig, FailureDetector
+from lockctl.core.geometry import Box
 from lockctl.errors import LockctlError
-from lockctl.failure import REASONS, FailureConfig, FailureDetector
-from lockctl.geometry import Box
 
 REF = Box(270.0, 190.0, 100.0, 100.0)  # centre (320, 240), diagonal 141.4
 
@@ -51,7 +51,7 @@ def test_jump_is_measured_from_the_last_good_box(det: FailureDetector) -> None:
 
 def test_the_oracle_is_checked_without_the_jump_test() -> None:
     """The simulator's true box cannot be a re-detection: a fast true motion seen at a low
-    frame rate is not a failure (lockctl.failure); the other tests still apply."""
+    frame rate is not a failure (lockctl.core.failure); the other tests still apply."""
     oracle = FailureDetector(640, 480, tracker="truth")
     oracle.reset(REF)
     assert oracle.check(True, Box(270.0 + 120, 190.0, 100, 100)) == ""  # 120 px > 70.7

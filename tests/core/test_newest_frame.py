@@ -1,8 +1,8 @@
-"""The newest-frame rule (lockctl.newest_frame) on small explicit inputs."""
+"""The newest-frame rule (lockctl.core.newest_frame) on small explicit inputs."""
 
 from __future__ import annotations
 
-from lockctl.newest_frame import NewestFrame, Taken, schedule
+from lockctl.core.newest_frame import NewestFrame, Taken, schedule
 
 STAMPS = [0, 10, 20, 30, 40, 50]  # a 100 fps camera, ns for short
 

@@ -4,8 +4,8 @@ from __future__ import annotations
 
 import pytest
 
+from lockctl.core.pid import PI
 from lockctl.errors import LockctlError
-from lockctl.pid import PI
 
 
 def test_p_only() -> None:

@@ -14,7 +14,7 @@ import numpy as np
 import pytest
 
 from lockctl.errors import LockctlError
-from lockctl.trackers import TRACKER_NAMES, create_tracker, default_params
+from lockctl.trackers.opencv import TRACKER_NAMES, create_tracker, default_params
 
 from .frames import MovingTarget
 

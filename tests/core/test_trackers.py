@@ -7,9 +7,9 @@ import math
 import numpy as np
 import pytest
 
+from lockctl.core.geometry import Box
 from lockctl.errors import LockctlError
-from lockctl.geometry import Box
-from lockctl.trackers import (
+from lockctl.trackers.opencv import (
     ALL_TRACKERS,
     TRACKER_NAMES,
     create_tracker,

@@ -12,9 +12,9 @@ from pathlib import Path
 import pytest
 from export_recordings import ALL_TOPICS, write_recording, write_sim_recording
 
-from lockctl.cli import main
-from recorder.reader import open_recording
-from replay.dataset import DATASHEET_MARK, check_dataset, index_dataset, written_by_rovlock
+from lockctl.cli.main import main
+from recorder.read.reader import open_recording
+from replay.dataset.index import DATASHEET_MARK, check_dataset, index_dataset, written_by_rovlock
 from replay.errors import ReplayError
 
 GOOD = "no-disturb-s-csrt.mcap"

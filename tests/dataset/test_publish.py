@@ -17,15 +17,15 @@ sys.path.insert(0, str(Path(__file__).resolve().parents[1] / "replay"))
 
 from make_recording import make_recording
 
-from lockctl.cli import main
-from replay.croissant import CONFORMS_TO, PublishInfo
-from replay.dataset import check_dataset, index_dataset
-from replay.foxglove_layout import (
+from lockctl.cli.main import main
+from replay.dataset.croissant import CONFORMS_TO, PublishInfo
+from replay.dataset.foxglove_layout import (
     COMMAND_SERIES,
     DEVIATION_SERIES,
     LAYOUT_FILE,
     layout_topics,
 )
+from replay.dataset.index import check_dataset, index_dataset
 
 JPEG_NAMES = ("no-disturb-s-kcf.mcap", "no-disturb-s-kcf-r2.mcap", "with-disturb-s-mosse.mcap")
 

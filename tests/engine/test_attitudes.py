@@ -8,9 +8,9 @@ import random
 
 import pytest
 
+from lockctl.core.lock_core import pick_attitude
 from lockctl.engine.plumbing import Attitudes
-from lockctl.session import pick_attitude
-from lockctl.video import VideoFrame
+from lockctl.video.sources import VideoFrame
 from recorder.records import ImuRecord
 
 

@@ -13,8 +13,8 @@ from pathlib import Path
 import pytest
 from engine_fakes import wait_for
 
-from lockctl.control import NEUTRAL
-from recorder.reader import open_recording
+from lockctl.core.control import NEUTRAL
+from recorder.read.reader import open_recording
 from recorder.records import TrackRecord
 
 ENV = {**os.environ, "PYTHONUNBUFFERED": "1"}

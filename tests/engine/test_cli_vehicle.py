@@ -7,7 +7,7 @@ import json
 import pytest
 from vehicle_cli import free_udp_port, rovlock, sim_vehicle
 
-from lockctl.control import NEUTRAL
+from lockctl.core.control import NEUTRAL
 
 
 def test_status_arm_and_mode_against_the_fake(fake) -> None:

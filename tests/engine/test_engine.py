@@ -11,11 +11,11 @@ from pathlib import Path
 import pytest
 from engine_fakes import wait_for
 
-from lockctl.control import NEUTRAL
+from lockctl.core.control import NEUTRAL
+from lockctl.core.geometry import Box
 from lockctl.engine import Engine, EngineConfig
 from lockctl.errors import LockctlError
-from lockctl.geometry import Box
-from recorder.reader import open_recording
+from recorder.read.reader import open_recording
 from recorder.records import CommandRecord, EventRecord, FrameRecord, TrackRecord
 
 
@@ -87,7 +87,7 @@ def test_neutral_flows_at_start_and_a_locked_session_is_recorded(fake, camera, t
         eng.mark("operator note")
         from dataclasses import replace
 
-        from lockctl.control import AxisGains
+        from lockctl.core.control import AxisGains
 
         eng.set_gains(replace(eng.config.gains, y=AxisGains(8.0, 0.0)))
         wait_for(lambda: eng.snapshot().command.y > 75, 3, "the new sway gain at work")

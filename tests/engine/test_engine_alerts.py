@@ -12,11 +12,11 @@ from pathlib import Path
 import pytest
 from engine_fakes import wait_for
 
-from lockctl.control import NEUTRAL
+from lockctl.core.control import NEUTRAL
+from lockctl.core.geometry import Box
 from lockctl.engine import Alert, Engine, EngineConfig
 from lockctl.errors import LockctlError
-from lockctl.geometry import Box
-from recorder.reader import open_recording
+from recorder.read.reader import open_recording
 from recorder.records import EventRecord
 
 

@@ -102,10 +102,10 @@ IMPORTS = """
 import os
 from pymavlink import mavutil  # without MAVLINK20: pymavlink picks MAVLink 1
 assert mavutil.mavlink.WIRE_PROTOCOL_VERSION == "1.0"
-import lockctl.cli, lockctl.link, lockctl.engine, lockctl.cli_lock, lockctl.cli_vehicle
+import lockctl.cli.main, lockctl.link.vehicle, lockctl.engine, lockctl.cli.lock, lockctl.cli.vehicle
 import lockctl.tui.app
 assert "MAVLINK20" not in os.environ, "an import set MAVLINK20"
-from lockctl.link_base import mav, mavlink2_connection
+from lockctl.link.base import mav, mavlink2_connection
 conn = mavlink2_connection("udpout:127.0.0.1:9")
 assert os.environ["MAVLINK20"] == "1"
 assert mavutil.mavlink is mav and mav.WIRE_PROTOCOL_VERSION == "2.0"

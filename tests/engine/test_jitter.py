@@ -5,8 +5,8 @@ from __future__ import annotations
 import pytest
 
 from lockctl.errors import LockctlError
-from lockctl.jitter import JitterBuffer, JitterConfig, Out, RtpPacket, parse_rtp
-from lockctl.video_rtp import H264Depacketizer
+from lockctl.video.jitter import JitterBuffer, JitterConfig, Out, RtpPacket, parse_rtp
+from lockctl.video.rtp_source import H264Depacketizer
 
 MS = 1_000_000
 

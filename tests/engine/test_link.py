@@ -9,7 +9,7 @@ import pytest
 from engine_fakes import wait_for
 
 from lockctl.errors import LockctlError
-from lockctl.link import NEUTRAL, VehicleLink, parse_url
+from lockctl.link.vehicle import NEUTRAL, VehicleLink, parse_url
 
 
 def test_url_parsing() -> None:

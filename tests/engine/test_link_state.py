@@ -7,7 +7,7 @@ from typing import Any
 
 from pymavlink.dialects.v20 import ardupilotmega as mavlink2
 
-from lockctl.link_state import LinkState
+from lockctl.link.state import LinkState
 
 LOST = 2_000_000_000
 

@@ -14,14 +14,14 @@ import threading
 
 import pytest
 
-from lockctl.control import NEUTRAL
-from lockctl.deviation import Deviation
+from lockctl.cli.lock_summary import LockSummary, result
+from lockctl.core.control import NEUTRAL
+from lockctl.core.deviation import Deviation
+from lockctl.core.lock_core import StepOutput
 from lockctl.engine.simbridge import SimBridge
 from lockctl.errors import LockctlError
-from lockctl.lock_summary import LockSummary, result
-from lockctl.session import StepOutput
 from lockctl.sim.world import Truth
-from lockctl.video import VideoFrame
+from lockctl.video.sources import VideoFrame
 
 
 class BlockingSim:

@@ -11,10 +11,10 @@ from typing import Any
 import pytest
 from vehicle_cli import free_udp_port, rovlock, sim_vehicle
 
-from lockctl import preflight
 from lockctl.errors import LockctlError
-from lockctl.link_params import RANGES, check_value, parse_assignment, same_float32
-from lockctl.preflight import FAIL, OK, WARN, Measured, evaluate
+from lockctl.link import preflight
+from lockctl.link.params import RANGES, check_value, parse_assignment, same_float32
+from lockctl.link.preflight import FAIL, OK, WARN, Measured, evaluate
 
 SUB_DEFAULTS = {
     "FS_PILOT_INPUT": 2.0,
@@ -224,7 +224,7 @@ def test_lock_arms_on_a_fail_only_with_force() -> None:
     import argparse
     import io
 
-    from lockctl.cli_lock import _prepare
+    from lockctl.cli.lock import _prepare
 
     def args(force: bool) -> argparse.Namespace:
         return argparse.Namespace(mode="MANUAL", arm=True, force=force)

@@ -15,7 +15,7 @@ from pathlib import Path
 
 from vehicle_cli import ENV, free_udp_port, rovlock
 
-from lockctl.control import NEUTRAL
+from lockctl.core.control import NEUTRAL
 from lockctl.sim.config import SimConfig
 from lockctl.sim.vehicle import SimVehicle
 

@@ -7,11 +7,11 @@ import json
 import numpy as np
 import pytest
 
-from lockctl.control import DEFAULT_GAINS, NEUTRAL
+from lockctl.core.control import DEFAULT_GAINS, NEUTRAL
+from lockctl.core.geometry import Box
+from lockctl.core.lock_core import CoreFrame, LockCore, pick_attitude
 from lockctl.errors import LockctlError
-from lockctl.geometry import Box
-from lockctl.session import CoreFrame, LockCore, pick_attitude
-from lockctl.trackers import create_tracker
+from lockctl.trackers.opencv import create_tracker
 from recorder.records import CommandRecord, EventRecord, ImuRecord, TrackRecord
 
 W, H, S = 320, 240, 60

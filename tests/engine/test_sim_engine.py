@@ -16,9 +16,9 @@ import pytest
 from engine_fakes import wait_for
 from pymavlink.dialects.v20 import ardupilotmega as mavlink2
 
-from lockctl.control import NEUTRAL
+from lockctl.core.control import NEUTRAL
 from lockctl.engine import Engine, EngineConfig
-from recorder.reader import open_recording
+from recorder.read.reader import open_recording
 from recorder.records import MavlinkRecord
 from recorder.typestore import validate_metadata
 
@@ -190,7 +190,7 @@ def test_with_the_disturbance_the_oracle_brings_the_vehicle_back_after_each_push
     assert not {"link_lost", "video_stalled"} & {k for k, _ in events}, events
     import math
 
-    from lockctl.deviation import wrap_pi
+    from lockctl.core.deviation import wrap_pi
 
     home = truth[0]
 

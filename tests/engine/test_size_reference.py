@@ -14,10 +14,10 @@ import json
 import numpy as np
 import pytest
 
-from lockctl.control import DEFAULT_GAINS, NEUTRAL
-from lockctl.deviation import compute_deviation
-from lockctl.geometry import Box
-from lockctl.session import (
+from lockctl.core.control import DEFAULT_GAINS, NEUTRAL
+from lockctl.core.deviation import compute_deviation
+from lockctl.core.geometry import Box
+from lockctl.core.lock_core import (
     REF_ROI,
     REF_TRACKER,
     TRACKER_REFERENCE,

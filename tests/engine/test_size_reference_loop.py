@@ -1,6 +1,6 @@
 """Closed loop in virtual time: LockCore with MOSSE on the simulator's structure.
 
-Driven as ``replay/closedloop.py`` drives it (render, JPEG round trip, step, send the
+Driven as ``replay/bench/closed_loop.py`` drives it (render, JPEG round trip, step, send the
 command, advance one frame period), without the benchmark's compute-cost model.  With the
 operator's ROI as the reference MOSSE's snapped window gives a constant dS that the surge
 integrator winds up on and the vehicle backs away; with the tracker's own box it holds.
@@ -10,11 +10,11 @@ from __future__ import annotations
 
 import math
 
-from lockctl.control import DEFAULT_GAINS, NEUTRAL
-from lockctl.session import REF_TRACKER, CoreFrame, LockCore
+from lockctl.core.control import DEFAULT_GAINS, NEUTRAL
+from lockctl.core.lock_core import REF_TRACKER, CoreFrame, LockCore
 from lockctl.sim.config import SimConfig
 from lockctl.sim.lockstep import Lockstep
-from lockctl.video import decode_jpeg, encode_jpeg
+from lockctl.video.sources import decode_jpeg, encode_jpeg
 
 SECONDS = 10.0
 LOCK_S = 0.5

@@ -10,7 +10,7 @@ import pytest
 from engine_fakes import FakeCamera, free_udp_port
 
 from lockctl.errors import LockctlError
-from lockctl.video import (
+from lockctl.video.sources import (
     H264Decoder,
     OpenCvSource,
     RawFrameSource,

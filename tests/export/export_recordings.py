@@ -101,12 +101,12 @@ def write_sim_recording(
 
     from pymavlink.dialects.v20 import ardupilotmega as mavlink
 
-    from lockctl.control import DEFAULT_GAINS
-    from lockctl.session import CoreFrame, LockCore
+    from lockctl.core.control import DEFAULT_GAINS
+    from lockctl.core.lock_core import CoreFrame, LockCore
     from lockctl.sim.config import SimConfig
     from lockctl.sim.physics import Thrust
     from lockctl.sim.world import World
-    from lockctl.video import decode_jpeg, encode_jpeg
+    from lockctl.video.sources import decode_jpeg, encode_jpeg
 
     stem = name.removesuffix(".mcap")
     dist, _, rest = stem.partition("-disturb-")

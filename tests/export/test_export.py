@@ -16,11 +16,11 @@ from rosbags.rosbag2 import Reader as Reader2
 from rosbags.typesys import Stores, get_types_from_msg, get_typestore
 from ruamel.yaml import YAML
 
-from lockctl.cli import main
-from recorder.reader import open_recording
+from lockctl.cli.main import main
+from recorder.read.reader import open_recording
 from recorder.typestore import get_typestore as recording_typestore
 from replay.errors import ReplayError
-from replay.export import SESSION_TOPIC, TARGETS, export_recording
+from replay.export.bags import SESSION_TOPIC, TARGETS, export_recording
 
 #: MD5 sums of ROS 1 Noetic's own message packages (as `rosmsg md5` prints them)
 NOETIC_MD5 = {

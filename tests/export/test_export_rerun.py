@@ -12,10 +12,10 @@ sys.path.insert(0, str(Path(__file__).resolve().parents[1] / "replay"))
 
 from make_recording import make_recording
 
-from lockctl.cli import main
+from lockctl.cli.main import main
 from recorder import records as R
-from recorder.reader import open_recording
-from replay.export_rerun import h264_keyframe
+from recorder.read.reader import open_recording
+from replay.export.rerun import h264_keyframe
 
 
 def _entities(path: Path) -> dict[str, list]:

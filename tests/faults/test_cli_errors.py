@@ -12,7 +12,7 @@ import pytest
 from export_recordings import write_recording
 from fault_helpers import ENV, one_line, rovlock
 
-from lockctl.cli import COMMANDS
+from lockctl.cli.main import COMMANDS
 
 NOT_UTF8 = b'\xff\xfe{\x00"x\x00"\x00'  # UTF-16 with a BOM, as a Windows editor saves
 

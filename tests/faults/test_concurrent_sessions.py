@@ -17,7 +17,7 @@ from writer_fixtures import sample_metadata
 
 from recorder.errors import RecorderError
 from recorder.naming import next_free_path
-from recorder.reader import open_recording
+from recorder.read.reader import open_recording
 from recorder.writer import SessionWriter
 
 

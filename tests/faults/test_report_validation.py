@@ -13,7 +13,7 @@ import pytest
 from export_recordings import write_recording
 from fault_helpers import one_line, rovlock
 
-from lockctl.cli import main
+from lockctl.cli.main import main
 
 
 @pytest.fixture(scope="module")

@@ -16,7 +16,7 @@ sys.path.insert(0, str(Path(__file__).parents[1] / "replay"))
 
 from make_recording import make_recording
 
-#: a chunk header, byte offsets from the chunk's opcode (see recorder/integrity.py)
+#: a chunk header, byte offsets from the chunk's opcode (see recorder/read/integrity.py)
 HEADER_FIELDS = {
     "length": 1 + 5,  # a high byte: a length far past the file
     "start_time": 9,
@@ -92,7 +92,7 @@ def bad_cdr(src: Path, dst: Path, topic: str) -> Path:
     import struct
     import zlib
 
-    from recorder.reader import open_recording
+    from recorder.read.reader import open_recording
 
     with open_recording(src) as rec:
         m = next(rec.raw([topic]))

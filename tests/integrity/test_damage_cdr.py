@@ -9,9 +9,9 @@ from pathlib import Path
 import pytest
 from damage import bad_cdr
 
-from lockctl.cli import main
+from lockctl.cli.main import main
 from recorder.errors import DamagedError
-from recorder.reader import open_recording
+from recorder.read.reader import open_recording
 from replay.source import load_session
 
 

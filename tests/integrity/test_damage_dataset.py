@@ -15,7 +15,7 @@ from pathlib import Path
 import pytest
 from damage import flipped, mid_chunk, spots
 
-from lockctl.cli import main
+from lockctl.cli.main import main
 
 
 def _run(capsys: pytest.CaptureFixture[str], *argv: str) -> tuple[int, str, str]:

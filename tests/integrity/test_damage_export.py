@@ -12,8 +12,8 @@ import yaml
 from damage import chunk_keys, chunks, flipped, mid_chunk, spots
 from rosbags.highlevel import AnyReader
 
-from lockctl.cli import main
-from recorder.reader import open_recording
+from lockctl.cli.main import main
+from recorder.read.reader import open_recording
 
 
 @pytest.fixture

@@ -17,9 +17,9 @@ from damage import chunk_keys, chunks, flipped, mid_chunk, spots
 from mcap.reader import NonSeekingReader
 from rosbags.highlevel import AnyReader
 
-from lockctl.cli import main
+from lockctl.cli.main import main
 from recorder.errors import DamagedError
-from recorder.reader import open_recording
+from recorder.read.reader import open_recording
 
 SPOTS = (
     "records",

@@ -12,7 +12,7 @@ import pandas as pd
 import pytest
 from damage import chunks, flipped, mid_chunk, spots
 
-from lockctl.cli import main
+from lockctl.cli.main import main
 from replay.source import load_session
 
 

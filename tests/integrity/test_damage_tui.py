@@ -10,7 +10,7 @@ from pathlib import Path
 from damage import flipped, mid_chunk, spots
 from textual.app import App
 
-from lockctl.tui.recordings_screen import RecordingsScreen
+from lockctl.tui.screens.recordings import RecordingsScreen
 
 
 def test_recordings_screen_marks_a_damaged_recording(

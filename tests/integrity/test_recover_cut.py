@@ -9,7 +9,7 @@ from pathlib import Path
 import pytest
 from damage import flipped, mid_chunk, spots, summary
 
-from lockctl.cli import main
+from lockctl.cli.main import main
 
 
 def _session_meta(path: Path):

@@ -152,7 +152,7 @@ def test_a_foreign_package_first_on_the_path_stops_rovlock_with_one_line(
     (fake / "__init__.py").write_text('raise SystemExit("the foreign package ran")\n')
     rovlock = Path(sys.executable).with_name("rovlock")
     assert rovlock.exists(), "the venv's rovlock console script"
-    for cmd in ([str(rovlock), "--help"], [sys.executable, "-m", "lockctl.cli", "info", "x"]):
+    for cmd in ([str(rovlock), "--help"], [sys.executable, "-m", "lockctl.cli.main", "info", "x"]):
         proc = _rovlock(cmd, tmp_path / "other", tmp_path)
         assert proc.returncode == 2, (cmd, proc.stderr)
         assert proc.stdout == ""

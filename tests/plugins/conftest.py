@@ -19,7 +19,7 @@ from pathlib import Path
 
 import pytest
 
-from lockctl.tracker_registry import forget
+from lockctl.trackers.registry import forget
 
 ROOT = Path(__file__).resolve().parents[2]
 EXAMPLE = ROOT / "examples" / "rovlock-ncc"

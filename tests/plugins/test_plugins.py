@@ -15,15 +15,15 @@ import pandas as pd
 import pytest
 from bench_argv import one_run
 
-from lockctl.cli import main
-from lockctl.control import NEUTRAL
+from lockctl.cli.main import main
+from lockctl.core.control import NEUTRAL
+from lockctl.core.geometry import Box
 from lockctl.errors import LockctlError
-from lockctl.geometry import Box
-from lockctl.tracker_protocol import TrackerProtocol
-from lockctl.trackers import create_tracker
-from recorder.reader import open_recording
+from lockctl.trackers.opencv import create_tracker
+from lockctl.trackers.protocol import TrackerProtocol
+from recorder.read.reader import open_recording
 from recorder.records import CommandRecord, EventRecord, TrackRecord
-from replay.tables import deterministic_part
+from replay.report.tables import deterministic_part
 
 
 def rovlock(*args: str) -> list[str]:
@@ -284,8 +284,8 @@ def test_the_live_setup_screen_lists_the_plugins(plugin_env) -> None:
 
     from textual.app import App
 
-    from lockctl.tracker_registry import tracker_name
-    from lockctl.tui.setup_screen import Experiment, SetupScreen
+    from lockctl.trackers.registry import tracker_name
+    from lockctl.tui.screens.setup import Experiment, SetupScreen
 
     tracker_name("faulty_trackers:Slow")  # a module:attribute given to `live --tracker`
     chosen: list[object] = []

@@ -12,7 +12,7 @@ from pathlib import Path
 import pytest
 from rosbags.highlevel import AnyReader
 
-from recorder.reader import open_recording
+from recorder.read.reader import open_recording
 from recorder.recover import recover
 
 FIXTURE = Path(__file__).with_name("writer_fixtures.py")

@@ -17,7 +17,7 @@ from writer_fixtures import frame_records, make_jpeg, sample_metadata
 
 from recorder import records as R
 from recorder.errors import RecorderError
-from recorder.reader import open_recording
+from recorder.read.reader import open_recording
 from recorder.recover import recover
 from recorder.writer import SessionWriter
 

@@ -99,7 +99,7 @@ def test_bad_names_rejected_with_reason(name: str, reason: str) -> None:
 
 
 def test_a_plugin_trackers_name_is_a_valid_tracker_part() -> None:
-    # lockctl.tracker_registry: lowercase letters and digits, starting with a letter
+    # lockctl.trackers.registry: lowercase letters and digits, starting with a letter
     acq = parse_name("no-disturb-s-ncc2-r3.mcap", allow_truth=False)
     assert (acq.object, acq.tracker, acq.repeat) == ("s", "ncc2", 3)
     assert format_name("with", "l", "ncc") == "with-disturb-l-ncc.mcap"

@@ -1,4 +1,4 @@
-"""recorder.reader: a recording read back into the records that were written."""
+"""recorder.read.reader: a recording read back into the records that were written."""
 
 from __future__ import annotations
 
@@ -12,7 +12,7 @@ from writer_fixtures import frame_records, make_jpeg, sample_metadata, session_e
 
 from recorder import records as R
 from recorder.errors import RecorderError
-from recorder.reader import jpeg_size, open_recording
+from recorder.read.reader import jpeg_size, open_recording
 from recorder.writer import SessionWriter
 
 T0 = 1_700_000_000_000_000_000

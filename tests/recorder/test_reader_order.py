@@ -1,4 +1,4 @@
-"""recorder.reader: a finished file is read in file order, and that is log-time order.
+"""recorder.read.reader: a finished file is read in file order, and that is log-time order.
 
 The writer stamps log times non-decreasing under its submit lock and writes them in that
 order from one thread, so its chunks only touch in log time; the reader then reads chunk
@@ -17,7 +17,7 @@ from mcap.reader import SeekingReader, make_reader
 from mcap.writer import CompressionType, Writer
 from writer_fixtures import frame_records, make_jpeg, sample_metadata, session_extras
 
-from recorder.reader import open_recording
+from recorder.read.reader import open_recording
 from recorder.writer import SessionWriter
 
 T0 = 1_700_000_000_000_000_000

@@ -10,9 +10,9 @@ from mcap.reader import SeekingReader
 from test_reader import DT, T0, StepClock, write_session
 from writer_fixtures import frame_records, make_jpeg, sample_metadata
 
-from lockctl.cli import main
+from lockctl.cli.main import main
 from recorder import records as R
-from recorder.reader import open_recording
+from recorder.read.reader import open_recording
 from recorder.recover import recover
 from recorder.writer import SessionWriter
 

@@ -9,7 +9,7 @@ from test_reader import StepClock
 from writer_fixtures import make_jpeg, sample_metadata
 
 from recorder import records as R
-from recorder.reader import open_recording
+from recorder.read.reader import open_recording
 from recorder.writer import SessionWriter
 
 FPS = 30

@@ -17,7 +17,7 @@ from writer_fixtures import frame_records, make_jpeg, sample_metadata, session_e
 from recorder import records as R
 from recorder.errors import RecorderError
 from recorder.naming import next_free_path
-from recorder.reader import open_recording
+from recorder.read.reader import open_recording
 from recorder.recover import Scan
 from recorder.typestore import TOPIC_TYPES, validate_metadata
 from recorder.writer import SessionWriter

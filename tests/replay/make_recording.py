@@ -1,7 +1,7 @@
 """Test recordings: a small "live" lock session recorded as the engine records it.
 
 A generated scene (a textured target drifting smoothly over a textured background,
-seeded) is JPEG-encoded once, decoded, and fed to the real ``lockctl.session.LockCore``
+seeded) is JPEG-encoded once, decoded, and fed to the real ``lockctl.core.lock_core.LockCore``
 (real tracker, failure detector, PI); every frame, attitude, truth box and every record
 the core returns (tracks, deviations, commands, lock_start with ROI, parameters and
 seeds, track_lost, lock_stop) goes through ``recorder.writer.SessionWriter`` (small chunks,
@@ -26,7 +26,7 @@ from typing import Any
 import cv2
 import numpy as np
 
-from lockctl.geometry import Box
+from lockctl.core.geometry import Box
 from recorder import records as R
 
 WIDTH, HEIGHT = 320, 240
@@ -155,10 +155,10 @@ def make_recording(
     height: int = HEIGHT,
 ) -> Path:
     """Record one session; returns the finished ``.mcap``."""
-    from lockctl.control import DEFAULT_GAINS
-    from lockctl.session import CoreFrame, LockCore
-    from lockctl.trackers import create_tracker
-    from lockctl.video import H264Decoder, decode_jpeg, encode_jpeg
+    from lockctl.core.control import DEFAULT_GAINS
+    from lockctl.core.lock_core import CoreFrame, LockCore
+    from lockctl.trackers.opencv import create_tracker
+    from lockctl.video.sources import H264Decoder, decode_jpeg, encode_jpeg
     from recorder.writer import SessionWriter
 
     scene = Scene(seed, n, scenario, width, height)
@@ -233,12 +233,12 @@ def make_sim_recording(
 ) -> Path:
     """A closed-loop session on the simulator (``lockctl.sim.lockstep.Lockstep``, virtual
     time, 320x240): the real LockCore commands the simulated ArduSub, as live."""
-    from lockctl.control import DEFAULT_GAINS
-    from lockctl.session import CoreFrame, LockCore
+    from lockctl.core.control import DEFAULT_GAINS
+    from lockctl.core.lock_core import CoreFrame, LockCore
     from lockctl.sim.config import SimConfig
     from lockctl.sim.lockstep import Lockstep
-    from lockctl.trackers import create_tracker
-    from lockctl.video import decode_jpeg, encode_jpeg
+    from lockctl.trackers.opencv import create_tracker
+    from lockctl.video.sources import decode_jpeg, encode_jpeg
     from recorder.writer import SessionWriter
 
     cfg = SimConfig(object="s", disturbance=disturbance, seed=seed, width=WIDTH, height=HEIGHT)
@@ -310,10 +310,10 @@ def make_jpeg_session(
     engine records it now) or, ``stop_seq=False``, at -1 (as older recordings have it).
     Events are stamped by the wall clock; ``camera_offset_ns`` puts the frames' own
     stamps on another clock (a camera's), as a real camera's are."""
-    from lockctl.control import DEFAULT_GAINS
-    from lockctl.session import LockCore, event
-    from lockctl.trackers import create_tracker
-    from lockctl.video import encode_jpeg
+    from lockctl.core.control import DEFAULT_GAINS
+    from lockctl.core.lock_core import LockCore, event
+    from lockctl.trackers.opencv import create_tracker
+    from lockctl.video.sources import encode_jpeg
     from recorder.writer import SessionWriter
 
     scene = Scene(1, n)

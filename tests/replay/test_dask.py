@@ -24,10 +24,10 @@ import pandas as pd
 import pytest
 from dask_cluster import BIN, Cluster, start_cluster
 
-from replay.engines import run_jobs
 from replay.errors import ReplayError
+from replay.executors import run_jobs
+from replay.report.tables import deterministic_part
 from replay.runner import Job
-from replay.tables import deterministic_part
 
 distributed = pytest.importorskip("distributed")
 

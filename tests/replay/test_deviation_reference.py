@@ -8,7 +8,7 @@ from pathlib import Path
 import numpy as np
 import pytest
 
-from recorder.reader import open_recording
+from recorder.read.reader import open_recording
 from replay.runner import Job, run_job
 
 

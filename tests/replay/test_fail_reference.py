@@ -15,7 +15,7 @@ from pathlib import Path
 
 import numpy as np
 
-from replay.closedloop import RunSpec, run_closed_loop
+from replay.bench.closed_loop import RunSpec, run_closed_loop
 from replay.criterion import FailCriterion
 from replay.runner import Job, run_job
 from replay.source import load_session

@@ -7,7 +7,7 @@ import math
 import numpy as np
 import pytest
 
-from lockctl.geometry import Box
+from lockctl.core.geometry import Box
 from replay import metrics as M
 from replay.criterion import FailCriterion, FailureJudge
 
@@ -91,7 +91,7 @@ def test_judge_truth_overlap() -> None:
 
 
 def test_the_oracle_is_judged_without_the_jump_test() -> None:
-    """As live (lockctl.failure): the judge of the oracle's true boxes has no jump test."""
+    """As live (lockctl.core.failure): the judge of the oracle's true boxes has no jump test."""
     ref, far = Box(270, 190, 100, 100), Box(390, 190, 100, 100)  # 120 px in one frame
     for tracker, reason in (("kcf", "jump"), ("truth", "")):
         judge = FailureJudge(640, 480, FailCriterion(), tracker=tracker)

@@ -10,9 +10,9 @@ from pathlib import Path
 import pandas as pd
 import pytest
 
-from lockctl.cli import main
-from lockctl.trackers import TRACKER_NAMES
-from replay.tables import SUMMARY_COLUMNS
+from lockctl.cli.main import main
+from lockctl.trackers.opencv import TRACKER_NAMES
+from replay.report.tables import SUMMARY_COLUMNS
 
 REQUIRED = [
     "recording",
@@ -211,7 +211,7 @@ def test_criterion_options_and_realtime(
 
 
 def test_partial_fail_marks_in_plots(tmp_path: Path, monkeypatch: pytest.MonkeyPatch) -> None:
-    from replay import plots
+    from replay.report import plots
 
     summary = pd.DataFrame(
         {

@@ -9,7 +9,7 @@ import pandas as pd
 import pytest
 from make_recording import make_recording
 
-from lockctl.cli import main
+from lockctl.cli.main import main
 
 
 @pytest.fixture(scope="module")

@@ -9,8 +9,8 @@ from pathlib import Path
 import numpy as np
 import pytest
 
-import lockctl.trackers as trackers
-from recorder.reader import open_recording
+import lockctl.trackers.opencv as trackers
+from recorder.read.reader import open_recording
 from replay.criterion import FailCriterion
 from replay.errors import ReplayError
 from replay.runner import Job, run_job

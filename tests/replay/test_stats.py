@@ -1,4 +1,4 @@
-"""replay.stats against hand-computed values on small fixed inputs, and against scipy and
+"""replay.report.stats against hand-computed values on small fixed inputs, and against scipy and
 statsmodels (test dependencies) on more."""
 
 from __future__ import annotations
@@ -9,7 +9,7 @@ import math
 import numpy as np
 import pytest
 
-from replay import stats as S
+from replay.report import stats as S
 
 
 # -- bootstrap ---------------------------------------------------------------------------

@@ -9,10 +9,10 @@ import numpy as np
 import pandas as pd
 import pytest
 
-from replay import stats as S
-from replay.ranking import beats, ranking_markdown
-from replay.stats_report import cell_stats, comparisons, write_stats
-from replay.tables import build_summary
+from replay.report import stats as S
+from replay.report.ranking import beats, ranking_markdown
+from replay.report.stats_report import cell_stats, comparisons, write_stats
+from replay.report.tables import build_summary
 
 EXPS = ("no-disturb-s", "with-disturb-s")
 
@@ -152,7 +152,7 @@ def test_the_simulator_tables_intervals_are_stats_csvs() -> None:
     experiment (the experiments here differ, so pooling them unstratified would not do)."""
     import re
 
-    from replay.bench_report import sim_table
+    from replay.bench.report import sim_table
 
     summary = _summary(5)
     summary["true_position_error_m"] += np.where(summary["experiment"] == EXPS[1], 0.5, 0.0)

@@ -9,8 +9,8 @@ import numpy as np
 import pandas as pd
 import pytest
 
-from replay import results, tables
 from replay.errors import ReplayError
+from replay.report import results, tables
 
 TRACKERS = ["csrt", "kcf", "mosse"]
 EXPERIMENTS = ["with-disturb-s", "no-disturb-l", "no-disturb-s"]

@@ -7,9 +7,9 @@ import math
 import numpy as np
 import pytest
 
-from lockctl.sim.camera_fx import line_kernel
 from lockctl.sim.config import SimConfig
 from lockctl.sim.physics import Thrust
+from lockctl.sim.render.camera_fx import line_kernel
 from lockctl.sim.world import World
 
 

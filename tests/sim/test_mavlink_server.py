@@ -333,7 +333,7 @@ def test_udpin_answers_whoever_talks_to_it() -> None:
 
 
 def test_key_file_formats_agree_with_the_link(tmp_path: Path) -> None:
-    from lockctl.link import load_signing_key as link_key
+    from lockctl.link.vehicle import load_signing_key as link_key
 
     raw = bytes(range(32))
     cases = {"raw.key": raw, "hex.key": (raw.hex() + "\n").encode(), "pass.key": b"secret\n"}

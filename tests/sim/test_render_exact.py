@@ -7,7 +7,7 @@ import numpy as np
 
 from lockctl.sim.config import SimConfig
 from lockctl.sim.physics import Thrust
-from lockctl.sim.scene import _CAUSTIC_PAD, Scene, _wrap
+from lockctl.sim.render.scene import _CAUSTIC_PAD, Scene, _wrap
 from lockctl.sim.world import World
 
 
@@ -45,8 +45,8 @@ def test_bgra_atlas_samples_like_bgr() -> None:
 
 
 def test_pole_mesh_shifted_is_the_mesh_built_in_place() -> None:
-    from lockctl.sim import scene_objects
-    from lockctl.sim.scene_bubbles import _POLE_COLOR, POLE_RADIUS
+    from lockctl.sim.render import objects as scene_objects
+    from lockctl.sim.render.bubbles import _POLE_COLOR, POLE_RADIUS
 
     world = World(SimConfig(disturbance="bubble", seed=2))
     field = world.bubbles

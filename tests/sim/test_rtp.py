@@ -21,7 +21,7 @@ from lockctl.sim.rtp import (
     parse_video_url,
     split_annexb,
 )
-from lockctl.video import RtpH264Source, parse_sdp
+from lockctl.video.sources import RtpH264Source, parse_sdp
 
 W, H = 320, 240
 

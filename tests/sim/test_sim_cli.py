@@ -17,7 +17,7 @@ from pathlib import Path
 import pytest
 from pymavlink import mavutil
 
-from lockctl.cli import main
+from lockctl.cli.main import main
 
 
 def free_port() -> int:

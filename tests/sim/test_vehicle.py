@@ -21,7 +21,7 @@ from sim_gcs import command, wait_msg
 from lockctl.errors import LockctlError
 from lockctl.sim.config import SimConfig
 from lockctl.sim.vehicle import SimVehicle
-from lockctl.video import RtpH264Source, parse_sdp
+from lockctl.video.sources import RtpH264Source, parse_sdp
 
 SMALL = SimConfig(width=320, height=240, fps=15.0)
 ARMED = mavutil.mavlink.MAV_MODE_FLAG_SAFETY_ARMED
@@ -158,7 +158,7 @@ def test_video_frames_arrive_and_are_what_was_rendered() -> None:
 
 
 def test_signed_link_from_the_engine(tmp_path: Path, sim) -> None:
-    from lockctl.link import VehicleLink
+    from lockctl.link.vehicle import VehicleLink
 
     key = tmp_path / "sim.key"
     key.write_text("correct horse battery staple\n")

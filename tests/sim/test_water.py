@@ -9,7 +9,7 @@ import numpy as np
 from lockctl.sim.config import SimConfig
 from lockctl.sim.imu import Imu
 from lockctl.sim.physics import Thrust
-from lockctl.sim.water import Tether, Turbulence, yaw_sigma
+from lockctl.sim.render.water import Tether, Turbulence, yaw_sigma
 from lockctl.sim.world import World
 
 CALM = {"turbulence_mps": 0.0, "tether_length_m": 0.0}
@@ -45,7 +45,7 @@ def test_turbulence_has_the_documented_rms_and_rate() -> None:
 
 
 def test_tether_drag_weathervanes_downstream() -> None:
-    from lockctl.sim.water import Flow
+    from lockctl.sim.render.water import Flow
 
     tether = Tether(5.0, 0.0076)
     fx, fy, mz = tether.wrench(Flow(vx=0.03), 0.0)  # water flowing forward, along the nose

@@ -17,11 +17,11 @@ from typing import Any
 
 import numpy as np
 
-from lockctl.control import DEFAULT_GAINS, NEUTRAL, Controller, Gains
-from lockctl.deviation import Deviation, compute_deviation
+from lockctl.core.control import DEFAULT_GAINS, NEUTRAL, Controller, Gains
+from lockctl.core.deviation import Deviation, compute_deviation
+from lockctl.core.geometry import Box
 from lockctl.engine import EngineSnapshot
 from lockctl.errors import LockctlError
-from lockctl.geometry import Box
 from recorder.naming import next_free_path
 
 W, H = 640, 480
@@ -77,7 +77,7 @@ class FakeEngine:
     start_error: str = ""  # start() raises LockctlError with it when set
     fail: dict[str, str] = field(default_factory=dict)  # method -> error to raise
     gate: threading.Event | None = None  # mark() waits on it: a slow call in the UI's queue
-    preflight: Any = None  # like lockctl.preflight.Preflight: .checks() -> list of Check
+    preflight: Any = None  # like lockctl.link.preflight.Preflight: .checks() -> list of Check
 
     def __post_init__(self) -> None:
         self.tracker = self.config.tracker

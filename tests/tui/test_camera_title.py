@@ -2,7 +2,7 @@
 
 from __future__ import annotations
 
-from lockctl.tui.camera_view import CameraView
+from lockctl.tui.widgets.camera_view import CameraView
 
 
 def test_the_title_shows_lost_packets_and_damaged_frames() -> None:

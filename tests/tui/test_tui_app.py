@@ -10,14 +10,14 @@ import pytest
 from fake_engine import FakeConfig, FakeEngine
 from tui_helpers import advance, ready, settle, wait_for
 
-from lockctl.control import AxisGains
+from lockctl.core.control import AxisGains
 from lockctl.tui.app import make_app
-from lockctl.tui.confirm_screen import ConfirmScreen
-from lockctl.tui.gains_screen import GainsScreen
-from lockctl.tui.help_screen import HelpScreen
-from lockctl.tui.mode_screen import ModeScreen
-from lockctl.tui.recordings_screen import RecordingsScreen
-from lockctl.tui.setup_screen import SetupScreen
+from lockctl.tui.screens.confirm import ConfirmScreen
+from lockctl.tui.screens.gains import GainsScreen
+from lockctl.tui.screens.help import HelpScreen
+from lockctl.tui.screens.mode import ModeScreen
+from lockctl.tui.screens.recordings import RecordingsScreen
+from lockctl.tui.screens.setup import SetupScreen
 
 
 def app_for(engine: FakeEngine):

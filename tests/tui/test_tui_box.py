@@ -7,10 +7,10 @@ import pytest
 from fake_engine import FakeEngine
 from tui_helpers import ready, wait_for
 
-from lockctl.geometry import Box
-from lockctl.tui import halfblock
+from lockctl.core.geometry import Box
 from lockctl.tui.app import make_app
-from lockctl.tui.halfblock import REF_RGB, TRACK_RGB, Fit
+from lockctl.tui.widgets import halfblock
+from lockctl.tui.widgets.halfblock import REF_RGB, TRACK_RGB, Fit
 
 SIZES = [(80, 24), (160, 48)]
 

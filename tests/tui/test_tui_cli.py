@@ -6,7 +6,7 @@ from pathlib import Path
 
 import pytest
 
-from lockctl.cli import main
+from lockctl.cli.main import main
 
 
 def test_live_is_registered_with_an_example(capsys: pytest.CaptureFixture[str]) -> None:
@@ -71,10 +71,10 @@ SESSION = [
 
 
 def test_live_and_lock_make_the_same_session_from_the_same_options(tmp_path: Path) -> None:
-    """The session options are declared once (lockctl/session_options.py): the same argv
+    """The session options are declared once (lockctl/cli/session_options.py): the same argv
     gives `rovlock live` and `rovlock lock` the same EngineConfig."""
-    from lockctl.cli import build_parser
-    from lockctl.cli_lock import _config
+    from lockctl.cli.lock import _config
+    from lockctl.cli.main import build_parser
     from lockctl.tui.cli import build_config
 
     argv = [*SESSION, "--out", str(tmp_path / "rec")]

@@ -10,7 +10,7 @@ import pytest
 from tui_helpers import wait_for
 from vehicle_cli import free_udp_port, rovlock, sim_vehicle
 
-from lockctl.cli import build_parser
+from lockctl.cli.main import build_parser
 from lockctl.tui.app import make_app
 from lockctl.tui.cli import build_config
 
@@ -68,7 +68,7 @@ def test_live_with_an_unreadable_key_is_one_line_before_the_ui(tmp_path: Path) -
 
 
 def _panel_text(app) -> str:
-    from lockctl.tui.recording_panel import RecordingPanel
+    from lockctl.tui.widgets.recording_panel import RecordingPanel
 
     return RecordingPanel.render_snapshot(app.main.snapshot).plain
 

@@ -21,13 +21,13 @@ import pytest
 from fake_engine import FakeEngine
 from tui_helpers import ready, wait_for
 
-from lockctl.geometry import Box
-from lockctl.tui import halfblock
+from lockctl.core.geometry import Box
 from lockctl.tui.app import make_app
-from lockctl.tui.camera_view import CameraView
-from lockctl.tui.graphics_view import GraphicsCameraView, compose_picture, picture_rect
-from lockctl.tui.halfblock import DRAFT_RGB, REF_RGB, TRACK_RGB, Fit
-from lockctl.tui.image_widgets import PAYLOAD_KEY
+from lockctl.tui.widgets import halfblock
+from lockctl.tui.widgets.camera_view import CameraView
+from lockctl.tui.widgets.graphics_view import GraphicsCameraView, compose_picture, picture_rect
+from lockctl.tui.widgets.halfblock import DRAFT_RGB, REF_RGB, TRACK_RGB, Fit
+from lockctl.tui.widgets.image_widgets import PAYLOAD_KEY
 
 SIZES = [(80, 24), (160, 48)]
 

@@ -10,10 +10,10 @@ from pathlib import Path
 from fake_engine import FakeEngine
 from tui_helpers import ready, wait_for
 
-from lockctl.preflight import Measured, evaluate
+from lockctl.link.preflight import Measured, evaluate
 from lockctl.tui.app import make_app
-from lockctl.tui.confirm_screen import ConfirmScreen
-from lockctl.tui.preflight_screen import PreflightScreen
+from lockctl.tui.screens.confirm import ConfirmScreen
+from lockctl.tui.screens.preflight import PreflightScreen
 
 PARAMS = {
     "FS_PILOT_INPUT": 0.0,
@@ -27,7 +27,7 @@ PARAMS = {
 
 
 class Checks:
-    """Like lockctl.preflight.Preflight, over fixed parameters."""
+    """Like lockctl.link.preflight.Preflight, over fixed parameters."""
 
     def __init__(self, params: dict[str, float]) -> None:
         self.params = params

@@ -9,7 +9,7 @@ from tui_helpers import wait_for
 
 import lockctl.engine as engine_mod
 from lockctl.tui.app import make_app
-from lockctl.tui.recordings_screen import CAMERA_TOPICS
+from lockctl.tui.screens.recordings import CAMERA_TOPICS
 from recorder.naming import parse_name
 
 
@@ -53,7 +53,7 @@ async def test_real_engine_shows_frames_locks_records_and_quits_safely(tmp_path:
     assert files == [name]  # complete: renamed from .part, named by the scheme
     acq = parse_name(name)
     assert (acq.disturbance, acq.object, acq.tracker) == ("no", "s", "kcf")
-    from recorder.reader import open_recording
+    from recorder.read.reader import open_recording
 
     with open_recording(tmp_path / name) as rec:
         assert not rec.truncated

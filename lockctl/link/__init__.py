@@ -1,0 +1,1 @@
+"""The vehicle link: MAVLink to ArduSub, its state, parameters and preflight."""

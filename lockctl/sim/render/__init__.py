@@ -1,0 +1,1 @@
+"""The simulator's pool renderer: scene, objects, textures, water, camera."""

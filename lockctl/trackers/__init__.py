@@ -1,0 +1,1 @@
+"""Trackers: the seven OpenCV built-ins, the protocol and the plugin registry."""

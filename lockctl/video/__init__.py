@@ -1,0 +1,1 @@
+"""Live video input: sources, RTP, the jitter buffer."""

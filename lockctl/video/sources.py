@@ -1,0 +1,276 @@
+"""Video sources for the engine, each keeping the one rule of recording.
+
+Every source yields :class:`VideoFrame`: ``(seq, stamp_ns, fmt, data, frame_bgr, ...)``
+where ``data`` is what the recorder stores and ``frame_bgr`` is the decode of
+exactly ``data``:
+
+- :class:`~lockctl.video.rtp_source.RtpH264Source` receives BlueOS' H.264 RTP (RFC 6184:
+  single NAL, STAP-A, FU-A) on a UDP port itself, orders it in a jitter buffer
+  (``lockctl.video.jitter``) and assembles one Annex-B access unit per frame; the frame
+  is PyAV's decode of those bytes.  Depacketising by hand (rather than through
+  ffmpeg's RTP demuxer) keeps the bytes, the loss accounting and the decode in
+  our hands and SPS/PPS in-band: every IDR unit is made self-contained (SPS and
+  PPS prepended when the sender left them to the SDP), so a recording that
+  starts at any keyframe decodes on its own.  ``rtp://HOST:PORT?latency_ms=50&
+  max_packets=512&damage=conceal`` sets the jitter window and the damage policy.
+- :class:`OpenCvSource` (a file, a device, an RTSP URL) and
+  :class:`RawFrameSource` (raw pixels, e.g. the simulator's in-process camera)
+  JPEG-encode each frame once at q90; the frame is ``cv2.imdecode`` of that JPEG.
+
+:func:`decode_jpeg` and :class:`H264Decoder` are what replay must use too.
+"""
+
+from __future__ import annotations
+
+import base64
+import queue
+import re
+import time
+from collections.abc import Callable
+from pathlib import Path
+from typing import Any, NamedTuple
+
+import cv2
+import numpy as np
+
+from lockctl.errors import LockctlError
+from lockctl.video.jitter import JitterConfig
+from lockctl.video.rtp_source import POLICIES, RtpH264Source
+
+JPEG_QUALITY = 90
+RESIZE_METHOD = "INTER_AREA"  # recorded; replay resizes the same way
+_START = b"\x00\x00\x00\x01"
+
+
+class VideoFrame(NamedTuple):
+    seq: int
+    stamp_ns: int  # capture time where known, else receive time (wall clock)
+    fmt: str  # "jpeg" | "h264"
+    data: bytes  # the recorded bytes
+    frame_bgr: np.ndarray | None  # decode of data; None when it decodes to no picture
+    width: int
+    height: int
+    keyframe: bool  # a recording may start here
+    arrival_ns: int  # monotonic ns when the decoded frame was ready
+    rtp_ts: int = -1
+    lost_packets: int = 0  # RTP packets lost next to this frame's (lockctl.video.rtp_source)
+    damage: str = ""  # "" | "loss" (its data incomplete) | "reference" (decoded from a damaged one)
+
+
+def decode_jpeg(data: bytes) -> np.ndarray:
+    img = cv2.imdecode(np.frombuffer(data, np.uint8), cv2.IMREAD_COLOR)
+    if img is None:
+        msg = "undecodable JPEG frame"
+        raise LockctlError(msg)
+    return img
+
+
+def encode_jpeg(frame_bgr: np.ndarray, quality: int = JPEG_QUALITY) -> bytes:
+    ok, buf = cv2.imencode(".jpg", frame_bgr, [cv2.IMWRITE_JPEG_QUALITY, quality])
+    if not ok:
+        msg = "JPEG encoding failed"
+        raise LockctlError(msg)
+    return buf.tobytes()
+
+
+def resize_for_tracker(frame: np.ndarray, size: tuple[int, int] | None) -> np.ndarray:
+    """Deterministic resize to the tracker's working size (w, h); None keeps the frame."""
+    if size is None or (frame.shape[1], frame.shape[0]) == tuple(size):
+        return frame
+    return cv2.resize(frame, (int(size[0]), int(size[1])), interpolation=cv2.INTER_AREA)
+
+
+class H264Decoder:
+    """PyAV H.264 decode of one Annex-B access unit at a time, no frame delay."""
+
+    def __init__(self) -> None:
+        import av
+
+        self._av = av
+        self._ctx = av.CodecContext.create("h264", "r")
+        self._ctx.thread_count = 1  # frame threading would delay output by N-1 frames
+
+    def decode(self, data: bytes) -> np.ndarray | None:
+        try:
+            frames = self._ctx.decode(self._av.Packet(data))
+        except self._av.error.FFmpegError:
+            return None  # e.g. P-frames before the first keyframe
+        return frames[-1].to_ndarray(format="bgr24") if frames else None
+
+
+class JpegSource:
+    """Base of the raw-pixel sources: encode once, decode what was encoded."""
+
+    def __init__(self, clock: Callable[[], int], monotonic: Callable[[], int]) -> None:
+        self._clock, self._mono = clock, monotonic
+        self._seq = 0
+        self.ended = False
+
+    def _frame(self, raw: np.ndarray, stamp_ns: int | None) -> VideoFrame:
+        stamp = self._clock() if stamp_ns is None else stamp_ns
+        data = encode_jpeg(raw)
+        img = decode_jpeg(data)
+        self._seq += 1
+        h, w = img.shape[:2]
+        return VideoFrame(self._seq, stamp, "jpeg", data, img, w, h, True, self._mono())
+
+    def open(self) -> None:
+        pass
+
+    def close(self) -> None:
+        pass
+
+
+class RawFrameSource(JpegSource):
+    """Raw BGR frames from a queue of ``(frame_bgr, stamp_ns)`` (the in-process camera)."""
+
+    def __init__(
+        self,
+        frames: queue.Queue,
+        *,
+        describe: str = "raw frames",
+        clock: Callable[[], int] = time.time_ns,
+        monotonic: Callable[[], int] = time.monotonic_ns,
+    ) -> None:
+        super().__init__(clock, monotonic)
+        self._q, self.describe = frames, describe
+
+    def read(self, timeout_s: float) -> VideoFrame | None:
+        try:
+            item = self._q.get(timeout=timeout_s)
+        except queue.Empty:
+            return None
+        return self._frame(item[0], int(item[1]) if len(item) > 1 else None)
+
+
+class OpenCvSource(JpegSource):
+    """Anything cv2.VideoCapture opens; files are paced at their frame rate."""
+
+    def __init__(
+        self,
+        url: str,
+        *,
+        clock: Callable[[], int] = time.time_ns,
+        monotonic: Callable[[], int] = time.monotonic_ns,
+    ) -> None:
+        super().__init__(clock, monotonic)
+        self.describe = url
+        self._url = url
+        self._cap: cv2.VideoCapture | None = None
+        self._period_ns = 0
+        self._next_ns = 0
+
+    def open(self) -> None:
+        target: int | str = int(self._url) if self._url.isdigit() else self._url
+        cap = cv2.VideoCapture(target)
+        if not cap.isOpened():
+            msg = f"cannot open video {self._url!r}"
+            raise LockctlError(msg)
+        self._cap = cap
+        if Path(self._url).is_file():
+            fps = cap.get(cv2.CAP_PROP_FPS) or 30.0
+            self._period_ns = int(1e9 / fps)
+
+    def read(self, timeout_s: float) -> VideoFrame | None:
+        if self._cap is None or self.ended:
+            time.sleep(timeout_s)
+            return None
+        if self._period_ns:
+            wait = (self._next_ns - self._mono()) / 1e9
+            if wait > 0:
+                time.sleep(min(wait, timeout_s))
+                if wait > timeout_s:
+                    return None
+            self._next_ns = max(self._next_ns + self._period_ns, self._mono())
+        ok, raw = self._cap.read()
+        if not ok:
+            self.ended = True
+            return None
+        return self._frame(raw, None)
+
+    def close(self) -> None:
+        if self._cap is not None:
+            self._cap.release()
+
+
+def parse_sdp(text: str) -> tuple[int, int | None, bytes]:
+    """(port, payload type, Annex-B SPS/PPS) of the first H.264 video in an SDP text."""
+    m = re.search(r"^m=video\s+(\d+)\s+RTP/AVP\s+(\d+)", text, re.M)
+    if not m:
+        msg = "SDP has no 'm=video PORT RTP/AVP PT' line"
+        raise LockctlError(msg)
+    port, pt = int(m.group(1)), int(m.group(2))
+    sprop = b""
+    sp = re.search(r"sprop-parameter-sets=([A-Za-z0-9+/=,]+)", text)
+    if sp:
+        try:
+            sprop = b"".join(_START + base64.b64decode(s) for s in sp.group(1).split(",") if s)
+        except ValueError:
+            sprop = b""
+    return port, pt, sprop
+
+
+def _rtp_options(url: str, query: str) -> dict[str, Any]:
+    """``latency_ms``, ``max_packets`` and ``damage`` from an rtp:// URL's query."""
+    from urllib.parse import parse_qsl
+
+    opts = dict(parse_qsl(query, keep_blank_values=True))
+    unknown = sorted(set(opts) - {"latency_ms", "max_packets", "damage"})
+    if unknown:
+        msg = f"video URL {url!r}: unknown option {unknown[0]!r} (latency_ms, max_packets, damage)"
+        raise LockctlError(msg)
+    try:
+        jitter = JitterConfig(
+            latency_ms=float(opts.get("latency_ms", 50.0)),
+            max_packets=int(opts.get("max_packets", 512)),
+        )
+    except ValueError:
+        msg = f"video URL {url!r}: latency_ms and max_packets must be numbers"
+        raise LockctlError(msg) from None
+    policy = opts.get("damage", "conceal")
+    if policy not in POLICIES:
+        msg = f"video URL {url!r}: damage={policy!r}, expected one of {', '.join(POLICIES)}"
+        raise LockctlError(msg)
+    return {"jitter": jitter, "policy": policy}
+
+
+AV_SUFFIXES = (".h264", ".264", ".mp4", ".mkv", ".mov", ".avi", ".mjpeg", ".mjpg", ".ts")
+
+
+def _av_source(url: str, **kw: Any) -> Any:
+    from urllib.parse import parse_qsl, urlsplit
+
+    from lockctl.video.av_source import AvSource
+
+    parts = urlsplit(url)
+    opts = dict(parse_qsl(parts.query)) if url.startswith(("rtsp://", "rtsps://")) else {}
+    unknown = sorted(set(opts) - {"transport"})
+    if unknown:
+        msg = f"video URL {url!r}: unknown option {unknown[0]!r} (transport=tcp|udp)"
+        raise LockctlError(msg)
+    bare = parts._replace(query="").geturl() if opts else url
+    return AvSource(bare, rtsp_transport=opts.get("transport", "tcp"), **kw)
+
+
+def open_source(url: str, **kw: Any) -> Any:
+    """``rtp://HOST:PORT`` or an ``.sdp`` file -> RTP H.264; ``rtsp://`` and H.264/MJPEG
+    files -> PyAV's demuxer (``lockctl.video.av_source``: packets kept as they came); anything
+    else (a device number, other files) -> OpenCV."""
+    if url.startswith(("rtsp://", "rtsps://")) or url.lower().endswith(AV_SUFFIXES):
+        return _av_source(url, **kw)
+    m = re.fullmatch(r"rtp://([^:/?]*):(\d{1,5})/?(?:\?(.*))?", url)
+    if m:
+        opts = _rtp_options(url, m.group(3) or "")
+        return RtpH264Source(int(m.group(2)), host=m.group(1) or "0.0.0.0", **opts, **kw)
+    if url.startswith("rtp://"):
+        msg = f"malformed video URL {url!r}: expected rtp://HOST:PORT, e.g. rtp://0.0.0.0:5600"
+        raise LockctlError(msg)
+    if url.endswith(".sdp"):
+        try:
+            text = Path(url).read_text(encoding="utf-8")
+        except (OSError, UnicodeDecodeError) as exc:
+            msg = f"cannot read SDP file {url}: {getattr(exc, 'strerror', None) or exc}"
+            raise LockctlError(msg) from None
+        port, pt, sprop = parse_sdp(text)
+        return RtpH264Source(port, payload_type=pt, sprop=sprop, **kw)
+    return OpenCvSource(url, **kw)

@@ -1,0 +1,1 @@
+"""Reading recordings: opening, scanning, decoding, integrity checks."""

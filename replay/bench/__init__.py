@@ -1,0 +1,1 @@
+"""The closed-loop bench: plan, runs, recordings, rows, report, Dask."""

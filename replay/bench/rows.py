@@ -1,0 +1,131 @@
+"""Per-frame rows and the summary row of one closed-loop bench run (replay/bench/closed_loop.py).
+
+The summary row has replay's summary columns (``replay.report.tables.SUMMARY_COLUMNS``, pace
+``closedloop``, reference ``truth``) and the simulator's own: ``true_position_error_m``
+(median distance of the vehicle from where it was at the lock, over every frame after
+the lock), ``true_position_error_m_max``, ``true_yaw_error_rad`` (median), the
+``processed_fps`` in virtual time, ``lost_at_s`` (seconds from the lock to a loss),
+``seed``, ``duration_s`` and ``cost_ms``.  All of it follows from the seeds and the
+cost model; wall-clock figures are kept apart.
+"""
+
+from __future__ import annotations
+
+import math
+from typing import Any
+
+import numpy as np
+import pandas as pd
+
+from lockctl.core.deviation import wrap_pi
+from lockctl.core.lock_state import LockState
+from replay import metrics as M
+
+PACE = "closedloop"
+
+
+def frame_row(
+    spec: Any, k: int, st: int, truth: Any, lock_pose: tuple, yaw: float, core: Any
+) -> dict[str, Any]:
+    x0, y0, z0, yaw0 = lock_pose
+    tb = truth.box
+    return {
+        "frame_seq": k,
+        "stamp_ns": st,
+        "processed": False,
+        "tracker_ok": False,
+        "failure": "",
+        "x": math.nan,
+        "y": math.nan,
+        "w": math.nan,
+        "h": math.nan,
+        "position_error_px": math.nan,
+        "yaw_error_rad": wrap_pi(yaw - core.ref_yaw),
+        "iou_truth": math.nan,
+        "centre_error_truth_px": math.nan,
+        "truth_visible": bool(truth.visible),
+        **dict(
+            zip(
+                ("truth_x", "truth_y", "truth_w", "truth_h"),
+                tuple(tb) if tb is not None else (math.nan,) * 4,
+                strict=True,
+            )
+        ),
+        "true_position_error_m": math.sqrt(
+            (truth.x - x0) ** 2 + (truth.y - y0) ** 2 + (truth.z - z0) ** 2
+        ),
+        "true_yaw_error_rad": abs(wrap_pi(truth.yaw - yaw0)),
+        "phase": truth.phase,
+        "state": LockState(core.state).value,  # a plain string column, as before the enum
+    }
+
+
+def frame_table(spec: Any, rows: list[dict[str, Any]]) -> pd.DataFrame:
+    df = pd.DataFrame(rows)
+    name = spec.name
+    ident = {
+        "recording": name.filename,
+        "acquisition": name.stem,
+        "experiment": f"{spec.disturbance}-disturb-{spec.object}",
+        "tracker": spec.tracker,
+        "pace": PACE,
+    }
+    for k, v in reversed(ident.items()):
+        df.insert(0, k, v)
+    return df
+
+
+def summary_row(
+    spec: Any,
+    df: pd.DataFrame,
+    fail: tuple[int, str] | None,
+    lock_k: int,
+    n_frames: int,
+    fps: float,
+) -> dict[str, Any]:
+    name = spec.name
+    proc = df[df["processed"]] if len(df) else df
+    pos = proc["position_error_px"].to_numpy(float)
+    locked_s = (n_frames - lock_k - 1) / fps  # the frames after the lock frame
+    true_pos = df["true_position_error_m"].to_numpy(float)
+    true_yaw = df["true_yaw_error_rad"].to_numpy(float)
+    lost = df[df["state"] != LockState.LOCKED]
+    return {
+        "recording": name.filename,
+        "acquisition": name.stem,
+        "experiment": f"{spec.disturbance}-disturb-{spec.object}",
+        "disturbance": spec.disturbance,
+        "object": spec.object,
+        "repeat": spec.repeat,
+        "recorded_tracker": spec.tracker,
+        "tracker": spec.tracker,
+        "pace": PACE,
+        "segments": 1,
+        "frames": int(len(df)),
+        "processed": int(len(proc)),
+        "median_position_error_px": M.nan_stat(pos, "median"),
+        "mean_position_error_px": M.nan_stat(pos, "mean"),
+        "p95_position_error_px": M.nan_stat(pos, "p95"),
+        "median_yaw_error_rad": M.nan_stat(np.abs(proc["yaw_error_rad"].to_numpy(float)), "median"),
+        "fail": fail is not None,
+        "first_failed_frame": fail[0] if fail else None,
+        "fail_reason": fail[1] if fail else "",
+        "failures": int(fail is not None),
+        "failures_per_100": M.failures_per_100(int(fail is not None), int(len(proc))),
+        "reinit": False,
+        "reference": "truth",
+        "success_auc": M.success_auc(proc["iou_truth"].to_numpy(float)),
+        "precision_20px": M.precision_at(proc["centre_error_truth_px"].to_numpy(float)),
+        "fidelity": math.nan,
+        "fidelity_frames": 0,
+        "truncated": False,
+        "note": "",
+        "seed": spec.seed,
+        "duration_s": spec.duration_s,
+        "cost_ms": spec.cost_ms,
+        "processed_fps": len(proc) / locked_s if locked_s > 0 else math.nan,
+        "true_position_error_m": M.nan_stat(true_pos, "median"),
+        "true_position_error_m_max": float(np.nanmax(true_pos)) if true_pos.size else math.nan,
+        "true_yaw_error_rad": M.nan_stat(true_yaw, "median"),
+        "lost_at_s": (int(lost["frame_seq"].iloc[0]) - lock_k) / fps if len(lost) else math.nan,
+    }

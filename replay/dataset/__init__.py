@@ -1,0 +1,1 @@
+"""Dataset publishing: the index, manifest rows, Croissant, datasheet."""

@@ -1,0 +1,1 @@
+"""Reports and statistics: tables, intervals, rankings, plots."""
