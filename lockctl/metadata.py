@@ -21,7 +21,8 @@ from typing import TYPE_CHECKING, Any, NamedTuple
 import cv2
 
 from lockctl.core.control import Gains
-from lockctl.video.sources import JPEG_QUALITY, RESIZE_METHOD
+from lockctl.core.tracking import RESIZE_METHOD
+from lockctl.video.sources import JPEG_QUALITY
 from recorder.naming import parse_name
 from recorder.typestore import SCHEMA_VERSION
 

@@ -12,6 +12,10 @@ import time
 from pathlib import Path
 from typing import Any
 
+from lockctl.errors import LockctlError
+from recorder.errors import RovlockError
+from replay.errors import ReplayError
+
 REPLAY_EPILOG = """\
 The failure criterion (FAIL) is documented in replay/criterion.py and docs/replay.md.
 
@@ -130,7 +134,6 @@ def add_parallel_options(
 
 def check_parallel(args: argparse.Namespace) -> None:
     """ReplayError for options of ``add_parallel_options`` that cannot work together."""
-    from replay.errors import ReplayError
 
     if args.jobs < 1:
         msg = f"--jobs must be at least 1, got {args.jobs}"
@@ -142,10 +145,8 @@ def check_parallel(args: argparse.Namespace) -> None:
 
 
 def _trackers(text: str) -> list[str]:
-    from lockctl.errors import LockctlError
     from lockctl.trackers.opencv import TRACKER_NAMES
     from lockctl.trackers.registry import choices, resolve
-    from replay.errors import ReplayError
 
     # module:attribute keeps its case; names are lowercase
     names = [t.strip() if ":" in t else t.strip().lower() for t in text.split(",") if t.strip()]
@@ -175,10 +176,8 @@ def _trackers(text: str) -> list[str]:
 
 def _plan(args: argparse.Namespace, warn: list[str]) -> tuple[list[Any], list[Any]]:
     """(jobs, logs) for the paths and trackers; bad files named explicitly are errors."""
-    from lockctl.errors import LockctlError
     from lockctl.trackers.registry import parse_params, recorded_spec
     from replay.criterion import FailCriterion
-    from replay.errors import ReplayError
     from replay.runner import Job
     from replay.source import find_recordings, load_session_cached
 
@@ -201,7 +200,7 @@ def _plan(args: argparse.Namespace, warn: list[str]) -> tuple[list[Any], list[An
     for f in files:
         try:
             log = load_session_cached(f)
-        except ReplayError as exc:
+        except RovlockError as exc:  # ReplayError, or DamagedError
             if f.resolve() in explicit:
                 raise
             warn.append(f"skipped {f.name}: {exc}")
@@ -229,7 +228,6 @@ def _plan(args: argparse.Namespace, warn: list[str]) -> tuple[list[Any], list[An
 
 
 def _prepare_out(out: Path) -> None:
-    from replay.errors import ReplayError
 
     if out.exists() and not out.is_dir():
         msg = f"{out}: exists and is not a folder"
@@ -251,7 +249,6 @@ def _old_results(out: Path) -> list[Path]:
 
 def run_replay(args: argparse.Namespace) -> int:
     from recorder.files import StagedFiles
-    from replay.errors import ReplayError
     from replay.executors import JobFailure, run_jobs
 
     t0 = time.monotonic()

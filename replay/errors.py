@@ -1,23 +1,13 @@
-"""The one error class of replay."""
+"""The one error class of replay (a damaged recording is ``recorder.errors.DamagedError``,
+re-exported here: one class, whoever reads the file)."""
 
 from __future__ import annotations
 
+from recorder.errors import DamagedError, RovlockError
 
-class ReplayError(Exception):
-    """Bad input or failure while replaying, reporting or exporting; one line.
-
-    ``status`` is the exit status ``rovlock`` gives it: 2 for bad input (the default),
-    1 for a fault while working (a disk full, a vehicle gone).
-    """
-
-    def __init__(self, msg: str, *, status: int = 2) -> None:
-        super().__init__(msg)
-        self.status = status
+__all__ = ["DamagedError", "ReplayError"]
 
 
-class DamagedError(ReplayError):
-    """A recording is damaged (a CRC or a length does not match): a fault in the data,
-    exit status 1."""
-
-    def __init__(self, msg: str, *, status: int = 1) -> None:
-        super().__init__(msg, status=status)
+class ReplayError(RovlockError):
+    """Bad input or failure while replaying, reporting or exporting; one line
+    (``status`` 2 for bad input, the default; 1 for a fault while working)."""

@@ -24,6 +24,7 @@ from collections.abc import Callable, Sequence
 from dataclasses import replace
 from typing import Any, NamedTuple
 
+from recorder.errors import RovlockError
 from replay.errors import ReplayError
 from replay.runner import READ_AHEAD, Job, RunResult, run_job
 
@@ -48,13 +49,10 @@ def run_safely(
     """
     import cv2
 
-    from lockctl.errors import LockctlError
-    from recorder.errors import RecorderError
-
     cv2.setNumThreads(1)
     try:
         return run_job(job, progress, read_ahead=read_ahead)
-    except (ReplayError, LockctlError, RecorderError) as exc:
+    except RovlockError as exc:
         return JobFailure(job, str(exc))
     except MemoryError:
         return JobFailure(job, "out of memory")

@@ -20,6 +20,7 @@ from typing import Any, NamedTuple
 
 import numpy as np
 
+from lockctl.errors import LockctlError
 from recorder import records as R
 from replay.source import SessionLog, iter_frames
 
@@ -39,7 +40,6 @@ class _Failed(NamedTuple):
 
 def decode(fr: R.FrameRecord) -> np.ndarray | None:
     """The JPEG decode of a frame as live (``lockctl.video.sources.decode_jpeg``); None if bad."""
-    from lockctl.errors import LockctlError
     from lockctl.video.sources import decode_jpeg
 
     try:

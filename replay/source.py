@@ -19,10 +19,10 @@ from typing import TYPE_CHECKING, Any
 import numpy as np
 
 from recorder import records as R
-from recorder.errors import RecorderError
+from recorder.errors import DamagedError, RecorderError
 from recorder.naming import PART_SUFFIX, SUFFIX, finished_name, parse_name, recording_stem
 from recorder.typestore import CAMERA_TOPICS
-from replay.errors import DamagedError, ReplayError
+from replay.errors import ReplayError
 from replay.segments import Segment, lock_segments
 
 if TYPE_CHECKING:
@@ -182,14 +182,12 @@ def open_log(path: str | os.PathLike[str]) -> Recording:
     ``recorder.read.reader.open_recording``; ReplayError with the reader's one-line reason when it
     cannot (replay, export and the dataset tools all open recordings here).  Not
     ``lockctl.video.sources.open_source``, which opens a live video URL."""
-    from recorder.errors import DamagedError as RecordingDamaged
     from recorder.read.reader import open_recording
 
     try:
         return open_recording(path)
-    except RecordingDamaged as exc:
-        msg = str(exc)
-        raise DamagedError(msg) from None
+    except DamagedError:
+        raise  # the one damage error, whoever reads the file
     except RecorderError as exc:
         msg = str(exc)
         raise ReplayError(msg) from None

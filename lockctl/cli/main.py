@@ -21,6 +21,7 @@ import sys
 from collections.abc import Iterator, Sequence
 
 from lockctl import __version__
+from recorder.errors import RovlockError
 
 #: subcommand name -> module that registers it (order = order in --help)
 COMMANDS: dict[str, str] = {
@@ -87,11 +88,8 @@ def build_parser() -> argparse.ArgumentParser:
 
 
 def _known_errors() -> tuple[type[BaseException], ...]:
-    from lockctl.errors import LockctlError
-    from recorder.errors import RecorderError
-    from replay.errors import ReplayError
 
-    return (LockctlError, RecorderError, ReplayError)
+    return (RovlockError,)
 
 
 def _deepest(parser: argparse.ArgumentParser, args: argparse.Namespace) -> argparse.ArgumentParser:

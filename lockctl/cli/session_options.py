@@ -87,7 +87,7 @@ def session_config(args: argparse.Namespace) -> EngineConfig:
     from lockctl.core.control import DEFAULT_GAINS, Gains
     from lockctl.engine import EngineConfig
     from lockctl.engine.config import validate_config
-    from lockctl.link.vehicle import load_signing_key
+    from lockctl.signing import load_signing_key
     from lockctl.sim.config import parse_size
     from lockctl.trackers.registry import parse_params, tracker_name
 

@@ -15,6 +15,8 @@ import math
 import time
 from typing import Any
 
+from lockctl.errors import LockctlError
+
 EPILOG = """example:
   rovlock vehicle --vehicle udpin:0.0.0.0:14550
   rovlock vehicle --vehicle udpin:0.0.0.0:14550 --mode ALT_HOLD --arm --json
@@ -112,7 +114,6 @@ def _report(link: Any, asked: dict[str, float]) -> dict[str, Any]:
 
 
 def run(args: argparse.Namespace) -> int:
-    from lockctl.errors import LockctlError
 
     try:
         return _run(args)
@@ -126,7 +127,6 @@ def _run(args: argparse.Namespace) -> int:
     from pathlib import Path
 
     from lockctl.cli.lock import check_seconds
-    from lockctl.errors import LockctlError
     from lockctl.link import preflight
     from lockctl.link.params import check_value, parse_assignment
     from lockctl.link.vehicle import VehicleLink, mode_number
@@ -190,7 +190,6 @@ def _run(args: argparse.Namespace) -> int:
 
 def _set_params(link: Any, wanted: list[tuple[str, float]], actions: list[dict[str, Any]]) -> None:
     """PARAM_SET each; a name the vehicle lacks is bad input (exit 2), a lost answer a fault."""
-    from lockctl.errors import LockctlError
 
     for name, _ in wanted:
         if not link.read_params((name,), timeout_s=1.5):
@@ -212,7 +211,6 @@ def _set_params(link: Any, wanted: list[tuple[str, float]], actions: list[dict[s
 
 
 def _act(actions: list[dict[str, Any]], what: str, fn: Any) -> None:
-    from lockctl.errors import LockctlError
 
     try:
         fn()

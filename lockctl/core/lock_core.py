@@ -52,6 +52,7 @@ from lockctl.core.tracking import (
     PROBE_STEPS,
     REF_ROI,
     REF_TRACKER,
+    RESIZE_METHOD,
     TRACKER_REFERENCE,
     TrackerRun,
     fmt_box,
@@ -60,7 +61,6 @@ from lockctl.core.tracking import (
 )
 from lockctl.errors import LockctlError
 from lockctl.trackers.registry import tracker_name
-from lockctl.video.sources import RESIZE_METHOD
 from recorder.records import EventRecord, ImuRecord, Record
 
 MAX_DT_S = 0.5

@@ -1,7 +1,7 @@
 """The tracker step, one rule for the live engine, replay and the bench.
 
 A tracker works on the *working image*: the camera frame resized to the recorded working
-size (``lockctl.video.sources.resize_for_tracker``; the simulator's oracle ``truth`` takes the
+size (``resize_for_tracker``; the simulator's oracle ``truth`` takes the
 camera frame).  It is initialised there on the operator's box scaled by ``scale`` (working
 pixels per camera pixel), and every box it reports is scaled back by ``1 / scale``, so
 everything outside this module is in camera pixels.  ``TrackerRun`` is that: made and
@@ -28,6 +28,7 @@ import time
 from collections.abc import Callable
 from typing import Any, NamedTuple
 
+import cv2
 import numpy as np
 
 from lockctl.core.failure import ORACLE
@@ -35,7 +36,16 @@ from lockctl.core.geometry import Box
 from lockctl.errors import LockctlError
 from lockctl.trackers.opencv import FIXED_SCALE, create_tracker
 from lockctl.trackers.registry import fixed_scale
-from lockctl.video.sources import resize_for_tracker
+
+RESIZE_METHOD = "INTER_AREA"  # recorded; replay resizes the same way
+
+
+def resize_for_tracker(frame: np.ndarray, size: tuple[int, int] | None) -> np.ndarray:
+    """Deterministic resize to the tracker's working size (w, h); None keeps the frame."""
+    if size is None or (frame.shape[1], frame.shape[0]) == tuple(size):
+        return frame
+    return cv2.resize(frame, (int(size[0]), int(size[1])), interpolation=cv2.INTER_AREA)
+
 
 #: trackers probed at lock start (fail from the first update for some sizes, see probe_box)
 FIRST_UPDATE_PROBE = frozenset({"mosse"})

@@ -4,11 +4,9 @@ re-exports them)."""
 
 from __future__ import annotations
 
-import hashlib
 import os
 import re
 from dataclasses import dataclass, field
-from pathlib import Path
 from typing import Any
 
 # ArduPilot's MAVLink 2 dialect (signing, MANUAL_CONTROL extensions), for messages and
@@ -87,24 +85,6 @@ def mode_number(mode: str | int) -> int:
         msg = f"unknown mode {mode!r}: one of {', '.join(MODES)} or a number"
         raise LockctlError(msg)
     return MODES[mode.upper()]
-
-
-def load_signing_key(path: Path) -> bytes:
-    """32 raw bytes, 64 hex digits, or a passphrase (SHA-256, as QGC/Mission Planner do)."""
-    try:
-        raw = Path(path).read_bytes()
-    except OSError as exc:
-        msg = f"signing key {path}: {exc.strerror or exc}"
-        raise LockctlError(msg) from None
-    if len(raw) == 32:
-        return raw
-    text = raw.decode("utf-8", "replace").strip()
-    if re.fullmatch(r"[0-9a-fA-F]{64}", text):
-        return bytes.fromhex(text)
-    if not text:
-        msg = f"signing key {path} is empty"
-        raise LockctlError(msg)
-    return hashlib.sha256(text.encode()).digest()
 
 
 def result_name(res: int) -> str:

@@ -30,6 +30,7 @@ from lockctl.link import params as link_params
 from lockctl.link.base import MODE_NAMES, MODES, NEUTRAL, LinkStatus, mav, mode_number, parse_url
 from lockctl.link.params import PARAM_NAMES
 from lockctl.link.state import LinkState
+from lockctl.signing import load_signing_key
 from recorder.records import ImuRecord, MavlinkRecord
 
 __all__ = [
@@ -42,7 +43,6 @@ __all__ = [
     "mav",
     "mode_number",
 ]
-load_signing_key = link_base.load_signing_key  # re-exported: the simulator reads keys the same way
 
 
 class VehicleLink:

@@ -27,7 +27,6 @@ import socket
 import threading
 import time
 from collections.abc import Callable
-from pathlib import Path
 from types import SimpleNamespace
 
 from pymavlink.dialects.v20 import ardupilotmega as mavlink2
@@ -45,15 +44,6 @@ from lockctl.sim.mavlink_telemetry import (
 mav = mavlink2
 _SEC = 1_000_000_000
 PEER_TTL_NS = 10 * _SEC  # answer an address for this long after its last packet
-
-
-def load_signing_key(path: Path | str) -> bytes:
-    """The 32-byte MAVLink 2 key of a key file, read exactly as the engine's link reads it
-    (32 raw bytes, 64 hex digits, or a passphrase hashed with SHA-256), so the simulator and
-    the controller given the same file always agree."""
-    from lockctl.link.vehicle import load_signing_key as link_load_signing_key
-
-    return link_load_signing_key(Path(path))
 
 
 def parse_mavlink_url(url: str) -> tuple[str, str, int]:

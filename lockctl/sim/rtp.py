@@ -28,10 +28,10 @@ from typing import NamedTuple
 import numpy as np
 
 from lockctl.errors import LockctlError
+from lockctl.video.h264 import NAL_FU_A, NAL_PPS, NAL_SPS, split_annexb
 
 PAYLOAD_TYPE = 96
 CLOCK_HZ = 90_000
-NAL_SPS, NAL_PPS, NAL_IDR, NAL_FU_A = 7, 8, 5, 28
 
 
 class AccessUnit(NamedTuple):
@@ -41,26 +41,6 @@ class AccessUnit(NamedTuple):
     stamp_ns: int
     data: bytes
     keyframe: bool
-
-
-def split_annexb(data: bytes) -> list[bytes]:
-    """NAL units of an Annex B byte stream, start codes removed."""
-    nals: list[bytes] = []
-    i, n = 0, len(data)
-    starts: list[int] = []
-    while i < n - 2:
-        if data[i] == 0 and data[i + 1] == 0 and data[i + 2] == 1:
-            starts.append(i + 3)
-            i += 3
-        else:
-            i += 1
-    for k, s in enumerate(starts):
-        end = starts[k + 1] - 3 if k + 1 < len(starts) else n
-        while end > s and data[end - 1] == 0 and k + 1 < len(starts):
-            end -= 1  # the zero byte of a 4-byte start code belongs to the next NAL
-        if end > s:
-            nals.append(data[s:end])
-    return nals
 
 
 def parse_video_url(url: str) -> tuple[str, int]:

@@ -32,12 +32,12 @@ from typing import Any
 import numpy as np
 
 from lockctl.errors import LockctlError
+from lockctl.signing import load_signing_key
 from lockctl.sim.ardusub import ArduSub, VehicleState
 from lockctl.sim.config import SimConfig
 from lockctl.sim.mavlink_server import (
     MavlinkServer,
     Telemetry,
-    load_signing_key,
     parse_mavlink_url,
 )
 from lockctl.sim.physics import NEUTRAL_THRUST, Thrust

@@ -29,15 +29,9 @@ from typing import Any
 import numpy as np
 
 from lockctl.errors import LockctlError
+from lockctl.video.h264 import NAL_IDR, NAL_PPS, NAL_SPS, nal_types, parameter_sets
 
-_START = b"\x00\x00\x00\x01"
 READ_TIMEOUT_S = 1.0  # a live stream silent this long is broken: reopen it
-
-
-def _nal_types(data: bytes) -> set[int]:
-    from lockctl.sim.rtp import split_annexb
-
-    return {n[0] & 0x1F for n in split_annexb(data) if n}
 
 
 class AvSource:
@@ -200,14 +194,10 @@ class AvSource:
         return out
 
     def _h264(self, data: bytes, key: bool) -> Any:
-        types = _nal_types(data)
-        key = key or 5 in types
-        if 7 in types and 8 in types:
-            from lockctl.sim.rtp import split_annexb
-
-            self._sps_pps = b"".join(
-                _START + n for n in split_annexb(data) if n and n[0] & 0x1F in (7, 8)
-            )
+        types = nal_types(data)
+        key = key or NAL_IDR in types
+        if NAL_SPS in types and NAL_PPS in types:
+            self._sps_pps = parameter_sets(data)
         elif key and self._sps_pps:
             data = self._sps_pps + data  # a recording may start at any keyframe
         if self._need_key and not key:

@@ -38,7 +38,6 @@ from lockctl.video.jitter import JitterConfig
 from lockctl.video.rtp_source import POLICIES, RtpH264Source
 
 JPEG_QUALITY = 90
-RESIZE_METHOD = "INTER_AREA"  # recorded; replay resizes the same way
 _START = b"\x00\x00\x00\x01"
 
 
@@ -71,13 +70,6 @@ def encode_jpeg(frame_bgr: np.ndarray, quality: int = JPEG_QUALITY) -> bytes:
         msg = "JPEG encoding failed"
         raise LockctlError(msg)
     return buf.tobytes()
-
-
-def resize_for_tracker(frame: np.ndarray, size: tuple[int, int] | None) -> np.ndarray:
-    """Deterministic resize to the tracker's working size (w, h); None keeps the frame."""
-    if size is None or (frame.shape[1], frame.shape[0]) == tuple(size):
-        return frame
-    return cv2.resize(frame, (int(size[0]), int(size[1])), interpolation=cv2.INTER_AREA)
 
 
 class H264Decoder:

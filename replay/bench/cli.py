@@ -17,6 +17,7 @@ from pathlib import Path
 from typing import Any
 
 from replay.cli import add_parallel_options
+from replay.errors import ReplayError
 
 EPILOG = """\
 Each tracker update is charged a compute cost in virtual time (--costs), so a slow
@@ -109,7 +110,6 @@ def register(subparsers: Any) -> None:
 
 
 def _prepare(out: Path) -> None:
-    from replay.errors import ReplayError
 
     if out.exists() and not out.is_dir():
         msg = f"{out}: exists and is not a folder"
@@ -250,7 +250,6 @@ def run(args: argparse.Namespace) -> int:
 def _index(out: Path) -> str:
     """Make DIR a dataset (manifest + datasheet), so ``rovlock dataset check DIR`` passes."""
     from replay.dataset.index import index_dataset
-    from replay.errors import ReplayError
 
     try:
         index_dataset(out)

@@ -58,6 +58,7 @@ from lockctl.core.lock_core import CoreFrame, LockCore, StepOutput
 from lockctl.core.lock_state import LockState
 from lockctl.core.newest_frame import NewestFrame
 from lockctl.sim.config import SimConfig
+from recorder.errors import RecorderError
 from recorder.naming import AcquisitionName
 from recorder.records import FrameRecord, ImuRecord, TrackRecord
 from replay.bench.closed_loop_record import BENCH_EPOCH_NS, Recorder, VirtualClock, open_recorder
@@ -348,7 +349,6 @@ class _ClosedLoopRun:
 
     # -- the end ---------------------------------------------------------------------------
     def _finish_recording(self) -> None:
-        from recorder.errors import RecorderError
 
         if self.rec is None:
             return

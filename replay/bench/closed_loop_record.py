@@ -22,6 +22,7 @@ from lockctl.metadata import (
     session_metadata,
 )
 from lockctl.sim.config import SimConfig
+from recorder.errors import RecorderError
 from recorder.records import Record
 from replay.errors import ReplayError
 
@@ -110,7 +111,6 @@ def open_recorder(
     spec: RunSpec, core: LockCore, cfg: SimConfig, gains: Gains, clock: Any
 ) -> Recorder:
     """The run's recording, opened at the lock (the metadata records the lock's tracker)."""
-    from recorder.errors import RecorderError
     from recorder.writer import SessionWriter
 
     try:

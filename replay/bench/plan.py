@@ -13,6 +13,9 @@ import sys
 from pathlib import Path
 from typing import Any
 
+from lockctl.errors import LockctlError
+from replay.errors import ReplayError
+
 #: ties among the trackers that are busy on every frame, broken by the wall time measured
 #: per run on this machine (docs/bench.md: MIL 135-275 s, CSRT 115-125 s, Boosting 46-130 s)
 _SLOW_ORDER = ("mil", "csrt", "boosting")
@@ -20,7 +23,6 @@ _RENDER_MS = 6.0  # render + JPEG encode and decode of one frame (perf/perf_sim.
 
 
 def _list(text: str, allowed: tuple[str, ...], what: str) -> list[str]:
-    from replay.errors import ReplayError
 
     items = [t.strip() for t in text.split(",") if t.strip()]
     bad = [t for t in items if t not in allowed]
@@ -33,10 +35,8 @@ def _list(text: str, allowed: tuple[str, ...], what: str) -> list[str]:
 def _trackers(text: str) -> tuple[list[str], dict[str, str]]:
     """The names of --trackers (built-ins, plugins' names, module:attribute) and, for
     the plugins, the spec a worker process imports them by."""
-    from lockctl.errors import LockctlError
     from lockctl.trackers.opencv import ALL_TRACKERS
     from lockctl.trackers.registry import BUILTIN, choices, resolve
-    from replay.errors import ReplayError
 
     items = [t.strip() for t in text.split(",") if t.strip()]
     names: list[str] = []
@@ -65,7 +65,6 @@ def _trackers(text: str) -> tuple[list[str], dict[str, str]]:
 
 
 def _seeds(text: str) -> list[int]:
-    from replay.errors import ReplayError
 
     try:
         seeds = [int(s) for s in text.split(",") if s.strip()]
@@ -78,7 +77,6 @@ def _seeds(text: str) -> list[int]:
 
 
 def _seeds_of(args: argparse.Namespace) -> list[int]:
-    from replay.errors import ReplayError
 
     repeats = getattr(args, "repeats", None)
     if repeats is None:
@@ -96,7 +94,6 @@ def _costs(source: str, names: list[str], spec_of: dict[str, str]) -> dict[str, 
     """The cost model of ``--costs`` (reference, measure or a costs.json), with a cost for
     every tracker of the plan: a plugin's is measured now (and kept in costs.json)."""
     from replay.bench.report import load_costs, measure_costs, reference_costs
-    from replay.errors import ReplayError
 
     if source == "reference":
         costs = reference_costs()
@@ -127,12 +124,10 @@ def _costs(source: str, names: list[str], spec_of: dict[str, str]) -> dict[str, 
 def plan(args: argparse.Namespace) -> tuple[list[Any], dict[str, Any]]:
     """The run specs in report order, and the cost model; checked before anything runs."""
     from lockctl.core.control import Gains
-    from lockctl.errors import LockctlError
     from lockctl.trackers.opencv import ALL_TRACKERS
     from recorder.files import part_path_for
     from replay.bench.closed_loop import RunSpec
     from replay.cli import check_parallel
-    from replay.errors import ReplayError
 
     names, spec_of = (
         (list(ALL_TRACKERS), {}) if args.trackers == "all" else _trackers(args.trackers)

@@ -6,6 +6,8 @@ import argparse
 from pathlib import Path
 from typing import TYPE_CHECKING
 
+from replay.errors import ReplayError
+
 if TYPE_CHECKING:
     from replay.dataset.croissant import PublishInfo
 
@@ -114,7 +116,6 @@ def publish_info(args: argparse.Namespace) -> PublishInfo:
     import datetime as dt
 
     from replay.dataset.croissant import PublishInfo
-    from replay.errors import ReplayError
 
     if args.date_published:
         try:

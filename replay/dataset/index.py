@@ -36,6 +36,7 @@ from collections.abc import Callable, Iterator
 from pathlib import Path
 from typing import Any, NamedTuple
 
+from recorder.errors import RecorderError
 from recorder.files import STAGING_SUFFIX
 from recorder.naming import PART_SUFFIX, SUFFIX
 from replay.dataset.croissant import PublishInfo, check_croissant
@@ -196,7 +197,6 @@ def _check_file(
     entry: dict[str, Any] | None,
     sha256: Callable[[Path], str] = sha256_file,
 ) -> Iterator[str]:
-    from recorder.errors import RecorderError
     from recorder.naming import parse_name
     from recorder.typestore import TOPIC_TYPES, msgdef, validate_metadata
     from replay.source import open_log

@@ -13,6 +13,7 @@ import hashlib
 from pathlib import Path
 from typing import Any
 
+from recorder.errors import RecorderError
 from recorder.naming import SUFFIX
 from replay.errors import ReplayError
 
@@ -61,7 +62,6 @@ def name_mismatch(path: Path, metadata: dict[str, Any]) -> str:
     """ "" when the file's name says the experiment its session metadata says, else what
     differs (a recording copied or renamed under another experiment's name).  The repeat
     number is not compared: the writer may take the next free ``-rN`` at creation."""
-    from recorder.errors import RecorderError
     from recorder.naming import parse_name
 
     acq = metadata.get("acquisition")
@@ -157,7 +157,6 @@ def live_result(log: Any, frame_size: tuple[int, int]) -> dict[str, Any]:
 
 def summarize(folder: Path, path: Path) -> dict[str, Any]:
     """The manifest row of one recording."""
-    from recorder.errors import RecorderError
     from recorder.naming import parse_name
     from replay.source import CAMERA_TOPICS, load_session
 

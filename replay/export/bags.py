@@ -37,7 +37,7 @@ from collections.abc import Callable
 from pathlib import Path
 from typing import Any, Literal, NamedTuple
 
-from recorder.errors import DamagedError as RecordingDamaged
+from recorder.errors import RovlockError
 from recorder.files import STAGING_SUFFIX, part_path_for
 from recorder.naming import SUFFIX
 from replay.errors import DamagedError, ReplayError
@@ -324,10 +324,8 @@ def export_recording(
             if sink is not None:
                 sink.abort()
             _remove(cleanup)
-            if isinstance(exc, ReplayError):
+            if isinstance(exc, RovlockError):  # ours, or damage verify() could not see (a race)
                 raise
-            if isinstance(exc, RecordingDamaged):  # damage verify() could not see (a race)
-                raise DamagedError(str(exc)) from None
             # a fault of the disk (full, a file size limit, the folder removed): sqlite says
             # "database or disk is full", rosbags wraps it in a WriterError
             if isinstance(exc, OSError):

@@ -5,6 +5,8 @@ from __future__ import annotations
 import argparse
 from pathlib import Path
 
+from replay.errors import ReplayError
+
 DESCRIPTION = """\
 Export recordings to ROS bags with every topic and message and the recorded times.
 
@@ -67,7 +69,6 @@ def register(subparsers: argparse._SubParsersAction) -> None:
 
 
 def run(args: argparse.Namespace) -> int:
-    from replay.errors import ReplayError
     from replay.export.bags import default_output, export_recording
 
     paths = expand(args.paths)
@@ -109,7 +110,6 @@ def expand(paths: list[Path]) -> list[Path]:
     """Files as given; a folder gives its ``*.mcap`` files (``.mcap.part`` ones need
     ``rovlock recover`` first and are named in the error if nothing else is there)."""
     from recorder.naming import PART_SUFFIX, SUFFIX
-    from replay.errors import ReplayError
 
     out: list[Path] = []
     for p in paths:
@@ -129,7 +129,6 @@ def expand(paths: list[Path]) -> list[Path]:
 def preflight(paths: list[Path], *, salvage: bool = False) -> None:
     """Refuse a truncated, unreadable or (without ``salvage``) damaged recording before
     any output is written."""
-    from replay.errors import ReplayError
     from replay.export.bags import check_damage
     from replay.source import open_log
 

@@ -37,6 +37,7 @@ from typing import Any
 import numpy as np
 
 from recorder import records as R
+from recorder.errors import RovlockError
 from recorder.files import part_path_for
 from replay.errors import ReplayError
 
@@ -235,7 +236,7 @@ def export_rerun(
             _publish(part, out)
         except BaseException as exc:
             part.unlink(missing_ok=True)
-            if isinstance(exc, ReplayError) or not isinstance(exc, Exception):
+            if isinstance(exc, RovlockError) or not isinstance(exc, Exception):
                 raise  # ours already, or an interrupt
             detail = exc.strerror if isinstance(exc, OSError) and exc.strerror else exc
             msg = f"cannot write {out}: {detail}"

@@ -20,6 +20,8 @@ from pathlib import Path
 
 import pandas as pd
 
+from replay.errors import ReplayError
+
 #: summary columns, in order (timing columns last and listed in TIMING_COLUMNS)
 SUMMARY_COLUMNS = (
     "recording",
@@ -77,7 +79,6 @@ def validate_rows(rows: object, source: str) -> list[dict]:
     anything is built from them: a summary from another tool, or one edited by hand into
     something else, is a one-line ReplayError naming the row and the column.  ``fail``
     comes back as a bool."""
-    from replay.errors import ReplayError
 
     if not isinstance(rows, list) or not rows:
         msg = f"{source}: not a rovlock summary (expected a non-empty list of runs)"

@@ -9,6 +9,7 @@ import numpy as np
 import pytest
 from engine_fakes import FakeCamera, free_udp_port
 
+from lockctl.core.tracking import resize_for_tracker
 from lockctl.errors import LockctlError
 from lockctl.video.sources import (
     H264Decoder,
@@ -18,7 +19,6 @@ from lockctl.video.sources import (
     decode_jpeg,
     open_source,
     parse_sdp,
-    resize_for_tracker,
 )
 
 

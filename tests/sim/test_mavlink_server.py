@@ -6,6 +6,7 @@ a thread at 200 Hz in wall-clock time, so these tests do not depend on the rende
 
 from __future__ import annotations
 
+import hashlib
 import os
 
 os.environ.setdefault("MAVLINK20", "1")  # a MAVLink 2 ground station, whatever ran before
@@ -22,11 +23,11 @@ from pymavlink import mavutil
 from sim_gcs import command, wait_msg
 
 from lockctl.errors import LockctlError
+from lockctl.signing import load_signing_key
 from lockctl.sim.ardusub import ArduSub, VehicleState
 from lockctl.sim.mavlink_server import (
     MavlinkServer,
     Telemetry,
-    load_signing_key,
     parse_mavlink_url,
 )
 from lockctl.sim.physics import STANDARD, PoolLimits, Thrust, Vehicle
@@ -332,15 +333,18 @@ def test_udpin_answers_whoever_talks_to_it() -> None:
         gcs.close()
 
 
-def test_key_file_formats_agree_with_the_link(tmp_path: Path) -> None:
-    from lockctl.link.vehicle import load_signing_key as link_key
-
+def test_key_file_formats(tmp_path: Path) -> None:
+    """The simulator and the link read a key file with the one lockctl.signing reader:
+    32 raw bytes, 64 hex digits, or a passphrase hashed with SHA-256 (as QGC does)."""
     raw = bytes(range(32))
-    cases = {"raw.key": raw, "hex.key": (raw.hex() + "\n").encode(), "pass.key": b"secret\n"}
-    for name, content in cases.items():
+    cases = {
+        "raw.key": (raw, raw),
+        "hex.key": ((raw.hex() + "\n").encode(), raw),
+        "pass.key": (b"secret\n", hashlib.sha256(b"secret").digest()),
+    }
+    for name, (content, key) in cases.items():
         (tmp_path / name).write_bytes(content)
-        assert load_signing_key(tmp_path / name) == link_key(tmp_path / name)
-    assert load_signing_key(tmp_path / "raw.key") == raw
+        assert load_signing_key(tmp_path / name) == key
     with pytest.raises(LockctlError):
         load_signing_key(tmp_path / "missing.key")
 

@@ -19,8 +19,8 @@ from lockctl.sim.rtp import (
     RtpPacketizer,
     RtpStreamer,
     parse_video_url,
-    split_annexb,
 )
+from lockctl.video.h264 import split_annexb
 from lockctl.video.sources import RtpH264Source, parse_sdp
 
 W, H = 320, 240
