@@ -24,6 +24,7 @@ lint: $(STAMP)
 	$(BIN)/ruff check lockctl recorder replay tests perf examples
 	$(BIN)/ruff format --check lockctl recorder replay tests perf examples
 	$(BIN)/mypy lockctl recorder replay
+	$(BIN)/lint-imports
 
 # the performance benchmarks (perf/); not `rovlock bench`, the paper's experiment
 perf: $(STAMP)

@@ -22,7 +22,7 @@ import cv2
 
 from lockctl.core.control import Gains
 from lockctl.core.tracking import RESIZE_METHOD
-from lockctl.video.sources import JPEG_QUALITY
+from lockctl.video.frames import JPEG_QUALITY
 from recorder.naming import parse_name
 from recorder.typestore import SCHEMA_VERSION
 

@@ -38,13 +38,13 @@ def run() -> dict:
     from lockctl.core.control import DEFAULT_GAINS, Controller
     from lockctl.core.deviation import compute_deviation
     from lockctl.core.failure import FailureDetector
-    from lockctl.core.geometry import Box
     from lockctl.core.lock_core import CoreFrame, LockCore
     from lockctl.engine.plumbing import Attitudes
+    from lockctl.geometry import Box
     from lockctl.sim.config import SimConfig
     from lockctl.sim.lockstep import Lockstep
-    from lockctl.trackers.opencv import create_tracker
-    from lockctl.video.sources import VideoFrame, decode_jpeg, encode_jpeg
+    from lockctl.trackers.factory import create_tracker
+    from lockctl.video.frames import VideoFrame, decode_jpeg, encode_jpeg
     from recorder.records import ImuRecord
     from replay.bench.closed_loop import RunSpec, run_closed_loop
 

@@ -104,7 +104,8 @@ def _rosbags_convert(src: Path, dst: Path, target: str) -> None:
 
 
 def run() -> dict:
-    from replay.export.bags import TARGETS, export_recording
+    from replay.export.bags import TARGETS
+    from replay.export.targets import export_recording
 
     figures: dict[str, object] = {"recording_s": SECONDS, "fps": FPS, "repeats": REPEATS}
     with tempfile.TemporaryDirectory(prefix="rovlock-perf-export-") as tmp:

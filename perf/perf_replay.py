@@ -38,8 +38,8 @@ sys.path.insert(0, str(ROOT / "tests" / "replay"))
 def _bare_loop(path: Path, tracker: str) -> tuple[int, float, float]:
     """(frames, seconds, CPU seconds) of decode + resize + update on frames read before."""
     from lockctl.core.tracking import resize_for_tracker
-    from lockctl.trackers.opencv import create_tracker
-    from lockctl.video.sources import decode_jpeg
+    from lockctl.trackers.factory import create_tracker
+    from lockctl.video.frames import decode_jpeg
     from recorder.read.reader import open_recording
     from replay.source import load_session
 

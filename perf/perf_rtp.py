@@ -30,9 +30,9 @@ import numpy as np
 sys.path.insert(0, str(Path(__file__).resolve().parents[1]))
 
 from lockctl.sim.rtp import RtpPacketizer
+from lockctl.video.frames import H264Decoder
 from lockctl.video.jitter import JitterBuffer, Out, parse_rtp
 from lockctl.video.rtp_source import H264Depacketizer
-from lockctl.video.sources import H264Decoder
 
 SIZES = {"720p": (1280, 720, 3000), "1080p": (1920, 1080, 6000)}
 FPS = 30

@@ -44,8 +44,8 @@ def _frames(n: int, seed: int = 11) -> tuple[list[np.ndarray], list[tuple[float,
 
 
 def measure(name: str, frames: list[np.ndarray], box0: tuple[float, ...]) -> dict[str, float]:
-    from lockctl.core.geometry import Box
-    from lockctl.trackers.opencv import create_tracker
+    from lockctl.geometry import Box
+    from lockctl.trackers.factory import create_tracker
 
     tracker = create_tracker(name)
     tracker.init(frames[0], Box(*box0))

@@ -15,6 +15,7 @@ from typing import Any
 from lockctl.errors import LockctlError
 from recorder.errors import RovlockError
 from replay.errors import ReplayError
+from replay.options import add_parallel_options, check_parallel
 
 REPLAY_EPILOG = """\
 The failure criterion (FAIL) is documented in replay/criterion.py and docs/replay.md.
@@ -110,38 +111,6 @@ def register(subparsers: Any) -> None:
         )
         r.add_argument("dir", metavar="DIR", help="a folder written by rovlock replay")
         r.set_defaults(func=run_report)
-
-
-def add_parallel_options(
-    parser: argparse.ArgumentParser,
-    *,
-    jobs_default: int,
-    jobs_help: str,
-    engine_help: str,
-    scheduler_note: str = "",
-) -> None:
-    """``--jobs``, ``--engine`` and ``--scheduler``: how ``replay.executors.run_jobs`` spreads
-    the work, for ``rovlock replay`` and ``rovlock bench`` alike (``check_parallel``)."""
-    parser.add_argument("--jobs", type=int, default=jobs_default, metavar="N", help=jobs_help)
-    parser.add_argument("--engine", default="local", choices=("local", "dask"), help=engine_help)
-    parser.add_argument(
-        "--scheduler",
-        metavar="ADDRESS",
-        help="Dask scheduler address, e.g. tcp://host:8786 (default: a local cluster of "
-        f"--jobs workers){scheduler_note}",
-    )
-
-
-def check_parallel(args: argparse.Namespace) -> None:
-    """ReplayError for options of ``add_parallel_options`` that cannot work together."""
-
-    if args.jobs < 1:
-        msg = f"--jobs must be at least 1, got {args.jobs}"
-        raise ReplayError(msg)
-    # a Namespace built by a caller (plan() in tests) may leave the Dask options out
-    if getattr(args, "scheduler", None) and getattr(args, "engine", "local") != "dask":
-        msg = "--scheduler needs --engine dask"
-        raise ReplayError(msg)
 
 
 def _trackers(text: str) -> list[str]:

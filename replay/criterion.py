@@ -27,7 +27,7 @@ import math
 from dataclasses import asdict, dataclass, fields
 from typing import Any
 
-from lockctl.core.geometry import Box
+from lockctl.geometry import Box
 
 
 @dataclass(frozen=True)

@@ -40,7 +40,7 @@ class _Failed(NamedTuple):
 
 def decode(fr: R.FrameRecord) -> np.ndarray | None:
     """The JPEG decode of a frame as live (``lockctl.video.sources.decode_jpeg``); None if bad."""
-    from lockctl.video.sources import decode_jpeg
+    from lockctl.video.frames import decode_jpeg
 
     try:
         return decode_jpeg(fr.data)
@@ -81,7 +81,7 @@ def frames_ahead(
                 img, done = None, False
                 if fr.fmt == "h264":
                     if h264 is None:
-                        from lockctl.video.sources import H264Decoder
+                        from lockctl.video.frames import H264Decoder
 
                         h264 = H264Decoder()
                     img, done = h264.decode(fr.data), True
@@ -123,7 +123,7 @@ def _in_line(
         img, done = None, False
         if fr.fmt == "h264":
             if h264 is None:
-                from lockctl.video.sources import H264Decoder
+                from lockctl.video.frames import H264Decoder
 
                 h264 = H264Decoder()
             img, done = h264.decode(fr.data), True

@@ -38,10 +38,10 @@ import cv2
 import numpy as np
 import pandas as pd
 
-from lockctl.core.geometry import Box
 from lockctl.core.newest_frame import NewestFrame
 from lockctl.core.tracking import TrackerRun, start_lock
 from lockctl.errors import LockctlError
+from lockctl.geometry import Box
 from recorder import records as R
 from replay.criterion import FailCriterion, FailureJudge
 from replay.errors import ReplayError
@@ -224,7 +224,7 @@ class Runner:
             return dict(self.job.params)
         if not run.recorded or not run.seg.params:
             return None
-        from lockctl.trackers.opencv import default_params
+        from lockctl.trackers.factory import default_params
 
         defaults = default_params(run.name)
         changed = {k: v for k, v in run.seg.params.items() if defaults.get(k) != v}

@@ -16,7 +16,7 @@ import math
 from dataclasses import dataclass
 from typing import Any
 
-from lockctl.core.geometry import Box
+from lockctl.geometry import Box
 from recorder import records as R
 
 #: events after which the operator no longer locks: a segment ends there

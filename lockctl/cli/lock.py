@@ -24,8 +24,8 @@ from lockctl.errors import LockctlError
 
 if TYPE_CHECKING:
     from lockctl.cli.lock_summary import LockSummary
-    from lockctl.core.geometry import Box
     from lockctl.engine import EngineConfig
+    from lockctl.geometry import Box
 
 EPILOG = """example:
   rovlock lock --tracker csrt --object s --disturbance with --duration 60 --out recordings
@@ -184,7 +184,7 @@ def _config(args: argparse.Namespace, sim: bool) -> tuple[EngineConfig, Box | No
 
 def _box(roi: str | None, sim: bool) -> Box | None:
     """``--roi`` as a Box; None for ``auto``/``truth`` (the simulator's true box)."""
-    from lockctl.core.geometry import Box
+    from lockctl.geometry import Box
 
     roi = roi or ("auto" if sim else None)
     if roi is None:

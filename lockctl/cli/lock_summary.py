@@ -27,7 +27,7 @@ from lockctl.link import preflight
 
 if TYPE_CHECKING:
     from lockctl.core.lock_core import StepOutput
-    from lockctl.video.sources import VideoFrame
+    from lockctl.video.frames import VideoFrame
 
 Pose = tuple[float, float, float, float, float, float]
 

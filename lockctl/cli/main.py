@@ -31,7 +31,7 @@ COMMANDS: dict[str, str] = {
     "recover": "recorder.cli_recover",
     "lock": "lockctl.cli.lock",
     "vehicle": "lockctl.cli.vehicle",
-    "live": "lockctl.tui.cli",
+    "live": "lockctl.cli.live",
     "export": "replay.export.cli",
     "dataset": "replay.dataset.cli",
     "replay": "replay.cli",

@@ -40,8 +40,8 @@ import math
 from dataclasses import asdict, dataclass, fields
 from typing import Any
 
-from lockctl.core.geometry import Box
 from lockctl.errors import LockctlError
+from lockctl.geometry import Box
 
 ORACLE = "truth"  # the simulator's oracle tracker (lockctl.core.tracking.TRUTH)
 REASONS: tuple[str, ...] = ("tracker", "degenerate", "outside", "shrink", "grow", "jump")

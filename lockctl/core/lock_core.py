@@ -44,7 +44,6 @@ import numpy as np
 from lockctl.core.control import NEUTRAL, Controller, Gains, ManualControl
 from lockctl.core.deviation import Deviation, compute_deviation
 from lockctl.core.failure import FailureConfig, FailureDetector
-from lockctl.core.geometry import Box
 from lockctl.core.lock_records import command_record, deviation_record, event, track_record
 from lockctl.core.lock_state import LockState
 from lockctl.core.tracking import (
@@ -60,6 +59,7 @@ from lockctl.core.tracking import (
     start_lock,
 )
 from lockctl.errors import LockctlError
+from lockctl.geometry import Box
 from lockctl.trackers.registry import tracker_name
 from recorder.records import EventRecord, ImuRecord, Record
 

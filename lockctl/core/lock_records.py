@@ -15,8 +15,8 @@ from typing import Any
 
 from lockctl.core.control import NEUTRAL, ManualControl
 from lockctl.core.deviation import Deviation
-from lockctl.core.geometry import Box
 from lockctl.core.lock_state import LockState
+from lockctl.geometry import Box
 from recorder.records import CommandRecord, DeviationRecord, EventRecord, ImuRecord, TrackRecord
 
 _ZERO4 = (0.0, 0.0, 0.0, 0.0)

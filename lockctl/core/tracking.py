@@ -32,9 +32,10 @@ import cv2
 import numpy as np
 
 from lockctl.core.failure import ORACLE
-from lockctl.core.geometry import Box
 from lockctl.errors import LockctlError
-from lockctl.trackers.opencv import FIXED_SCALE, create_tracker
+from lockctl.geometry import Box
+from lockctl.trackers.factory import create_tracker
+from lockctl.trackers.opencv import FIXED_SCALE
 from lockctl.trackers.registry import fixed_scale
 
 RESIZE_METHOD = "INTER_AREA"  # recorded; replay resizes the same way

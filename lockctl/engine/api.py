@@ -13,8 +13,8 @@ from typing import Any, Protocol
 import numpy as np
 
 from lockctl.core.control import Gains
-from lockctl.core.geometry import Box
 from lockctl.engine.config import EngineSnapshot
+from lockctl.geometry import Box
 
 
 class EngineAPI(Protocol):

@@ -8,10 +8,10 @@ from typing import Any
 
 from lockctl.core.control import DEFAULT_GAINS, Gains, ManualControl
 from lockctl.core.deviation import Deviation
-from lockctl.core.geometry import Box
 from lockctl.core.lock_state import LockState
 from lockctl.engine.tuning import SWITCH_INTERVAL_S
 from lockctl.errors import LockctlError
+from lockctl.geometry import Box
 from lockctl.link.vehicle import parse_url
 from lockctl.trackers.registry import choices, is_known
 from lockctl.video.sources import open_source

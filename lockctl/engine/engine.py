@@ -13,7 +13,6 @@ from dataclasses import replace
 from typing import Any
 
 from lockctl.core.control import Gains
-from lockctl.core.geometry import Box
 from lockctl.core.lock_core import event
 from lockctl.core.lock_state import LockState
 from lockctl.engine.alerts import Alert
@@ -21,11 +20,12 @@ from lockctl.engine.config import check_experiment, check_tracker
 from lockctl.engine.recording import LiveRecording, open_live_recording
 from lockctl.engine.runtime import Runtime
 from lockctl.errors import LockctlError
+from lockctl.geometry import Box
 from lockctl.link.preflight import checks_of
 from lockctl.link.preflight import to_json as preflight_json
 from lockctl.link.vehicle import VehicleLink
 from lockctl.metadata import vehicle_params
-from lockctl.video.sources import VideoFrame
+from lockctl.video.frames import VideoFrame
 
 
 class Engine(Runtime):

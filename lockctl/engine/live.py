@@ -33,7 +33,7 @@ from lockctl.engine.recording import LiveRecorder
 from lockctl.engine.tuning import realtime_priority
 from lockctl.engine.watchdog import Watchdog
 from lockctl.errors import LockctlError
-from lockctl.video.sources import VideoFrame
+from lockctl.video.frames import VideoFrame
 
 WATCHDOG_S = 0.02  # the control loop runs the watchdog at least this often
 

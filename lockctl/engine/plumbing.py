@@ -12,7 +12,7 @@ from typing import NamedTuple, Protocol
 from lockctl.core.control import NEUTRAL, ManualControl
 from lockctl.core.lock_core import pick_attitude
 from lockctl.link.vehicle import VehicleLink
-from lockctl.video.sources import VideoFrame
+from lockctl.video.frames import VideoFrame
 from recorder.records import ImuRecord
 
 

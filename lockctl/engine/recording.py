@@ -30,7 +30,7 @@ from lockctl.metadata import (
     config_text,
     session_metadata,
 )
-from lockctl.video.sources import VideoFrame
+from lockctl.video.frames import VideoFrame
 from recorder.errors import RecorderError
 from recorder.naming import next_free_path
 from recorder.records import FrameRecord, Record

@@ -17,7 +17,6 @@ from typing import Any, Self
 
 import numpy as np
 
-from lockctl.core.geometry import Box
 from lockctl.core.lock_core import LockCore, StepOutput, event
 from lockctl.core.lock_state import LockState
 from lockctl.engine.alerts import Alerts
@@ -29,9 +28,11 @@ from lockctl.engine.simbridge import SimBridge, SimProcess, start_sim
 from lockctl.engine.tuning import hold_switch_interval, realtime_wanted
 from lockctl.engine.watchdog import Watchdog
 from lockctl.errors import LockctlError
+from lockctl.geometry import Box
 from lockctl.link.preflight import Preflight, pairs_of
 from lockctl.link.vehicle import VehicleLink
-from lockctl.video.sources import VideoFrame, open_source
+from lockctl.video.frames import VideoFrame
+from lockctl.video.sources import open_source
 from recorder.records import ImuRecord
 
 _SEC = 1_000_000_000

@@ -17,9 +17,9 @@ import sys
 import threading
 from typing import TYPE_CHECKING, Any
 
-from lockctl.core.geometry import Box
 from lockctl.errors import LockctlError
-from lockctl.video.sources import VideoFrame
+from lockctl.geometry import Box
+from lockctl.video.frames import VideoFrame
 from recorder.records import CameraInfoRecord, TruthRecord
 
 if TYPE_CHECKING:

@@ -21,7 +21,7 @@ from lockctl.engine.plumbing import Mailbox, Thruster
 from lockctl.engine.recording import LiveRecorder
 from lockctl.errors import LockctlError
 from lockctl.metadata import SafetyTimings
-from lockctl.video.sources import VideoFrame
+from lockctl.video.frames import VideoFrame
 
 _SEC = 1_000_000_000
 STALL_NS = _SEC // 2  # no decoded frame for this long: the video has stalled

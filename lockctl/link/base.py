@@ -15,7 +15,6 @@ from pymavlink.dialects.v20 import ardupilotmega as mav
 
 from lockctl.errors import LockctlError
 
-NEUTRAL: tuple[int, int, int, int] = (0, 0, 500, 0)
 MODES: dict[str, int] = {
     "STABILIZE": 0,
     "ACRO": 1,

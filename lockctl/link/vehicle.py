@@ -24,10 +24,11 @@ from collections.abc import Callable
 from pathlib import Path
 from typing import Any
 
+from lockctl.core.control import NEUTRAL
 from lockctl.errors import LockctlError
 from lockctl.link import base as link_base
 from lockctl.link import params as link_params
-from lockctl.link.base import MODE_NAMES, MODES, NEUTRAL, LinkStatus, mav, mode_number, parse_url
+from lockctl.link.base import MODE_NAMES, MODES, LinkStatus, mav, mode_number, parse_url
 from lockctl.link.params import PARAM_NAMES
 from lockctl.link.state import LinkState
 from lockctl.signing import load_signing_key

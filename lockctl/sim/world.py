@@ -21,8 +21,8 @@ from typing import NamedTuple
 
 import numpy as np
 
-from lockctl.core.geometry import Box
 from lockctl.errors import LockctlError
+from lockctl.geometry import Box
 from lockctl.sim import ardusub
 from lockctl.sim.config import DISTURBANCES, SimConfig
 from lockctl.sim.disturbance import Current, Disturbance

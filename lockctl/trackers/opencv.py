@@ -40,9 +40,9 @@ from typing import Any, NamedTuple
 import cv2
 import numpy as np
 
-from lockctl.core.geometry import Box
 from lockctl.errors import LockctlError
-from lockctl.trackers.protocol import Tracker, as_bgr, one_line, validate_box
+from lockctl.geometry import Box
+from lockctl.trackers.protocol import Tracker, as_bgr, validate_box
 
 __all__ = [
     "ALL_TRACKERS",
@@ -52,8 +52,7 @@ __all__ = [
     "Tracker",
     "TruthTracker",
     "as_bgr",
-    "create_tracker",
-    "default_params",
+    "builtin_params",
     "tracker_info",
     "validate_box",
 ]
@@ -164,15 +163,8 @@ def _same(value: Any, other: Any) -> bool:
     return bool(value == other)
 
 
-def default_params(name: str) -> dict[str, Any]:
-    """OpenCV's default parameters of a tracker (empty for MOSSE and TLD: none exposed)."""
-    if name == "truth":
-        return {}
-    if name not in TRACKER_NAMES:
-        from lockctl.trackers.registry import resolve
-
-        resolve(name)  # an unknown name is an error; a plugin's defaults are its own
-        return {}
+def builtin_params(name: str) -> dict[str, Any]:
+    """OpenCV's default parameters of a built-in (empty for MOSSE and TLD: none exposed)."""
     return _read_params(_factory(name)())
 
 
@@ -182,7 +174,7 @@ def tracker_info() -> list[TrackerInfo]:
     for name in TRACKER_NAMES:
         factory = f"cv2.legacy.{_FACTORIES[name]}"
         try:
-            out.append(TrackerInfo(name, factory, True, default_params(name)))
+            out.append(TrackerInfo(name, factory, True, builtin_params(name)))
         except (LockctlError, cv2.error) as exc:
             out.append(TrackerInfo(name, factory, False, {}, str(exc).splitlines()[0]))
     return out
@@ -329,53 +321,3 @@ def builtin_factory(name: str) -> Callable[..., OpenCVTracker]:
 
     factory.name = name  # type: ignore[attr-defined]
     return factory
-
-
-def create_tracker(
-    name: str,
-    *,
-    params: dict[str, Any] | None = None,
-    seed: int = 0,
-    truth: Callable[[], Box | None] | None = None,
-) -> Tracker:
-    """A tracker by name or spec (a built-in, a plugin's entry point, ``module:attribute``;
-    see lockctl.trackers.registry) in its host; ``truth`` needs ``truth=fn`` giving the true
-    box or None.  Every tracker, built-in or plugin, is made here the same way: the
-    factory with the parameters, then ``seed(n)`` when it has one."""
-    from lockctl.trackers.registry import resolve
-
-    if name == "truth":
-        if truth is None:
-            msg = "tracker truth needs the simulator's truth function (simulator only)"
-            raise LockctlError(msg)
-        if params:
-            msg = "tracker truth takes no parameters"
-            raise LockctlError(msg)
-        return Tracker(TruthTracker(truth), name="truth")
-    if isinstance(seed, bool) or not isinstance(seed, int) or seed < 0:
-        msg = f"tracker seed {seed!r} must be a non-negative integer"
-        raise LockctlError(msg)
-    src = resolve(name)
-    impl = _call(src.name, "factory", lambda: src.factory(**dict(params or {})))
-    seeder = getattr(impl, "seed", None)
-    if callable(seeder):
-        _call(src.name, "seed()", lambda: seeder(seed))
-    return Tracker(
-        impl,
-        name=src.name,
-        spec=src.spec,
-        source=src,
-        params=params,
-        seed=seed if callable(seeder) else None,
-    )
-
-
-def _call(name: str, what: str, fn: Callable[[], Any]) -> Any:
-    """A plugin's factory or seed() call; its fault becomes one line (LockctlError)."""
-    try:
-        return fn()
-    except LockctlError:
-        raise
-    except Exception as exc:  # noqa: BLE001 - a plugin's fault, said in one line
-        msg = f"tracker {name}: {what} raised {one_line(exc)}"
-        raise LockctlError(msg) from None

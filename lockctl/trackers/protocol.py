@@ -33,8 +33,8 @@ from typing import Any, Protocol, runtime_checkable
 import cv2
 import numpy as np
 
-from lockctl.core.geometry import Box
 from lockctl.errors import LockctlError
+from lockctl.geometry import Box
 
 Box4 = tuple[float, float, float, float]
 #: the failure reasons of a tracker's own faults (beside lockctl.core.failure.REASONS)

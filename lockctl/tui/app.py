@@ -27,9 +27,9 @@ from textual.app import App
 from textual.binding import Binding
 
 from lockctl.core.control import Gains
-from lockctl.core.geometry import Box
 from lockctl.engine.api import EngineAPI
 from lockctl.engine.config import EngineConfig
+from lockctl.geometry import Box
 from lockctl.tui.graphics import DEFAULT_CELL, Detection
 from lockctl.tui.graphics import detect as detect_graphics
 from lockctl.tui.messages import CommandDone, EngineFailed, EngineStarted, FrameReady

@@ -12,7 +12,7 @@ from dataclasses import dataclass
 import numpy as np
 from textual.message import Message
 
-from lockctl.core.geometry import Box
+from lockctl.geometry import Box
 
 
 @dataclass

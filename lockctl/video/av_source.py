@@ -99,7 +99,7 @@ class AvSource:
         self._need_key = True
 
     def _setup(self, stream: Any) -> None:
-        from lockctl.video.sources import H264Decoder
+        from lockctl.video.frames import H264Decoder
 
         extra = bytes(stream.codec_context.extradata or b"")
         self._bsf = None
@@ -181,7 +181,7 @@ class AvSource:
         if packet.size == 0:
             return None
         if self.codec == "mjpeg":
-            from lockctl.video.sources import decode_jpeg
+            from lockctl.video.frames import decode_jpeg
 
             data = bytes(packet)
             return self._frame("jpeg", data, decode_jpeg(data), True)
@@ -206,7 +206,7 @@ class AvSource:
         return self._frame("h264", data, self._decoder.decode(data), key)
 
     def _reencode(self, packet: Any) -> Any:
-        from lockctl.video.sources import decode_jpeg, encode_jpeg
+        from lockctl.video.frames import decode_jpeg, encode_jpeg
 
         frames = self._decoder.decode(packet)
         if not frames:
@@ -215,7 +215,7 @@ class AvSource:
         return self._frame("jpeg", data, decode_jpeg(data), True)
 
     def _frame(self, fmt: str, data: bytes, img: np.ndarray | None, key: bool) -> Any:
-        from lockctl.video.sources import VideoFrame
+        from lockctl.video.frames import VideoFrame
 
         self._seq += 1
         h, w = img.shape[:2] if img is not None else (0, 0)

@@ -212,7 +212,7 @@ class RtpH264Source:
         clock: Callable[[], int] = time.time_ns,
         monotonic: Callable[[], int] = time.monotonic_ns,
     ) -> None:
-        from lockctl.video.sources import H264Decoder
+        from lockctl.video.frames import H264Decoder
 
         self.describe = f"rtp://{host}:{port}"
         self._addr, self._pt = (host, port), payload_type
@@ -285,7 +285,7 @@ class RtpH264Source:
             self._ready += self.depay.feed(item)
 
     def _frame(self, unit: Unit) -> Any:
-        from lockctl.video.sources import VideoFrame
+        from lockctl.video.frames import VideoFrame
 
         img = self._decoder.decode(unit.data)
         self._seq += 1

@@ -17,7 +17,8 @@ exactly ``data``:
   :class:`RawFrameSource` (raw pixels, e.g. the simulator's in-process camera)
   JPEG-encode each frame once at q90; the frame is ``cv2.imdecode`` of that JPEG.
 
-:func:`decode_jpeg` and :class:`H264Decoder` are what replay must use too.
+:func:`lockctl.video.frames.decode_jpeg` and :class:`lockctl.video.frames.H264Decoder` are
+what replay must use too.
 """
 
 from __future__ import annotations
@@ -28,66 +29,16 @@ import re
 import time
 from collections.abc import Callable
 from pathlib import Path
-from typing import Any, NamedTuple
+from typing import Any
 
 import cv2
 import numpy as np
 
 from lockctl.errors import LockctlError
+from lockctl.video.frames import VideoFrame, decode_jpeg, encode_jpeg
+from lockctl.video.h264 import START_CODE
 from lockctl.video.jitter import JitterConfig
 from lockctl.video.rtp_source import POLICIES, RtpH264Source
-
-JPEG_QUALITY = 90
-_START = b"\x00\x00\x00\x01"
-
-
-class VideoFrame(NamedTuple):
-    seq: int
-    stamp_ns: int  # capture time where known, else receive time (wall clock)
-    fmt: str  # "jpeg" | "h264"
-    data: bytes  # the recorded bytes
-    frame_bgr: np.ndarray | None  # decode of data; None when it decodes to no picture
-    width: int
-    height: int
-    keyframe: bool  # a recording may start here
-    arrival_ns: int  # monotonic ns when the decoded frame was ready
-    rtp_ts: int = -1
-    lost_packets: int = 0  # RTP packets lost next to this frame's (lockctl.video.rtp_source)
-    damage: str = ""  # "" | "loss" (its data incomplete) | "reference" (decoded from a damaged one)
-
-
-def decode_jpeg(data: bytes) -> np.ndarray:
-    img = cv2.imdecode(np.frombuffer(data, np.uint8), cv2.IMREAD_COLOR)
-    if img is None:
-        msg = "undecodable JPEG frame"
-        raise LockctlError(msg)
-    return img
-
-
-def encode_jpeg(frame_bgr: np.ndarray, quality: int = JPEG_QUALITY) -> bytes:
-    ok, buf = cv2.imencode(".jpg", frame_bgr, [cv2.IMWRITE_JPEG_QUALITY, quality])
-    if not ok:
-        msg = "JPEG encoding failed"
-        raise LockctlError(msg)
-    return buf.tobytes()
-
-
-class H264Decoder:
-    """PyAV H.264 decode of one Annex-B access unit at a time, no frame delay."""
-
-    def __init__(self) -> None:
-        import av
-
-        self._av = av
-        self._ctx = av.CodecContext.create("h264", "r")
-        self._ctx.thread_count = 1  # frame threading would delay output by N-1 frames
-
-    def decode(self, data: bytes) -> np.ndarray | None:
-        try:
-            frames = self._ctx.decode(self._av.Packet(data))
-        except self._av.error.FFmpegError:
-            return None  # e.g. P-frames before the first keyframe
-        return frames[-1].to_ndarray(format="bgr24") if frames else None
 
 
 class JpegSource:
@@ -196,7 +147,7 @@ def parse_sdp(text: str) -> tuple[int, int | None, bytes]:
     sp = re.search(r"sprop-parameter-sets=([A-Za-z0-9+/=,]+)", text)
     if sp:
         try:
-            sprop = b"".join(_START + base64.b64decode(s) for s in sp.group(1).split(",") if s)
+            sprop = b"".join(START_CODE + base64.b64decode(s) for s in sp.group(1).split(",") if s)
         except ValueError:
             sprop = b""
     return port, pt, sprop

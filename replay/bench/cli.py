@@ -16,8 +16,8 @@ import time
 from pathlib import Path
 from typing import Any
 
-from replay.cli import add_parallel_options
 from replay.errors import ReplayError
+from replay.options import add_parallel_options
 
 EPILOG = """\
 Each tracker update is charged a compute cost in virtual time (--costs), so a slow

@@ -53,10 +53,10 @@ import pandas as pd
 
 from lockctl.core.control import NEUTRAL, Gains
 from lockctl.core.failure import FailureConfig
-from lockctl.core.geometry import Box
 from lockctl.core.lock_core import CoreFrame, LockCore, StepOutput
 from lockctl.core.lock_state import LockState
 from lockctl.core.newest_frame import NewestFrame
+from lockctl.geometry import Box
 from lockctl.sim.config import SimConfig
 from recorder.errors import RecorderError
 from recorder.naming import AcquisitionName
@@ -258,7 +258,7 @@ class _ClosedLoopRun:
     def _capture(self, k: int, t_ns: int) -> _Item:
         """Render, encode and record frame ``k`` with its attitude and truth; at the lock
         frame, lock on the true box and open the recording."""
-        from lockctl.video.sources import encode_jpeg
+        from lockctl.video.frames import encode_jpeg
 
         data = encode_jpeg(self.sim.render())
         att = self.sim.attitude()
@@ -278,7 +278,7 @@ class _ClosedLoopRun:
         return _Item(k, t_ns, st, data, att, truth, row)
 
     def _lock(self, k: int, st: int, data: bytes, att: ImuRecord, truth: Any) -> StepOutput:
-        from lockctl.video.sources import decode_jpeg
+        from lockctl.video.frames import decode_jpeg
 
         if truth.box is None or not truth.visible:
             msg = f"{self.spec.name.filename}: the target is not in view at the lock"
@@ -296,7 +296,7 @@ class _ClosedLoopRun:
     # -- the tracker -----------------------------------------------------------------------
     def _start(self, item: _Item) -> None:
         """The tracker takes ``item`` now; its command lands cost_ns later."""
-        from lockctl.video.sources import decode_jpeg
+        from lockctl.video.frames import decode_jpeg
 
         self.waiting = None
         if self.core.state != LockState.LOCKED:

@@ -127,7 +127,7 @@ def plan(args: argparse.Namespace) -> tuple[list[Any], dict[str, Any]]:
     from lockctl.trackers.opencv import ALL_TRACKERS
     from recorder.files import part_path_for
     from replay.bench.closed_loop import RunSpec
-    from replay.cli import check_parallel
+    from replay.options import check_parallel
 
     names, spec_of = (
         (list(ALL_TRACKERS), {}) if args.trackers == "all" else _trackers(args.trackers)

@@ -155,8 +155,8 @@ def measure_costs(trackers: list[str], n_frames: int = 40) -> dict[str, Any]:
 
     from lockctl.sim.config import SimConfig
     from lockctl.sim.lockstep import Lockstep
-    from lockctl.trackers.opencv import create_tracker
-    from lockctl.video.sources import decode_jpeg, encode_jpeg
+    from lockctl.trackers.factory import create_tracker
+    from lockctl.video.frames import decode_jpeg, encode_jpeg
 
     sim = Lockstep(SimConfig(object="s", disturbance="no", seed=0))
     period = sim.config.frame_period_ns

@@ -215,7 +215,7 @@ def build_croissant(
 ) -> tuple[dict[str, Any], list[str]]:
     """(the croissant.json document, warnings for choices left at a placeholder).
     ``manifest_csv``: where the new manifest.csv is while it is staged (default: in folder)."""
-    from replay.dataset.index import MANIFEST_CSV
+    from replay.dataset.names import MANIFEST_CSV
     from replay.dataset.row import MANIFEST_COLUMNS
 
     rows = manifest["recordings"]

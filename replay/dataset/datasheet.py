@@ -95,7 +95,7 @@ def _yaml_header(manifest: dict[str, Any], card: dict[str, Any]) -> list[str]:
 def render(manifest: dict[str, Any], card: dict[str, Any] | None = None) -> str:
     """The README.md text (``card``: the croissant.json document, for license, creators
     and citation)."""
-    from replay.dataset.index import DATASHEET_MARK
+    from replay.dataset.names import DATASHEET_MARK
 
     card = card or {}
     head = [*(_yaml_header(manifest, card) if card else []), DATASHEET_MARK]

@@ -41,6 +41,13 @@ from recorder.files import STAGING_SUFFIX
 from recorder.naming import PART_SUFFIX, SUFFIX
 from replay.dataset.croissant import PublishInfo, check_croissant
 from replay.dataset.foxglove_layout import LAYOUT_FILE, check_layout
+from replay.dataset.names import (
+    DATASHEET,
+    DATASHEET_MARK,
+    MANIFEST_CSV,
+    MANIFEST_JSON,
+    MANIFEST_VERSION,
+)
 from replay.dataset.row import (
     MANIFEST_COLUMNS,
     name_mismatch,
@@ -50,12 +57,6 @@ from replay.dataset.row import (
 )
 from replay.errors import ReplayError
 
-MANIFEST_VERSION = 1
-MANIFEST_JSON = "manifest.json"
-MANIFEST_CSV = "manifest.csv"
-DATASHEET = "README.md"
-#: the first line of a datasheet rovlock wrote (and may therefore rewrite)
-DATASHEET_MARK = "<!-- written by rovlock dataset index: rerun it rather than editing -->"
 #: session-metadata schema versions this rovlock reads (MAJOR.MINOR)
 KNOWN_SCHEMA_VERSIONS = ("1.0",)
 

@@ -102,7 +102,7 @@ def live_result(log: Any, frame_size: tuple[int, int]) -> dict[str, Any]:
     """FAIL and median errors of the live run of a ``replay.source.SessionLog``."""
     import numpy as np
 
-    from lockctl.core.geometry import Box
+    from lockctl.geometry import Box
     from replay import metrics as M
     from replay.criterion import FailCriterion, FailureJudge
 

@@ -29,18 +29,17 @@ from __future__ import annotations
 
 import functools
 import json
-import os
 import shutil
 import sqlite3
 import time
 from collections.abc import Callable
 from pathlib import Path
-from typing import Any, Literal, NamedTuple
+from typing import Any, Literal
 
 from recorder.errors import RovlockError
-from recorder.files import STAGING_SUFFIX, part_path_for
-from recorder.naming import SUFFIX
+from recorder.files import part_path_for
 from replay.errors import DamagedError, ReplayError
+from replay.export.output import ExportResult, publish, refuse_existing, tree_bytes
 from replay.source import open_log
 
 #: export targets: name -> (ROS version, rosbag2 storage or "")
@@ -53,26 +52,6 @@ TARGETS: dict[str, tuple[int, str]] = {
 SESSION_TOPIC = "/rovlock/session"
 #: rosbag2 metadata.yaml version written (9: Jazzy; Humble reads up to 8, see docs)
 ROSBAG2_VERSION: Literal[9] = 9
-
-
-class ExportResult(NamedTuple):
-    source: Path
-    target: str
-    output: Path
-    messages: int
-    topics: int
-    bytes: int  # size of the output (file, or all files of the folder)
-    seconds: float
-    skipped: tuple[str, ...] = ()  # damaged parts left out (``salvage=True`` only)
-
-
-def default_output(source: Path, target: str, out_dir: Path | None = None) -> Path:
-    """``NAME.bag`` (rosbag1), ``NAME.ros2/`` (rosbag2), ``NAME.ros2-sqlite3/``, beside
-    the source or in ``out_dir``."""
-    stem = source.name.removesuffix(STAGING_SUFFIX).removesuffix(SUFFIX)
-    suffixes = {"rosbag1": ".bag", "rosbag2": ".ros2", "rosbag2-sqlite3": ".ros2-sqlite3"}
-    suffix = {**suffixes, "rerun": ".rrd"}[target]
-    return (out_dir or source.parent) / f"{stem}{suffix}"
 
 
 @functools.cache
@@ -112,12 +91,6 @@ def _check_ros1_wire(typename: str) -> None:
     if not is_same_wireformat(recording_typestore(), ros1_typestore(), typename, typename):
         msg = f"type {typename} differs between ROS 2 and ROS 1; cannot export it to rosbag1"
         raise ReplayError(msg)
-
-
-def _tree_bytes(path: Path) -> int:
-    if path.is_file():
-        return path.stat().st_size
-    return sum(p.stat().st_size for p in path.rglob("*") if p.is_file())
 
 
 class _Sink:
@@ -229,12 +202,6 @@ class _Sink:
             pass
 
 
-def _refuse_existing(output: Path) -> None:
-    if output.exists() or output.is_symlink():
-        msg = f"{output} exists already; it is never overwritten (choose another -o)"
-        raise ReplayError(msg)
-
-
 def _staging_for(output: Path, version: int) -> tuple[Path, Path]:
     """(staging path the writer writes, what to remove on failure).
 
@@ -248,43 +215,19 @@ def _staging_for(output: Path, version: int) -> tuple[Path, Path]:
     return holder / output.name, holder
 
 
-def _publish(staging: Path, output: Path) -> None:
-    """Give the finished staging its final name, never replacing anything."""
-    _refuse_existing(output)
-    if staging.is_dir():
-        os.rename(staging, output)  # a directory rename onto a missing path
-        staging.parent.rmdir()
-        return
-    try:
-        os.link(staging, output)  # fails if output appeared meanwhile
-    except FileExistsError:
-        msg = f"{output} appeared while exporting; it is kept, the export is in {staging}"
-        raise ReplayError(msg) from None
-    staging.unlink()
-
-
-def export_recording(
-    source: str | os.PathLike[str],
+def export_bag(
+    source: Path,
     target: str,
-    output: str | os.PathLike[str] | None = None,
+    out: Path,
     *,
     salvage: bool = False,
     clock: Callable[[], int] = time.perf_counter_ns,
 ) -> ExportResult:
-    """Export one recording; see the module docstring.  ReplayError on bad input,
-    ``DamagedError`` for a damaged one unless ``salvage`` (then its intact messages are
-    exported and ``skipped`` says what was left out)."""
-    if target == "rerun":
-        from replay.export.rerun import export_rerun
-
-        out = Path(output) if output is not None else default_output(Path(source), target)
-        return export_rerun(source, out, clock=clock)  # type: ignore[no-any-return]
-    if target not in TARGETS:
-        msg = f"unknown target {target!r} (choose from {', '.join(TARGETS)})"
-        raise ReplayError(msg)
-    source = Path(source)
-    out = Path(output) if output is not None else default_output(source, target)
-    _refuse_existing(out)
+    """Export one recording to the bag ``target`` (a key of ``TARGETS``) at ``out``; see the
+    module docstring.  ReplayError on bad input, ``DamagedError`` for a damaged one unless
+    ``salvage`` (then its intact messages are exported and ``skipped`` says what was left
+    out).  Reached through ``replay.export.targets.export_recording``."""
+    refuse_existing(out)
     if TARGETS[target][0] == 1 and out.suffix != ".bag":
         msg = f"{out}: a ROS 1 bag name must end in .bag (ROS tools and rosbags go by it)"
         raise ReplayError(msg)
@@ -319,7 +262,7 @@ def export_recording(
             topics = sink.topics
             sink.close()
             sink = None
-            _publish(staging, out)
+            publish(staging, out)
         except BaseException as exc:
             if sink is not None:
                 sink.abort()
@@ -336,7 +279,7 @@ def export_recording(
                 raise ReplayError(msg, status=1) from None
             raise
     seconds = (clock() - t0) / 1e9
-    return ExportResult(source, target, out, count, topics, _tree_bytes(out), seconds, skipped)
+    return ExportResult(source, target, out, count, topics, tree_bytes(out), seconds, skipped)
 
 
 def check_damage(recording: Any, source: Path, *, salvage: bool) -> tuple[str, ...]:

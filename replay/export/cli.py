@@ -6,17 +6,12 @@ import argparse
 from pathlib import Path
 
 from replay.errors import ReplayError
+from replay.export.targets import EXPORT_TARGETS, default_output, export_recording, help_table
 
 DESCRIPTION = """\
 Export recordings to ROS bags with every topic and message and the recorded times.
 
-  rosbag1          NAME.bag: ROS 1 bag v2.0, ROS 1 definitions and MD5 sums embedded,
-                   the session metadata as JSON on /rovlock/session (latched)
-  rosbag2          NAME.ros2/: ROS 2 bag folder, mcap storage, complete metadata.yaml
-  rosbag2-sqlite3  NAME.ros2-sqlite3/: the same with sqlite3 storage (.db3)
-  rerun            NAME.rrd: a Rerun recording, camera (JPEG or H.264) with the reference
-                   (red) and tracked (blue) boxes, deviations, commands, attitude, events
-                   and the simulator's truth as Rerun entities (needs rovlock[rerun])
+{targets}
 
 Outputs go beside each recording, or into -o: with one recording PATH, -o is the output
 itself; with several or a folder, -o is a folder (created if missing).  An existing output is never
@@ -31,7 +26,7 @@ def register(subparsers: argparse._SubParsersAction) -> None:
     p = subparsers.add_parser(
         "export",
         help="export recordings to ROS 1 bags or ROS 2 bag folders",
-        description=DESCRIPTION,
+        description=DESCRIPTION.format(targets=help_table()),
         epilog=(
             "example:\n"
             "  rovlock export recordings/no-disturb-s-csrt.mcap --to rosbag1\n"
@@ -50,7 +45,7 @@ def register(subparsers: argparse._SubParsersAction) -> None:
     p.add_argument(
         "--to",
         required=True,
-        choices=("rosbag1", "rosbag2", "rosbag2-sqlite3", "rerun"),
+        choices=tuple(EXPORT_TARGETS),
         help="the kind of bag (or Rerun recording) to write",
     )
     p.add_argument(
@@ -69,8 +64,6 @@ def register(subparsers: argparse._SubParsersAction) -> None:
 
 
 def run(args: argparse.Namespace) -> int:
-    from replay.export.bags import default_output, export_recording
-
     paths = expand(args.paths)
     outputs: list[Path] = []
     one_file = len(args.paths) == 1 and not args.paths[0].is_dir()

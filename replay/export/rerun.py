@@ -40,6 +40,7 @@ from recorder import records as R
 from recorder.errors import RovlockError
 from recorder.files import part_path_for
 from replay.errors import ReplayError
+from replay.export.output import ExportResult, publish, refuse_existing
 
 RED = (230, 30, 30)
 BLUE = (30, 90, 240)
@@ -187,20 +188,19 @@ def export_rerun(
     output: str | os.PathLike[str],
     *,
     clock: Callable[[], int] = time.perf_counter_ns,
-) -> Any:
+) -> ExportResult:
     """Write ``output`` (``.rrd``) from the recording ``source``; an ``ExportResult``.
 
     Written as ``NAME.rrd.part`` and renamed when complete; an existing output is never
     replaced and a failed export leaves nothing behind.
     """
-    from replay.export.bags import ExportResult, _publish, _refuse_existing
     from replay.source import open_log
 
     source, out = Path(source), Path(output)
     if out.suffix != ".rrd":
         msg = f"{out}: a Rerun recording's name must end in .rrd"
         raise ReplayError(msg)
-    _refuse_existing(out)
+    refuse_existing(out)
     if not out.parent.is_dir():
         msg = f"cannot write {out}: folder {out.parent} does not exist"
         raise ReplayError(msg)
@@ -233,7 +233,7 @@ def export_rerun(
                         f.write(binary.read(flush=False) or b"")
                 logger.finish()
                 f.write(binary.read(flush=True, flush_timeout_sec=FLUSH_TIMEOUT_S) or b"")
-            _publish(part, out)
+            publish(part, out)
         except BaseException as exc:
             part.unlink(missing_ok=True)
             if isinstance(exc, RovlockError) or not isinstance(exc, Exception):
@@ -244,3 +244,10 @@ def export_rerun(
     seconds = (clock() - t0) / 1e9
     size = out.stat().st_size
     return ExportResult(source, "rerun", out, logger.count, len(logger.entities), size, seconds)
+
+
+def export_rerun_target(
+    source: Path, target: str, out: Path, *, salvage: bool, clock: Callable[[], int]
+) -> ExportResult:
+    """``export_rerun`` as an entry of ``replay.export.targets.EXPORT_TARGETS``."""
+    return export_rerun(source, out, clock=clock)

@@ -26,6 +26,9 @@ import pandas as pd
 
 from replay.errors import ReplayError
 from replay.report.plots import safe_name, write_plots
+from replay.report.ranking import write_ranking
+from replay.report.stats_plots import write_interval_plots
+from replay.report.stats_report import COMPARISON_COLUMNS, cell_stats, comparisons, metrics_of
 from replay.report.tables import TIMING_COLUMNS, build_summary, validate_rows, write_tables
 
 #: per-frame columns the report needs
@@ -107,10 +110,23 @@ def read_frames(out_dir: Path, columns: list[str] | None = PLOT_COLUMNS) -> pd.D
 def write_report(out_dir: Path, summary: pd.DataFrame, frames: pd.DataFrame) -> list[Path]:
     """table.md, table.tex, the box plots, and the statistics of the runs (stats.csv,
     comparisons.csv, ranking.md, interval plots: replay.report.stats_report); returns the paths."""
-    from replay.report.stats_report import write_stats
-
     md, tex = write_tables(summary, out_dir)
     return [md, tex, *write_plots(frames, summary, out_dir), *write_stats(out_dir, summary)]
+
+
+def write_stats(out_dir: Path, summary: pd.DataFrame, *, plots: bool = True) -> list[Path]:
+    """stats.csv, comparisons.csv, ranking.md and the interval plots; returns the paths.
+    Only seeded figures: the same summary gives the same bytes (the plots aside)."""
+    stats = cell_stats(summary) if len(summary) else pd.DataFrame()
+    comp = comparisons(summary) if len(summary) else pd.DataFrame(columns=list(COMPARISON_COLUMNS))
+    out_dir.mkdir(parents=True, exist_ok=True)
+    paths = [out_dir / "stats.csv", out_dir / "comparisons.csv"]
+    stats.to_csv(paths[0], index=False)
+    comp.to_csv(paths[1], index=False)
+    paths.append(write_ranking(out_dir, summary, stats, comp))
+    if plots:
+        paths += write_interval_plots(out_dir, stats, metrics_of(summary))
+    return paths
 
 
 def rebuild_report(out_dir: Path) -> list[Path]:

@@ -21,7 +21,6 @@ from __future__ import annotations
 
 import itertools
 import math
-from pathlib import Path
 from typing import Any, NamedTuple
 
 import numpy as np
@@ -229,21 +228,3 @@ def _better(rec: dict[str, Any]) -> str:
         n = rec["a_better"] + rec["b_better"]
         a_wins = rec["statistic"] < n * (n + 1) / 4
     return str(rec["tracker_a"] if a_wins else rec["tracker_b"])
-
-
-def write_stats(out_dir: Path, summary: pd.DataFrame, *, plots: bool = True) -> list[Path]:
-    """stats.csv, comparisons.csv, ranking.md and the interval plots; returns the paths.
-    Only seeded figures: the same summary gives the same bytes (the plots aside)."""
-    from replay.report.ranking import write_ranking
-    from replay.report.stats_plots import write_interval_plots
-
-    stats = cell_stats(summary) if len(summary) else pd.DataFrame()
-    comp = comparisons(summary) if len(summary) else pd.DataFrame(columns=list(COMPARISON_COLUMNS))
-    out_dir.mkdir(parents=True, exist_ok=True)
-    paths = [out_dir / "stats.csv", out_dir / "comparisons.csv"]
-    stats.to_csv(paths[0], index=False)
-    comp.to_csv(paths[1], index=False)
-    paths.append(write_ranking(out_dir, summary, stats, comp))
-    if plots:
-        paths += write_interval_plots(out_dir, stats, metrics_of(summary))
-    return paths

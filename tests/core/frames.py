@@ -7,7 +7,7 @@ import math
 import cv2
 import numpy as np
 
-from lockctl.core.geometry import Box
+from lockctl.geometry import Box
 
 
 def _texture(rng: np.random.Generator, h: int, w: int, blur: int, lo: int, hi: int) -> np.ndarray:

@@ -13,7 +13,7 @@ from __future__ import annotations
 import math
 
 from lockctl.core.control import ManualControl
-from lockctl.core.geometry import Box
+from lockctl.geometry import Box
 
 
 class Plant:

@@ -7,8 +7,8 @@ import math
 import pytest
 
 from lockctl.core.deviation import Deviation, compute_deviation, wrap_pi
-from lockctl.core.geometry import Box
 from lockctl.errors import LockctlError
+from lockctl.geometry import Box
 
 
 def test_same_box_same_yaw_is_zero() -> None:

@@ -5,8 +5,8 @@ from __future__ import annotations
 import pytest
 
 from lockctl.core.failure import REASONS, FailureConfig, FailureDetector
-from lockctl.core.geometry import Box
 from lockctl.errors import LockctlError
+from lockctl.geometry import Box
 
 REF = Box(270.0, 190.0, 100.0, 100.0)  # centre (320, 240), diagonal 141.4
 

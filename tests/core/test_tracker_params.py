@@ -14,7 +14,8 @@ import numpy as np
 import pytest
 
 from lockctl.errors import LockctlError
-from lockctl.trackers.opencv import TRACKER_NAMES, create_tracker, default_params
+from lockctl.trackers.factory import create_tracker, default_params
+from lockctl.trackers.opencv import TRACKER_NAMES
 
 from .frames import MovingTarget
 

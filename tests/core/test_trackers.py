@@ -7,15 +7,10 @@ import math
 import numpy as np
 import pytest
 
-from lockctl.core.geometry import Box
 from lockctl.errors import LockctlError
-from lockctl.trackers.opencv import (
-    ALL_TRACKERS,
-    TRACKER_NAMES,
-    create_tracker,
-    default_params,
-    tracker_info,
-)
+from lockctl.geometry import Box
+from lockctl.trackers.factory import create_tracker, default_params
+from lockctl.trackers.opencv import ALL_TRACKERS, TRACKER_NAMES, tracker_info
 
 from .frames import MovingTarget
 

@@ -10,7 +10,7 @@ import pytest
 
 from lockctl.core.lock_core import pick_attitude
 from lockctl.engine.plumbing import Attitudes
-from lockctl.video.sources import VideoFrame
+from lockctl.video.frames import VideoFrame
 from recorder.records import ImuRecord
 
 

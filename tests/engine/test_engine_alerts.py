@@ -13,9 +13,9 @@ import pytest
 from engine_fakes import wait_for
 
 from lockctl.core.control import NEUTRAL
-from lockctl.core.geometry import Box
 from lockctl.engine import Alert, Engine, EngineConfig
 from lockctl.errors import LockctlError
+from lockctl.geometry import Box
 from recorder.read.reader import open_recording
 from recorder.records import EventRecord
 

@@ -21,7 +21,7 @@ from lockctl.core.lock_core import StepOutput
 from lockctl.engine.simbridge import SimBridge
 from lockctl.errors import LockctlError
 from lockctl.sim.world import Truth
-from lockctl.video.sources import VideoFrame
+from lockctl.video.frames import VideoFrame
 
 
 class BlockingSim:

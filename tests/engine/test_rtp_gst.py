@@ -17,8 +17,8 @@ from engine_fakes import free_udp_port, wait_for
 from rtp_relay import Relay
 from rtp_senders import PacketPlayer, gst_available, gst_rtp_packets
 
-from lockctl.core.geometry import Box
 from lockctl.engine import Engine, EngineConfig
+from lockctl.geometry import Box
 from recorder.read.reader import open_recording
 from recorder.records import EventRecord, FrameRecord, TrackRecord
 

@@ -15,9 +15,9 @@ from engine_fakes import free_udp_port
 from rtp_relay import Relay
 from rtp_senders import FfmpegRtpSender
 
+from lockctl.video.frames import H264Decoder, VideoFrame
 from lockctl.video.jitter import JitterConfig
 from lockctl.video.rtp_source import RtpH264Source
-from lockctl.video.sources import H264Decoder, VideoFrame
 
 
 def receive(src: RtpH264Source, sender: FfmpegRtpSender, *, limit_s: float) -> list[VideoFrame]:

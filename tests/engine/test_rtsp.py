@@ -14,7 +14,8 @@ import numpy as np
 import pytest
 
 from lockctl.errors import LockctlError
-from lockctl.video.sources import H264Decoder, open_source
+from lockctl.video.frames import H264Decoder
+from lockctl.video.sources import open_source
 
 SERVER = Path(__file__).with_name("rtsp_server.py")
 PY = "/usr/bin/python3"

@@ -8,10 +8,10 @@ import numpy as np
 import pytest
 
 from lockctl.core.control import DEFAULT_GAINS, NEUTRAL
-from lockctl.core.geometry import Box
 from lockctl.core.lock_core import CoreFrame, LockCore, pick_attitude
 from lockctl.errors import LockctlError
-from lockctl.trackers.opencv import create_tracker
+from lockctl.geometry import Box
+from lockctl.trackers.factory import create_tracker
 from recorder.records import CommandRecord, EventRecord, ImuRecord, TrackRecord
 
 W, H, S = 320, 240, 60

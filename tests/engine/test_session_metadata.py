@@ -10,9 +10,9 @@ from typing import Any
 
 from engine_fakes import wait_for
 
-from lockctl.core.geometry import Box
 from lockctl.core.lock_core import MAX_DT_S
 from lockctl.engine import STALL_NS, Engine, EngineConfig
+from lockctl.geometry import Box
 from recorder.read.reader import open_recording
 from recorder.typestore import validate_metadata
 from replay.bench.closed_loop import RunSpec, run_closed_loop

@@ -16,7 +16,6 @@ import pytest
 
 from lockctl.core.control import DEFAULT_GAINS, NEUTRAL
 from lockctl.core.deviation import compute_deviation
-from lockctl.core.geometry import Box
 from lockctl.core.lock_core import (
     REF_ROI,
     REF_TRACKER,
@@ -25,6 +24,7 @@ from lockctl.core.lock_core import (
     LockCore,
     lock_reference,
 )
+from lockctl.geometry import Box
 from recorder.records import DeviationRecord, ImuRecord
 
 W, H = 320, 240

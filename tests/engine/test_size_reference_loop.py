@@ -14,7 +14,7 @@ from lockctl.core.control import DEFAULT_GAINS, NEUTRAL
 from lockctl.core.lock_core import REF_TRACKER, CoreFrame, LockCore
 from lockctl.sim.config import SimConfig
 from lockctl.sim.lockstep import Lockstep
-from lockctl.video.sources import decode_jpeg, encode_jpeg
+from lockctl.video.frames import decode_jpeg, encode_jpeg
 
 SECONDS = 10.0
 LOCK_S = 0.5

@@ -11,12 +11,11 @@ from engine_fakes import FakeCamera, free_udp_port
 
 from lockctl.core.tracking import resize_for_tracker
 from lockctl.errors import LockctlError
+from lockctl.video.frames import H264Decoder, decode_jpeg
 from lockctl.video.sources import (
-    H264Decoder,
     OpenCvSource,
     RawFrameSource,
     RtpH264Source,
-    decode_jpeg,
     open_source,
     parse_sdp,
 )

@@ -13,7 +13,8 @@ import pytest
 
 from lockctl.errors import LockctlError
 from lockctl.video.av_source import AvSource
-from lockctl.video.sources import H264Decoder, VideoFrame, decode_jpeg, open_source
+from lockctl.video.frames import H264Decoder, VideoFrame, decode_jpeg
+from lockctl.video.sources import open_source
 
 
 def make_clip(path: Path, codec: str, *, frames: int = 30, fps: int = 30, gop: int = 10) -> None:
@@ -112,8 +113,8 @@ def test_an_mjpeg_file_records_the_cameras_own_jpeg_bytes(tmp_path: Path) -> Non
 def test_an_mjpeg_file_through_the_engine_replays_at_full_fidelity(fake, tmp_path: Path) -> None:
     from engine_fakes import wait_for
 
-    from lockctl.core.geometry import Box
     from lockctl.engine import Engine, EngineConfig
+    from lockctl.geometry import Box
     from recorder.read.reader import open_recording
     from recorder.records import FrameRecord
     from replay.runner import Job, run_job

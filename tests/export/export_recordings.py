@@ -106,7 +106,7 @@ def write_sim_recording(
     from lockctl.sim.config import SimConfig
     from lockctl.sim.physics import Thrust
     from lockctl.sim.world import World
-    from lockctl.video.sources import decode_jpeg, encode_jpeg
+    from lockctl.video.frames import decode_jpeg, encode_jpeg
 
     stem = name.removesuffix(".mcap")
     dist, _, rest = stem.partition("-disturb-")

@@ -20,7 +20,8 @@ from lockctl.cli.main import main
 from recorder.read.reader import open_recording
 from recorder.typestore import get_typestore as recording_typestore
 from replay.errors import ReplayError
-from replay.export.bags import SESSION_TOPIC, TARGETS, export_recording
+from replay.export.bags import SESSION_TOPIC, TARGETS
+from replay.export.targets import export_recording
 
 #: MD5 sums of ROS 1 Noetic's own message packages (as `rosmsg md5` prints them)
 NOETIC_MD5 = {

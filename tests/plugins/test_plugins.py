@@ -17,9 +17,9 @@ from bench_argv import one_run
 
 from lockctl.cli.main import main
 from lockctl.core.control import NEUTRAL
-from lockctl.core.geometry import Box
 from lockctl.errors import LockctlError
-from lockctl.trackers.opencv import create_tracker
+from lockctl.geometry import Box
+from lockctl.trackers.factory import create_tracker
 from lockctl.trackers.protocol import TrackerProtocol
 from recorder.read.reader import open_recording
 from recorder.records import CommandRecord, EventRecord, TrackRecord

@@ -26,7 +26,7 @@ from typing import Any
 import cv2
 import numpy as np
 
-from lockctl.core.geometry import Box
+from lockctl.geometry import Box
 from recorder import records as R
 
 WIDTH, HEIGHT = 320, 240
@@ -157,8 +157,8 @@ def make_recording(
     """Record one session; returns the finished ``.mcap``."""
     from lockctl.core.control import DEFAULT_GAINS
     from lockctl.core.lock_core import CoreFrame, LockCore
-    from lockctl.trackers.opencv import create_tracker
-    from lockctl.video.sources import H264Decoder, decode_jpeg, encode_jpeg
+    from lockctl.trackers.factory import create_tracker
+    from lockctl.video.frames import H264Decoder, decode_jpeg, encode_jpeg
     from recorder.writer import SessionWriter
 
     scene = Scene(seed, n, scenario, width, height)
@@ -237,8 +237,8 @@ def make_sim_recording(
     from lockctl.core.lock_core import CoreFrame, LockCore
     from lockctl.sim.config import SimConfig
     from lockctl.sim.lockstep import Lockstep
-    from lockctl.trackers.opencv import create_tracker
-    from lockctl.video.sources import decode_jpeg, encode_jpeg
+    from lockctl.trackers.factory import create_tracker
+    from lockctl.video.frames import decode_jpeg, encode_jpeg
     from recorder.writer import SessionWriter
 
     cfg = SimConfig(object="s", disturbance=disturbance, seed=seed, width=WIDTH, height=HEIGHT)
@@ -312,8 +312,8 @@ def make_jpeg_session(
     stamps on another clock (a camera's), as a real camera's are."""
     from lockctl.core.control import DEFAULT_GAINS
     from lockctl.core.lock_core import LockCore, event
-    from lockctl.trackers.opencv import create_tracker
-    from lockctl.video.sources import encode_jpeg
+    from lockctl.trackers.factory import create_tracker
+    from lockctl.video.frames import encode_jpeg
     from recorder.writer import SessionWriter
 
     scene = Scene(1, n)

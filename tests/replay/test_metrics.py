@@ -7,7 +7,7 @@ import math
 import numpy as np
 import pytest
 
-from lockctl.core.geometry import Box
+from lockctl.geometry import Box
 from replay import metrics as M
 from replay.criterion import FailCriterion, FailureJudge
 

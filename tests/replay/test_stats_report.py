@@ -11,7 +11,8 @@ import pytest
 
 from replay.report import stats as S
 from replay.report.ranking import beats, ranking_markdown
-from replay.report.stats_report import cell_stats, comparisons, write_stats
+from replay.report.results import write_stats
+from replay.report.stats_report import cell_stats, comparisons
 from replay.report.tables import build_summary
 
 EXPS = ("no-disturb-s", "with-disturb-s")

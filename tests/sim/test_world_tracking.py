@@ -9,7 +9,7 @@ import cv2
 import numpy as np
 import pytest
 
-from lockctl.core.geometry import Box
+from lockctl.geometry import Box
 from lockctl.sim.config import SimConfig
 from lockctl.sim.lockstep import Lockstep
 

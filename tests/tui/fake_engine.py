@@ -19,9 +19,9 @@ import numpy as np
 
 from lockctl.core.control import DEFAULT_GAINS, NEUTRAL, Controller, Gains
 from lockctl.core.deviation import Deviation, compute_deviation
-from lockctl.core.geometry import Box
 from lockctl.engine import EngineSnapshot
 from lockctl.errors import LockctlError
+from lockctl.geometry import Box
 from recorder.naming import next_free_path
 
 W, H = 640, 480

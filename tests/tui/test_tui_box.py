@@ -7,7 +7,7 @@ import pytest
 from fake_engine import FakeEngine
 from tui_helpers import ready, wait_for
 
-from lockctl.core.geometry import Box
+from lockctl.geometry import Box
 from lockctl.tui.app import make_app
 from lockctl.tui.widgets import halfblock
 from lockctl.tui.widgets.halfblock import REF_RGB, TRACK_RGB, Fit

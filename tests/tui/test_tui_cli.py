@@ -73,9 +73,9 @@ SESSION = [
 def test_live_and_lock_make_the_same_session_from_the_same_options(tmp_path: Path) -> None:
     """The session options are declared once (lockctl/cli/session_options.py): the same argv
     gives `rovlock live` and `rovlock lock` the same EngineConfig."""
+    from lockctl.cli.live import build_config
     from lockctl.cli.lock import _config
     from lockctl.cli.main import build_parser
-    from lockctl.tui.cli import build_config
 
     argv = [*SESSION, "--out", str(tmp_path / "rec")]
     live = build_config(build_parser().parse_args(["live", *argv]))

@@ -10,9 +10,9 @@ import pytest
 from tui_helpers import wait_for
 from vehicle_cli import free_udp_port, rovlock, sim_vehicle
 
+from lockctl.cli.live import build_config
 from lockctl.cli.main import build_parser
 from lockctl.tui.app import make_app
-from lockctl.tui.cli import build_config
 
 
 @pytest.fixture

@@ -26,7 +26,7 @@ from typing import NamedTuple
 import cv2
 import numpy as np
 
-from lockctl.core.geometry import Box
+from lockctl.geometry import Box
 from lockctl.sim.render import objects as scene_objects
 
 POLE_RADIUS = 0.016

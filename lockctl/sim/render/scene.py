@@ -31,7 +31,7 @@ from typing import NamedTuple
 import cv2
 import numpy as np
 
-from lockctl.core.geometry import Box
+from lockctl.geometry import Box
 from lockctl.sim.config import SimConfig
 from lockctl.sim.render import objects as scene_objects
 from lockctl.sim.render.textures import (

@@ -16,9 +16,9 @@ from textual.containers import Horizontal, Vertical
 from textual.screen import Screen
 from textual.widgets import Footer
 
-from lockctl.core.geometry import Box
 from lockctl.core.lock_state import LockState
 from lockctl.engine.config import EngineSnapshot
+from lockctl.geometry import Box
 from lockctl.tui.messages import BoxConfirmed
 from lockctl.tui.widgets.alert_bar import AlertBar
 from lockctl.tui.widgets.camera_view import CameraView

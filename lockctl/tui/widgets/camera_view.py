@@ -18,7 +18,7 @@ from textual.geometry import Size
 from textual.strip import Strip
 from textual.widget import Widget
 
-from lockctl.core.geometry import Box
+from lockctl.geometry import Box
 from lockctl.tui.messages import BoxConfirmed, DraftChanged, FrameReady
 from lockctl.tui.widgets import halfblock
 from lockctl.tui.widgets.halfblock import DRAFT_RGB, REF_RGB, TRACK_RGB, Fit

@@ -30,7 +30,7 @@ from textual.message import Message
 from textual.strip import Strip
 from textual.timer import Timer
 
-from lockctl.core.geometry import Box
+from lockctl.geometry import Box
 from lockctl.tui.widgets.camera_view import CameraView
 from lockctl.tui.widgets.halfblock import BACKGROUND_RGB, Fit
 from lockctl.tui.widgets.image_widgets import PAYLOAD_KEY, encode_picture

@@ -20,7 +20,7 @@ from rich.segment import Segment
 from rich.style import Style
 from textual.strip import Strip
 
-from lockctl.core.geometry import Box
+from lockctl.geometry import Box
 
 #: RGB colours of the overlays: the paper draws the reference red, the tracker blue.
 REF_RGB = (235, 40, 40)
