@@ -21,6 +21,7 @@ from typing import Any
 from lockctl.core.lock_core import LockCore, StepOutput, event
 from lockctl.engine.alerts import Alert, Alerts
 from lockctl.engine.config import EngineConfig
+from lockctl.engine.truth import TruthTarget, TruthWorker
 from lockctl.errors import LockctlError
 from lockctl.metadata import (
     SafetyTimings,
@@ -60,6 +61,8 @@ class LiveRecording:
         self.writer = writer
         self.path: Path = writer.path
         self.final: Path | None = None
+        #: where the truth worker submits this recording's /sim/truth
+        self.truth = TruthTarget(self.submit)
 
     def submit(self, record: Record) -> bool:
         return self.writer.submit(record)
@@ -179,12 +182,22 @@ class LiveRecorder:
         self._pinned = False  # a lock is starting: keep the GOP of its frame (see pin)
         self.current: LiveRecording | None = None
         self.last: LiveRecording | None = None
-        #: the simulator's ground truth for a frame (None with a real vehicle)
-        self.truth: Callable[[VideoFrame], Record] | None = None
+        #: asks the simulator for each recorded frame's truth (None with a real vehicle)
+        self._truth: TruthWorker | None = None
         #: the source's receive counters (RTP), for the recording's video_counters event
         self.counters: Callable[[], dict[str, int]] | None = None
         self._counters_at_begin: dict[str, int] = {}
         self._last: VideoFrame | None = None
+
+    def set_truth(self, truth: Callable[[VideoFrame], Record]) -> None:
+        """Record ``truth(frame)`` (``/sim/truth``) for every recorded frame, asked for by a
+        worker thread (lockctl.engine.truth): a slow simulator delays no frame or lock."""
+        self._truth = TruthWorker(truth)
+
+    def close(self) -> None:
+        """End the truth worker (after the last ``finish``)."""
+        if self._truth is not None:
+            self._truth.close()
 
     @property
     def shown(self) -> LiveRecording | None:
@@ -205,11 +218,8 @@ class LiveRecorder:
         """The frame as recorded, its truth, and its damage: a ``video_damage`` event for
         every frame the link damaged (lost data, or decoded from a damaged reference)."""
         rec.submit(frame_record(vf))
-        if self.truth is not None:
-            try:
-                rec.submit(self.truth(vf))
-            except LockctlError:
-                pass  # the simulator is gone: the frame is kept, its truth cannot be had
+        if self._truth is not None:
+            self._truth.put(rec.truth, vf)
         if vf.damage:
             rec.submit(
                 event(
@@ -272,6 +282,12 @@ class LiveRecorder:
         if rec is None:
             return
         self.last = rec
+        if self._truth is not None:
+            self._truth.drain(rec.truth)
+            final = self._last
+            if rec.truth.missing and final is not None:  # the simulator did not keep up
+                missing = rec.truth.missing
+                rec.submit(event(final.stamp_ns, "truth_missing", final.seq, frames=missing))
         now = self.counters() if self.counters is not None else {}
         then, last = self._counters_at_begin, self._last
         if now and last is not None:  # what the link did during this recording

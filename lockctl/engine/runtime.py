@@ -148,7 +148,7 @@ class Runtime:
                 object=cfg.object, seed=cfg.seed, disturbance=cfg.disturbance, signing_key=key
             )
             self._bridge = SimBridge(self.sim)
-            self._recorder.truth = self._bridge.truth_record
+            self._recorder.set_truth(self._bridge.truth_record)
         else:
             link_url, video_url = cfg.vehicle, DEFAULT_VIDEO
         self.source = source = open_source(cfg.video or video_url)
@@ -200,6 +200,7 @@ class Runtime:
             self.link.close()
         if self.source is not None:
             self.source.close()
+        self._recorder.close()
         if self.sim is not None:
             self.sim.stop()
 
