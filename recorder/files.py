@@ -69,7 +69,7 @@ def create_exclusive(
     exists already (with ``taken=None``: return None, the caller picks another name),
     ``cannot: REASON`` (status 1) when the disk refuses."""
     try:
-        return (opener or open_exclusive)(path)  # type: ignore[no-any-return]
+        return (opener or open_exclusive)(path)
     except FileExistsError:
         if taken is None:
             return None

@@ -124,7 +124,7 @@ class McapOut:
         return channel
 
     def flush(self) -> None:
-        self.mcap.flush()  # closes the open chunk, writes its indexes, flushes the stream
+        self.mcap.flush()  # type: ignore[no-untyped-call]  # closes the open chunk, writes its indexes, flushes the stream
 
     def sync(self) -> None:
         """To the disk, not only the kernel: a power cut then costs about a chunk too."""
@@ -136,7 +136,7 @@ class McapOut:
     def finish(self, stats: dict[str, Any]) -> int:
         """The stats metadata, the summary and footer, synced; the file's size."""
         self.mcap.add_metadata(STATS_METADATA, metadata_to_mcap(stats))
-        self.mcap.finish()
+        self.mcap.finish()  # type: ignore[no-untyped-call]  # mcap's Writer is untyped
         self.fh.flush()
         os.fsync(self.fh.fileno())
         size = int(self.fh.tell())

@@ -256,7 +256,7 @@ class _Salvage:
                 }
             ),
         )
-        self.writer.finish()
+        self.writer.finish()  # type: ignore[no-untyped-call]  # mcap's Writer is untyped
 
 
 def _all_json(values: dict[str, str]) -> bool:

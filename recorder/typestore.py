@@ -162,7 +162,8 @@ def msgdef(typename: str) -> str:
 @functools.cache
 def session_schema() -> dict[str, Any]:
     """``session.schema.json`` as a dict."""
-    return json.loads(schema_text("session.schema.json"))
+    schema: dict[str, Any] = json.loads(schema_text("session.schema.json"))
+    return schema
 
 
 @functools.cache

@@ -60,6 +60,7 @@ from lockctl.core.tracking import (
 )
 from lockctl.errors import LockctlError
 from lockctl.geometry import Box
+from lockctl.trackers.protocol import Tracker
 from lockctl.trackers.registry import tracker_name
 from recorder.records import EventRecord, ImuRecord, Record
 
@@ -129,7 +130,7 @@ def pick_attitude(history: Sequence[ImuRecord], stamp_ns: int) -> ImuRecord | No
     return best
 
 
-def _parts(out: Any) -> tuple[ManualControl, tuple, tuple, tuple]:
+def _parts(out: Any) -> tuple[ManualControl, tuple[Any, ...], tuple[Any, ...], tuple[Any, ...]]:
     """(command, p, i, saturated) of a Controller output."""
     cmd = out.command
     return ManualControl(*(int(v) for v in cmd)), tuple(out.p), tuple(out.i), tuple(out.saturated)
@@ -182,7 +183,7 @@ class LockCore:
         self._steps = 0  # tracker updates since the lock
 
     @property
-    def tracker(self) -> Any:
+    def tracker(self) -> Tracker | None:
         """The current lock's tracker (its params, seeds, provenance), None when unlocked."""
         return self.run.tracker if self.run is not None else None
 

@@ -36,6 +36,7 @@ from lockctl.errors import LockctlError
 from lockctl.geometry import Box
 from lockctl.trackers.factory import create_tracker
 from lockctl.trackers.opencv import FIXED_SCALE
+from lockctl.trackers.protocol import Tracker
 from lockctl.trackers.registry import fixed_scale
 
 RESIZE_METHOD = "INTER_AREA"  # recorded; replay resizes the same way
@@ -93,7 +94,7 @@ class TrackerRun:
     def __init__(
         self,
         name: str,
-        tracker: Any,
+        tracker: Tracker,
         scale: tuple[float, float],
         work_size: tuple[int, int] | None,
     ) -> None:

@@ -8,18 +8,19 @@ two stop matching this protocol.  Every call may come from any thread; ``snapsho
 
 from __future__ import annotations
 
-from typing import Any, Protocol
+from typing import Protocol
 
 import numpy as np
 
 from lockctl.core.control import Gains
 from lockctl.engine.config import EngineSnapshot
 from lockctl.geometry import Box
+from lockctl.link.preflight import Preflight
 
 
 class EngineAPI(Protocol):
     #: the link's preflight checklist (lockctl.link.preflight.Preflight), None before it connected
-    preflight: Any
+    preflight: Preflight | None
 
     def start(self) -> None: ...
     def close(self) -> None: ...

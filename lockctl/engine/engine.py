@@ -83,7 +83,7 @@ class Engine(Runtime):
             preflight=preflight_json(checks_of(self.preflight)),
             sim_config=self.sim.config if self.sim is not None else None,
             clock=self._clock,
-            receive=getattr(source, "metadata", None),  # RTP: jitter window, policy, counters
+            receive=source.metadata,  # RTP: jitter window, policy, counters
         )
 
     def stop_lock(self) -> None:

@@ -28,12 +28,13 @@ from collections.abc import Callable
 from lockctl.core.lock_core import LockCore, StepOutput
 from lockctl.core.lock_state import LockState
 from lockctl.engine.alerts import Alert, Alerts
-from lockctl.engine.plumbing import Attitudes, FrameSource, Mailbox, Stats, Thruster
+from lockctl.engine.plumbing import Attitudes, Mailbox, Stats, Thruster
 from lockctl.engine.recording import LiveRecorder
 from lockctl.engine.tuning import realtime_priority
 from lockctl.engine.watchdog import Watchdog
 from lockctl.errors import LockctlError
 from lockctl.video.frames import VideoFrame
+from lockctl.video.protocol import VideoSource
 
 WATCHDOG_S = 0.02  # the control loop runs the watchdog at least this often
 
@@ -54,7 +55,7 @@ class VideoPump:
         self._mailbox, self._recorder, self._alerts = mailbox, recorder, alerts
         self._stats, self._stop = stats, stop
 
-    def run(self, source: FrameSource) -> None:
+    def run(self, source: VideoSource) -> None:
         while not self._stop.is_set():
             try:
                 vf = source.read(0.1)

@@ -7,23 +7,13 @@ import threading
 from collections import deque
 from collections.abc import Callable
 from dataclasses import dataclass, field
-from typing import NamedTuple, Protocol
+from typing import NamedTuple
 
 from lockctl.core.control import NEUTRAL, ManualControl
 from lockctl.core.lock_core import pick_attitude
 from lockctl.link.vehicle import VehicleLink
 from lockctl.video.frames import VideoFrame
 from recorder.records import ImuRecord
-
-
-class FrameSource(Protocol):
-    """What the engine needs of a video source (``lockctl.video.sources.open_source``)."""
-
-    describe: str
-
-    def open(self) -> None: ...
-    def read(self, timeout_s: float) -> VideoFrame | None: ...
-    def close(self) -> None: ...
 
 
 class Mailbox:

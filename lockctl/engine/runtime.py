@@ -22,7 +22,7 @@ from lockctl.core.lock_state import LockState
 from lockctl.engine.alerts import Alerts
 from lockctl.engine.config import EngineConfig, EngineSnapshot, validate_config
 from lockctl.engine.live import ControlLoop, VideoPump
-from lockctl.engine.plumbing import Attitudes, FrameSource, Mailbox, Stats, Thruster, Timing
+from lockctl.engine.plumbing import Attitudes, Mailbox, Stats, Thruster, Timing
 from lockctl.engine.recording import LiveRecorder, LiveRecording, NextName, prepare_recordings
 from lockctl.engine.simbridge import SimBridge, SimProcess, start_sim
 from lockctl.engine.tuning import hold_switch_interval, realtime_wanted
@@ -32,6 +32,7 @@ from lockctl.geometry import Box
 from lockctl.link.preflight import Preflight, pairs_of
 from lockctl.link.vehicle import VehicleLink
 from lockctl.video.frames import VideoFrame
+from lockctl.video.protocol import VideoSource
 from lockctl.video.sources import open_source
 from recorder.records import ImuRecord
 
@@ -107,7 +108,7 @@ class Runtime:
         self._names = NextName(monotonic)
         self.sim: SimProcess | None = None
         self.link: VehicleLink | None = None
-        self.source: FrameSource | None = None
+        self.source: VideoSource | None = None
         self.params: dict[str, float] = {}
         self.preflight: Preflight | None = None  # the link's checklist (measured at connect)
 
@@ -140,7 +141,7 @@ class Runtime:
             t.start()
             self._threads.append(t)
 
-    def _open_parts(self, link_timeout_s: float) -> FrameSource:
+    def _open_parts(self, link_timeout_s: float) -> VideoSource:
         cfg = self.config
         if cfg.vehicle == "sim":
             key = str(cfg.signing_key) if cfg.signing_key else None
@@ -283,8 +284,7 @@ class Runtime:
 
     def video_counters(self) -> dict[str, int]:
         """The receive counters since the source opened (RTP: lockctl.video.rtp_source.counters)."""
-        fn = getattr(self.source, "counters", None)
-        return dict(fn()) if fn is not None else {}
+        return dict(self.source.counters()) if self.source is not None else {}
 
     def next_name(self) -> str | None:
         """The file the next lock would record to."""

@@ -15,6 +15,17 @@ from pymavlink.dialects.v20 import ardupilotmega as mav
 
 from lockctl.errors import LockctlError
 
+__all__ = [
+    "MODES",
+    "MODE_NAMES",
+    "LinkStatus",
+    "mav",
+    "mavlink2_connection",
+    "mode_number",
+    "parse_url",
+    "result_name",
+]
+
 MODES: dict[str, int] = {
     "STABILIZE": 0,
     "ACRO": 1,

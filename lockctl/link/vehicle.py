@@ -43,6 +43,7 @@ __all__ = [
     "VehicleLink",
     "mav",
     "mode_number",
+    "parse_url",
 ]
 
 

@@ -28,6 +28,7 @@ import queue
 import re
 import time
 from collections.abc import Callable
+from dataclasses import dataclass
 from pathlib import Path
 from typing import Any
 
@@ -38,6 +39,7 @@ from lockctl.errors import LockctlError
 from lockctl.video.frames import VideoFrame, decode_jpeg, encode_jpeg
 from lockctl.video.h264 import START_CODE
 from lockctl.video.jitter import JitterConfig
+from lockctl.video.protocol import VideoSource
 from lockctl.video.rtp_source import POLICIES, RtpH264Source
 
 
@@ -57,11 +59,19 @@ class JpegSource:
         h, w = img.shape[:2]
         return VideoFrame(self._seq, stamp, "jpeg", data, img, w, h, True, self._mono())
 
+    describe = "raw frames"
+
     def open(self) -> None:
         pass
 
     def close(self) -> None:
         pass
+
+    def counters(self) -> dict[str, int]:
+        return {}
+
+    def metadata(self) -> dict[str, Any]:
+        return {}
 
 
 class RawFrameSource(JpegSource):
@@ -69,7 +79,7 @@ class RawFrameSource(JpegSource):
 
     def __init__(
         self,
-        frames: queue.Queue,
+        frames: queue.Queue[tuple[Any, ...]],
         *,
         describe: str = "raw frames",
         clock: Callable[[], int] = time.time_ns,
@@ -180,7 +190,7 @@ def _rtp_options(url: str, query: str) -> dict[str, Any]:
 AV_SUFFIXES = (".h264", ".264", ".mp4", ".mkv", ".mov", ".avi", ".mjpeg", ".mjpg", ".ts")
 
 
-def _av_source(url: str, **kw: Any) -> Any:
+def _av_source(url: str, **kw: Any) -> VideoSource:
     from urllib.parse import parse_qsl, urlsplit
 
     from lockctl.video.av_source import AvSource
@@ -195,25 +205,54 @@ def _av_source(url: str, **kw: Any) -> Any:
     return AvSource(bare, rtsp_transport=opts.get("transport", "tcp"), **kw)
 
 
-def open_source(url: str, **kw: Any) -> Any:
-    """``rtp://HOST:PORT`` or an ``.sdp`` file -> RTP H.264; ``rtsp://`` and H.264/MJPEG
-    files -> PyAV's demuxer (``lockctl.video.av_source``: packets kept as they came); anything
-    else (a device number, other files) -> OpenCV."""
-    if url.startswith(("rtsp://", "rtsps://")) or url.lower().endswith(AV_SUFFIXES):
-        return _av_source(url, **kw)
+def _rtp_url(url: str, **kw: Any) -> VideoSource:
     m = re.fullmatch(r"rtp://([^:/?]*):(\d{1,5})/?(?:\?(.*))?", url)
-    if m:
-        opts = _rtp_options(url, m.group(3) or "")
-        return RtpH264Source(int(m.group(2)), host=m.group(1) or "0.0.0.0", **opts, **kw)
-    if url.startswith("rtp://"):
+    if not m:
         msg = f"malformed video URL {url!r}: expected rtp://HOST:PORT, e.g. rtp://0.0.0.0:5600"
         raise LockctlError(msg)
-    if url.endswith(".sdp"):
-        try:
-            text = Path(url).read_text(encoding="utf-8")
-        except (OSError, UnicodeDecodeError) as exc:
-            msg = f"cannot read SDP file {url}: {getattr(exc, 'strerror', None) or exc}"
-            raise LockctlError(msg) from None
-        port, pt, sprop = parse_sdp(text)
-        return RtpH264Source(port, payload_type=pt, sprop=sprop, **kw)
-    return OpenCvSource(url, **kw)
+    opts = _rtp_options(url, m.group(3) or "")
+    return RtpH264Source(int(m.group(2)), host=m.group(1) or "0.0.0.0", **opts, **kw)
+
+
+def _sdp_file(url: str, **kw: Any) -> VideoSource:
+    try:
+        text = Path(url).read_text(encoding="utf-8")
+    except (OSError, UnicodeDecodeError) as exc:
+        msg = f"cannot read SDP file {url}: {getattr(exc, 'strerror', None) or exc}"
+        raise LockctlError(msg) from None
+    port, pt, sprop = parse_sdp(text)
+    return RtpH264Source(port, payload_type=pt, sprop=sprop, **kw)
+
+
+@dataclass(frozen=True)
+class SourceKind:
+    """One kind of video source: which URLs it takes, and how it opens one."""
+
+    name: str
+    takes: Callable[[str], bool]
+    open: Callable[..., VideoSource]
+    example: str
+
+
+#: the video sources, first match wins (the last takes anything: OpenCV's VideoCapture).
+#: A new source is one module with a class following ``VideoSource`` plus one entry here.
+VIDEO_SOURCES: tuple[SourceKind, ...] = (
+    SourceKind(
+        "pyav",
+        lambda url: url.startswith(("rtsp://", "rtsps://")) or url.lower().endswith(AV_SUFFIXES),
+        _av_source,
+        "rtsp://192.168.2.2:8554/cam, run.h264, run.mp4 (PyAV: packets kept as they came)",
+    ),
+    SourceKind("rtp", lambda url: url.startswith("rtp://"), _rtp_url, "rtp://0.0.0.0:5600"),
+    SourceKind("sdp", lambda url: url.endswith(".sdp"), _sdp_file, "stream.sdp (RTP H.264)"),
+    SourceKind("opencv", lambda url: True, OpenCvSource, "0 (a device), other files"),
+)
+
+
+def open_source(url: str, **kw: Any) -> VideoSource:
+    """The ``VideoSource`` of ``url``, by the first of ``VIDEO_SOURCES`` that takes it:
+    ``rtsp://`` and H.264/MJPEG files -> PyAV's demuxer (``lockctl.video.av_source``),
+    ``rtp://HOST:PORT`` or an ``.sdp`` file -> RTP H.264, anything else (a device number,
+    other files) -> OpenCV."""
+    kind = next(k for k in VIDEO_SOURCES if k.takes(url))
+    return kind.open(url, **kw)

@@ -173,7 +173,7 @@ def read_indexed(fh: Any, size: int, offset: int, length: int, opcode: int) -> b
     if op != opcode or rlen != length - 9:
         msg = f"the record at byte {offset} is not the indexed one (opcode 0x{op:02x}, {rlen})"
         raise ChunkDamaged(msg)
-    return raw
+    return bytes(raw)
 
 
 def check_attachment(raw: bytes) -> None:
