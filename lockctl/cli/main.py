@@ -21,7 +21,6 @@ import sys
 from collections.abc import Iterator, Sequence
 
 from lockctl import __version__
-from recorder.errors import RovlockError
 
 #: subcommand name -> module that registers it (order = order in --help)
 COMMANDS: dict[str, str] = {
@@ -88,6 +87,9 @@ def build_parser() -> argparse.ArgumentParser:
 
 
 def _known_errors() -> tuple[type[BaseException], ...]:
+    # imported here, not at the top: main() checks that `recorder` is rovlock's own
+    # (lockctl.distribution) before anything imports it
+    from recorder.errors import RovlockError
 
     return (RovlockError,)
 
