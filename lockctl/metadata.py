@@ -28,6 +28,7 @@ from recorder.typestore import SCHEMA_VERSION
 
 if TYPE_CHECKING:
     from lockctl.core.lock_core import LockCore
+    from lockctl.trackers.protocol import Tracker
 
 SYSID = 255  # the ground station's MAVLink system id (VehicleLink's default)
 
@@ -81,6 +82,8 @@ class SessionInfo:
     working_size: tuple[int, int] | None = None
     simulator: Any = None  # a SimConfig (dataclass) or None for a real vehicle
     bench: Mapping[str, Any] | None = None  # the bench's cost model, None live
+    # the tracker described, when not the core's own (metadata written before the lock)
+    tracker: Tracker | None = None
 
 
 def _version(dist: str) -> str:
@@ -122,8 +125,8 @@ def vehicle_params(params: Mapping[str, float], pilot_gain: float | None) -> dic
     return out
 
 
-def _tracker(core: LockCore) -> dict[str, Any]:
-    tracker = core.tracker
+def _tracker(core: LockCore, tracker: Tracker | None = None) -> dict[str, Any]:
+    tracker = tracker if tracker is not None else core.tracker
     return {
         "name": core.tracker_name,
         "factory": str(getattr(tracker, "factory", "") or ""),
@@ -154,7 +157,7 @@ def session_metadata(info: SessionInfo) -> dict[str, Any]:
         },
         "object": {"code": info.object},
         "disturbance": {"kind": info.disturbance, "severity": info.severity},
-        "tracker": _tracker(info.core),
+        "tracker": _tracker(info.core, info.tracker),
         "gains": info.gains.to_dict(),
         "control": {**json_safe(info.core.controller.settings()), **info.timings._asdict()},
         "software": software(),

@@ -7,9 +7,9 @@ import json
 from pathlib import Path
 
 import pytest
-from bench_argv import one_run
 
 from lockctl.cli.main import main
+from tests.support.bench_argv import one_run
 
 TINY = [
     "--trackers",

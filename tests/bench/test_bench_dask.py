@@ -9,14 +9,12 @@ import json
 import os
 import signal
 import subprocess
-import sys
 import time
 from pathlib import Path
 
 import pytest
 
-sys.path.insert(0, str(Path(__file__).parents[1] / "replay"))
-from dask_cluster import BIN, start_cluster
+from tests.support.dask_cluster import BIN, start_cluster
 
 pytest.importorskip("distributed")
 

@@ -8,8 +8,7 @@ import pytest
 from lockctl.core import control
 from lockctl.core.control import AxisGains, Controller, Gains
 from lockctl.core.deviation import compute_deviation
-
-from .plant import Plant
+from tests.support.plant import Plant
 
 DT = 1.0 / 30.0
 # gains for this plant (speed 1 m/s full scale, target 2 m ahead, 75 px wide)

@@ -16,8 +16,7 @@ import pytest
 from lockctl.errors import LockctlError
 from lockctl.trackers.factory import create_tracker, default_params
 from lockctl.trackers.opencv import TRACKER_NAMES
-
-from .frames import MovingTarget
+from tests.support.frames import MovingTarget
 
 
 @pytest.fixture(scope="module")

@@ -11,8 +11,7 @@ from lockctl.errors import LockctlError
 from lockctl.geometry import Box
 from lockctl.trackers.factory import create_tracker, default_params
 from lockctl.trackers.opencv import ALL_TRACKERS, TRACKER_NAMES, tracker_info
-
-from .frames import MovingTarget
+from tests.support.frames import MovingTarget
 
 # What each tracker reaches on MovingTarget(size=90, n=90) (a 90 px textured square on a
 # Lissajous path of +-60 px, <= 4 px a frame, camera noise sigma 6), measured with

@@ -10,12 +10,12 @@ import shutil
 from pathlib import Path
 
 import pytest
-from export_recordings import ALL_TOPICS, write_recording, write_sim_recording
 
 from lockctl.cli.main import main
 from recorder.read.reader import open_recording
 from replay.dataset.index import DATASHEET_MARK, check_dataset, index_dataset, written_by_rovlock
 from replay.errors import ReplayError
+from tests.support.export_recordings import ALL_TOPICS, write_recording, write_sim_recording
 
 GOOD = "no-disturb-s-csrt.mcap"
 LOST = "with-disturb-l-kcf.mcap"

@@ -6,16 +6,11 @@ from __future__ import annotations
 import csv
 import json
 import shutil
-import sys
 from pathlib import Path
 
 import foxglove.layouts as fl
 import mlcroissant as mlc
 import pytest
-
-sys.path.insert(0, str(Path(__file__).resolve().parents[1] / "replay"))
-
-from make_recording import make_recording
 
 from lockctl.cli.main import main
 from replay.dataset.croissant import CONFORMS_TO, PublishInfo
@@ -26,6 +21,7 @@ from replay.dataset.foxglove_layout import (
     layout_topics,
 )
 from replay.dataset.index import check_dataset, index_dataset
+from tests.support.make_recording import make_recording
 
 JPEG_NAMES = ("no-disturb-s-kcf.mcap", "no-disturb-s-kcf-r2.mcap", "with-disturb-s-mosse.mcap")
 

@@ -2,17 +2,12 @@
 
 from __future__ import annotations
 
-import sys
 from collections.abc import Iterator
-from pathlib import Path
 
 import pytest
 
-sys.path.insert(0, str(Path(__file__).parent))
-
-# wait_for lives in engine_fakes: ``from conftest import`` finds another folder's conftest
-# when several test folders run in one session
-from engine_fakes import FakeArduSub, FakeCamera, wait_for  # noqa: F401
+from tests.support.engine_fakes import FakeArduSub, FakeCamera
+from tests.support.wait import wait_until  # noqa: F401
 
 
 @pytest.fixture

@@ -3,25 +3,18 @@
 from __future__ import annotations
 
 import json
-import os
 import signal
 import subprocess
-import sys
 import time
 from pathlib import Path
 
 import pytest
-from engine_fakes import wait_for
 
 from lockctl.core.control import NEUTRAL
 from recorder.read.reader import open_recording
 from recorder.records import TrackRecord
-
-ENV = {**os.environ, "PYTHONUNBUFFERED": "1"}
-
-
-def rovlock(*args: str) -> list[str]:
-    return [sys.executable, "-m", "lockctl", *args]
+from tests.support.cli import ENV, rovlock_argv
+from tests.support.wait import wait_until
 
 
 @pytest.mark.parametrize("sig", [signal.SIGTERM])  # SIGINT and SIGHUP share the handler
@@ -30,7 +23,7 @@ def test_signal_mid_session_sends_neutral_and_finishes_the_file(
 ) -> None:
     box = ",".join(f"{v:g}" for v in camera.box)
     proc = subprocess.Popen(
-        rovlock(
+        rovlock_argv(
             "lock",
             "--vehicle",
             fake.url,
@@ -56,9 +49,9 @@ def test_signal_mid_session_sends_neutral_and_finishes_the_file(
         env=ENV,
     )
     try:
-        wait_for(lambda: (tmp_path / "no-disturb-l-kcf.mcap.part").exists(), 20, "recording")
+        wait_until(lambda: (tmp_path / "no-disturb-l-kcf.mcap.part").exists(), 20, "recording")
         camera.offset = (10, 0)
-        wait_for(lambda: any(c != NEUTRAL for _, c in fake.manual[-5:]), 10, "thrust")
+        wait_until(lambda: any(c != NEUTRAL for _, c in fake.manual[-5:]), 10, "thrust")
         proc.send_signal(sig)
         out, err = proc.communicate(timeout=20)
     finally:
@@ -66,7 +59,7 @@ def test_signal_mid_session_sends_neutral_and_finishes_the_file(
             proc.kill()
     assert proc.returncode == 128 + sig, err
     t_end = time.monotonic()
-    wait_for(lambda: fake.manual and fake.manual[-1][0] < t_end, 1, "quiet link")
+    wait_until(lambda: fake.manual and fake.manual[-1][0] < t_end, 1, "quiet link")
     assert fake.manual[-1][1] == NEUTRAL
     summary = json.loads(out)
     assert summary["stopped_by"] == sig.name and summary["fail"] is False
@@ -96,7 +89,7 @@ def test_signal_mid_session_sends_neutral_and_finishes_the_file(
 )
 def test_bad_input_is_one_line_and_exit_2(args: list[str], match: str, tmp_path) -> None:
     res = subprocess.run(
-        rovlock("lock", "--out", str(tmp_path), *args),
+        rovlock_argv("lock", "--out", str(tmp_path), *args),
         capture_output=True,
         text=True,
         timeout=30,
@@ -108,10 +101,10 @@ def test_bad_input_is_one_line_and_exit_2(args: list[str], match: str, tmp_path)
 
 
 def test_unreachable_vehicle_is_one_line_and_no_file(tmp_path) -> None:
-    from engine_fakes import free_udp_port
+    from tests.support.engine_fakes import free_udp_port
 
     res = subprocess.run(
-        rovlock(
+        rovlock_argv(
             "lock",
             "--vehicle",
             f"udpin:127.0.0.1:{free_udp_port()}",
@@ -135,7 +128,7 @@ def test_unreachable_vehicle_is_one_line_and_no_file(tmp_path) -> None:
 
 def test_a_box_outside_the_frame_is_one_line_and_no_thrust(fake, camera, tmp_path) -> None:
     res = subprocess.run(
-        rovlock(
+        rovlock_argv(
             "lock",
             "--vehicle",
             fake.url,

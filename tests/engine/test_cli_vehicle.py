@@ -5,9 +5,9 @@ from __future__ import annotations
 import json
 
 import pytest
-from vehicle_cli import free_udp_port, rovlock, sim_vehicle
 
 from lockctl.core.control import NEUTRAL
+from tests.support.vehicle_cli import free_udp_port, rovlock, sim_vehicle
 
 
 def test_status_arm_and_mode_against_the_fake(fake) -> None:

@@ -9,7 +9,6 @@ import time
 from pathlib import Path
 
 import pytest
-from engine_fakes import wait_for
 
 from lockctl.core.control import NEUTRAL
 from lockctl.engine import Engine, EngineConfig
@@ -17,6 +16,7 @@ from lockctl.errors import LockctlError
 from lockctl.geometry import Box
 from recorder.read.reader import open_recording
 from recorder.records import CommandRecord, EventRecord, FrameRecord, TrackRecord
+from tests.support.wait import wait_until
 
 
 def make_engine(fake, camera, tmp_path: Path, **kw) -> Engine:
@@ -25,7 +25,7 @@ def make_engine(fake, camera, tmp_path: Path, **kw) -> Engine:
     )
     eng = Engine(cfg)
     eng.start(link_timeout_s=3)
-    wait_for(lambda: eng.latest_frame() is not None, 5, "a decoded frame")
+    wait_until(lambda: eng.latest_frame() is not None, 5, "a decoded frame")
     return eng
 
 
@@ -36,7 +36,7 @@ def thrusting(fake) -> bool:
 def lock_and_push(eng: Engine, fake, camera) -> None:
     eng.start_lock(Box(*camera.box))
     camera.offset = (12, 6)
-    wait_for(lambda: thrusting(fake), 3, "thrust while locked")
+    wait_until(lambda: thrusting(fake), 3, "thrust while locked")
 
 
 def only_neutral_after(fake, t: float) -> bool:
@@ -70,7 +70,7 @@ def test_neutral_flows_at_start_and_a_locked_session_is_recorded(fake, camera, t
     eng = make_engine(fake, camera, tmp_path)
     try:
         n0 = len(fake.manual)
-        wait_for(lambda: len(fake.manual) > n0 + 5, 2, "neutral MANUAL_CONTROL before any lock")
+        wait_until(lambda: len(fake.manual) > n0 + 5, 2, "neutral MANUAL_CONTROL before any lock")
         assert all(cmd == NEUTRAL for _, cmd in fake.manual)
         assert eng.snapshot().state == "idle"
         lock_and_push(eng, fake, camera)
@@ -80,7 +80,7 @@ def test_neutral_flows_at_start_and_a_locked_session_is_recorded(fake, camera, t
             return snap.rec_frames > 40 and abs(snap.deviation.dx + 12) <= 2
 
         # bounded by time, not by a frame count: on a loaded machine fewer frames get stepped
-        wait_for(followed, 5, "40 recorded frames and the drift followed")
+        wait_until(followed, 5, "40 recorded frames and the drift followed")
         snap = eng.snapshot()
         assert snap.state == "locked" and snap.recording == "no-disturb-s-kcf.mcap"
         assert snap.deviation.dx == pytest.approx(-12, abs=2) and snap.command.y > 0
@@ -90,11 +90,11 @@ def test_neutral_flows_at_start_and_a_locked_session_is_recorded(fake, camera, t
         from lockctl.core.control import AxisGains
 
         eng.set_gains(replace(eng.config.gains, y=AxisGains(8.0, 0.0)))
-        wait_for(lambda: eng.snapshot().command.y > 75, 3, "the new sway gain at work")
+        wait_until(lambda: eng.snapshot().command.y > 75, 3, "the new sway gain at work")
         eng.stop_lock()
         t_stop = time.monotonic()
         assert eng.snapshot().state == "idle"
-        wait_for(lambda: only_neutral_after(fake, t_stop + 0.05), 2, "neutral after stop")
+        wait_until(lambda: only_neutral_after(fake, t_stop + 0.05), 2, "neutral after stop")
     finally:
         eng.close()
     path = tmp_path / "no-disturb-s-kcf.mcap"
@@ -130,10 +130,10 @@ def test_covering_the_target_gives_neutral_within_one_frame(fake, camera, tmp_pa
         lock_and_push(eng, fake, camera)
         camera.covered = True
         t_cover = time.monotonic()
-        wait_for(lambda: "TRACK LOST" in eng.snapshot().alerts, 3, "TRACK LOST")
+        wait_until(lambda: "TRACK LOST" in eng.snapshot().alerts, 3, "TRACK LOST")
         assert eng.state == "lost"
         # one frame (33 ms) plus the encoder/UDP path, then only neutral
-        wait_for(lambda: only_neutral_after(fake, t_cover + 0.1), 2, "only neutral")
+        wait_until(lambda: only_neutral_after(fake, t_cover + 0.1), 2, "only neutral")
         camera.covered = False
         time.sleep(0.3)  # the target is back: still no thrust until the operator locks again
         assert only_neutral_after(fake, t_cover + 0.1)
@@ -153,9 +153,9 @@ def test_link_lost_sends_only_neutral_within_2_5_s(fake, camera, tmp_path) -> No
         lock_and_push(eng, fake, camera)
         fake.mute = True  # the vehicle goes silent; we still hear what the engine sends
         t_mute = time.monotonic()
-        wait_for(lambda: "LINK LOST" in eng.snapshot().alerts, 3.5, "LINK LOST")
+        wait_until(lambda: "LINK LOST" in eng.snapshot().alerts, 3.5, "LINK LOST")
         assert eng.state == "lost"
-        wait_for(lambda: only_neutral_after(fake, t_mute + 2.5), 4, "only neutral after 2.5 s")
+        wait_until(lambda: only_neutral_after(fake, t_mute + 2.5), 4, "only neutral after 2.5 s")
     finally:
         eng.close()
 
@@ -166,10 +166,10 @@ def test_video_stall_sends_neutral(fake, camera, tmp_path) -> None:
         lock_and_push(eng, fake, camera)
         camera.paused = True
         t_pause = time.monotonic()
-        wait_for(lambda: eng.state == "lost", 2, "lost on video stall")
+        wait_until(lambda: eng.state == "lost", 2, "lost on video stall")
         assert "VIDEO STALLED" in eng.snapshot().alerts
         assert time.monotonic() - t_pause < 1.5
-        wait_for(lambda: only_neutral_after(fake, t_pause + 0.7), 2, "only neutral")
+        wait_until(lambda: only_neutral_after(fake, t_pause + 0.7), 2, "only neutral")
     finally:
         eng.close()
 
@@ -190,7 +190,7 @@ def test_every_exit_path_ends_on_neutral(fake, camera, tmp_path, exit_path) -> N
             assert eng.state != "locked"
         t = time.monotonic()
         if exit_path != "close":
-            wait_for(lambda: only_neutral_after(fake, t + 0.05), 2, "only neutral")
+            wait_until(lambda: only_neutral_after(fake, t + 0.05), 2, "only neutral")
     finally:
         eng.close()
     assert fake.manual[-1][1] == NEUTRAL
@@ -221,7 +221,7 @@ def test_bad_input_is_one_line_and_no_thrust(fake, camera, tmp_path) -> None:
         with pytest.raises(LockctlError, match="not inside"):
             eng.start_lock(Box(-10, 0, 50, 50))
         n = len(fake.manual)
-        wait_for(lambda: len(fake.manual) > n + 10, 2, "10 more commands")
+        wait_until(lambda: len(fake.manual) > n + 10, 2, "10 more commands")
         assert eng.state == "idle" and list(tmp_path.iterdir()) == []
         assert all(cmd == NEUTRAL for _, cmd in fake.manual)
         eng.start_lock(Box(*camera.box))
@@ -240,12 +240,12 @@ def test_writer_error_sends_neutral_and_alerts(fake, camera, tmp_path) -> None:
         lock_and_push(eng, fake, camera)
         (tmp_path / "no-disturb-s-kcf.mcap.part").unlink()  # the file vanishes under the writer
         t = time.monotonic()
-        wait_for(
+        wait_until(
             lambda: any(a.startswith("DISK ERROR") for a in eng.snapshot().alerts), 5, "DISK ERROR"
         )
         assert eng.state == "lost" and time.monotonic() - t < 5
         t_alert = time.monotonic()
-        wait_for(lambda: only_neutral_after(fake, t_alert + 0.05), 2, "only neutral")
+        wait_until(lambda: only_neutral_after(fake, t_alert + 0.05), 2, "only neutral")
     finally:
         eng.close()
     assert fake.manual[-1][1] == NEUTRAL
@@ -259,12 +259,14 @@ def test_no_lock_while_the_link_is_down_or_the_video_stalled(fake, camera, tmp_p
         def stalled() -> bool:
             return eng._mono() - eng._mailbox.last_arrival_ns > 600_000_000
 
-        wait_for(lambda: "VIDEO STALLED" in eng.snapshot().alerts or stalled(), 3, "stalled video")
+        wait_until(
+            lambda: "VIDEO STALLED" in eng.snapshot().alerts or stalled(), 3, "stalled video"
+        )
         with pytest.raises(LockctlError, match="video has stalled"):
             eng.start_lock(Box(*camera.box))
         camera.paused = False
         fake.mute = True
-        wait_for(lambda: not eng.link.link_ok(), 4, "link down")
+        wait_until(lambda: not eng.link.link_ok(), 4, "link down")
         with pytest.raises(LockctlError, match="link is down"):
             eng.start_lock(Box(*camera.box))
         assert eng.state == "idle" and list(tmp_path.iterdir()) == []
@@ -274,7 +276,7 @@ def test_no_lock_while_the_link_is_down_or_the_video_stalled(fake, camera, tmp_p
 
 
 def test_an_error_inside_a_step_gives_neutral_and_the_loop_survives(fake, camera, tmp_path) -> None:
-    from engine_fakes import FakeCamera
+    from tests.support.engine_fakes import FakeCamera
 
     eng = make_engine(fake, camera, tmp_path)
     bigger = None
@@ -282,17 +284,17 @@ def test_an_error_inside_a_step_gives_neutral_and_the_loop_survives(fake, camera
         lock_and_push(eng, fake, camera)
         camera.close()  # the camera restarts at another size: the tracker refuses its frames
         bigger = FakeCamera(camera.port, size=(480, 360)).start()
-        wait_for(
+        wait_until(
             lambda: any(a.startswith("ENGINE ERROR") for a in eng.snapshot().alerts),
             5,
             "ENGINE ERROR",
         )
         t = time.monotonic()
         assert eng.state == "lost"
-        wait_for(lambda: only_neutral_after(fake, t + 0.05), 2, "only neutral")
+        wait_until(lambda: only_neutral_after(fake, t + 0.05), 2, "only neutral")
         eng.start_lock(Box(*bigger.box))  # the loop is alive: a new lock works
         bigger.offset = (10, 0)
-        wait_for(lambda: thrusting(fake), 5, "thrust after relock")
+        wait_until(lambda: thrusting(fake), 5, "thrust after relock")
         assert not any(a.startswith("ENGINE ERROR") for a in eng.snapshot().alerts)
     finally:
         eng.close()
@@ -335,7 +337,7 @@ def test_estop_during_a_slow_lock_start_wins(fake, camera, tmp_path) -> None:
         assert eng.state == "stopped" and not fake.armed
         camera.offset = (12, 0)
         n = len(fake.manual)
-        wait_for(lambda: len(fake.manual) > n + 10, 3, "more commands")
+        wait_until(lambda: len(fake.manual) > n + 10, 3, "more commands")
         assert all(cmd == NEUTRAL for _, cmd in fake.manual)
     finally:
         release.set()
@@ -403,10 +405,10 @@ def test_a_frame_taken_before_the_lock_is_not_stepped(fake, camera, tmp_path) ->
         # a take the loop entered before the harness was installed returns to the loop
         # unseen: the init frame handed back into it would never count as taken (a CI
         # failure, the loop starved on its way into that take); lock once it is through
-        wait_for(through_harness.is_set, 3, "the loop to take through the harness")
+        wait_until(through_harness.is_set, 3, "the loop to take through the harness")
         eng.start_lock(Box(*camera.box))
-        wait_for(taken_back.is_set, 3, "the loop to take the init frame")
-        wait_for(lambda: len(stepped) >= 10, 8, "10 tracker steps")
+        wait_until(taken_back.is_set, 3, "the loop to take the init frame")
+        wait_until(lambda: len(stepped) >= 10, 8, "10 tracker steps")
         eng.stop_lock()
     finally:
         gate_open.set()

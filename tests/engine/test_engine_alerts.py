@@ -10,7 +10,6 @@ from collections.abc import Callable
 from pathlib import Path
 
 import pytest
-from engine_fakes import wait_for
 
 from lockctl.core.control import NEUTRAL
 from lockctl.engine import Alert, Engine, EngineConfig
@@ -18,12 +17,13 @@ from lockctl.errors import LockctlError
 from lockctl.geometry import Box
 from recorder.read.reader import open_recording
 from recorder.records import EventRecord
+from tests.support.wait import wait_until
 
 
 def make_engine(fake, camera, tmp_path: Path) -> Engine:
     eng = Engine(EngineConfig(vehicle=fake.url, video=camera.url, out_dir=tmp_path, tracker="kcf"))
     eng.start(link_timeout_s=3)
-    wait_for(lambda: eng.latest_frame() is not None, 5, "a decoded frame")
+    wait_until(lambda: eng.latest_frame() is not None, 5, "a decoded frame")
     return eng
 
 
@@ -53,7 +53,7 @@ def lock_and_cover(eng: Engine, camera, tries: int = 3) -> None:
         camera.covered = False
         time.sleep(0.3)  # the lock starts on a frame that shows the target
         eng.start_lock(Box(*camera.box))
-        wait_for(_stepped(eng, len(eng.timings_ns) + 3), 5, "three steps on the target")
+        wait_until(_stepped(eng, len(eng.timings_ns) + 3), 5, "three steps on the target")
         camera.covered = True
         at = _progress(eng, camera)
         deadline = time.monotonic() + 5
@@ -104,10 +104,10 @@ def test_link_lost_shows_while_silent_and_each_loss_is_one_event(fake, camera, t
         eng.start_lock(Box(*camera.box))
         for _ in range(2):  # the first loss fails the lock, the second comes while lost
             fake.mute = True
-            wait_for(lambda: shown(eng, Alert.LINK_LOST), 3.5, "LINK LOST")
+            wait_until(lambda: shown(eng, Alert.LINK_LOST), 3.5, "LINK LOST")
             assert eng.state == "lost"
             fake.mute = False
-            wait_for(lambda: not shown(eng, Alert.LINK_LOST), 3, "LINK LOST cleared")
+            wait_until(lambda: not shown(eng, Alert.LINK_LOST), 3, "LINK LOST cleared")
         eng.stop_lock()
     finally:
         eng.close()
@@ -119,9 +119,9 @@ def test_video_stalled_shows_while_no_frame_comes(fake, camera, tmp_path) -> Non
     eng = make_engine(fake, camera, tmp_path)
     try:
         camera.paused = True
-        wait_for(lambda: shown(eng, Alert.VIDEO_STALLED), 3, "VIDEO STALLED")
+        wait_until(lambda: shown(eng, Alert.VIDEO_STALLED), 3, "VIDEO STALLED")
         camera.paused = False
-        wait_for(lambda: not shown(eng, Alert.VIDEO_STALLED), 3, "VIDEO STALLED cleared")
+        wait_until(lambda: not shown(eng, Alert.VIDEO_STALLED), 3, "VIDEO STALLED cleared")
     finally:
         eng.close()
 
@@ -144,10 +144,10 @@ def test_video_error_shows_until_the_next_decoded_frame(fake, camera, tmp_path) 
         camera.paused = True
         time.sleep(0.3)  # no frame may clear the alert before the test has seen it
         source.read = read_once_failing  # type: ignore[method-assign]
-        wait_for(lambda: shown(eng, Alert.VIDEO_ERROR), 3, "VIDEO ERROR")
+        wait_until(lambda: shown(eng, Alert.VIDEO_ERROR), 3, "VIDEO ERROR")
         assert "VIDEO ERROR: camera unplugged" in eng.snapshot().alerts
         camera.paused = False
-        wait_for(lambda: not shown(eng, Alert.VIDEO_ERROR), 3, "VIDEO ERROR cleared")
+        wait_until(lambda: not shown(eng, Alert.VIDEO_ERROR), 3, "VIDEO ERROR cleared")
     finally:
         eng.close()
 
@@ -157,11 +157,11 @@ def test_disk_error_shows_until_a_recording_opens_again(fake, camera, tmp_path) 
     try:
         eng.start_lock(Box(*camera.box))
         (tmp_path / "no-disturb-s-kcf.mcap.part").unlink()  # the file vanishes under the writer
-        wait_for(lambda: shown(eng, Alert.DISK_ERROR), 5, "DISK ERROR")
+        wait_until(lambda: shown(eng, Alert.DISK_ERROR), 5, "DISK ERROR")
         assert eng.state == "lost"
         eng.start_lock(Box(*camera.box))  # the disk works: the next lock records
         assert not shown(eng, Alert.DISK_ERROR)
-        wait_for(lambda: eng.snapshot().rec_frames > 5, 5, "frames recorded")
+        wait_until(lambda: eng.snapshot().rec_frames > 5, 5, "frames recorded")
         eng.stop_lock()
         assert not shown(eng, Alert.DISK_ERROR)
     finally:
@@ -193,9 +193,9 @@ def test_other_gcs_shows_until_it_is_quiet(fake, camera, tmp_path) -> None:
     eng = make_engine(fake, camera, tmp_path)
     try:
         fake.forward_other_pilot()
-        wait_for(lambda: shown(eng, Alert.OTHER_GCS), 3, "OTHER GCS")
+        wait_until(lambda: shown(eng, Alert.OTHER_GCS), 3, "OTHER GCS")
         t = time.monotonic()
-        wait_for(lambda: not shown(eng, Alert.OTHER_GCS), 7, "OTHER GCS cleared")
+        wait_until(lambda: not shown(eng, Alert.OTHER_GCS), 7, "OTHER GCS cleared")
         assert time.monotonic() - t > 3  # after the quiet period, not at once
     finally:
         eng.close()

@@ -14,11 +14,11 @@ from collections.abc import Iterator
 from pathlib import Path
 
 import pytest
-from engine_fakes import free_udp_port
 
 from lockctl.engine import Engine, EngineConfig
 from lockctl.engine.tuning import SWITCH_INTERVAL_S, hold_switch_interval
 from lockctl.errors import LockctlError
+from tests.support.engine_fakes import free_udp_port
 
 BEFORE = 0.004  # a value no engine sets, so a restore is seen
 

@@ -6,10 +6,10 @@ import threading
 import time
 
 import pytest
-from engine_fakes import wait_for
 
 from lockctl.errors import LockctlError
 from lockctl.link.vehicle import NEUTRAL, VehicleLink, parse_url
+from tests.support.wait import wait_until
 
 
 def test_url_parsing() -> None:
@@ -23,7 +23,7 @@ def test_url_parsing() -> None:
 
 
 def test_unreachable_vehicle_is_one_clear_error() -> None:
-    from engine_fakes import free_udp_port
+    from tests.support.engine_fakes import free_udp_port
 
     link = VehicleLink(f"udpin:127.0.0.1:{free_udp_port()}")
     with pytest.raises(LockctlError, match="no heartbeat"):
@@ -45,7 +45,7 @@ def test_heartbeat_params_arm_mode_and_continuous_manual_control(fake) -> None:
         with pytest.raises(LockctlError, match="unknown mode"):
             link.set_mode("WARP")
         start = len(fake.manual)
-        wait_for(lambda: len(fake.manual) > start + 25, 3, "25 MANUAL_CONTROL")
+        wait_until(lambda: len(fake.manual) > start + 25, 3, "25 MANUAL_CONTROL")
         times = [t for t, _ in fake.manual[start:]]
         gaps = [b - a for a, b in zip(times, times[1:], strict=False)]
         # continuous (25 Hz) and far inside FS_PILOT_TIMEOUT (3 s), even on a loaded machine
@@ -62,7 +62,7 @@ def test_command_falls_back_to_neutral_without_refresh(fake) -> None:
     try:
         link.send_manual(300, 0, 500, 0)
         t_set = time.monotonic()
-        wait_for(lambda: fake.manual and fake.manual[-1][0] > t_set + 0.4, 3, "0.4 s of commands")
+        wait_until(lambda: fake.manual and fake.manual[-1][0] > t_set + 0.4, 3, "0.4 s of commands")
         later = [cmd for t, cmd in fake.manual if t > t_set + 0.3]
         assert later and all(cmd == NEUTRAL for cmd in later)
         assert any(cmd == (300, 0, 500, 0) for t, cmd in fake.manual if t >= t_set)
@@ -79,11 +79,11 @@ def test_close_sends_neutral_last(fake) -> None:
     link = VehicleLink(fake.url)
     link.open(timeout_s=3)
     link.send_manual(500, -200, 700, 100)
-    wait_for(lambda: any(c != NEUTRAL for _, c in fake.manual), 2, "a thrust command")
+    wait_until(lambda: any(c != NEUTRAL for _, c in fake.manual), 2, "a thrust command")
     link.close()
     # the burst of three and the one after the threads stopped: all sent before close
     # returned, but the fake takes them one by one (the first alone was once seen as all)
-    wait_for(lambda: _neutrals_after_thrust(fake) >= 4, 2, "close's four neutrals")
+    wait_until(lambda: _neutrals_after_thrust(fake) >= 4, 2, "close's four neutrals")
     n = len(fake.manual)
     time.sleep(max(0.3, 5 / link.manual_hz))  # a repeater still running would send 5+
     assert len(fake.manual) - n <= 1, fake.manual[n:]  # at most a repeat that raced close
@@ -109,7 +109,7 @@ def test_a_repeat_that_raced_close_is_followed_by_neutral(fake) -> None:
         real_send(msg)
 
     link.send_msg = held_repeat  # type: ignore[method-assign]
-    wait_for(held.is_set, 2, "the repeater to hold a thrust repeat")
+    wait_until(held.is_set, 2, "the repeater to hold a thrust repeat")
     link.close()
 
     def raced() -> bool:  # the held thrust arrived after a neutral of the burst
@@ -117,8 +117,8 @@ def test_a_repeat_that_raced_close_is_followed_by_neutral(fake) -> None:
         at = [i for i, c in enumerate(cmds) if c == thrust]
         return NEUTRAL in cmds[at[0] : at[-1]]
 
-    wait_for(raced, 2, "the held thrust after close's burst")
-    wait_for(lambda: fake.manual[-1][1] == NEUTRAL, 1, "a neutral after the raced thrust")
+    wait_until(raced, 2, "the held thrust after close's burst")
+    wait_until(lambda: fake.manual[-1][1] == NEUTRAL, 1, "a neutral after the raced thrust")
 
 
 def test_link_lost_when_the_vehicle_goes_silent(fake) -> None:
@@ -127,10 +127,10 @@ def test_link_lost_when_the_vehicle_goes_silent(fake) -> None:
     link.open(timeout_s=3)
     try:
         fake.mute = True
-        wait_for(lambda: "link_lost" in events, 3, "link_lost")
+        wait_until(lambda: "link_lost" in events, 3, "link_lost")
         assert not link.link_ok()
         fake.mute = False
-        wait_for(lambda: "link_restored" in events, 3, "link_restored")
+        wait_until(lambda: "link_restored" in events, 3, "link_restored")
     finally:
         link.close()
 
@@ -141,7 +141,7 @@ def test_warns_about_another_gcs_sending_manual_control(fake) -> None:
     link.open(timeout_s=3)
     try:
         fake.conn.mav.send(fake.conn.mav.manual_control_encode(1, 0, 0, 500, 0, 0))
-        wait_for(lambda: link.status().other_gcs, 2, "other GCS warning")
+        wait_until(lambda: link.status().other_gcs, 2, "other GCS warning")
         assert any("another ground station" in str(d) for k, d in events if k == "info")
     finally:
         link.close()

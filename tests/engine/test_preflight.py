@@ -9,12 +9,12 @@ from pathlib import Path
 from typing import Any
 
 import pytest
-from vehicle_cli import free_udp_port, rovlock, sim_vehicle
 
 from lockctl.errors import LockctlError
 from lockctl.link import preflight
 from lockctl.link.params import RANGES, check_value, parse_assignment, same_float32
 from lockctl.link.preflight import FAIL, OK, WARN, Measured, evaluate
+from tests.support.vehicle_cli import free_udp_port, rovlock, sim_vehicle
 
 SUB_DEFAULTS = {
     "FS_PILOT_INPUT": 2.0,

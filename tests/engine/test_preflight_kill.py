@@ -13,20 +13,13 @@ import sys
 import time
 from pathlib import Path
 
-from vehicle_cli import ENV, free_udp_port, rovlock
-
 from lockctl.core.control import NEUTRAL
 from lockctl.sim.config import SimConfig
 from lockctl.sim.vehicle import SimVehicle
+from tests.support.vehicle_cli import ENV, free_udp_port, rovlock
+from tests.support.wait import wait_until
 
 TIMEOUT_S = 1.5  # FS_PILOT_TIMEOUT set for the test: neither the default 3 s nor 1 s
-
-
-def wait_until(cond, timeout_s: float, what, state=str) -> None:
-    t_end = time.monotonic() + timeout_s
-    while not cond():
-        assert time.monotonic() < t_end, f"no {what} within {timeout_s} s: {state()}"
-        time.sleep(0.005)
 
 
 def test_sigkill_leaves_the_last_command_for_the_set_timeout(tmp_path: Path) -> None:
@@ -57,7 +50,7 @@ def test_sigkill_leaves_the_last_command_for_the_set_timeout(tmp_path: Path) -> 
         assert checks["FS_PILOT_TIMEOUT"]["status"] == "warn"  # 1.5 s > 1.0 s
         assert f"{TIMEOUT_S:g} s" in checks["FS_PILOT_TIMEOUT"]["why"]
         assert ap.params["FS_PILOT_TIMEOUT"] == TIMEOUT_S
-        wait_until(lambda: sim.truth().box is not None, 10, "target in view")
+        wait_until(lambda: sim.truth().box is not None, 10, "target in view", poll_s=0.005)
         box = ",".join(f"{v:.0f}" for v in sim.truth().box)
         lock = subprocess.Popen(
             [
@@ -98,7 +91,8 @@ def test_sigkill_leaves_the_last_command_for_the_set_timeout(tmp_path: Path) -> 
                 lambda: ap.armed and ap.pilot_command != NEUTRAL,
                 15,
                 "thrust command",
-                lambda: (
+                poll_s=0.005,  # SIGKILL the lock as soon as the vehicle has a thrust command
+                state=lambda: (
                     ap.armed,
                     ap.mode_name,
                     ap.pilot_command,

@@ -13,14 +13,15 @@ import os
 import time
 
 import pytest
-from engine_fakes import free_udp_port, wait_for
-from rtp_relay import Relay
-from rtp_senders import PacketPlayer, gst_available, gst_rtp_packets
 
 from lockctl.engine import Engine, EngineConfig
 from lockctl.geometry import Box
 from recorder.read.reader import open_recording
 from recorder.records import EventRecord, FrameRecord, TrackRecord
+from tests.support.engine_fakes import free_udp_port
+from tests.support.rtp_relay import Relay
+from tests.support.rtp_senders import PacketPlayer, gst_available, gst_rtp_packets
+from tests.support.wait import wait_until
 
 GST = gst_available()
 pytestmark = pytest.mark.skipif(bool(GST), reason=GST or "gst-launch-1.0 with x264enc here")
@@ -38,7 +39,7 @@ def _share(path) -> tuple[float, int, list]:
 def _session(eng: Engine, player: PacketPlayer) -> None:
     seq = eng.latest_frame()
     player.start()
-    wait_for(lambda: eng.latest_frame() not in (None, seq), 8, "a decoded frame")
+    wait_until(lambda: eng.latest_frame() not in (None, seq), 8, "a decoded frame")
     eng.start_lock(Box(520.0, 240.0, 240.0, 240.0))
     player.done.wait(20)
     # until the engine has caught up (a loaded machine may be seconds behind the sender)

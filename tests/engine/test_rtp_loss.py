@@ -11,13 +11,13 @@ import time
 
 import numpy as np
 import pytest
-from engine_fakes import free_udp_port
-from rtp_relay import Relay
-from rtp_senders import FfmpegRtpSender
 
 from lockctl.video.frames import H264Decoder, VideoFrame
 from lockctl.video.jitter import JitterConfig
 from lockctl.video.rtp_source import RtpH264Source
+from tests.support.engine_fakes import free_udp_port
+from tests.support.rtp_relay import Relay
+from tests.support.rtp_senders import FfmpegRtpSender
 
 
 def receive(src: RtpH264Source, sender: FfmpegRtpSender, *, limit_s: float) -> list[VideoFrame]:

@@ -17,7 +17,7 @@ from lockctl.errors import LockctlError
 from lockctl.video.frames import H264Decoder
 from lockctl.video.sources import open_source
 
-SERVER = Path(__file__).with_name("rtsp_server.py")
+SERVER = Path(__file__).parents[1] / "support" / "rtsp_server.py"  # run by GStreamer's Python
 PY = "/usr/bin/python3"
 
 

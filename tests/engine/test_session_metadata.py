@@ -8,14 +8,13 @@ from __future__ import annotations
 from pathlib import Path
 from typing import Any
 
-from engine_fakes import wait_for
-
 from lockctl.core.lock_core import MAX_DT_S
 from lockctl.engine import STALL_NS, Engine, EngineConfig
 from lockctl.geometry import Box
 from recorder.read.reader import open_recording
 from recorder.typestore import validate_metadata
 from replay.bench.closed_loop import RunSpec, run_closed_loop
+from tests.support.wait import wait_until
 
 #: sections whose keys are the builder's (the others are free-form: software, params, ...)
 FIXED = ("acquisition", "object", "disturbance", "tracker", "gains", "control", "vehicle", "video")
@@ -28,7 +27,7 @@ def live_metadata(fake, camera, tmp_path: Path) -> tuple[dict[str, Any], Engine]
     (tmp_path / "live").mkdir()
     eng.start(link_timeout_s=3)
     try:
-        wait_for(lambda: eng.latest_frame() is not None, 5, "a decoded frame")
+        wait_until(lambda: eng.latest_frame() is not None, 5, "a decoded frame")
         eng.start_lock(Box(*camera.box))
         eng.stop_lock()
         assert eng.recording is not None and eng.recording.final is not None

@@ -4,7 +4,6 @@ from __future__ import annotations
 
 import bisect
 import json
-import os
 import re
 import signal
 import subprocess
@@ -13,7 +12,6 @@ import time
 from pathlib import Path
 
 import pytest
-from engine_fakes import wait_for
 from pymavlink.dialects.v20 import ardupilotmega as mavlink2
 
 from lockctl.core.control import NEUTRAL
@@ -21,8 +19,9 @@ from lockctl.engine import Engine, EngineConfig
 from recorder.read.reader import open_recording
 from recorder.records import MavlinkRecord
 from recorder.typestore import validate_metadata
+from tests.support.cli import ENV
+from tests.support.wait import wait_until
 
-ENV = {**os.environ, "PYTHONUNBUFFERED": "1"}
 FIELDS = (
     "file",
     "frames",
@@ -128,14 +127,14 @@ def test_killing_the_simulators_mavlink_gives_link_lost_and_only_neutral(tmp_pat
     try:
         eng.set_mode("MANUAL")
         eng.arm()
-        wait_for(lambda: eng.truth_box() is not None and eng.latest_frame(), 15, "the target")
+        wait_until(lambda: eng.truth_box() is not None and eng.latest_frame(), 15, "the target")
         eng.start_lock(eng.truth_box())
-        wait_for(lambda: eng.snapshot().command != NEUTRAL, 15, "thrust")
+        wait_until(lambda: eng.snapshot().command != NEUTRAL, 15, "thrust")
         eng.sim.call("mavlink.stop")
         t_kill = time.time_ns()
-        wait_for(lambda: "LINK LOST" in eng.snapshot().alerts, 4, "LINK LOST")
+        wait_until(lambda: "LINK LOST" in eng.snapshot().alerts, 4, "LINK LOST")
         assert eng.state == "lost"
-        wait_for(lambda: time.time_ns() > t_kill + 3_000_000_000, 5, "3 s")
+        wait_until(lambda: time.time_ns() > t_kill + 3_000_000_000, 5, "3 s")
     finally:
         eng.close()
     with open_recording(eng.recording.final) as rec:

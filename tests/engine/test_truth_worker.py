@@ -12,7 +12,6 @@ import time
 from pathlib import Path
 
 import pytest
-from engine_fakes import wait_for
 
 from lockctl.engine import Engine, EngineConfig
 from lockctl.engine.simbridge import SimBridge
@@ -20,6 +19,7 @@ from lockctl.engine.truth import TruthTarget, TruthWorker
 from lockctl.errors import LockctlError
 from recorder.read.reader import open_recording
 from recorder.records import EventRecord, FrameRecord, TruthRecord
+from tests.support.wait import wait_until
 
 SLOW_S = 2.0
 
@@ -85,19 +85,17 @@ def slow_truth(monkeypatch):
 def test_a_simulator_answering_after_2s_delays_no_frame_lock_or_stop(
     tmp_path: Path, slow_truth
 ) -> None:
-    eng = Engine(
-        EngineConfig(vehicle="sim", out_dir=tmp_path, tracker="mosse", disturbance="no")
-    )
+    eng = Engine(EngineConfig(vehicle="sim", out_dir=tmp_path, tracker="mosse", disturbance="no"))
     eng.start(link_timeout_s=10)
     try:
-        wait_for(lambda: eng.latest_frame() is not None, 15, "a decoded frame")
-        wait_for(lambda: eng.truth_box() is not None, 10, "the simulator's true box")
+        wait_until(lambda: eng.latest_frame() is not None, 15, "a decoded frame")
+        wait_until(lambda: eng.truth_box() is not None, 10, "the simulator's true box")
         box = eng.truth_box()
         assert box is not None
         t0 = time.monotonic()
         eng.start_lock(box)
         lock_s = time.monotonic() - t0
-        wait_for(lambda: eng.snapshot().rec_frames >= 45, 20, "1.5 s of frames recorded")
+        wait_until(lambda: eng.snapshot().rec_frames >= 45, 20, "1.5 s of frames recorded")
         t1 = time.monotonic()
         eng.stop_lock()
         stop_s = time.monotonic() - t1

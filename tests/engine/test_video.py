@@ -7,7 +7,6 @@ import time
 
 import numpy as np
 import pytest
-from engine_fakes import FakeCamera, free_udp_port
 
 from lockctl.core.tracking import resize_for_tracker
 from lockctl.errors import LockctlError
@@ -19,6 +18,7 @@ from lockctl.video.sources import (
     open_source,
     parse_sdp,
 )
+from tests.support.engine_fakes import FakeCamera, free_udp_port
 
 
 def test_rtp_frames_are_the_decode_of_their_recorded_bytes() -> None:

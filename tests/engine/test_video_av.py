@@ -111,13 +111,12 @@ def test_an_mjpeg_file_records_the_cameras_own_jpeg_bytes(tmp_path: Path) -> Non
 
 
 def test_an_mjpeg_file_through_the_engine_replays_at_full_fidelity(fake, tmp_path: Path) -> None:
-    from engine_fakes import wait_for
-
     from lockctl.engine import Engine, EngineConfig
     from lockctl.geometry import Box
     from recorder.read.reader import open_recording
     from recorder.records import FrameRecord
     from replay.runner import Job, run_job
+    from tests.support.wait import wait_until
 
     clip = tmp_path / "cam.avi"
     make_clip(clip, "mjpeg", frames=90, fps=30)
@@ -125,9 +124,9 @@ def test_an_mjpeg_file_through_the_engine_replays_at_full_fidelity(fake, tmp_pat
     eng = Engine(cfg)
     try:
         eng.start(link_timeout_s=3)
-        wait_for(lambda: eng.latest_frame() is not None, 5, "a frame")
+        wait_until(lambda: eng.latest_frame() is not None, 5, "a frame")
         eng.start_lock(Box(100.0, 60.0, 100.0, 100.0))
-        wait_for(lambda: eng.snapshot().rec_frames > 30, 8, "30 recorded frames")
+        wait_until(lambda: eng.snapshot().rec_frames > 30, 8, "30 recorded frames")
         eng.stop_lock()
     finally:
         eng.close()

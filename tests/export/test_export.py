@@ -9,7 +9,6 @@ from typing import Any
 
 import numpy as np
 import pytest
-from export_recordings import ALL_TOPICS, write_recording, write_sim_recording
 from rosbags.highlevel import AnyReader
 from rosbags.rosbag1 import Reader as Reader1
 from rosbags.rosbag2 import Reader as Reader2
@@ -22,6 +21,7 @@ from recorder.typestore import get_typestore as recording_typestore
 from replay.errors import ReplayError
 from replay.export.bags import SESSION_TOPIC, TARGETS
 from replay.export.targets import export_recording
+from tests.support.export_recordings import ALL_TOPICS, write_recording, write_sim_recording
 
 #: MD5 sums of ROS 1 Noetic's own message packages (as `rosmsg md5` prints them)
 NOETIC_MD5 = {

@@ -2,20 +2,16 @@
 
 from __future__ import annotations
 
-import sys
 from pathlib import Path
 
 import pytest
 from rerun.chunk import RrdReader
 
-sys.path.insert(0, str(Path(__file__).resolve().parents[1] / "replay"))
-
-from make_recording import make_recording
-
 from lockctl.cli.main import main
 from recorder import records as R
 from recorder.read.reader import open_recording
 from replay.export.rerun import h264_keyframe
+from tests.support.make_recording import make_recording
 
 
 def _entities(path: Path) -> dict[str, list]:

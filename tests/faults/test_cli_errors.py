@@ -9,10 +9,10 @@ import time
 from pathlib import Path
 
 import pytest
-from export_recordings import write_recording
-from fault_helpers import ENV, one_line, rovlock
 
 from lockctl.cli.main import COMMANDS
+from tests.support.export_recordings import write_recording
+from tests.support.fault_helpers import ENV, one_line, rovlock
 
 NOT_UTF8 = b'\xff\xfe{\x00"x\x00"\x00'  # UTF-16 with a BOM, as a Windows editor saves
 
@@ -104,7 +104,7 @@ def test_vehicle_bad_mode_is_refused_at_once_and_json_says_so() -> None:
 
 
 def test_vehicle_json_without_a_heartbeat_prints_a_json_error(tmp_path: Path) -> None:
-    from engine_fakes import free_udp_port
+    from tests.support.engine_fakes import free_udp_port
 
     url = f"udpin:127.0.0.1:{free_udp_port()}"
     res = rovlock("vehicle", "--vehicle", url, "--timeout", "0.5", "--json")

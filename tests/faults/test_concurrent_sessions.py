@@ -10,15 +10,13 @@ import threading
 from pathlib import Path
 
 import pytest
-from fault_helpers import ENV
-
-sys.path.insert(0, str(Path(__file__).resolve().parents[1] / "recorder"))
-from writer_fixtures import sample_metadata
 
 from recorder.errors import RecorderError
 from recorder.naming import next_free_path
 from recorder.read.reader import open_recording
 from recorder.writer import SessionWriter
+from tests.support.fault_helpers import ENV
+from tests.support.writer_fixtures import sample_metadata
 
 
 def _start_together(folder: Path, n: int, *, next_free: bool) -> list[object]:

@@ -13,8 +13,9 @@ from collections.abc import Callable, Iterator
 from pathlib import Path
 
 import pytest
-from export_recordings import write_recording
-from fault_helpers import ENV, one_line, rovlock
+
+from tests.support.export_recordings import write_recording
+from tests.support.fault_helpers import ENV, one_line, rovlock
 
 
 @pytest.fixture(scope="module")

@@ -13,7 +13,8 @@ import sys
 import time
 from pathlib import Path
 
-from fault_helpers import ENV
+from tests.support.fault_helpers import ENV
+from tests.support.wait import wait_until
 
 LOCK = [
     sys.executable,
@@ -42,13 +43,6 @@ def _children(pid: int) -> list[tuple[int, str]]:
         if int(stat.rsplit(")", 1)[1].split()[1]) == pid:
             out.append((int(entry.name), cmd))
     return out
-
-
-def _wait(cond, timeout: float, what: str) -> None:
-    deadline = time.monotonic() + timeout
-    while not cond():
-        assert time.monotonic() < deadline, f"timed out waiting for {what}"
-        time.sleep(0.05)
 
 
 def _start(out: Path, *extra: str, **kw: object) -> subprocess.Popen[str]:
@@ -103,7 +97,7 @@ def test_a_file_size_limit_names_the_part_that_is_kept(tmp_path: Path) -> None:
 def test_the_folder_removed_mid_session_names_no_file(tmp_path: Path) -> None:
     folder = tmp_path / "rec"
     proc = _start(folder, "--duration", "8")
-    _wait(lambda: list(folder.glob("*.mcap.part")), 90, "the recording")
+    wait_until(lambda: list(folder.glob("*.mcap.part")), 90, "the recording", poll_s=0.05)
     time.sleep(0.5)
     shutil.rmtree(folder)
     out, err = proc.communicate(timeout=120)

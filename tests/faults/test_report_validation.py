@@ -10,10 +10,10 @@ from collections.abc import Callable
 from pathlib import Path
 
 import pytest
-from export_recordings import write_recording
-from fault_helpers import one_line, rovlock
 
 from lockctl.cli.main import main
+from tests.support.export_recordings import write_recording
+from tests.support.fault_helpers import one_line, rovlock
 
 
 @pytest.fixture(scope="module")

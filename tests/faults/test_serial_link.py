@@ -11,7 +11,8 @@ import tty
 from collections.abc import Iterator
 
 import pytest
-from fault_helpers import one_line, rovlock
+
+from tests.support.fault_helpers import one_line, rovlock
 
 os.environ.setdefault("MAVLINK20", "1")
 from pymavlink.dialects.v20 import ardupilotmega as mav2

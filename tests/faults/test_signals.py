@@ -9,8 +9,9 @@ import time
 from pathlib import Path
 
 import pytest
-from export_recordings import write_recording
-from fault_helpers import ENV, LOCKCTL_INTERRUPTIBLE, rovlock
+
+from tests.support.export_recordings import write_recording
+from tests.support.fault_helpers import ENV, LOCKCTL_INTERRUPTIBLE, rovlock
 
 
 @pytest.fixture(scope="module")

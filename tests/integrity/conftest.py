@@ -2,15 +2,12 @@
 
 from __future__ import annotations
 
-import sys
 from collections.abc import Callable
 from pathlib import Path
 
 import pytest
 
-sys.path.insert(0, str(Path(__file__).parent))
-
-from damage import make_clean
+from tests.support.damage import make_clean
 
 
 @pytest.fixture(scope="session")

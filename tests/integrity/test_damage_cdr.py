@@ -7,12 +7,12 @@ from collections.abc import Callable
 from pathlib import Path
 
 import pytest
-from damage import bad_cdr
 
 from lockctl.cli.main import main
 from recorder.errors import DamagedError
 from recorder.read.reader import open_recording
 from replay.source import load_session
+from tests.support.damage import bad_cdr
 
 
 def test_a_message_that_does_not_decode_is_damage(

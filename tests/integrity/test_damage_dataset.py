@@ -13,9 +13,9 @@ from collections.abc import Callable
 from pathlib import Path
 
 import pytest
-from damage import flipped, mid_chunk, spots
 
 from lockctl.cli.main import main
+from tests.support.damage import flipped, mid_chunk, spots
 
 
 def _run(capsys: pytest.CaptureFixture[str], *argv: str) -> tuple[int, str, str]:

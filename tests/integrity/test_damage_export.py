@@ -9,11 +9,11 @@ from pathlib import Path
 
 import pytest
 import yaml
-from damage import chunk_keys, chunks, flipped, mid_chunk, spots
 from rosbags.highlevel import AnyReader
 
 from lockctl.cli.main import main
 from recorder.read.reader import open_recording
+from tests.support.damage import chunk_keys, chunks, flipped, mid_chunk, spots
 
 
 @pytest.fixture

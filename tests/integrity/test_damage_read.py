@@ -13,13 +13,13 @@ from collections.abc import Callable
 from pathlib import Path
 
 import pytest
-from damage import chunk_keys, chunks, flipped, mid_chunk, spots
 from mcap.reader import NonSeekingReader
 from rosbags.highlevel import AnyReader
 
 from lockctl.cli.main import main
 from recorder.errors import DamagedError
 from recorder.read.reader import open_recording
+from tests.support.damage import chunk_keys, chunks, flipped, mid_chunk, spots
 
 SPOTS = (
     "records",

@@ -10,10 +10,10 @@ from pathlib import Path
 
 import pandas as pd
 import pytest
-from damage import chunks, flipped, mid_chunk, spots
 
 from lockctl.cli.main import main
 from replay.source import load_session
+from tests.support.damage import chunks, flipped, mid_chunk, spots
 
 
 def _replay(path: Path, out: Path, capsys: pytest.CaptureFixture[str]) -> tuple[int, str, str]:

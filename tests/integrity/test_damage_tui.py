@@ -7,10 +7,10 @@ import shutil
 from collections.abc import Callable
 from pathlib import Path
 
-from damage import flipped, mid_chunk, spots
 from textual.app import App
 
 from lockctl.tui.screens.recordings import RecordingsScreen
+from tests.support.damage import flipped, mid_chunk, spots
 
 
 def test_recordings_screen_marks_a_damaged_recording(

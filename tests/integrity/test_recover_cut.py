@@ -7,9 +7,9 @@ from collections.abc import Callable
 from pathlib import Path
 
 import pytest
-from damage import flipped, mid_chunk, spots, summary
 
 from lockctl.cli.main import main
+from tests.support.damage import flipped, mid_chunk, spots, summary
 
 
 def _session_meta(path: Path):

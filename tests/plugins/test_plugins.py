@@ -7,13 +7,11 @@ from __future__ import annotations
 import json
 import math
 import subprocess
-import sys
 from pathlib import Path
 
 import numpy as np
 import pandas as pd
 import pytest
-from bench_argv import one_run
 
 from lockctl.cli.main import main
 from lockctl.core.control import NEUTRAL
@@ -24,11 +22,8 @@ from lockctl.trackers.protocol import TrackerProtocol
 from recorder.read.reader import open_recording
 from recorder.records import CommandRecord, EventRecord, TrackRecord
 from replay.report.tables import deterministic_part
-
-
-def rovlock(*args: str) -> list[str]:
-    return [sys.executable, "-m", "lockctl", *args]
-
+from tests.support.bench_argv import one_run
+from tests.support.cli import rovlock_argv
 
 LOCK_S = 120  # one `rovlock lock` of 1.5 s, or it is killed
 REPLAY_S = 180
@@ -36,7 +31,7 @@ REPLAY_S = 180
 
 def _run(args: list[str], env: dict[str, str], cwd: Path, timeout: float = REPLAY_S):
     return subprocess.run(
-        rovlock(*args), capture_output=True, text=True, env=env, cwd=cwd, timeout=timeout
+        rovlock_argv(*args), capture_output=True, text=True, env=env, cwd=cwd, timeout=timeout
     )
 
 

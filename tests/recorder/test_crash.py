@@ -14,8 +14,8 @@ from rosbags.highlevel import AnyReader
 
 from recorder.read.reader import open_recording
 from recorder.recover import recover
+from tests.support.paths import REPO
 
-FIXTURE = Path(__file__).with_name("writer_fixtures.py")
 #: the writer closes a chunk at most chunk_seconds (1 s) after it opened; allow for scheduling
 ALLOWED_LOSS_S = 1.0
 SLACK_S = 0.35
@@ -24,7 +24,8 @@ SLACK_S = 0.35
 def _run_and_kill(out: Path, kill_after_s: float) -> tuple[dict[int, int], int]:
     """Start the recording, SIGKILL it ``kill_after_s`` after it started; frames printed."""
     proc = subprocess.Popen(
-        [sys.executable, str(FIXTURE), str(out), "60"],
+        [sys.executable, "-m", "tests.support.writer_fixtures", str(out), "60"],
+        cwd=REPO,
         stdout=subprocess.PIPE,
         stderr=subprocess.PIPE,
         text=True,

@@ -12,16 +12,22 @@ from pathlib import Path
 from typing import Any
 
 from rosbags.highlevel import AnyReader
-from test_reader import DT, T0, StepClock
-from writer_fixtures import frame_records, make_jpeg, sample_metadata
 
 from recorder import records as R
 from recorder.errors import RecorderError
 from recorder.read.reader import open_recording
 from recorder.recover import recover
 from recorder.writer import SessionWriter
-
-HERE = Path(__file__).parent
+from tests.support.paths import REPO
+from tests.support.wait import wait_until
+from tests.support.writer_fixtures import (
+    DT,
+    T0,
+    StepClock,
+    frame_records,
+    make_jpeg,
+    sample_metadata,
+)
 
 
 class FullDisk:
@@ -45,15 +51,6 @@ class FullDisk:
         return getattr(self.f, name)
 
 
-def _wait(cond: Any, seconds: float = 10.0) -> bool:
-    deadline = time.monotonic() + seconds
-    while not cond():
-        if time.monotonic() > deadline:
-            return False
-        time.sleep(0.01)
-    return True
-
-
 def test_disk_full_is_surfaced_and_the_part_is_recoverable(tmp_path: Path) -> None:
     errors: list[RecorderError] = []
     w = SessionWriter(
@@ -70,8 +67,8 @@ def test_disk_full_is_surfaced_and_the_part_is_recoverable(tmp_path: Path) -> No
             break
         submitted.append(seq)
         if seq % 20 == 19:
-            assert _wait(lambda: w.stats.queued == 0 or w.error is not None)
-    assert _wait(lambda: w.error is not None)
+            wait_until(lambda: w.stats.queued == 0 or w.error is not None, 10, "the queue written")
+    wait_until(lambda: w.error is not None, 10, "the writer error")
     assert len(errors) == 1 and errors[0] is w.error
     assert "No space left on device" in str(w.error) and "rovlock recover" in str(w.error)
     assert w.submit(R.EventRecord(T0, "mark", -1)) is False
@@ -112,7 +109,7 @@ def test_the_file_removed_while_recording_stops_the_writer(tmp_path: Path) -> No
     t = threading.Thread(target=feed)
     t.start()
     try:
-        assert _wait(lambda: w.error is not None)
+        wait_until(lambda: w.error is not None, 10, "the writer error")
     finally:
         stop.set()
         t.join()
@@ -122,8 +119,7 @@ def test_the_file_removed_while_recording_stops_the_writer(tmp_path: Path) -> No
 SCRIPT = textwrap.dedent(
     """
     import resource, signal, sys, time
-    sys.path.insert(0, {here!r})
-    from writer_fixtures import frame_records, make_jpeg, sample_metadata
+    from tests.support.writer_fixtures import frame_records, make_jpeg, sample_metadata
     from recorder.writer import SessionWriter
     signal.signal(signal.SIGXFSZ, signal.SIG_IGN)  # EFBIG instead of a kill
     resource.setrlimit(resource.RLIMIT_FSIZE, ({limit}, {limit}))
@@ -148,9 +144,13 @@ SCRIPT = textwrap.dedent(
 
 def test_a_real_file_size_limit_efbig_in_a_subprocess(tmp_path: Path) -> None:
     out = tmp_path / "no-disturb-s-csrt.mcap"
-    script = SCRIPT.format(here=str(HERE), limit=300_000)
+    script = SCRIPT.format(limit=300_000)
     proc = subprocess.run(
-        [sys.executable, "-c", script, str(out)], capture_output=True, text=True, timeout=60
+        [sys.executable, "-c", script, str(out)],
+        capture_output=True,
+        text=True,
+        timeout=60,
+        cwd=REPO,
     )
     assert proc.returncode == 0, proc.stderr
     lines = proc.stdout.splitlines()

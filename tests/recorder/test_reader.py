@@ -8,46 +8,11 @@ from collections import defaultdict
 from pathlib import Path
 
 import pytest
-from writer_fixtures import frame_records, make_jpeg, sample_metadata, session_extras
 
 from recorder import records as R
 from recorder.errors import RecorderError
 from recorder.read.reader import jpeg_size, open_recording
-from recorder.writer import SessionWriter
-
-T0 = 1_700_000_000_000_000_000
-DT = 33_333_333
-
-
-class StepClock:
-    """An injected clock: every call one microsecond later."""
-
-    def __init__(self, start: int = T0) -> None:
-        self.now = start
-
-    def __call__(self) -> int:
-        self.now += 1000
-        return self.now
-
-
-def write_session(folder: Path, frames: int = 40, *, chunk_bytes: int = 64 * 1024) -> tuple:
-    path = folder / "no-disturb-s-csrt.mcap"
-    submitted: list = []
-    with SessionWriter(
-        path,
-        metadata=sample_metadata(),
-        config_text="[lock]\ntracker = 'csrt'\n",
-        chunk_bytes=chunk_bytes,
-        clock=StepClock(),
-    ) as writer:
-        for r in session_extras(T0):
-            assert writer.submit(r)
-            submitted.append(r)
-        for seq in range(frames):
-            for r in frame_records(seq, T0 + seq * DT, make_jpeg(seq)):
-                assert writer.submit(r)
-                submitted.append(r)
-    return path, submitted
+from tests.support.writer_fixtures import make_jpeg, sample_metadata, write_session
 
 
 def by_type(records: list) -> dict[str, list]:

@@ -15,10 +15,10 @@ from pathlib import Path
 import pytest
 from mcap.reader import SeekingReader, make_reader
 from mcap.writer import CompressionType, Writer
-from writer_fixtures import frame_records, make_jpeg, sample_metadata, session_extras
 
 from recorder.read.reader import open_recording
 from recorder.writer import SessionWriter
+from tests.support.writer_fixtures import frame_records, make_jpeg, sample_metadata, session_extras
 
 T0 = 1_700_000_000_000_000_000
 

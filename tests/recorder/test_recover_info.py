@@ -7,14 +7,21 @@ from pathlib import Path
 
 import pytest
 from mcap.reader import SeekingReader
-from test_reader import DT, T0, StepClock, write_session
-from writer_fixtures import frame_records, make_jpeg, sample_metadata
 
 from lockctl.cli.main import main
 from recorder import records as R
 from recorder.read.reader import open_recording
 from recorder.recover import recover
 from recorder.writer import SessionWriter
+from tests.support.writer_fixtures import (
+    DT,
+    T0,
+    StepClock,
+    frame_records,
+    make_jpeg,
+    sample_metadata,
+    write_session,
+)
 
 
 def _cut(path: Path, fraction: float) -> Path:

@@ -5,12 +5,11 @@ from __future__ import annotations
 import cv2
 import numpy as np
 from rosbags.highlevel import AnyReader
-from test_reader import StepClock
-from writer_fixtures import make_jpeg, sample_metadata
 
 from recorder import records as R
 from recorder.read.reader import open_recording
 from recorder.writer import SessionWriter
+from tests.support.writer_fixtures import StepClock, make_jpeg, sample_metadata
 
 FPS = 30
 DT_NS = 1_000_000_000 // FPS

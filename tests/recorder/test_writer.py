@@ -11,8 +11,6 @@ from pathlib import Path
 import pytest
 from mcap.reader import SeekingReader
 from rosbags.highlevel import AnyReader
-from test_reader import DT, T0, StepClock, write_session
-from writer_fixtures import frame_records, make_jpeg, sample_metadata, session_extras
 
 from recorder import records as R
 from recorder.errors import RecorderError
@@ -21,6 +19,16 @@ from recorder.read.reader import open_recording
 from recorder.recover import Scan
 from recorder.typestore import TOPIC_TYPES, validate_metadata
 from recorder.writer import SessionWriter
+from tests.support.writer_fixtures import (
+    DT,
+    T0,
+    StepClock,
+    frame_records,
+    make_jpeg,
+    sample_metadata,
+    session_extras,
+    write_session,
+)
 
 
 def test_rosbags_anyreader_reads_every_topic_with_the_embedded_types(tmp_path: Path) -> None:

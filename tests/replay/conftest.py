@@ -2,15 +2,12 @@
 
 from __future__ import annotations
 
-import sys
 from collections.abc import Callable
 from pathlib import Path
 
 import pytest
 
-sys.path.insert(0, str(Path(__file__).parent))
-
-from make_recording import make_recording
+from tests.support.make_recording import make_recording
 
 
 @pytest.fixture(scope="session")

@@ -22,12 +22,12 @@ from pathlib import Path
 
 import pandas as pd
 import pytest
-from dask_cluster import BIN, Cluster, start_cluster
 
 from replay.errors import ReplayError
 from replay.executors import run_jobs
 from replay.report.tables import deterministic_part
 from replay.runner import Job
+from tests.support.dask_cluster import BIN, Cluster, start_cluster
 
 distributed = pytest.importorskip("distributed")
 

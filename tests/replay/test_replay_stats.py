@@ -7,9 +7,9 @@ from pathlib import Path
 
 import pandas as pd
 import pytest
-from make_recording import make_recording
 
 from lockctl.cli.main import main
+from tests.support.make_recording import make_recording
 
 
 @pytest.fixture(scope="module")

@@ -147,7 +147,7 @@ def test_bad_inputs_are_one_line_errors(recording: Callable[..., Path], tmp_path
 
 
 def test_closed_loop_simulator_session(tmp_path: Path) -> None:
-    from make_recording import make_sim_recording
+    from tests.support.make_recording import make_sim_recording
 
     path = make_sim_recording(tmp_path, "kcf")
     own = run_job(Job(str(path), "recorded", "recorded")).row
@@ -158,7 +158,7 @@ def test_closed_loop_simulator_session(tmp_path: Path) -> None:
 
 
 def test_recording_without_a_lock_and_with_a_dropped_init_frame(tmp_path: Path) -> None:
-    from make_recording import make_jpeg_session
+    from tests.support.make_recording import make_jpeg_session
 
     plain = make_jpeg_session(tmp_path / "no-disturb-s-csrt.mcap", lock_at=None)
     row = run_job(Job(str(plain), "recorded", "recorded")).row

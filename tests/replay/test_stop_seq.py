@@ -7,10 +7,10 @@ from __future__ import annotations
 from pathlib import Path
 
 import pytest
-from make_recording import make_jpeg_session
 
 from replay.runner import Job, run_job
 from replay.source import load_session
+from tests.support.make_recording import make_jpeg_session
 
 SECOND = 1_000_000_000
 

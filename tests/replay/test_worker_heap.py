@@ -10,18 +10,19 @@ from __future__ import annotations
 import os
 import subprocess
 import sys
-from pathlib import Path
 
 import pytest
+
+from tests.support.heap_probe import probe_in_task
+from tests.support.paths import REPO
 
 pytestmark = pytest.mark.skipif(not sys.platform.startswith("linux"), reason="glibc malloc")
 
 # the probe below, run in a fresh interpreter with the nanny's environment
-PROBE = f"""
+PROBE = """
 import sys
-sys.path.insert(0, {str(Path(__file__).parent)!r})
-from test_worker_heap import _probe_in_task
-print(_probe_in_task(sys.argv[1] == "fix")[1])
+from tests.support.heap_probe import probe_in_task
+print(probe_in_task(sys.argv[1] == "fix")[1])
 """
 
 
@@ -29,6 +30,7 @@ def _faults(mode: str) -> int:
     env = {**os.environ, "MALLOC_TRIM_THRESHOLD_": "65536"}
     out = subprocess.run(
         [sys.executable, "-c", PROBE, mode],
+        cwd=REPO,
         env=env,
         capture_output=True,
         text=True,
@@ -45,27 +47,6 @@ def test_frames_fault_in_anew_under_the_nanny_setting_and_not_after_the_fix() ->
     assert fixed < plain / 10
 
 
-def _probe_in_task(fix: bool) -> tuple[str | None, int]:
-    """60 frames of 640x480 RGB as float32 (3.7 MB each) allocated, touched and freed in
-    turn: (this process's MALLOC_TRIM_THRESHOLD_, the minor page faults they cost)."""
-    import resource
-
-    import numpy as np
-
-    from replay.worker_heap import keep_frames_on_heap
-
-    if fix:
-        assert keep_frames_on_heap()
-    np.ones((480, 640, 3), np.float32)
-    before = resource.getrusage(resource.RUSAGE_SELF).ru_minflt
-    for _ in range(60):
-        a = np.ones((480, 640, 3), np.float32)
-        a *= 2.0
-        del a
-    faults = resource.getrusage(resource.RUSAGE_SELF).ru_minflt - before
-    return os.environ.get("MALLOC_TRIM_THRESHOLD_"), faults
-
-
 def test_a_real_dask_worker_has_the_setting_and_the_fix_undoes_it() -> None:
     distributed = pytest.importorskip("distributed")
     with (
@@ -78,7 +59,7 @@ def test_a_real_dask_worker_has_the_setting_and_the_fix_undoes_it() -> None:
         ) as cluster,
         distributed.Client(cluster) as client,
     ):
-        env, plain = client.submit(_probe_in_task, False, pure=False).result(timeout=60)
-        _, fixed = client.submit(_probe_in_task, True, pure=False).result(timeout=60)
+        env, plain = client.submit(probe_in_task, False, pure=False).result(timeout=60)
+        _, fixed = client.submit(probe_in_task, True, pure=False).result(timeout=60)
     assert env == "65536"  # what the nanny gives its workers (if this changes, so may the fix)
     assert fixed < plain / 10

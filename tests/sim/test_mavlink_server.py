@@ -20,7 +20,6 @@ from pathlib import Path
 
 import pytest
 from pymavlink import mavutil
-from sim_gcs import command, wait_msg
 
 from lockctl.errors import LockctlError
 from lockctl.signing import load_signing_key
@@ -32,6 +31,7 @@ from lockctl.sim.mavlink_server import (
 )
 from lockctl.sim.physics import STANDARD, PoolLimits, Thrust, Vehicle
 from lockctl.sim.physics import VehicleState as Pose
+from tests.support.sim_gcs import command, wait_msg
 
 DT = 0.005
 

@@ -16,12 +16,12 @@ from pathlib import Path
 import numpy as np
 import pytest
 from pymavlink import mavutil
-from sim_gcs import command, wait_msg
 
 from lockctl.errors import LockctlError
 from lockctl.sim.config import SimConfig
 from lockctl.sim.vehicle import SimVehicle
 from lockctl.video.sources import RtpH264Source, parse_sdp
+from tests.support.sim_gcs import command, wait_msg
 
 SMALL = SimConfig(width=320, height=240, fps=15.0)
 ARMED = mavutil.mavlink.MAV_MODE_FLAG_SAFETY_ARMED

@@ -2,14 +2,11 @@ from __future__ import annotations
 
 import asyncio
 import inspect
-import sys
 from pathlib import Path
 
 import pytest
 
-sys.path.insert(0, str(Path(__file__).parent))
-
-from fake_engine import FakeConfig, FakeEngine
+from tests.support.fake_engine import FakeConfig, FakeEngine
 
 
 @pytest.hookimpl(tryfirst=True)

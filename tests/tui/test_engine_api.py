@@ -7,9 +7,9 @@ from __future__ import annotations
 import inspect
 
 import pytest
-from fake_engine import FakeEngine
 
 from lockctl.engine import Engine, EngineAPI
+from tests.support.fake_engine import FakeEngine
 
 METHODS = sorted(n for n, v in vars(EngineAPI).items() if callable(v) and not n.startswith("_"))
 
@@ -38,7 +38,7 @@ def test_each_engine_has_the_protocols_methods(impl: type, name: str) -> None:
 
 
 def test_the_fake_has_the_attributes_too(tmp_path) -> None:
-    from fake_engine import FakeConfig
+    from tests.support.fake_engine import FakeConfig
 
     fake = FakeEngine(FakeConfig(out_dir=tmp_path))
     assert hasattr(fake, "preflight")

@@ -7,8 +7,6 @@ import threading
 from pathlib import Path
 
 import pytest
-from fake_engine import FakeConfig, FakeEngine
-from tui_helpers import advance, ready, settle, wait_for
 
 from lockctl.core.control import AxisGains
 from lockctl.tui.app import make_app
@@ -18,6 +16,9 @@ from lockctl.tui.screens.help import HelpScreen
 from lockctl.tui.screens.mode import ModeScreen
 from lockctl.tui.screens.recordings import RecordingsScreen
 from lockctl.tui.screens.setup import SetupScreen
+from tests.support.fake_engine import FakeConfig, FakeEngine
+from tests.support.tui_helpers import advance, ready, settle
+from tests.support.wait import wait_until_async
 
 
 def app_for(engine: FakeEngine):
@@ -29,7 +30,7 @@ async def test_lock_shows_deviations_and_commands_then_stop(engine: FakeEngine) 
     async with app.run_test(size=(80, 24)) as pilot:
         await ready(pilot, engine)
         await pilot.press("c", "enter")
-        await wait_for(pilot, lambda: engine.state == "locked", what="locked")
+        await wait_until_async(pilot, lambda: engine.state == "locked", what="locked")
         await advance(pilot, engine, 12)
         main = app.main
         assert main.lock_panel.render_snapshot(main.snapshot).plain.startswith(" LOCKED ")
@@ -40,8 +41,8 @@ async def test_lock_shows_deviations_and_commands_then_stop(engine: FakeEngine) 
         assert main.camera.ref_box == engine.ref_box and main.camera.track_box == engine.box
         name = engine.recording
         await pilot.press("s")
-        await wait_for(pilot, lambda: engine.called("stop_lock"), what="stop_lock")
-        await wait_for(pilot, lambda: main.state == "idle", what="idle shown")
+        await wait_until_async(pilot, lambda: engine.called("stop_lock"), what="stop_lock")
+        await wait_until_async(pilot, lambda: main.state == "idle", what="idle shown")
     assert engine.finished == [name] == ["no-disturb-s-csrt.mcap"]
 
 
@@ -51,7 +52,7 @@ async def test_a_refused_lock_is_reported_and_sends_nothing_else(engine: FakeEng
     async with app.run_test(size=(80, 24)) as pilot:
         await ready(pilot, engine)
         await pilot.press("c", "enter")
-        await wait_for(pilot, lambda: app._notifications, what="notification")
+        await wait_until_async(pilot, lambda: app._notifications, what="notification")
         texts = [n.message for n in app._notifications]
         assert any("MOSSE failed" in t for t in texts)
         assert app.main.camera.draft is not None  # kept, so the operator can adjust it
@@ -67,7 +68,7 @@ async def test_estop_works_from_every_screen(engine: FakeEngine, where: str) -> 
     async with app.run_test(size=(80, 24)) as pilot:
         await ready(pilot, engine)
         await pilot.press("c", "enter")
-        await wait_for(pilot, lambda: engine.state == "locked", what="locked")
+        await wait_until_async(pilot, lambda: engine.state == "locked", what="locked")
         engine.armed = True
         keys = {
             "main": "",
@@ -91,14 +92,14 @@ async def test_estop_works_from_every_screen(engine: FakeEngine, where: str) -> 
         elif keys[where]:
             await pilot.press(keys[where])
         if where != "main":
-            await wait_for(pilot, lambda: isinstance(app.screen, kinds[where]), what=where)
+            await wait_until_async(pilot, lambda: isinstance(app.screen, kinds[where]), what=where)
             if where in ("gains", "setup"):
-                await wait_for(pilot, lambda: app.screen.query("Input"), what="text fields")
+                await wait_until_async(pilot, lambda: app.screen.query("Input"), what="text fields")
                 app.screen.query("Input").first().focus()
                 await pilot.pause()
                 assert app.focused is not None and app.focused.id in ("x-kp", "own")
         await pilot.press("space")
-        await wait_for(pilot, lambda: engine.called("estop"), what="estop")
+        await wait_until_async(pilot, lambda: engine.called("estop"), what="estop")
         assert engine.armed is False and engine.state == "idle"
         assert engine.command == (0, 0, 500, 0)
         assert not engine.called("close")  # stopped, not quit
@@ -110,14 +111,14 @@ async def test_estop_jumps_the_queue_and_drops_pending_requests(engine: FakeEngi
     async with app.run_test(size=(80, 24)) as pilot:
         await ready(pilot, engine)
         await pilot.press("m")  # a slow call now holds the command thread
-        await wait_for(pilot, lambda: engine.called("mark"), what="slow call running")
+        await wait_until_async(pilot, lambda: engine.called("mark"), what="slow call running")
         await pilot.press("c", "enter")  # queued behind it
         await pilot.press("space")
-        await wait_for(pilot, lambda: engine.called("estop"), what="estop while busy")
+        await wait_until_async(pilot, lambda: engine.called("estop"), what="estop while busy")
         assert not engine.called("start_lock")
         engine.gate.set()
         await pilot.press("m")  # the queue still works afterwards
-        await wait_for(pilot, lambda: len(engine.called("mark")) == 2, what="next request")
+        await wait_until_async(pilot, lambda: len(engine.called("mark")) == 2, what="next request")
     assert not engine.called("start_lock") and engine.state != "locked"
 
 
@@ -126,9 +127,9 @@ async def test_q_closes_the_engine_then_exits(engine: FakeEngine) -> None:
     async with app.run_test(size=(80, 24)) as pilot:
         await ready(pilot, engine)
         await pilot.press("c", "enter")
-        await wait_for(pilot, lambda: engine.state == "locked", what="locked")
+        await wait_until_async(pilot, lambda: engine.state == "locked", what="locked")
         await pilot.press("q")
-        await wait_for(pilot, lambda: not app.is_running, what="exit")
+        await wait_until_async(pilot, lambda: not app.is_running, what="exit")
     assert engine.called("close")[0] == ()
     assert [c for c, _ in engine.calls].index("close") < len(engine.calls)
     assert engine.closed and engine.finished == ["no-disturb-s-csrt.mcap"]
@@ -153,11 +154,11 @@ async def test_alerts_appear_at_once_and_clear(engine: FakeEngine, alert: str) -
         bar = app.main.alert_bar
         assert not bar.display or not bar.has_class("-active")
         engine.alerts = (alert,)
-        await wait_for(pilot, lambda: bar.region.height > 0, what="alert laid out")
+        await wait_until_async(pilot, lambda: bar.region.height > 0, what="alert laid out")
         assert bar.has_class("-active") and alert in str(bar.render())
         assert bar.region.height >= 3 and bar.region.width == 80  # a banner, not a line
         engine.alerts = ()
-        await wait_for(pilot, lambda: not bar.has_class("-active"), what="alert cleared")
+        await wait_until_async(pilot, lambda: not bar.has_class("-active"), what="alert cleared")
 
 
 async def test_engine_that_cannot_start_is_shown_not_a_crash(tmp_path: Path) -> None:
@@ -165,11 +166,11 @@ async def test_engine_that_cannot_start_is_shown_not_a_crash(tmp_path: Path) -> 
     app = app_for(engine)
     async with app.run_test(size=(80, 24)) as pilot:
         bar = app.main.alert_bar
-        await wait_for(pilot, lambda: bar.has_class("-active"), what="alert shown")
+        await wait_until_async(pilot, lambda: bar.has_class("-active"), what="alert shown")
         assert "ENGINE" in str(bar.render()) and "no heartbeat" in str(bar.render())
         await pilot.press("c", "enter")  # nothing to lock on: refused, no call
         await pilot.press("q")
-        await wait_for(pilot, lambda: not app.is_running, what="exit")
+        await wait_until_async(pilot, lambda: not app.is_running, what="exit")
     assert not engine.called("start_lock") and engine.called("close")
 
 
@@ -179,16 +180,16 @@ async def test_arm_asks_first(engine: FakeEngine, answer: str, expected: bool) -
     async with app.run_test(size=(80, 24)) as pilot:
         await ready(pilot, engine)
         await pilot.press("a")
-        await wait_for(pilot, lambda: isinstance(app.screen, ConfirmScreen), what="confirm")
+        await wait_until_async(pilot, lambda: isinstance(app.screen, ConfirmScreen), what="confirm")
         assert not engine.called("arm")
         await pilot.press(answer)
-        await wait_for(pilot, lambda: app.screen is app.main, what="back")
+        await wait_until_async(pilot, lambda: app.screen is app.main, what="back")
         if expected:
-            await wait_for(pilot, lambda: engine.armed, what="armed")
+            await wait_until_async(pilot, lambda: engine.armed, what="armed")
             await settle(pilot, engine)
-            await wait_for(pilot, lambda: app.main.snapshot.armed, what="armed shown")
+            await wait_until_async(pilot, lambda: app.main.snapshot.armed, what="armed shown")
             await pilot.press("a", "y")  # now it asks to disarm
-            await wait_for(pilot, lambda: engine.called("disarm"), what="disarm")
+            await wait_until_async(pilot, lambda: engine.called("disarm"), what="disarm")
     assert bool(engine.called("arm")) is expected
 
 
@@ -197,14 +198,14 @@ async def test_gains_edited_live(engine: FakeEngine) -> None:
     async with app.run_test(size=(80, 24)) as pilot:
         await ready(pilot, engine)
         await pilot.press("g")
-        await wait_for(pilot, lambda: isinstance(app.screen, GainsScreen), what="gains")
+        await wait_until_async(pilot, lambda: isinstance(app.screen, GainsScreen), what="gains")
         field = app.screen.query_one("#y-kp")
         field.value = "3.75"
         app.screen.query_one("#r-ki").value = "12"
         await pilot.press("ctrl+s")
-        await wait_for(pilot, lambda: engine.called("set_gains"), what="set_gains")
+        await wait_until_async(pilot, lambda: engine.called("set_gains"), what="set_gains")
         await pilot.press("g")
-        await wait_for(pilot, lambda: isinstance(app.screen, GainsScreen), what="gains")
+        await wait_until_async(pilot, lambda: isinstance(app.screen, GainsScreen), what="gains")
         app.screen.query_one("#x-kp").value = "-1"  # refused, stays open
         await pilot.press("ctrl+s")
         await pilot.pause()
@@ -220,7 +221,7 @@ async def test_choose_tracker_object_and_disturbance(engine: FakeEngine) -> None
     async with app.run_test(size=(80, 24)) as pilot:
         await ready(pilot, engine)
         await pilot.press("t")
-        await wait_for(pilot, lambda: isinstance(app.screen, SetupScreen), what="setup")
+        await wait_until_async(pilot, lambda: isinstance(app.screen, SetupScreen), what="setup")
         screen = app.screen
         names = [b.name for b in screen.query_one("#tracker").query("RadioButton")]
         assert names == ["boosting", "mil", "medianflow", "mosse", "tld", "kcf", "csrt", "truth"]
@@ -228,9 +229,11 @@ async def test_choose_tracker_object_and_disturbance(engine: FakeEngine) -> None
         await pilot.click("#object-l")
         await pilot.click("#dist-bubble")
         await pilot.press("ctrl+s")
-        await wait_for(pilot, lambda: engine.called("set_experiment"), what="set_experiment")
+        await wait_until_async(
+            pilot, lambda: engine.called("set_experiment"), what="set_experiment"
+        )
         await settle(pilot, engine)
-        await wait_for(
+        await wait_until_async(
             pilot,
             lambda: "bubble-disturb-l-mosse" in str(app.main.snapshot.recording),
             what="next name shown",
@@ -245,7 +248,7 @@ async def test_truth_is_offered_with_the_simulator_only(tmp_path: Path) -> None:
     async with app.run_test(size=(80, 24)) as pilot:
         await ready(pilot, engine)
         await pilot.press("t")
-        await wait_for(pilot, lambda: isinstance(app.screen, SetupScreen), what="setup")
+        await wait_until_async(pilot, lambda: isinstance(app.screen, SetupScreen), what="setup")
         names = [b.name for b in app.screen.query_one("#tracker").query("RadioButton")]
         assert "truth" not in names and len(names) == 7
 
@@ -255,12 +258,12 @@ async def test_mode_is_chosen_from_a_list(engine: FakeEngine) -> None:
     async with app.run_test(size=(80, 24)) as pilot:
         await ready(pilot, engine)
         await pilot.press("o")
-        await wait_for(pilot, lambda: isinstance(app.screen, ModeScreen), what="modes")
-        await wait_for(pilot, lambda: app.screen.query("OptionList"), what="list")
+        await wait_until_async(pilot, lambda: isinstance(app.screen, ModeScreen), what="modes")
+        await wait_until_async(pilot, lambda: app.screen.query("OptionList"), what="list")
         await pilot.press("down", "down", "enter")  # from MANUAL: STABILIZE, ALT_HOLD
-        await wait_for(pilot, lambda: engine.called("set_mode"), what="set_mode")
+        await wait_until_async(pilot, lambda: engine.called("set_mode"), what="set_mode")
         await settle(pilot, engine)
-        await wait_for(
+        await wait_until_async(
             pilot,
             lambda: "ALT_HOLD" in app.main.vehicle.render_snapshot(app.main.snapshot).plain,
             what="mode shown",
@@ -273,11 +276,11 @@ async def test_mark_and_help(engine: FakeEngine) -> None:
     async with app.run_test(size=(80, 24)) as pilot:
         await ready(pilot, engine)
         await pilot.press("m", "m")
-        await wait_for(pilot, lambda: len(engine.called("mark")) == 2, what="marks")
+        await wait_until_async(pilot, lambda: len(engine.called("mark")) == 2, what="marks")
         await pilot.press("question_mark")
-        await wait_for(pilot, lambda: isinstance(app.screen, HelpScreen), what="help")
+        await wait_until_async(pilot, lambda: isinstance(app.screen, HelpScreen), what="help")
         await pilot.press("escape")
-        await wait_for(pilot, lambda: app.screen is app.main, what="back")
+        await wait_until_async(pilot, lambda: app.screen is app.main, what="back")
     assert engine.called("mark") == [("operator mark 1",), ("operator mark 2",)]
 
 
@@ -289,9 +292,9 @@ async def test_recordings_screen_lists_the_folder(engine: FakeEngine, tmp_path: 
     async with app.run_test(size=(100, 30)) as pilot:
         await ready(pilot, engine)
         await pilot.press("r")
-        await wait_for(pilot, lambda: isinstance(app.screen, RecordingsScreen), what="list")
+        await wait_until_async(pilot, lambda: isinstance(app.screen, RecordingsScreen), what="list")
         screen = app.screen
-        await wait_for(pilot, lambda: screen.summarised == 2, what="summaries")
+        await wait_until_async(pilot, lambda: screen.summarised == 2, what="summaries")
         table = screen.query_one("DataTable")
         rows = {table.get_row_at(i)[0]: table.get_row_at(i) for i in range(table.row_count)}
         assert set(rows) == {"no-disturb-s-csrt.mcap", "with-disturb-l-kcf-r2.mcap.part"}
@@ -299,7 +302,7 @@ async def test_recordings_screen_lists_the_folder(engine: FakeEngine, tmp_path: 
         assert rows["no-disturb-s-csrt.mcap"][6].startswith("unreadable")
         assert "unfinished" in rows["with-disturb-l-kcf-r2.mcap.part"][6]
         await pilot.press("escape")
-        await wait_for(pilot, lambda: app.screen is app.main, what="back")
+        await wait_until_async(pilot, lambda: app.screen is app.main, what="back")
 
 
 def test_fake_engine_matches_the_engine_api() -> None:

@@ -4,13 +4,14 @@ from __future__ import annotations
 
 import numpy as np
 import pytest
-from fake_engine import FakeEngine
-from tui_helpers import ready, wait_for
 
 from lockctl.geometry import Box
 from lockctl.tui.app import make_app
 from lockctl.tui.widgets import halfblock
 from lockctl.tui.widgets.halfblock import REF_RGB, TRACK_RGB, Fit
+from tests.support.fake_engine import FakeEngine
+from tests.support.tui_helpers import ready
+from tests.support.wait import wait_until_async
 
 SIZES = [(80, 24), (160, 48)]
 
@@ -28,7 +29,7 @@ async def test_keyboard_box_is_the_same_camera_box_at_every_size(
         await ready(pilot, engine)
         keys = ["c"] + ["right"] * 3 + ["down"] * 2 + ["shift+right"] * 4 + ["shift+down"] * 2
         await pilot.press(*keys, "plus", "enter")
-        await wait_for(pilot, lambda: engine.called("start_lock"), what="start_lock")
+        await wait_until_async(pilot, lambda: engine.called("start_lock"), what="start_lock")
     # by hand: centre box 160x120 at (240, 180); a key step is 640/80 = 8 px;
     # moves -> (264, 196); shift+right x4 -> w 192, x 248; shift+down x2 -> h 136, y 188;
     # plus grows 10% about the centre (344, 256)
@@ -47,7 +48,7 @@ async def test_keyboard_box_is_clamped_inside_the_frame(engine: FakeEngine) -> N
         # far past the corner at once: the very action the arrow keys run, 40 steps each way
         await app.main.camera.run_action("move(-40,-40)")
         await pilot.press("enter")
-        await wait_for(pilot, lambda: engine.called("start_lock"), what="start_lock")
+        await wait_until_async(pilot, lambda: engine.called("start_lock"), what="start_lock")
     (box,) = engine.called("start_lock")[0]
     assert box == pytest.approx((0.0, 0.0, 160.0, 120.0))
 
@@ -75,11 +76,11 @@ async def test_mouse_drag_gives_the_camera_box_under_the_pointer(
         await pilot.hover(offset=end)
         await pilot.mouse_up(offset=end)
         camera = app.main.camera
-        await wait_for(pilot, lambda: camera.draft is not None, what="draft box")
+        await wait_until_async(pilot, lambda: camera.draft is not None, what="draft box")
         fit = camera.fit
         drawn = camera.draft
         await pilot.press("enter")
-        await wait_for(pilot, lambda: engine.called("start_lock"), what="start_lock")
+        await wait_until_async(pilot, lambda: engine.called("start_lock"), what="start_lock")
     # one terminal cell covers 640/img_w camera pixels across and 960/img_h down
     tol_x, tol_y = 640 / fit.img_w, 2 * 480 / fit.img_h
     assert drawn is not None
@@ -96,7 +97,7 @@ async def test_box_survives_a_terminal_resize(engine: FakeEngine) -> None:
         camera = app.main.camera
         before = camera.draft
         await pilot.resize_terminal(160, 48)
-        await wait_for(pilot, lambda: camera.size.width > 100, what="resize")
+        await wait_until_async(pilot, lambda: camera.size.width > 100, what="resize")
         assert camera.draft == before
         assert before == pytest.approx((248.0, 176.0, 160.0, 128.0))
 

@@ -7,12 +7,12 @@ from collections.abc import Iterator
 from pathlib import Path
 
 import pytest
-from tui_helpers import wait_for
-from vehicle_cli import free_udp_port, rovlock, sim_vehicle
 
 from lockctl.cli.live import build_config
 from lockctl.cli.main import build_parser
 from lockctl.tui.app import make_app
+from tests.support.vehicle_cli import free_udp_port, rovlock, sim_vehicle
+from tests.support.wait import wait_until_async
 
 
 @pytest.fixture
@@ -36,13 +36,13 @@ async def test_live_with_the_vehicles_signing_key_connects(signing_sim, tmp_path
     app = live_app(tmp_path, "--vehicle", url, "--video", video, "--signing-key", str(key))
     assert app.engine.config.signing_key == key
     async with app.run_test(size=(80, 24)) as pilot:
-        await wait_for(
-            pilot, lambda: app.started or app.main.local_alerts, timeout=40, what="engine started"
+        await wait_until_async(
+            pilot, lambda: app.started or app.main.local_alerts, timeout_s=40, what="engine started"
         )
         assert app.started, app.main.local_alerts
         assert app.engine.link.vehicle_signs and app.engine.link.link_ok()
         await pilot.press("q")
-        await wait_for(pilot, lambda: not app.is_running, timeout=20, what="exit")
+        await wait_until_async(pilot, lambda: not app.is_running, timeout_s=20, what="exit")
 
 
 async def test_live_without_the_key_is_refused_as_lock_refuses(signing_sim, tmp_path: Path) -> None:
@@ -50,13 +50,15 @@ async def test_live_without_the_key_is_refused_as_lock_refuses(signing_sim, tmp_
     video = f"rtp://127.0.0.1:{free_udp_port()}"
     app = live_app(tmp_path, "--vehicle", url, "--video", video)
     async with app.run_test(size=(80, 24)) as pilot:
-        await wait_for(pilot, lambda: app.main.local_alerts, timeout=40, what="the refusal")
+        await wait_until_async(
+            pilot, lambda: app.main.local_alerts, timeout_s=40, what="the refusal"
+        )
         alert = " ".join(app.main.local_alerts)
         # the very words `rovlock lock` ends with for the same vehicle
         assert f"the vehicle at {url} signs its MAVLink and ignores unsigned commands" in alert
         assert not app.started
         await pilot.press("q")
-        await wait_for(pilot, lambda: not app.is_running, timeout=20, what="exit")
+        await wait_until_async(pilot, lambda: not app.is_running, timeout_s=20, what="exit")
 
 
 def test_live_with_an_unreadable_key_is_one_line_before_the_ui(tmp_path: Path) -> None:
@@ -80,37 +82,43 @@ async def test_after_a_lock_the_panel_shows_the_name_the_next_lock_uses(tmp_path
     out = tmp_path / "rec"
     async with app.run_test(size=(100, 30)) as pilot:
         main = app.main
-        await wait_for(
+        await wait_until_async(
             pilot,
             lambda: main.camera.frame_seq >= 0 or main.local_alerts,
-            timeout=40,
+            timeout_s=40,
             what="first frame",
         )
         assert not main.local_alerts, main.local_alerts
         assert "next no-disturb-s-mosse.mcap" in _panel_text(app)
         await pilot.press("c", "enter")
-        await wait_for(pilot, lambda: main.state in ("locked", "lost"), timeout=15, what="lock")
-        await wait_for(pilot, lambda: main.snapshot.rec_frames >= 5, timeout=15, what="frames")
+        await wait_until_async(
+            pilot, lambda: main.state in ("locked", "lost"), timeout_s=15, what="lock"
+        )
+        await wait_until_async(
+            pilot, lambda: main.snapshot.rec_frames >= 5, timeout_s=15, what="frames"
+        )
         assert "REC" in _panel_text(app) and "no-disturb-s-mosse.mcap" in _panel_text(app)
         await pilot.press("s")
-        await wait_for(
+        await wait_until_async(
             pilot,
             lambda: (out / "no-disturb-s-mosse.mcap").exists(),
-            timeout=15,
+            timeout_s=15,
             what="file finished",
         )
-        await wait_for(
+        await wait_until_async(
             pilot,
             lambda: main.snapshot.recording == "no-disturb-s-mosse-r2.mcap",
-            timeout=5,
+            timeout_s=5,
             what="the next name",
         )
         assert "next no-disturb-s-mosse-r2.mcap" in _panel_text(app)
         await pilot.press("c", "enter")  # and the next lock really writes that name
-        await wait_for(pilot, lambda: main.state in ("locked", "lost"), timeout=15, what="relock")
+        await wait_until_async(
+            pilot, lambda: main.state in ("locked", "lost"), timeout_s=15, what="relock"
+        )
         assert main.snapshot.recording == "no-disturb-s-mosse-r2.mcap"
         await pilot.press("q")
-        await wait_for(pilot, lambda: not app.is_running, timeout=20, what="exit")
+        await wait_until_async(pilot, lambda: not app.is_running, timeout_s=20, what="exit")
     assert sorted(p.name for p in out.iterdir()) == [
         "no-disturb-s-mosse-r2.mcap",
         "no-disturb-s-mosse.mcap",

@@ -18,8 +18,6 @@ from typing import Any
 
 import numpy as np
 import pytest
-from fake_engine import FakeEngine
-from tui_helpers import ready, wait_for
 
 from lockctl.geometry import Box
 from lockctl.tui.app import make_app
@@ -28,6 +26,9 @@ from lockctl.tui.widgets.camera_view import CameraView
 from lockctl.tui.widgets.graphics_view import GraphicsCameraView, compose_picture, picture_rect
 from lockctl.tui.widgets.halfblock import DRAFT_RGB, REF_RGB, TRACK_RGB, Fit
 from lockctl.tui.widgets.image_widgets import PAYLOAD_KEY
+from tests.support.fake_engine import FakeEngine
+from tests.support.tui_helpers import ready
+from tests.support.wait import wait_until_async
 
 SIZES = [(80, 24), (160, 48)]
 
@@ -74,10 +75,10 @@ async def test_kitty_forced_draws_through_the_kitty_protocol(
         assert app.graphics.mode == "kitty" and isinstance(camera, GraphicsCameraView)
         assert isinstance(camera.image_view, BaseImage)
         assert camera.image_view._Renderable.__mro__[1] is TGPImage._Renderable
-        await wait_for(pilot, lambda: camera.last_encode_s > 0, what="picture on screen")
+        await wait_until_async(pilot, lambda: camera.last_encode_s > 0, what="picture on screen")
         assert camera.border_title == "camera · kitty"
         # shown by the handler that counts the picture; laid out on the next refresh
-        await wait_for(
+        await wait_until_async(
             pilot,
             lambda: camera.image_view.region == camera.content_region,
             what="the picture in the camera's cells",
@@ -102,7 +103,9 @@ async def test_sixel_forced_draws_sixels(engine: FakeEngine, tty_out: io.StringI
         await ready(pilot, engine)
         camera = app.main.camera
         assert app.graphics.mode == "sixel" and isinstance(camera.image_view, SixelImage)
-        await wait_for(pilot, lambda: camera.pictures > 0 and camera.settled, what="picture")
+        await wait_until_async(
+            pilot, lambda: camera.pictures > 0 and camera.settled, what="picture"
+        )
         await pilot.pause()
         (impl,) = camera.image_view.children
         size = impl.size
@@ -157,7 +160,9 @@ async def test_graphics_picture_follows_a_terminal_resize(
         await ready(pilot, engine)
         await pilot.press("c")
         camera = app.main.camera
-        await wait_for(pilot, lambda: camera.pictures > 0 and camera.settled, what="picture")
+        await wait_until_async(
+            pilot, lambda: camera.pictures > 0 and camera.settled, what="picture"
+        )
         small = camera.image_view.image.size
         box = camera.draft
         await pilot.resize_terminal(160, 48)
@@ -173,7 +178,7 @@ async def test_graphics_picture_follows_a_terminal_resize(
         def laid_out() -> bool:  # the refitted picture fills the cells on the next refresh
             return camera.image_view.region == camera.content_region
 
-        await wait_for(
+        await wait_until_async(
             pilot, lambda: camera.size.width > 100 and refitted() and laid_out(), what="refit"
         )
         assert camera.image_view.image.size != small
@@ -196,7 +201,9 @@ async def _drag(engine: FakeEngine, graphics: str, size: tuple[int, int]) -> tup
         await ready(pilot, engine)
         camera = app.main.camera
         if graphics != "halfblock":
-            await wait_for(pilot, lambda: camera.pictures > 0 and camera.settled, what="picture")
+            await wait_until_async(
+                pilot, lambda: camera.pictures > 0 and camera.settled, what="picture"
+            )
             await pilot.pause()
         start, end = _cell(app, 0.2, 0.3), _cell(app, 0.7, 0.8)
         hit, _ = app.screen.get_widget_at(*start)
@@ -204,7 +211,7 @@ async def _drag(engine: FakeEngine, graphics: str, size: tuple[int, int]) -> tup
         await pilot.hover(offset=((start[0] + end[0]) // 2, (start[1] + end[1]) // 2))
         await pilot.hover(offset=end)
         await pilot.mouse_up(offset=end)
-        await wait_for(pilot, lambda: camera.draft is not None, what="draft box")
+        await wait_until_async(pilot, lambda: camera.draft is not None, what="draft box")
         dragged = camera.draft
         await pilot.press("right", "shift+down")
         return dragged, camera.draft, hit

@@ -7,13 +7,13 @@ import html
 import re
 from pathlib import Path
 
-from fake_engine import FakeEngine
-from tui_helpers import ready, wait_for
-
 from lockctl.link.preflight import Measured, evaluate
 from lockctl.tui.app import make_app
 from lockctl.tui.screens.confirm import ConfirmScreen
 from lockctl.tui.screens.preflight import PreflightScreen
+from tests.support.fake_engine import FakeEngine
+from tests.support.tui_helpers import ready
+from tests.support.wait import wait_until_async
 
 PARAMS = {
     "FS_PILOT_INPUT": 0.0,
@@ -53,21 +53,21 @@ async def test_panel_line_list_on_p_and_before_arming(engine: FakeEngine) -> Non
         assert line.startswith("FAIL FS_PILOT_INPUT +") and line.endswith("(p)")
         assert len(line) <= 32  # fits the side column, not wrapped
         await pilot.press("p")
-        await wait_for(pilot, lambda: isinstance(app.screen, PreflightScreen), what="list")
+        await wait_until_async(pilot, lambda: isinstance(app.screen, PreflightScreen), what="list")
         await pilot.pause(0.1)
         shown = text_of(app)
         assert "FAIL FS_PILOT_INPUT = 0" in shown and "WARN FS_PILOT_TIMEOUT = 3.0" in shown
         assert "pilot-input failsafe off: a killed or hung topside" in shown
         assert "OK   mode = MANUAL" in shown and "WARN signing = off" in shown
         await pilot.press("escape")
-        await wait_for(pilot, lambda: app.screen is app.main, what="back")
+        await wait_until_async(pilot, lambda: app.screen is app.main, what="back")
         await pilot.press("a")
-        await wait_for(pilot, lambda: isinstance(app.screen, ConfirmScreen), what="confirm")
+        await wait_until_async(pilot, lambda: isinstance(app.screen, ConfirmScreen), what="confirm")
         question = app.screen.question
         assert "PREFLIGHT FAIL" in question and "fail FS_PILOT_INPUT" in question
         assert "until someone disarms" in question and "- warn: signing" in question
         await pilot.press("n")
-        await wait_for(pilot, lambda: app.screen is app.main, what="back")
+        await wait_until_async(pilot, lambda: app.screen is app.main, what="back")
     assert not engine.called("arm")
 
 
@@ -87,16 +87,16 @@ async def test_real_engine_checks_the_simulator(tmp_path: Path) -> None:
 
     app = make_app(engine_mod.EngineConfig(vehicle="sim", out_dir=tmp_path))
     async with app.run_test(size=(80, 24)) as pilot:
-        await wait_for(
+        await wait_until_async(
             pilot,
             lambda: app.main.snapshot is not None and app.main.snapshot.preflight,
-            timeout=40,
+            timeout_s=40,
             what="preflight",
         )
         items = dict(app.main.snapshot.preflight)
         assert items["FS_PILOT_TIMEOUT"] == "warn" and items["FS_PILOT_INPUT"] == "ok"
         await pilot.press("p")
-        await wait_for(pilot, lambda: isinstance(app.screen, PreflightScreen), what="list")
+        await wait_until_async(pilot, lambda: isinstance(app.screen, PreflightScreen), what="list")
         assert "a dead topside leaves the last thrust on for 3 s" in text_of(app)
         await pilot.press("escape", "q")
-        await wait_for(pilot, lambda: not app.is_running, timeout=20, what="exit")
+        await wait_until_async(pilot, lambda: not app.is_running, timeout_s=20, what="exit")

@@ -10,10 +10,10 @@ from __future__ import annotations
 from pathlib import Path
 from typing import Any
 
-from fake_engine import FakeConfig, FakeEngine
-from tui_helpers import advance, ready, wait_for
-
 from lockctl.tui.app import make_app
+from tests.support.fake_engine import FakeConfig, FakeEngine
+from tests.support.tui_helpers import advance, ready
+from tests.support.wait import wait_until_async
 
 FIXED_DIR = Path("/nonexistent/rovlock-snapshots")  # the name shown must not depend on tmp
 
@@ -26,12 +26,12 @@ def locked_app(alerts: tuple[str, ...] = ()) -> tuple[Any, Any]:
     async def run_before(pilot: Any) -> None:
         await ready(pilot, engine)
         await pilot.press("c", "right", "right", "shift+down", "enter")
-        await wait_for(pilot, lambda: engine.state == "locked", what="locked")
+        await wait_until_async(pilot, lambda: engine.state == "locked", what="locked")
         await advance(pilot, engine, 30)
         if alerts:
             engine.state = "lost"
             engine.alerts = alerts
-            await wait_for(pilot, lambda: app.main.alert_bar.alerts == alerts, what="alert")
+            await wait_until_async(pilot, lambda: app.main.alert_bar.alerts == alerts, what="alert")
         await pilot.pause()
 
     return app, run_before

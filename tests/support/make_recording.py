@@ -28,6 +28,7 @@ import numpy as np
 
 from lockctl.geometry import Box
 from recorder import records as R
+from tests.support.metadata import session_metadata_for
 
 WIDTH, HEIGHT = 320, 240
 FPS = 30.0
@@ -104,37 +105,18 @@ class _H264:
 def metadata(
     name: str, tracker: Any, core: Any, fmt: str, width: int = WIDTH, height: int = HEIGHT
 ) -> dict[str, Any]:
-    from recorder.naming import parse_name
-    from recorder.typestore import SCHEMA_VERSION
-
-    acq = parse_name(name)
-    return {
-        "schema_version": SCHEMA_VERSION,
-        "acquisition": {
-            "name": name,
-            "disturbance": acq.disturbance,
-            "object": acq.object,
-            "tracker": acq.tracker,
-            "repeat": acq.repeat,
-        },
-        "tracker": {
-            "name": acq.tracker,
-            "params": dict(tracker.params),
-            "seeds": dict(tracker.seeds),
-            "failure": core.failure_config.to_dict(),
-        },
-        "gains": core.gains.to_dict(),
-        "software": {"rovlock": "test", "opencv": cv2.__version__},
-        "video": {
-            "source": "tests/replay/make_recording.py",
-            "format": fmt,
-            "width": width,
-            "height": height,
-            "fps": FPS,
-        },
-        "working_size": None,
-        "simulator": {"seed": 0},
-    }
+    """The recording's metadata, built by lockctl.metadata (tests.support.metadata): the
+    ``tracker`` made for the lock describes itself (params, seeds) before the lock."""
+    return session_metadata_for(
+        name,
+        core=core,
+        tracker=tracker,
+        fmt=fmt,
+        width=width,
+        height=height,
+        fps=FPS,
+        source="tests/support/make_recording.py",
+    )
 
 
 def make_recording(
@@ -249,8 +231,16 @@ def make_sim_recording(
     core = LockCore(tracker=tracker, gains=DEFAULT_GAINS, seed=tracker_seed)
     probe = create_tracker(tracker, seed=tracker_seed)
     now = [T0]
-    meta = metadata(name, probe, core, "jpeg")
-    meta["simulator"] = {"seed": seed}
+    meta = session_metadata_for(
+        name,
+        core=core,
+        tracker=probe,
+        width=WIDTH,
+        height=HEIGHT,
+        fps=FPS,
+        source="tests/support/make_recording.py (lockstep)",
+        simulator=cfg,
+    )
     writer = SessionWriter(
         out_dir / name,
         metadata=meta,

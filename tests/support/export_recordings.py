@@ -9,21 +9,17 @@ injected clock so log times are known.
 from __future__ import annotations
 
 import json
-import sys
 from pathlib import Path
 
-sys.path.insert(0, str(Path(__file__).resolve().parents[1] / "recorder"))
-
-from writer_fixtures import (
+from recorder import records as R
+from recorder.typestore import TOPIC_TYPES
+from recorder.writer import SessionWriter
+from tests.support.writer_fixtures import (
     frame_records,
     make_jpeg,
     sample_metadata,
     session_extras,
 )
-
-from recorder import records as R
-from recorder.typestore import TOPIC_TYPES
-from recorder.writer import SessionWriter
 
 T0 = 1_700_000_000_000_000_000
 DT = 33_333_333

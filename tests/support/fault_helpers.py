@@ -2,12 +2,10 @@
 
 from __future__ import annotations
 
-import os
 import subprocess
 import sys
 
-ENV = {**os.environ, "PYTHONUNBUFFERED": "1"}
-ENV.pop("ROVLOCK_DEBUG", None)
+from tests.support.cli import ENV, rovlock  # noqa: F401 - the fault tests import them here
 
 #: ``python -m lockctl`` with SIGINT handled as at a terminal's Ctrl-C.  A process started
 #: in the background of a non-interactive shell (a CI script, ``nohup ... &``) inherits
@@ -19,18 +17,6 @@ LOCKCTL_INTERRUPTIBLE = [
     "import runpy, signal; signal.signal(signal.SIGINT, signal.default_int_handler); "
     "runpy.run_module('lockctl', run_name='__main__', alter_sys=True)",
 ]
-
-
-def rovlock(*args: str, timeout: float = 120, **kw: object) -> subprocess.CompletedProcess[str]:
-    """``rovlock ARGS`` in a subprocess, output captured as text."""
-    return subprocess.run(
-        [sys.executable, "-m", "lockctl", *args],
-        capture_output=True,
-        text=True,
-        timeout=timeout,
-        env=ENV,
-        **kw,
-    )  # type: ignore[call-overload]
 
 
 def one_line(res: subprocess.CompletedProcess[str], status: int, text: str) -> None:

@@ -12,10 +12,8 @@ import os
 import socket
 import threading
 import time
-from collections.abc import Callable
 
 os.environ.setdefault("MAVLINK20", "1")
-import pytest
 from pymavlink import mavutil
 
 mav = mavutil.mavlink
@@ -183,12 +181,3 @@ class FakeCamera:
         if self._thread.is_alive():
             self._thread.join(2)
         self._streamer.close()
-
-
-def wait_for(cond: Callable[[], object], timeout_s: float = 5.0, what: str = "") -> None:
-    """Bounded polling: the condition, or a test failure at the deadline."""
-    deadline = time.monotonic() + timeout_s
-    while not cond():
-        if time.monotonic() > deadline:
-            pytest.fail(f"timed out after {timeout_s:g} s waiting for {what or cond}")
-        time.sleep(0.01)

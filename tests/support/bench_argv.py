@@ -1,5 +1,5 @@
 """``rovlock bench`` argv of one short run (one tracker, object s, no disturbance), shared
-by tests/bench and tests/plugins; tests/ is on sys.path through its conftest.py."""
+by tests/bench and tests/plugins."""
 
 from __future__ import annotations
 

@@ -11,32 +11,19 @@ from __future__ import annotations
 import sys
 import time
 from pathlib import Path
+from typing import Any
 
 import cv2
 import numpy as np
 
 from recorder import records as R
+from recorder.writer import SessionWriter
+from tests.support.metadata import session_metadata_for
 
 
-def sample_metadata(name: str = "no-disturb-s-csrt.mcap") -> dict:
-    """Minimal session metadata that satisfies schema/session.schema.json, for file ``name``."""
-    from recorder.naming import parse_name
-
-    acq = parse_name(name)
-    return {
-        "schema_version": "1.0",
-        "acquisition": {
-            "name": name,
-            "disturbance": acq.disturbance,
-            "object": acq.object,
-            "tracker": acq.tracker,
-            "repeat": acq.repeat,
-        },
-        "tracker": {"name": acq.tracker, "params": {}, "seeds": {}},
-        "gains": {a: {"kp": 1.0, "ki": 0.1} for a in "xyzr"},
-        "software": {"rovlock": "test", "opencv": cv2.__version__},
-        "notes": "written by the tests",
-    }
+def sample_metadata(name: str = "no-disturb-s-csrt.mcap") -> dict[str, Any]:
+    """Session metadata for file ``name``, built by lockctl.metadata (tests.support.metadata)."""
+    return session_metadata_for(name, source="tests/support/writer_fixtures.py")
 
 
 def make_jpeg(seq: int, width: int = 320, height: int = 240, quality: int = 80) -> bytes:
@@ -110,3 +97,38 @@ def _record(out: Path, seconds: float) -> None:
 
 if __name__ == "__main__":
     _record(Path(sys.argv[1]), float(sys.argv[2]))
+
+
+T0 = 1_700_000_000_000_000_000
+DT = 33_333_333
+
+
+class StepClock:
+    """An injected clock: every call one microsecond later."""
+
+    def __init__(self, start: int = T0) -> None:
+        self.now = start
+
+    def __call__(self) -> int:
+        self.now += 1000
+        return self.now
+
+
+def write_session(folder: Path, frames: int = 40, *, chunk_bytes: int = 64 * 1024) -> tuple:
+    path = folder / "no-disturb-s-csrt.mcap"
+    submitted: list = []
+    with SessionWriter(
+        path,
+        metadata=sample_metadata(),
+        config_text="[lock]\ntracker = 'csrt'\n",
+        chunk_bytes=chunk_bytes,
+        clock=StepClock(),
+    ) as writer:
+        for r in session_extras(T0):
+            assert writer.submit(r)
+            submitted.append(r)
+        for seq in range(frames):
+            for r in frame_records(seq, T0 + seq * DT, make_jpeg(seq)):
+                assert writer.submit(r)
+                submitted.append(r)
+    return path, submitted

@@ -7,14 +7,11 @@ file's own indexes; ``flipped(src, dst, offset)`` copies it with that byte inver
 
 from __future__ import annotations
 
-import sys
 from pathlib import Path
 
 from mcap.reader import SeekingReader
 
-sys.path.insert(0, str(Path(__file__).parents[1] / "replay"))
-
-from make_recording import make_recording
+from tests.support.make_recording import make_recording
 
 #: a chunk header, byte offsets from the chunk's opcode (see recorder/read/integrity.py)
 HEADER_FIELDS = {

@@ -2,31 +2,18 @@
 subprocess, a free loopback port, and ``rovlock sim`` as the vehicle.
 
 Shared by tests/engine (test_cli_vehicle, test_preflight, test_preflight_kill) and
-tests/tui (test_tui_faults); tests/ is on sys.path through its conftest.py.
+tests/tui (test_tui_faults).
 """
 
 from __future__ import annotations
 
-import os
 import socket
 import subprocess
 import sys
 from collections.abc import Iterator
 from contextlib import contextmanager
 
-#: unbuffered, so a subprocess's lines arrive as it prints them
-ENV = {**os.environ, "PYTHONUNBUFFERED": "1"}
-
-
-def rovlock(*args: str, timeout: float = 60) -> subprocess.CompletedProcess[str]:
-    """``rovlock ARGS`` (``python -m lockctl``), its output captured as text."""
-    return subprocess.run(
-        [sys.executable, "-m", "lockctl", *args],
-        capture_output=True,
-        text=True,
-        timeout=timeout,
-        env=ENV,
-    )
+from tests.support.cli import ENV, rovlock  # noqa: F401 - the vehicle tests import them here
 
 
 def free_udp_port() -> int:
