@@ -24,6 +24,7 @@ from typing import Any
 import numpy as np
 
 from recorder import records as R
+from recorder.formats import FRAME_FORMATS
 from recorder.typestore import TOPIC_TYPES, get_typestore, msgdef
 
 CAMERA_FRAME = "camera"
@@ -142,18 +143,19 @@ class Converter:
     # -- per record type -----------------------------------------------------------------
     def _frame(self, r: R.FrameRecord) -> list[Message]:
         data = np.frombuffer(r.data, dtype=np.uint8)
-        if r.fmt == "jpeg":
-            msg = self._CompressedImage(
-                header=self._header(r.stamp_ns, CAMERA_FRAME), format="jpeg", data=data
+        fmt = FRAME_FORMATS.get(r.fmt)
+        if fmt is None:
+            msg = f"frame {r.seq}: unknown format {r.fmt!r} ({' or '.join(FRAME_FORMATS)})"
+            raise ValueError(msg)
+        if fmt.msgtype == "sensor_msgs/msg/CompressedImage":
+            msg_ = self._CompressedImage(
+                header=self._header(r.stamp_ns, CAMERA_FRAME), format=fmt.name, data=data
             )
-            return self._one("/camera/image/compressed", msg, r.stamp_ns)
-        if r.fmt == "h264":
-            msg = self._CompressedVideo(
-                timestamp=self._time(r.stamp_ns), frame_id=CAMERA_FRAME, data=data, format="h264"
+        else:
+            msg_ = self._CompressedVideo(
+                timestamp=self._time(r.stamp_ns), frame_id=CAMERA_FRAME, data=data, format=fmt.name
             )
-            return self._one("/camera/video", msg, r.stamp_ns)
-        msg = f"frame {r.seq}: unknown format {r.fmt!r} (jpeg or h264)"
-        raise ValueError(msg)
+        return self._one(fmt.topic, msg_, r.stamp_ns)
 
     def _camera_info(self, r: R.CameraInfoRecord) -> list[Message]:
         k = np.asarray(r.k, dtype=np.float64)

@@ -62,8 +62,6 @@ FOXGLOVE_TYPES = (
     "foxglove_msgs/msg/CompressedVideo",
 )
 
-#: the two topics a recorded camera frame can be on (JPEG or H.264), the one definition
-CAMERA_TOPICS = ("/camera/image/compressed", "/camera/video")
 #: every type a recording uses, by topic (the recording table of docs/recorder.md)
 TOPIC_TYPES: dict[str, str] = {
     "/camera/image/compressed": "sensor_msgs/msg/CompressedImage",

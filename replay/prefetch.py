@@ -20,8 +20,9 @@ from typing import Any, NamedTuple
 
 import numpy as np
 
-from lockctl.errors import LockctlError
+from lockctl.video.frames import FrameDecoder, frame_decoder
 from recorder import records as R
+from recorder.formats import FRAME_FORMATS
 from replay.source import SessionLog, iter_frames
 
 _END = object()
@@ -39,13 +40,26 @@ class _Failed(NamedTuple):
 
 
 def decode(fr: R.FrameRecord) -> np.ndarray | None:
-    """The JPEG decode of a frame as live (``lockctl.video.sources.decode_jpeg``); None if bad."""
-    from lockctl.video.frames import decode_jpeg
+    """The decode of a frame that stands alone (JPEG), as live; None if bad."""
+    return frame_decoder(fr.fmt).decode(fr.data)
 
-    try:
-        return decode_jpeg(fr.data)
-    except LockctlError:
-        return None
+
+class _InOrder:
+    """The decoders of the formats decoded in order (H.264: every frame from a keyframe,
+    ``recorder.formats.FrameFormat.in_order``), one per format, made on its first frame."""
+
+    def __init__(self) -> None:
+        self._decoders: dict[str, FrameDecoder] = {}
+
+    def decode(self, fr: R.FrameRecord) -> tuple[np.ndarray | None, bool]:
+        """(picture, decoded): not decoded (None, False) for a frame that stands alone."""
+        fmt = FRAME_FORMATS.get(fr.fmt)
+        if fmt is None or not fmt.in_order:
+            return None, False
+        dec = self._decoders.get(fr.fmt)
+        if dec is None:
+            dec = self._decoders[fr.fmt] = frame_decoder(fr.fmt)
+        return dec.decode(fr.data), True
 
 
 def frames_ahead(
@@ -75,17 +89,11 @@ def frames_ahead(
     def produce() -> None:
         frames = iter_frames(log, notes)
         try:
-            h264: Any = None
+            in_order = _InOrder()
             prev: tuple[R.FrameRecord, np.ndarray | None, bool] | None = None
             for fr in frames:
-                img, done = None, False
-                if fr.fmt == "h264":
-                    if h264 is None:
-                        from lockctl.video.frames import H264Decoder
-
-                        h264 = H264Decoder()
-                    img, done = h264.decode(fr.data), True
-                elif wanted(fr.seq):
+                img, done = in_order.decode(fr)
+                if not done and wanted(fr.seq):
                     img, done = decode(fr), True
                 if prev is not None and not put(AheadFrame(prev[0], fr.stamp_ns, prev[1], prev[2])):
                     return
@@ -117,16 +125,10 @@ def _in_line(
     log: SessionLog, wanted: Callable[[int], bool], notes: list[str] | None
 ) -> Iterator[AheadFrame]:
     """The same frames without a thread: H.264 decoded in order, JPEG left to the caller."""
-    h264: Any = None
+    in_order = _InOrder()
     prev: tuple[R.FrameRecord, np.ndarray | None, bool] | None = None
     for fr in iter_frames(log, notes):
-        img, done = None, False
-        if fr.fmt == "h264":
-            if h264 is None:
-                from lockctl.video.frames import H264Decoder
-
-                h264 = H264Decoder()
-            img, done = h264.decode(fr.data), True
+        img, done = in_order.decode(fr)
         if prev is not None:
             yield AheadFrame(prev[0], fr.stamp_ns, prev[1], prev[2])
         prev = (fr, img, done)

@@ -20,8 +20,8 @@ import numpy as np
 
 from recorder import records as R
 from recorder.errors import DamagedError, RecorderError
+from recorder.formats import CAMERA_TOPICS
 from recorder.naming import PART_SUFFIX, SUFFIX, finished_name, parse_name, recording_stem
-from recorder.typestore import CAMERA_TOPICS
 from replay.errors import ReplayError
 from replay.segments import Segment, lock_segments
 

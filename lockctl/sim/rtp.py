@@ -28,7 +28,7 @@ from typing import NamedTuple
 import numpy as np
 
 from lockctl.errors import LockctlError
-from lockctl.video.h264 import NAL_FU_A, NAL_PPS, NAL_SPS, split_annexb
+from recorder.h264 import NAL_FU_A, NAL_PPS, NAL_SPS, split_annexb
 
 PAYLOAD_TYPE = 96
 CLOCK_HZ = 90_000

@@ -29,7 +29,7 @@ from typing import Any
 import numpy as np
 
 from lockctl.errors import LockctlError
-from lockctl.video.h264 import NAL_IDR, NAL_PPS, NAL_SPS, nal_types, parameter_sets
+from recorder.h264 import NAL_IDR, NAL_PPS, NAL_SPS, nal_types, parameter_sets
 
 READ_TIMEOUT_S = 1.0  # a live stream silent this long is broken: reopen it
 

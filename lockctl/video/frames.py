@@ -4,12 +4,13 @@ stream's own H.264 access units otherwise)."""
 
 from __future__ import annotations
 
-from typing import NamedTuple
+from typing import NamedTuple, Protocol
 
 import cv2
 import numpy as np
 
 from lockctl.errors import LockctlError
+from recorder.formats import frame_format
 
 JPEG_QUALITY = 90
 
@@ -61,3 +62,25 @@ class H264Decoder:
         except self._av.error.FFmpegError:
             return None  # e.g. P-frames before the first keyframe
         return frames[-1].to_ndarray(format="bgr24") if frames else None
+
+
+class ImageDecoder:
+    """The decode of a frame that stands alone (JPEG): None for bytes that do not decode."""
+
+    def decode(self, data: bytes) -> np.ndarray | None:
+        try:
+            return decode_jpeg(data)
+        except LockctlError:
+            return None
+
+
+class FrameDecoder(Protocol):
+    def decode(self, data: bytes) -> np.ndarray | None: ...
+
+
+def frame_decoder(fmt: str) -> FrameDecoder:
+    """The decoder of a recorded frame format (``recorder.formats.FRAME_FORMATS``): one
+    instance per stream for a format decoded in order (H.264), stateless otherwise."""
+    if frame_format(fmt).in_order:
+        return H264Decoder()
+    return ImageDecoder()

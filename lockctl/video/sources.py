@@ -37,10 +37,10 @@ import numpy as np
 
 from lockctl.errors import LockctlError
 from lockctl.video.frames import VideoFrame, decode_jpeg, encode_jpeg
-from lockctl.video.h264 import START_CODE
 from lockctl.video.jitter import JitterConfig
 from lockctl.video.protocol import VideoSource
 from lockctl.video.rtp_source import POLICIES, RtpH264Source
+from recorder.h264 import START_CODE
 
 
 class JpegSource:

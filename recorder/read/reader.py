@@ -48,11 +48,12 @@ from mcap.reader import SeekingReader
 from mcap.records import Channel, ChunkIndex, Message, Schema
 
 from recorder.errors import DamagedError, RecorderError
+from recorder.formats import CAMERA_TOPICS
 from recorder.read.decode import BUILDERS, RawMessage, jpeg_size, parse_records, rpy_from_quaternion
 from recorder.read.integrity import ChunkDamaged, Damage, chunk_records
 from recorder.read.opening import AttachmentData, Opened
 from recorder.read.scan import MAGIC, Scan
-from recorder.typestore import CAMERA_TOPICS, METADATA_NAME, get_typestore
+from recorder.typestore import METADATA_NAME, get_typestore
 
 __all__ = [
     "CAMERA_TOPICS",

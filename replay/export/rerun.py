@@ -39,6 +39,7 @@ import numpy as np
 from recorder import records as R
 from recorder.errors import RovlockError
 from recorder.files import part_path_for
+from recorder.formats import frame_format
 from replay.errors import ReplayError
 from replay.export.output import ExportResult, publish, refuse_existing
 
@@ -62,16 +63,6 @@ def _rerun() -> Any:
         msg = "export --to rerun needs rerun-sdk: pip install 'rovlock[rerun]'"
         raise ReplayError(msg) from None
     return rr
-
-
-def h264_keyframe(sample: bytes) -> bool:
-    """Whether an Annex B access unit holds an IDR slice (NAL type 5)."""
-    i = sample.find(b"\x00\x00\x01")
-    while i >= 0 and i + 3 < len(sample):
-        if sample[i + 3] & 0x1F == 5:
-            return True
-        i = sample.find(b"\x00\x00\x01", i + 3)
-    return False
 
 
 class _Logger:
@@ -141,8 +132,11 @@ class _Logger:
         rr = self.rr
         if isinstance(r, R.FrameRecord):
             self._at(r.stamp_ns, r.seq)
-            if r.fmt == "jpeg":
-                self.log("camera/image", rr.EncodedImage(contents=r.data, media_type="image/jpeg"))
+            fmt = frame_format(r.fmt)
+            if not fmt.in_order:  # a picture of its own (JPEG)
+                self.log(
+                    "camera/image", rr.EncodedImage(contents=r.data, media_type=fmt.media_type)
+                )
             else:
                 if not self.video_started:  # the codec once, for the whole stream
                     self.stream.log(
@@ -152,7 +146,9 @@ class _Logger:
                 self.log(
                     "camera/image",
                     rr.VideoStream(
-                        codec=rr.VideoCodec.H264, sample=r.data, is_keyframe=h264_keyframe(r.data)
+                        codec=rr.VideoCodec.H264,
+                        sample=r.data,
+                        is_keyframe=fmt.keyframe(r.data),
                     ),
                 )
         elif isinstance(r, R.TrackRecord):

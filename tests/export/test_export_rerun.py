@@ -9,8 +9,8 @@ from rerun.chunk import RrdReader
 
 from lockctl.cli.main import main
 from recorder import records as R
+from recorder.h264 import is_keyframe as h264_keyframe
 from recorder.read.reader import open_recording
-from replay.export.rerun import h264_keyframe
 from tests.support.make_recording import make_recording
 
 

@@ -20,8 +20,8 @@ from lockctl.sim.rtp import (
     RtpStreamer,
     parse_video_url,
 )
-from lockctl.video.h264 import split_annexb
 from lockctl.video.sources import RtpH264Source, parse_sdp
+from recorder.h264 import split_annexb
 
 W, H = 320, 240
 

@@ -20,8 +20,8 @@ from textual.screen import Screen
 from textual.widgets import DataTable, Footer, Static
 
 from lockctl.tui.fmt import DASH, duration, size_bytes
+from recorder.formats import CAMERA_TOPICS
 from recorder.naming import PART_SUFFIX, RECORDING_SUFFIXES, parse_name
-from recorder.typestore import CAMERA_TOPICS
 
 
 class Summary(NamedTuple):

@@ -1,8 +1,7 @@
-"""H.264 Annex B helpers shared by the live video input and the simulator's streamer.
-
-They live here, below both, so that the live input imports no simulator (the layering
-contract in pyproject.toml).
-"""
+"""H.264 Annex B helpers: the one parser of the NAL units of an access unit, for the
+recorder's frame formats (a keyframe), the live video input, the simulator's streamer and
+the exports.  In the bottom layer, below all of them (the layering contract in
+pyproject.toml)."""
 
 from __future__ import annotations
 
@@ -38,3 +37,8 @@ def nal_types(data: bytes) -> set[int]:
 def parameter_sets(data: bytes) -> bytes:
     """The SPS and PPS of an Annex B access unit, with start codes (empty if none)."""
     return b"".join(START_CODE + n for n in split_annexb(data) if n[0] & 0x1F in (NAL_SPS, NAL_PPS))
+
+
+def is_keyframe(data: bytes) -> bool:
+    """Whether an Annex B access unit holds an IDR slice (a decoder can start there)."""
+    return NAL_IDR in nal_types(data)
