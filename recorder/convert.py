@@ -142,9 +142,9 @@ class Converter:
     # -- per record type -----------------------------------------------------------------
     def _frame(self, r: R.FrameRecord) -> list[Message]:
         data = np.frombuffer(r.data, dtype=np.uint8)
-        if r.fmt == "jpeg":
+        if r.fmt in ("jpeg", "png"):  # png: an imported PNG sequence, bytes as they are
             msg = self._CompressedImage(
-                header=self._header(r.stamp_ns, CAMERA_FRAME), format="jpeg", data=data
+                header=self._header(r.stamp_ns, CAMERA_FRAME), format=r.fmt, data=data
             )
             return self._one("/camera/image/compressed", msg, r.stamp_ns)
         if r.fmt == "h264":
@@ -152,7 +152,7 @@ class Converter:
                 timestamp=self._time(r.stamp_ns), frame_id=CAMERA_FRAME, data=data, format="h264"
             )
             return self._one("/camera/video", msg, r.stamp_ns)
-        msg = f"frame {r.seq}: unknown format {r.fmt!r} (jpeg or h264)"
+        msg = f"frame {r.seq}: unknown format {r.fmt!r} (jpeg, png or h264)"
         raise ValueError(msg)
 
     def _camera_info(self, r: R.CameraInfoRecord) -> list[Message]:

@@ -93,6 +93,13 @@ def register(subparsers: Any) -> None:
             help="... for longer than S seconds of recorded time [3]",
         )
         p.add_argument("--no-progress", action="store_true", help="no progress bar")
+        p.add_argument(
+            "--results-format",
+            choices=("got10k", "otb"),
+            default=None,
+            help="also write each run's boxes and times in the GOT-10k toolkit's results "
+            "layout, under OUT/results/ (replay/export/toolkit_results.py) [none]",
+        )
         p.set_defaults(func=run_replay)
     if "report" not in subparsers.choices:
         r = subparsers.add_parser(
@@ -286,6 +293,14 @@ def run_replay(args: argparse.Namespace) -> int:
     with StagedFiles(out, what=f"the results in {out}/") as stage:
         stage.replaces = _old_results(out)
         summary = _write_results(stage.root, done, _meta(args, jobs, logs, warn, failed))
+        fmt = getattr(args, "results_format", None)
+        if fmt:  # the toolkits' layout (rovlock replay --results-format)
+            from replay.export.toolkit_results import old_results, write_results
+
+            stage.replaces += old_results(out)
+            ok = [(j.path, r) for j, r in zip(jobs, outcomes, strict=True)]
+            runs = [(path, r) for path, r in ok if not isinstance(r, JobFailure)]
+            write_results(stage.root, runs, fmt)
     print((out / "table.md").read_text(encoding="utf-8"))
     names = ("summary.csv", "summary.json", "table.md", "table.tex")
     written = [out / n for n in names] + [p for p in stage.written if p.parent.name == "plots"]

@@ -32,6 +32,7 @@ COMMANDS: dict[str, str] = {
     "vehicle": "lockctl.cli.vehicle",
     "live": "lockctl.tui.cli",
     "export": "replay.export.cli",
+    "import": "replay.export.import_cli",
     "dataset": "replay.dataset.cli",
     "replay": "replay.cli",
     "report": "replay.cli",
@@ -41,7 +42,7 @@ COMMANDS: dict[str, str] = {
 
 #: commands that write files and clean up after themselves on SIGINT (KeyboardInterrupt):
 #: SIGTERM and SIGHUP get the same clean-up (``lock`` and ``live`` handle signals themselves)
-CLEAN_STOP = frozenset({"export", "replay", "report", "dataset", "recover"})
+CLEAN_STOP = frozenset({"export", "import", "replay", "report", "dataset", "recover"})
 
 
 class Stopped(KeyboardInterrupt):

@@ -30,8 +30,15 @@ class RawMessage(NamedTuple):
     data: bytes
 
 
+#: the first bytes of every PNG file
+PNG_SIGNATURE = b"\x89PNG\r\n\x1a\n"
+
+
 def jpeg_size(data: bytes) -> tuple[int, int]:
-    """(width, height) from a JPEG's SOF marker; (0, 0) when it has none."""
+    """(width, height) from a JPEG's SOF marker (or a PNG's IHDR: an imported PNG
+    sequence); (0, 0) when it has none."""
+    if data[:8] == PNG_SIGNATURE and len(data) >= 24:
+        return int.from_bytes(data[16:20], "big"), int.from_bytes(data[20:24], "big")
     i, n = 2, len(data)
     while i + 9 < n:
         if data[i] != 0xFF:

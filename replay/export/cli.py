@@ -15,6 +15,9 @@ Export recordings to ROS bags with every topic and message and the recorded time
   rerun            NAME.rrd: a Rerun recording, camera (JPEG or H.264) with the reference
                    (red) and tracked (blue) boxes, deviations, commands, attitude, events
                    and the simulator's truth as Rerun entities (needs rovlock[rerun])
+  got10k, otb,     -o DIR: a tracking dataset, one sequence folder per lock segment
+  lasot            (frames, ground-truth boxes, visibility, meta_info.ini) and
+                   DIR/list.txt, as the tracking toolkits load them (docs/export.md)
 
 Outputs go beside each recording, or into -o: with one recording PATH, -o is the output
 itself; with several or a folder, -o is a folder (created if missing).  An existing output is never
@@ -48,7 +51,7 @@ def register(subparsers: argparse._SubParsersAction) -> None:
     p.add_argument(
         "--to",
         required=True,
-        choices=("rosbag1", "rosbag2", "rosbag2-sqlite3", "rerun"),
+        choices=("rosbag1", "rosbag2", "rosbag2-sqlite3", "rerun", "got10k", "otb", "lasot"),
         help="the kind of bag (or Rerun recording) to write",
     )
     p.add_argument(
@@ -71,6 +74,10 @@ def run(args: argparse.Namespace) -> int:
     from replay.export.bags import default_output, export_recording
 
     paths = expand(args.paths)
+    if args.to in ("got10k", "otb", "lasot"):  # tracking sequences: replay/export/seq_export.py
+        from replay.export.import_cli import run_export
+
+        return run_export(args, paths)
     outputs: list[Path] = []
     one_file = len(args.paths) == 1 and not args.paths[0].is_dir()
     if args.output is not None and one_file and not args.output.is_dir():

@@ -153,8 +153,11 @@ def make_recording(
     chunk_bytes: int = 128 * 1024,
     width: int = WIDTH,
     height: int = HEIGHT,
+    lock_on_truth: bool = False,
 ) -> Path:
-    """Record one session; returns the finished ``.mcap``."""
+    """Record one session; returns the finished ``.mcap``.  ``lock_on_truth``: the
+    operator's box is the target's true box of the lock frame (not ``scene.roi``), as a
+    tracking sequence's first ground-truth line is (tests/export/test_sequences*.py)."""
     from lockctl.core.control import DEFAULT_GAINS
     from lockctl.core.lock_core import CoreFrame, LockCore
     from lockctl.trackers.opencv import create_tracker
@@ -204,7 +207,7 @@ def make_recording(
                 )
             frame = CoreFrame(i, stamp, bgr)
             if i == 1:
-                out = core.lock(frame, scene.roi, att, now[0])
+                out = core.lock(frame, tb if lock_on_truth else scene.roi, att, now[0])
             elif i > 1 and (skip_every <= 0 or i % skip_every != 3):
                 out = core.step(frame, att, now[0])
             else:
