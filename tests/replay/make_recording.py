@@ -233,9 +233,11 @@ def make_sim_recording(
     seed: int = 2,
     skip_every: int = 4,
     tracker_seed: int = 5,
+    lock_on_truth: bool = False,
 ) -> Path:
     """A closed-loop session on the simulator (``lockctl.sim.lockstep.Lockstep``, virtual
-    time, 320x240): the real LockCore commands the simulated ArduSub, as live."""
+    time, 320x240): the real LockCore commands the simulated ArduSub, as live.  The lock
+    is on the true box rounded to pixels, or (``lock_on_truth``) on the true box itself."""
     from lockctl.core.control import DEFAULT_GAINS
     from lockctl.core.lock_core import CoreFrame, LockCore
     from lockctl.sim.config import SimConfig
@@ -280,7 +282,7 @@ def make_sim_recording(
                 box = Box(
                     float(round(tb.x)), float(round(tb.y)), float(round(tb.w)), float(round(tb.h))
                 )
-                out = core.lock(frame, box, att, now[0])
+                out = core.lock(frame, tb if lock_on_truth else box, att, now[0])
             elif i > 1 and (skip_every <= 0 or i % skip_every != 3):
                 out = core.step(frame, att, now[0])
             if out is not None:
