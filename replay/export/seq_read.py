@@ -137,8 +137,9 @@ def read_sequence(folder: Path, fmt: str = "auto") -> Sequence:
     if not lines:
         msg = f"{gt}: empty (one x,y,w,h line per frame expected)"
         raise ReplayError(msg)
-    if len(lines) not in (1, len(images)):
-        msg = f"{gt}: {len(lines)} lines for {len(images)} frames in {img_dir} (one a frame)"
+    if len(lines) not in (1, len(images)):  # the line: the first one too many, or the last
+        at = lines[min(len(images), len(lines) - 1)][0]
+        msg = f"{gt}:{at}: {len(lines)} lines for {len(images)} frames in {img_dir} (one a frame)"
         raise ReplayError(msg)
     boxes = [parse_box_line(line, f"{gt}:{n}") for n, line in lines]
     init = boxes[0]

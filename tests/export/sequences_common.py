@@ -11,11 +11,12 @@ import pandas as pd
 
 sys.path.insert(0, str(Path(__file__).resolve().parents[1] / "replay"))
 
-from make_recording import make_recording, make_sim_recording
+from make_recording import Scene, make_recording, make_sim_recording
 
 from lockctl.cli.main import main
 
 #: deterministic trackers: the same frames give the same boxes, bit for bit
+__all__ = ["Scene", "main"]
 TRACKERS = "csrt,kcf"
 
 
