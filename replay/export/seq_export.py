@@ -120,7 +120,7 @@ def _checked(path: Path) -> SessionLog:
     return log
 
 
-def _folder(root: Path, fmt: str, name: str, log: SessionLog) -> Path:
+def _folder(root: Path, fmt: str, name: str) -> Path:
     if fmt == "lasot":  # CLASS/CLASS-N: the class is the acquisition
         return root / name.rsplit("-", 1)[0] / name
     return root / name
@@ -146,7 +146,8 @@ def _write_recording(log: SessionLog, fmt: str, root: Path) -> list[SequenceOut]
         ):
             continue
         index = len(cur.boxes)
-        path = cur.folder / lay.img_dir / lay.frame_name(index)
+        suffix = ".png" if fr.fmt == "png" else ".jpg"  # an imported PNG sequence stays PNG
+        path = cur.folder / lay.img_dir / lay.frame_name(index, suffix)
         path.write_bytes(img_bytes)
         if index == 0:
             cur.first_seq, cur.size = fr.seq, (fr.width, fr.height)
@@ -158,7 +159,7 @@ def _write_recording(log: SessionLog, fmt: str, root: Path) -> list[SequenceOut]
 
 def _start(log: SessionLog, seg: Segment | None, fmt: str, root: Path) -> SequenceOut:
     name = sequence_name(log, seg.index if seg is not None else None)
-    folder = _folder(root, fmt, name, log)
+    folder = _folder(root, fmt, name)
     (folder / layout(fmt).img_dir).mkdir(parents=True, exist_ok=True)
     return SequenceOut(name, folder, log, seg)
 
@@ -181,21 +182,29 @@ def _frames(log: SessionLog) -> Iterator[tuple[R.FrameRecord, bytes]]:
         yield fr._replace(width=w, height=h), encode_jpeg(img)
 
 
+def _box(values: tuple[float, ...] | list[float]) -> BoxT:
+    x, y, w, h = (float(v) for v in values)
+    return (x, y, w, h)
+
+
 def _add_box(s: SequenceOut, fr: R.FrameRecord) -> None:
-    box: BoxT | None
+    box: BoxT | None = None
     outside = False
-    if s.log.truth:
+    if s.log.truth:  # the simulator's true box where the target is in view
         t = s.log.truth.get(fr.seq)
         valid = t is not None and t.box[2] > 0 and t.box[3] > 0
-        box = tuple(float(v) for v in t.box) if t is not None and t.visible and valid else None  # type: ignore[assignment]
-        if box is None:
+        if t is not None and t.visible and valid:
+            box = _box(t.box)
+        else:
             outside = t is None or not valid or not _overlaps(t.box, fr.width, fr.height)
     elif not s.boxes and s.segment is not None:  # live boxes: the lock's own box first
-        box = tuple(s.segment.roi)  # type: ignore[assignment]
+        box = _box(tuple(s.segment.roi))
     else:  # then the live tracker's, held between the frames it processed, absent once failed
         trk = s.log.tracks.get(fr.seq)
-        held = s.boxes[-1] if s.boxes else None
-        box = (tuple(float(v) for v in trk.box) if trk.ok else None) if trk else held  # type: ignore[assignment]
+        if trk is None:
+            box = s.boxes[-1] if s.boxes else None
+        elif trk.ok:
+            box = _box(trk.box)
     s.boxes.append(box)
     s.outside.append(outside)
     s.cut.append(box is not None and not _inside(box, fr.width, fr.height))
