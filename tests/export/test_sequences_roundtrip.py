@@ -140,3 +140,50 @@ def test_export_refuses_and_leaves_nothing(tmp_path: Path, capsys: pytest.Captur
     assert rovlock("export", part, "--to", "got10k", "-o", tmp_path / "d") == 2
     assert "rovlock recover" in capsys.readouterr().err
     assert not (tmp_path / "d").exists() and not (tmp_path / "d.part").exists()
+
+
+def _two_locks(path: Path, n: int = 24, relock: int = 12) -> Path:
+    """Frames with truth and two lock segments (a relock at frame ``relock``), each
+    locked on the true box of its first frame, as an operator relocking would."""
+    import make_recording as mk  # on the path sequences_common set up
+    from sequences_common import Scene
+
+    from lockctl.core.control import DEFAULT_GAINS
+    from lockctl.core.lock_core import LockCore
+    from lockctl.core.lock_records import event
+    from lockctl.trackers.opencv import create_tracker
+    from lockctl.video.sources import encode_jpeg
+    from recorder.writer import SessionWriter
+
+    scene = Scene(4, n)
+    core = LockCore(tracker="kcf", gains=DEFAULT_GAINS)
+    meta = mk.metadata(path.name, create_tracker("kcf"), core, "jpeg")
+    with SessionWriter(path, metadata=meta, clock=lambda: mk.T0) as w:
+        for i in range(n):
+            stamp = mk.T0 + i * mk.FRAME_NS
+            w.submit(R.FrameRecord(i, stamp, "jpeg", encode_jpeg(scene.render(i)), 320, 240))
+            box = tuple(scene.box(i))
+            w.submit(R.TruthRecord(stamp, i, 0, 0, 1, 0, 0, 0, True, box, ""))
+            if i in (1, relock):
+                detail = {"roi": list(box), "tracker": "kcf", "params": {}, "seeds": {}}
+                w.submit(event(stamp, "lock_start", i, **detail, ref_yaw=0.0))
+    return path
+
+
+def test_two_lock_segments_two_sequences_aligned_results(tmp_path: Path) -> None:
+    rec = _two_locks(tmp_path / "no-disturb-s-kcf.mcap")
+    data = tmp_path / "data"
+    assert rovlock("export", rec, "--to", "got10k", "-o", data) == 0
+    names = (data / "list.txt").read_text().split()
+    assert names == ["no-disturb-s-kcf-1", "no-disturb-s-kcf-2"]
+    counts = [len((data / s / "groundtruth.txt").read_text().splitlines()) for s in names]
+    assert counts == [11, 12]  # frames 1..11, then 12..23
+    replay([rec], tmp_path / "replay", "got10k")
+    for s, count in zip(names, counts, strict=True):
+        res = tmp_path / "replay/results/GOT-10k/kcf" / s / f"{s}_001.txt"
+        lines = res.read_text().splitlines()
+        assert len(lines) == count  # line for line with the exported sequence
+        assert lines[0] == (data / s / "groundtruth.txt").read_text().splitlines()[0]
+    assert rovlock("import", data, "-o", tmp_path / "imp") == 0
+    got = [p.name for p in files_in(tmp_path / "imp")]
+    assert got == ["no-disturb-s-kcf-r2.mcap", "no-disturb-s-kcf.mcap"]
