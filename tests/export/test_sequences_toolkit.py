@@ -31,8 +31,16 @@ SEQ = "with-disturb-s-csrt-1"
 #: follow that branch.  Until then the reports are checked against rovlock's per-frame
 #: boxes scored with the toolkit's own functions (the tests below).
 SUMMARY_HAS_FIELD_SCORES = False
-SUMMARY_COLUMNS = {"ao": "ao", "sr": "sr", "success_score": "success_auc",
+SUMMARY_COLUMNS = {"ao": "ao", "sr": "sr50", "success_score": "success_auc",
                    "precision_score": "precision_20px"}  # fmt: skip
+
+
+def otb_with_first_frame(score: float, frames: int, first: float) -> float:
+    """OTB's one-pass evaluation counts the first frame, initialised on the ground truth
+    (``boxes[0] = anno[0]`` in ``ExperimentOTB.report``): its IoU is 1 - eps, above 20 of
+    the 21 thresholds (``first`` = 20/21 for success), its centre error 0 (``first`` = 1
+    for precision).  rovlock scores the ``frames`` after the lock frame."""
+    return (score * frames + first) / (frames + 1)
 
 
 @pytest.fixture(scope="module")
@@ -156,6 +164,8 @@ def test_otb_report_on_rovlock_results(dataset: dict[str, Path], tmp_path: Path)
         assert got["precision_score"] == pytest.approx(float(prec[20]), abs=1e-3)
         assert got["success_score"] > 0.3
         if SUMMARY_HAS_FIELD_SCORES:
-            for key in ("success_score", "precision_score"):
-                want = summary.loc[tracker, SUMMARY_COLUMNS[key]]
+            n = int(summary.loc[tracker, "score_frames"])
+            assert n == len(box) - 1, "every frame visible: OTB scores them all too"
+            for key, first in (("success_score", 20 / 21), ("precision_score", 1.0)):
+                want = otb_with_first_frame(summary.loc[tracker, SUMMARY_COLUMNS[key]], n, first)
                 assert got[key] == pytest.approx(want, abs=1e-3)
