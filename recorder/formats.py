@@ -38,6 +38,14 @@ FRAME_FORMATS: dict[str, FrameFormat] = {
             in_order=False,
             keyframe=lambda data: True,
         ),
+        FrameFormat(  # an imported PNG sequence (rovlock import), its bytes as they were
+            "png",
+            "/camera/image/compressed",
+            "sensor_msgs/msg/CompressedImage",
+            "image/png",
+            in_order=False,
+            keyframe=lambda data: True,
+        ),
         FrameFormat(
             "h264",
             "/camera/video",
@@ -49,7 +57,7 @@ FRAME_FORMATS: dict[str, FrameFormat] = {
     )
 }
 #: the topics a recorded camera frame can be on, the one definition
-CAMERA_TOPICS: tuple[str, ...] = tuple(f.topic for f in FRAME_FORMATS.values())
+CAMERA_TOPICS: tuple[str, ...] = tuple(dict.fromkeys(f.topic for f in FRAME_FORMATS.values()))
 
 
 def frame_format(name: str) -> FrameFormat:

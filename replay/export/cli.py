@@ -6,7 +6,13 @@ import argparse
 from pathlib import Path
 
 from replay.errors import ReplayError
-from replay.export.targets import EXPORT_TARGETS, default_output, export_recording, help_table
+from replay.export.targets import (
+    EXPORT_TARGETS,
+    default_output,
+    export_recording,
+    help_table,
+    target_of,
+)
 
 DESCRIPTION = """\
 Export recordings to ROS bags with every topic and message and the recorded times.
@@ -65,6 +71,9 @@ def register(subparsers: argparse._SubParsersAction) -> None:
 
 def run(args: argparse.Namespace) -> int:
     paths = expand(args.paths)
+    target = target_of(args.to)
+    if target.folder:  # one dataset folder for all of them (tracking sequences)
+        return target.load_folder()(args, paths)
     outputs: list[Path] = []
     one_file = len(args.paths) == 1 and not args.paths[0].is_dir()
     if args.output is not None and one_file and not args.output.is_dir():

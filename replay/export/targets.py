@@ -13,6 +13,7 @@ returning ``replay.export.output.ExportResult``, written through
 
 from __future__ import annotations
 
+import argparse
 import importlib
 import os
 import textwrap
@@ -39,17 +40,32 @@ class ExportFn(Protocol):
     ) -> ExportResult: ...
 
 
+class FolderFn(Protocol):
+    """A folder target's command: the parsed ``rovlock export`` options and the
+    recordings; the exit status."""
+
+    def __call__(self, args: argparse.Namespace, paths: list[Path]) -> int: ...
+
+
 @dataclass(frozen=True)
 class ExportTarget:
     name: str
     suffix: str  # the output is STEM + suffix, beside the recording or in -o
     help: str  # its line in `rovlock export --help`
-    function: str  # "module:function", an ExportFn
+    function: str  # "module:function", an ExportFn (a FolderFn for a folder target)
     extra: str = ""  # the pip extra it needs ("rerun": pip install 'rovlock[rerun]')
+    #: one dataset folder (-o DIR) for all the recordings given, not an output each
+    folder: bool = False
+
+    def _function(self) -> object:
+        module, _, attr = self.function.partition(":")
+        return getattr(importlib.import_module(module), attr)
 
     def load(self) -> ExportFn:
-        module, _, attr = self.function.partition(":")
-        return cast(ExportFn, getattr(importlib.import_module(module), attr))
+        return cast(ExportFn, self._function())
+
+    def load_folder(self) -> FolderFn:
+        return cast(FolderFn, self._function())
 
 
 EXPORT_TARGETS: dict[str, ExportTarget] = {
@@ -83,6 +99,18 @@ EXPORT_TARGETS: dict[str, ExportTarget] = {
             "replay.export.rerun:export_rerun_target",
             extra="rerun",
         ),
+        *(
+            ExportTarget(
+                name,
+                "",
+                f"-o DIR: {label} tracking dataset, one sequence folder per lock segment "
+                "(frames, ground-truth boxes, visibility, meta_info.ini) and DIR/list.txt, "
+                "as the tracking toolkits load them (docs/export.md)",
+                "replay.export.import_cli:run_export",
+                folder=True,
+            )
+            for name, label in (("got10k", "a GOT-10k"), ("otb", "an OTB"), ("lasot", "a LaSOT"))
+        ),
     )
 }
 
@@ -113,6 +141,9 @@ def export_recording(
     """Export one recording to ``target`` (a name of ``EXPORT_TARGETS``).  ReplayError on
     bad input; ``DamagedError`` for a damaged recording unless ``salvage``."""
     entry = target_of(target)
+    if entry.folder:
+        msg = f"--to {target} writes one dataset folder for all the recordings, not a file each"
+        raise ReplayError(msg)
     src = Path(source)
     out = Path(output) if output is not None else default_output(src, target)
     return entry.load()(src, target, out, salvage=salvage, clock=clock)
@@ -123,6 +154,7 @@ def help_table() -> str:
     lines = []
     for t in EXPORT_TARGETS.values():
         extra = f" (needs rovlock[{t.extra}])" if t.extra else ""
-        text = f"{t.name:<16} NAME{t.suffix}: {t.help}{extra}"
+        out = "" if t.folder else f"NAME{t.suffix}: "
+        text = f"{t.name:<16} {out}{t.help}{extra}"
         lines.append(textwrap.fill(text, 88, initial_indent="  ", subsequent_indent=" " * 19))
     return "\n".join(lines)

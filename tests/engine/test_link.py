@@ -7,8 +7,9 @@ import time
 
 import pytest
 
+from lockctl.core.control import NEUTRAL
 from lockctl.errors import LockctlError
-from lockctl.link.vehicle import NEUTRAL, VehicleLink, parse_url
+from lockctl.link.vehicle import VehicleLink, parse_url
 from tests.support.wait import wait_until
 
 

@@ -12,16 +12,9 @@ import numpy as np
 import pytest
 
 from lockctl.errors import LockctlError
-from lockctl.sim.rtp import (
-    NAL_FU_A,
-    PAYLOAD_TYPE,
-    H264Encoder,
-    RtpPacketizer,
-    RtpStreamer,
-    parse_video_url,
-)
+from lockctl.sim.rtp import PAYLOAD_TYPE, H264Encoder, RtpPacketizer, RtpStreamer, parse_video_url
 from lockctl.video.sources import RtpH264Source, parse_sdp
-from recorder.h264 import split_annexb
+from recorder.h264 import NAL_FU_A, split_annexb
 
 W, H = 320, 240
 
