@@ -29,6 +29,7 @@ from typing import Any
 import numpy as np
 
 from lockctl.errors import LockctlError
+from lockctl.video.frames import H264Decoder, VideoFrame, decode_jpeg, encode_jpeg
 from recorder.h264 import NAL_IDR, NAL_PPS, NAL_SPS, nal_types, parameter_sets
 
 READ_TIMEOUT_S = 1.0  # a live stream silent this long is broken: reopen it
@@ -99,8 +100,6 @@ class AvSource:
         self._need_key = True
 
     def _setup(self, stream: Any) -> None:
-        from lockctl.video.frames import H264Decoder
-
         extra = bytes(stream.codec_context.extradata or b"")
         self._bsf = None
         if self.codec == "h264":
@@ -126,7 +125,7 @@ class AvSource:
             self._container = self._packets = None
 
     # -- reading --------------------------------------------------------------------------
-    def read(self, timeout_s: float) -> Any:
+    def read(self, timeout_s: float) -> VideoFrame | None:
         """The next frame (a ``VideoFrame``), or None (nothing yet, or reconnecting)."""
         if self.ended:
             time.sleep(timeout_s)
@@ -142,7 +141,8 @@ class AvSource:
         except Exception:  # noqa: BLE001 - a broken stream: FFmpeg's errors, EOF
             packet = None
         if packet is None or packet.size == 0 and packet.dts is None:
-            return self._lost()
+            self._lost()
+            return None
         return self._handle(packet)
 
     def _paced(self, timeout_s: float) -> bool:
@@ -158,10 +158,9 @@ class AvSource:
         """End of a file; for a live stream a break: reopen from the next read on."""
         if not self._live:
             self.ended = True
-            return None
+            return
         self.close()
         self._retry_at = self._mono()
-        return None
 
     def _reconnect(self, timeout_s: float) -> bool:
         now = self._mono()
@@ -176,13 +175,11 @@ class AvSource:
         self.reconnects += 1
         return True
 
-    def _handle(self, packet: Any) -> Any:
+    def _handle(self, packet: Any) -> VideoFrame | None:
         self.packets += 1
         if packet.size == 0:
             return None
         if self.codec == "mjpeg":
-            from lockctl.video.frames import decode_jpeg
-
             data = bytes(packet)
             return self._frame("jpeg", data, decode_jpeg(data), True)
         if self.codec != "h264":
@@ -193,7 +190,7 @@ class AvSource:
             out = self._h264(bytes(unit), bool(packet.is_keyframe)) or out
         return out
 
-    def _h264(self, data: bytes, key: bool) -> Any:
+    def _h264(self, data: bytes, key: bool) -> VideoFrame | None:
         types = nal_types(data)
         key = key or NAL_IDR in types
         if NAL_SPS in types and NAL_PPS in types:
@@ -205,18 +202,14 @@ class AvSource:
         self._need_key = False
         return self._frame("h264", data, self._decoder.decode(data), key)
 
-    def _reencode(self, packet: Any) -> Any:
-        from lockctl.video.frames import decode_jpeg, encode_jpeg
-
+    def _reencode(self, packet: Any) -> VideoFrame | None:
         frames = self._decoder.decode(packet)
         if not frames:
             return None
         data = encode_jpeg(frames[-1].to_ndarray(format="bgr24"))
         return self._frame("jpeg", data, decode_jpeg(data), True)
 
-    def _frame(self, fmt: str, data: bytes, img: np.ndarray | None, key: bool) -> Any:
-        from lockctl.video.frames import VideoFrame
-
+    def _frame(self, fmt: str, data: bytes, img: np.ndarray | None, key: bool) -> VideoFrame:
         self._seq += 1
         h, w = img.shape[:2] if img is not None else (0, 0)
         return VideoFrame(self._seq, self._clock(), fmt, data, img, w, h, key, self._mono())

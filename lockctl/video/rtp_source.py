@@ -28,6 +28,7 @@ from dataclasses import dataclass
 from typing import Any, NamedTuple
 
 from lockctl.errors import LockctlError
+from lockctl.video.frames import H264Decoder, VideoFrame
 from lockctl.video.jitter import JitterBuffer, JitterConfig, Out, RtpPacket, parse_rtp
 
 START_CODE = b"\x00\x00\x00\x01"
@@ -212,8 +213,6 @@ class RtpH264Source:
         clock: Callable[[], int] = time.time_ns,
         monotonic: Callable[[], int] = time.monotonic_ns,
     ) -> None:
-        from lockctl.video.frames import H264Decoder
-
         self.describe = f"rtp://{host}:{port}"
         self._addr, self._pt = (host, port), payload_type
         self._clock, self._mono = clock, monotonic
@@ -256,7 +255,7 @@ class RtpH264Source:
             self._sock.close()
             self._sock = None
 
-    def read(self, timeout_s: float) -> Any:
+    def read(self, timeout_s: float) -> VideoFrame | None:
         """The next access unit decoded (a ``VideoFrame``), or None within the timeout."""
         assert self._sock is not None, "open() first"
         deadline = self._mono() + int(timeout_s * 1e9)
@@ -284,9 +283,7 @@ class RtpH264Source:
         for item in items:
             self._ready += self.depay.feed(item)
 
-    def _frame(self, unit: Unit) -> Any:
-        from lockctl.video.frames import VideoFrame
-
+    def _frame(self, unit: Unit) -> VideoFrame:
         img = self._decoder.decode(unit.data)
         self._seq += 1
         h, w = img.shape[:2] if img is not None else (0, 0)

@@ -19,6 +19,7 @@ from textual.containers import Grid, Horizontal, Vertical
 from textual.screen import ModalScreen
 from textual.widgets import Button, Input, Label, Static
 
+from lockctl.core.control import Gains
 from lockctl.tui.safe_input import SafeInput
 
 AXES = (
@@ -35,12 +36,12 @@ def _replace(value: Any, **changes: Any) -> Any:
     return value._replace(**changes)
 
 
-def with_axis(gains: Any, axis: str, kp: float, ki: float) -> Any:
+def with_axis(gains: Gains, axis: str, kp: float, ki: float) -> Gains:
     """A copy of ``gains`` with one axis changed."""
     return _replace(gains, **{axis: _replace(getattr(gains, axis), kp=kp, ki=ki)})
 
 
-class GainsScreen(ModalScreen[Any]):
+class GainsScreen(ModalScreen[Gains | None]):
     """Dismisses with the new Gains, or None when cancelled or unchanged."""
 
     BINDINGS = [
@@ -59,7 +60,7 @@ class GainsScreen(ModalScreen[Any]):
     GainsScreen Button { margin-left: 2; }
     """
 
-    def __init__(self, gains: Any) -> None:
+    def __init__(self, gains: Gains) -> None:
         super().__init__()
         self.gains = gains
 
