@@ -17,12 +17,13 @@ size limit) has ``status`` 1, the exit status of a fault while working.
 
 from __future__ import annotations
 
+import json
 import os
 import shutil
 from pathlib import Path
 from typing import Any, BinaryIO, overload
 
-from recorder.errors import RecorderError
+from recorder.errors import RecorderError, RovlockError
 
 STAGING_PREFIX = ".rovlock-staging-"
 #: what any file being written carries until ``publish`` gives it its final name (a
@@ -182,3 +183,19 @@ class StagedFiles:
     def _fail(self, exc: OSError) -> None:
         msg = f"cannot write {self.what}: {describe(exc)}; nothing was changed there"
         raise RecorderError(msg, status=1) from None
+
+
+def read_json(path: Path, what: str, error: type[RovlockError] = RecorderError) -> Any:
+    """The JSON document in ``path``; ``error`` with one line naming ``what`` ("gains
+    file") when it cannot be read, is not UTF-8 or is not JSON."""
+    try:
+        return json.loads(Path(path).read_text(encoding="utf-8"))
+    except OSError as exc:
+        msg = f"cannot read {what} {path}: {exc.strerror or exc}"
+        raise error(msg) from None
+    except json.JSONDecodeError as exc:
+        msg = f"{what} {path} is not JSON: {exc.msg} at line {exc.lineno}"
+        raise error(msg) from None
+    except UnicodeDecodeError as exc:
+        msg = f"{what} {path} is not UTF-8 text (byte {exc.start}): not a JSON file"
+        raise error(msg) from None

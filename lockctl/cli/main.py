@@ -25,7 +25,7 @@ from lockctl import __version__
 #: subcommand name -> module that registers it (order = order in --help)
 COMMANDS: dict[str, str] = {
     "trackers": "lockctl.cli.trackers",
-    "sim": "lockctl.sim.cli",
+    "sim": "lockctl.cli.sim",
     "info": "recorder.cli_info",
     "recover": "recorder.cli_recover",
     "lock": "lockctl.cli.lock",

@@ -12,6 +12,7 @@ import argparse
 from pathlib import Path
 from typing import TYPE_CHECKING
 
+from lockctl.cli.options import add_experiment, add_gains, add_signing_key
 from lockctl.errors import LockctlError
 
 if TYPE_CHECKING:
@@ -46,22 +47,8 @@ def add_session_options(p: argparse.ArgumentParser) -> None:
         metavar="KEY=VALUE",
         help="a tracker parameter (repeatable; VALUE as JSON, else a string)",
     )
-    p.add_argument(
-        "--object", default="s", help="object code: s (structure, default), l (ladder) or yours"
-    )
-    p.add_argument(
-        "--disturbance",
-        default="no",
-        metavar="no|bubble|with",
-        help="the disturbance named in the file (the simulator also runs it; default no)",
-    )
-    p.add_argument(
-        "--gains",
-        type=Path,
-        default=None,
-        metavar="FILE",
-        help="PI gains JSON (as written by Gains.save); default: the built-in gains",
-    )
+    add_experiment(p)
+    add_gains(p)
     p.add_argument("--seed", type=int, default=0, help="simulator and tracker seed (default 0)")
     p.add_argument(
         "--out",
@@ -76,9 +63,7 @@ def add_session_options(p: argparse.ArgumentParser) -> None:
         metavar="WxH",
         help="the tracker's working size (default: the camera's own)",
     )
-    p.add_argument(
-        "--signing-key", type=Path, default=None, metavar="FILE", help="MAVLink 2 signing key file"
-    )
+    add_signing_key(p)
 
 
 def session_config(args: argparse.Namespace) -> EngineConfig:

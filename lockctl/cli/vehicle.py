@@ -15,6 +15,7 @@ import math
 import time
 from typing import Any
 
+from lockctl.cli.options import add_signing_key
 from lockctl.errors import LockctlError
 
 EPILOG = """example:
@@ -67,7 +68,7 @@ def register(subparsers: Any) -> None:
         metavar="S",
         help="seconds to watch the link for its heartbeat rate (default 2.5)",
     )
-    p.add_argument("--signing-key", default=None, help="MAVLink 2 signing key file")
+    add_signing_key(p)
     p.add_argument("--json", action="store_true", help="print one JSON object")
     p.set_defaults(func=run)
 

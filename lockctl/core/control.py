@@ -31,6 +31,7 @@ from typing import Any, NamedTuple
 from lockctl.core.deviation import Deviation
 from lockctl.core.pid import PI
 from lockctl.errors import LockctlError
+from recorder.files import read_json
 
 AXES: tuple[str, ...] = ("x", "y", "z", "r")
 #: +1 or -1: command = SIGN * PI(deviation) (z around 500)
@@ -97,18 +98,7 @@ class Gains:
 
     @classmethod
     def load(cls, path: str | Path) -> Gains:
-        try:
-            data = json.loads(Path(path).read_text(encoding="utf-8"))
-        except OSError as exc:
-            msg = f"cannot read gains file {path}: {exc.strerror or exc}"
-            raise LockctlError(msg) from None
-        except json.JSONDecodeError as exc:
-            msg = f"gains file {path} is not JSON: {exc.msg} at line {exc.lineno}"
-            raise LockctlError(msg) from None
-        except UnicodeDecodeError as exc:
-            msg = f"gains file {path} is not UTF-8 text (byte {exc.start}): not a JSON file"
-            raise LockctlError(msg) from None
-        return cls.from_dict(data)
+        return cls.from_dict(read_json(Path(path), "gains file", LockctlError))
 
     def save(self, path: str | Path) -> None:
         try:

@@ -16,6 +16,7 @@ import time
 from pathlib import Path
 from typing import Any
 
+from lockctl.cli.options import add_gains
 from replay.errors import ReplayError
 from replay.options import add_parallel_options
 
@@ -104,7 +105,7 @@ def register(subparsers: Any) -> None:
         choices=("MANUAL", "STABILIZE", "ALT_HOLD"),
         help="ArduSub mode while locking [MANUAL: the PI loops do all four axes]",
     )
-    p.add_argument("--gains", type=Path, metavar="FILE", help="PI gains JSON [DEFAULT_GAINS]")
+    add_gains(p)
     p.add_argument("--json", action="store_true", help="print the summary rows as JSON")
     p.set_defaults(func=run)
 

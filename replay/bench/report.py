@@ -15,7 +15,6 @@ Files a bench writes in its folder, beside the recordings:
 
 from __future__ import annotations
 
-import json
 import math
 import platform
 import statistics
@@ -26,6 +25,7 @@ from typing import Any
 import numpy as np
 import pandas as pd
 
+from recorder.files import read_json
 from replay.bench.closed_loop import OVERHEAD_MS, REFERENCE_COSTS_MS
 from replay.errors import ReplayError
 from replay.report.stats import bootstrap_median_ci
@@ -119,17 +119,7 @@ def reference_costs() -> dict[str, Any]:
 
 
 def load_costs(path: Path) -> dict[str, Any]:
-    try:
-        doc = json.loads(path.read_text(encoding="utf-8"))
-    except OSError as exc:
-        msg = f"cannot read costs file {path}: {exc.strerror or exc}"
-        raise ReplayError(msg) from None
-    except json.JSONDecodeError as exc:
-        msg = f"costs file {path} is not JSON: {exc.msg} at line {exc.lineno}"
-        raise ReplayError(msg) from None
-    except UnicodeDecodeError as exc:
-        msg = f"costs file {path} is not UTF-8 text (byte {exc.start}): not a JSON file"
-        raise ReplayError(msg) from None
+    doc = read_json(path, "costs file", ReplayError)
     costs = doc.get("costs_ms") if isinstance(doc, dict) else None
     if not isinstance(costs, dict) or not all(
         isinstance(v, int | float) and not isinstance(v, bool) and math.isfinite(v) and v >= 0

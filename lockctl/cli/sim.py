@@ -15,6 +15,7 @@ import time
 from pathlib import Path
 from typing import Any
 
+from lockctl.cli.options import add_experiment, add_signing_key
 from lockctl.errors import LockctlError
 
 EXAMPLE = """example:
@@ -57,13 +58,7 @@ def register(subparsers: Any) -> None:
         help="where the RTP stream goes (default %(default)s)",
     )
     p.add_argument("--no-video", action="store_true", help="MAVLink only, no camera stream")
-    p.add_argument("--object", default="s", help="target: s (structure) or l (ladder)")
-    p.add_argument(
-        "--disturbance",
-        default="no",
-        choices=("no", "bubble", "with"),
-        help="the paper's series (default %(default)s)",
-    )
+    add_experiment(p)
     p.add_argument("--seed", type=int, default=0, help="seed of the world (default 0)")
     p.add_argument(
         "--severity",
@@ -75,13 +70,7 @@ def register(subparsers: Any) -> None:
     )
     p.add_argument("--size", default="640x480", metavar="WxH", help="camera size (640x480)")
     p.add_argument("--fps", type=float, default=30.0, help="camera frame rate (default 30)")
-    p.add_argument(
-        "--signing-key",
-        type=Path,
-        metavar="FILE",
-        help="MAVLink 2 signing key (32 bytes, 64 hex digits or a passphrase); "
-        "unsigned packets are then refused",
-    )
+    add_signing_key(p, note="; unsigned packets are then refused")
     p.add_argument(
         "--param",
         action="append",
