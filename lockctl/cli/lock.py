@@ -19,6 +19,7 @@ import threading
 import time
 from typing import TYPE_CHECKING, Any
 
+from lockctl.cli.json_out import stdout_to_stderr
 from lockctl.cli.session_options import add_session_options, session_config
 from lockctl.errors import LockctlError
 
@@ -140,15 +141,20 @@ def run(args: argparse.Namespace) -> int:
     summary = LockSummary()
     engine.on_step = summary.on_step  # the control thread: LockSummary never blocks it
     try:
-        engine.start(link_timeout_s=args.link_timeout)
-        _prepare(engine, args, sim, out)
-        if _wait_for_target(engine, box, stop):
-            _lock(engine, args, box, summary, out)
-        _hold(engine, args, stop, out)
+        with stdout_to_stderr(args.json):  # a plugin's print must not break the JSON
+            try:
+                engine.start(link_timeout_s=args.link_timeout)
+                _prepare(engine, args, sim, out)
+                if _wait_for_target(engine, box, stop):
+                    _lock(engine, args, box, summary, out)
+                _hold(engine, args, stop, out)
+            finally:
+                fault = _vehicle_fault(engine, at_end=True)
+                if fault is not None:
+                    engine.vehicle_lost(fault)  # the recording says so, before it is closed
+                engine.close()  # neutral first, then the recording finished
+                summary.finish()
     finally:
-        fault = _vehicle_fault(engine, at_end=True)
-        engine.close()  # neutral first, then the recording finished
-        summary.finish()
         for s, h in old.items():
             signal.signal(s, h)
     result = lock_result(engine, summary, sim, caught)

@@ -13,7 +13,8 @@ from lockctl.core.lock_state import LockState
 from lockctl.engine.tuning import SWITCH_INTERVAL_S
 from lockctl.errors import LockctlError
 from lockctl.link.vehicle import parse_url
-from lockctl.trackers.registry import choices, is_known
+from lockctl.trackers.opencv import check_seed
+from lockctl.trackers.registry import check_finite, choices, is_known
 from lockctl.video.sources import open_source
 from recorder.errors import RecorderError
 from recorder.naming import AcquisitionName
@@ -97,6 +98,9 @@ def check_experiment(disturbance: str, object: str, tracker: str) -> None:
 def validate_config(config: EngineConfig) -> None:
     """One-line LockctlError for bad input, before anything is started."""
     check_tracker(config.tracker, config.vehicle)
+    check_seed(config.seed, "--seed")  # the tracker's seed too: OpenCV takes a C int
+    if config.tracker_params:
+        check_finite(config.tracker_params, "--tracker-param")
     check_experiment(config.disturbance, config.object, config.tracker)
     if config.vehicle != "sim":
         parse_url(config.vehicle)

@@ -42,16 +42,18 @@ import numpy as np
 
 from lockctl.core.geometry import Box
 from lockctl.errors import LockctlError
-from lockctl.trackers.protocol import Tracker, as_bgr, one_line, validate_box
+from lockctl.trackers.protocol import MAX_SEED, Tracker, as_bgr, one_line, validate_box
 
 __all__ = [
     "ALL_TRACKERS",
     "TRACKER_NAMES",
     "FIXED_SCALE",
+    "MAX_SEED",
     "OpenCVTracker",
     "Tracker",
     "TruthTracker",
     "as_bgr",
+    "check_seed",
     "create_tracker",
     "default_params",
     "tracker_info",
@@ -352,15 +354,13 @@ def create_tracker(
             msg = "tracker truth takes no parameters"
             raise LockctlError(msg)
         return Tracker(TruthTracker(truth), name="truth")
-    if isinstance(seed, bool) or not isinstance(seed, int) or seed < 0:
-        msg = f"tracker seed {seed!r} must be a non-negative integer"
-        raise LockctlError(msg)
+    check_seed(seed, "tracker seed")
     src = resolve(name)
     impl = _call(src.name, "factory", lambda: src.factory(**dict(params or {})))
     seeder = getattr(impl, "seed", None)
     if callable(seeder):
         _call(src.name, "seed()", lambda: seeder(seed))
-    return Tracker(
+    host = Tracker(
         impl,
         name=src.name,
         spec=src.spec,
@@ -368,6 +368,16 @@ def create_tracker(
         params=params,
         seed=seed if callable(seeder) else None,
     )
+    host.check_recordable()  # params and seeds as the metadata will read them
+    return host
+
+
+def check_seed(seed: Any, what: str) -> int:
+    """``seed`` when it is a whole number OpenCV can take (0..MAX_SEED), else one line."""
+    if isinstance(seed, bool) or not isinstance(seed, int) or not 0 <= seed <= MAX_SEED:
+        msg = f"{what} {seed!r} must be a whole number from 0 to {MAX_SEED} (OpenCV's C int)"
+        raise LockctlError(msg)
+    return seed
 
 
 def _call(name: str, what: str, fn: Callable[[], Any]) -> Any:

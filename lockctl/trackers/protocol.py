@@ -41,6 +41,8 @@ Box4 = tuple[float, float, float, float]
 EXCEPTION = "exception"
 MALFORMED = "malformed"
 PLUGIN_REASONS = (EXCEPTION, MALFORMED)
+#: the largest seed: OpenCV's cv2.setRNGSeed and libc srand take a C int
+MAX_SEED = 2**31 - 1
 
 
 @runtime_checkable
@@ -164,6 +166,36 @@ class Tracker:
         if isinstance(own, dict):
             return {str(k): int(v) for k, v in own.items()}
         return {"seed": int(self._seed)} if self._seed is not None else {}
+
+    def check_recordable(self) -> None:
+        """Read ``params`` and ``seeds`` once, as the session metadata will: a property that
+        raises, a seed that is not a whole number in 0..MAX_SEED or a NaN/infinite parameter
+        is a one-line LockctlError now, before the tracker is used or anything recorded."""
+        from lockctl.trackers.registry import check_finite
+
+        try:
+            params = self.params
+        except Exception as exc:  # noqa: BLE001 - a plugin's fault, said in one line
+            msg = f"tracker {self.name}: its params raised {one_line(exc)}"
+            raise LockctlError(msg) from None
+        check_finite(params, f"tracker {self.name}")
+        own = getattr(self.impl, "seeds", None)
+        if own is None:
+            return
+        if not isinstance(own, dict):
+            msg = f"tracker {self.name}: seeds is {type(own).__name__}, not a dict of name: int"
+            raise LockctlError(msg)
+        for key, value in own.items():
+            if (
+                isinstance(value, bool)
+                or not isinstance(value, numbers.Integral)
+                or not 0 <= int(value) <= MAX_SEED
+            ):
+                msg = (
+                    f"tracker {self.name}: seed {key!r} is {value!r:.40}, not a whole "
+                    f"number from 0 to {MAX_SEED}"
+                )
+                raise LockctlError(msg)
 
     @property
     def fixed_scale(self) -> bool | None:

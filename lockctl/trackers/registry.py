@@ -8,7 +8,13 @@ Wherever a tracker is named (``lock --tracker``, the live setup screen, ``replay
   distribution (``[project.entry-points."rovlock.trackers"] ncc = "rovlock_ncc:NCCTracker"``):
   the entry point's name is the tracker's name;
 - ``module:attribute`` (``attribute`` may be dotted): any importable factory; its name is
-  the factory's ``name`` attribute, else the attribute's last part in lowercase.
+  the factory's ``name`` attribute, else the attribute's last part in lowercase with its
+  underscores dropped (``mypkg.trackers:make_tracker`` is ``maketracker``).
+
+A built-in's name always means the built-in; an entry point that claims one (``kcf =
+mypkg:Tracker``) is listed by ``rovlock trackers`` as not loading, and naming the built-in
+while such an entry point is installed is refused (the user could not tell which runs): the
+message says to rename the entry point or to give the plugin as ``module:attribute``.
 
 A name is lowercase letters and digits, starts with a letter, at most 32 characters, is
 not ``rN`` (the repeat suffix of the acquisition name) and not a built-in's name.  A
@@ -22,6 +28,7 @@ from __future__ import annotations
 import importlib
 import importlib.metadata as md
 import json
+import math
 import re
 import threading
 from collections.abc import Callable, Iterable
@@ -101,6 +108,31 @@ def check_name(name: Any, where: str) -> str:
     return name
 
 
+def default_name(attr: str) -> str:
+    """The name of a ``module:attribute`` factory without its own ``name``: the attribute's
+    last part in lowercase, underscores dropped (``make_tracker`` -> ``maketracker``)."""
+    return attr.rsplit(".", 1)[-1].lower().replace("_", "")
+
+
+def _shadowing(name: str) -> list[md.EntryPoint]:
+    """The entry points that claim a built-in's ``name`` (never used: the built-in wins)."""
+    try:
+        return [e for e in _entry_points() if e.name == name]
+    except Exception:  # noqa: BLE001 - a broken metadata folder must not break the built-ins
+        return []
+
+
+def _refuse_shadow(name: str, eps: list[md.EntryPoint]) -> None:
+    who = ", ".join(f"{_dist(e)[0] or '?'} ({e.value})" for e in eps)
+    msg = (
+        f"tracker {name!r} is ambiguous: the built-in and an entry point of {who}; "
+        f"rovlock would run the built-in, so it refuses both: rename the entry point "
+        f"(lowercase letters and digits, not a built-in's name) or give the plugin as "
+        f"{eps[0].value}"
+    )
+    raise LockctlError(msg)
+
+
 def _version(factory: Any, fallback: str) -> str:
     own = getattr(factory, "version", None)
     return str(own) if isinstance(own, str | int | float) and str(own) else fallback
@@ -142,7 +174,7 @@ def _from_module(spec: str) -> TrackerSource:
         msg = f"tracker {spec!r} is not a callable factory"
         raise LockctlError(msg)
     name = getattr(obj, "name", None)
-    name = name if isinstance(name, str) else attr.rsplit(".", 1)[-1].lower()
+    name = name if isinstance(name, str) else default_name(attr)
     check_name(name, spec)
     dists = md.packages_distributions().get(mod_name.split(".", 1)[0]) or []
     dist = dists[0] if dists else ""
@@ -166,6 +198,8 @@ def resolve(spec: str) -> TrackerSource:
         hit = _RESOLVED.get(spec) or _BY_NAME.get(spec)
     if hit is not None:
         return hit
+    if spec in ALL_TRACKERS and (shadow := _shadowing(spec)):
+        _refuse_shadow(spec, shadow)
     if spec in TRACKER_NAMES:
         import cv2
 
@@ -204,7 +238,11 @@ def forget() -> None:
 
 def tracker_name(spec: str) -> str:
     """The acquisition-name part of ``spec`` (``truth`` is itself)."""
-    return "truth" if spec == "truth" else resolve(spec).name
+    if spec == "truth":
+        if shadow := _shadowing(spec):
+            _refuse_shadow(spec, shadow)
+        return "truth"
+    return resolve(spec).name
 
 
 def is_known(spec: str) -> bool:
@@ -233,6 +271,14 @@ def discover() -> list[PluginInfo]:
     out = []
     for ep in _entry_points():
         dist, version = _dist(ep)
+        if ep.name in ALL_TRACKERS:  # the built-in wins; the plugin never runs by this name
+            why = (
+                f"tracker {ep.name!r} ({dist} {version}, {ep.value}) is a built-in's name: "
+                f"the built-in would win, so naming it is refused; rename the entry point "
+                f"or give it as {ep.value}"
+            )
+            out.append(PluginInfo(ep.name, ep.value, dist, version, False, why))
+            continue
         try:
             src = resolve(ep.name)
         except LockctlError as exc:
@@ -297,4 +343,36 @@ def parse_params(items: Iterable[str] | None) -> dict[str, Any]:
             out[key] = json.loads(text)
         except ValueError:
             out[key] = text
+    check_finite(out, "--tracker-param")
     return out
+
+
+def non_finite(value: Any, path: str = "") -> str:
+    """The first key path in ``value`` (dicts, lists) whose number is NaN or infinite, or
+    "" when there is none: JSON has no such numbers, so they cannot be recorded."""
+    if isinstance(value, float | int) and not isinstance(value, bool):
+        return "" if math.isfinite(value) else (path or "value")
+    if hasattr(value, "item") and not isinstance(value, str | bytes | dict | list | tuple):
+        try:  # numpy scalars
+            return non_finite(value.item(), path)
+        except (TypeError, ValueError):
+            return ""
+    if isinstance(value, dict):
+        for k, v in value.items():
+            if found := non_finite(v, f"{path}.{k}" if path else str(k)):
+                return found
+    elif isinstance(value, list | tuple):
+        for i, v in enumerate(value):
+            if found := non_finite(v, f"{path}[{i}]"):
+                return found
+    return ""
+
+
+def check_finite(params: Any, where: str) -> None:
+    """One-line LockctlError when ``params`` holds NaN or an infinity (see ``non_finite``)."""
+    if found := non_finite(params):
+        msg = (
+            f"{where}: parameter {found} is not a finite number; NaN and infinity cannot "
+            "be recorded (JSON has neither)"
+        )
+        raise LockctlError(msg)

@@ -65,6 +65,7 @@ def _trackers(text: str) -> tuple[list[str], dict[str, str]]:
 
 
 def _seeds(text: str) -> list[int]:
+    from lockctl.trackers.opencv import MAX_SEED
     from replay.errors import ReplayError
 
     try:
@@ -73,6 +74,9 @@ def _seeds(text: str) -> list[int]:
         seeds = []
     if not seeds or any(s < 0 for s in seeds) or len(set(seeds)) != len(seeds):
         msg = f"--seeds {text!r} must be distinct whole numbers >= 0, e.g. 0,1,2"
+        raise ReplayError(msg)
+    if big := [s for s in seeds if s > MAX_SEED]:
+        msg = f"--seeds {big[0]} is too large: seeds go to OpenCV as a C int, from 0 to {MAX_SEED}"
         raise ReplayError(msg)
     return seeds
 
@@ -174,6 +178,15 @@ def plan(args: argparse.Namespace) -> tuple[list[Any], dict[str, Any]]:
                             tracker_spec=spec_of.get(name, ""),
                         )
                     )
+    parts = [part_path_for(s.path) for s in specs if part_path_for(s.path).exists()]
+    if parts and not any(s.path.exists() for s in specs):
+        more = f" and {len(parts) - 1} more" if len(parts) > 1 else ""
+        msg = (
+            f"{parts[0]}{more} is there: a bench into {out} was stopped during that run; "
+            f"recover it (rovlock recover {parts[0]}) or delete it, then run again "
+            "(never overwritten, nothing resumed)"
+        )
+        raise ReplayError(msg)
     taken = [s.path for s in specs if s.path.exists() or part_path_for(s.path).exists()]
     if taken:
         more = f" and {len(taken) - 1} more" if len(taken) > 1 else ""
