@@ -41,7 +41,7 @@ COMMANDS: dict[str, str] = {
 
 #: commands that write files and clean up after themselves on SIGINT (KeyboardInterrupt):
 #: SIGTERM and SIGHUP get the same clean-up (``lock`` and ``live`` handle signals themselves)
-CLEAN_STOP = frozenset({"export", "replay", "report", "dataset", "recover"})
+CLEAN_STOP = frozenset({"export", "replay", "report", "dataset", "recover", "bench"})
 
 
 class Stopped(KeyboardInterrupt):

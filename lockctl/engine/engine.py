@@ -93,6 +93,19 @@ class Engine(Runtime):
             self._recorder.emit(self._core.unlock(self._clock(), frame_seq=self._last_seq()))
         self._recorder.finish()
 
+    def vehicle_lost(self, text: str) -> None:
+        """The vehicle (or the simulator's process) went away: neutral, an ``error`` event
+        with ``text`` in the recording, and the lock_stop at close says ``vehicle_lost``."""
+        self._thruster.neutral()
+        with self._core_lock:
+            seq = self._last_seq()
+            locked = self._core.state == LockState.LOCKED
+            self._recorder.emit(self._core.fail(self._clock(), "error", seq, error=text))
+            if not locked:  # fail() records only a running lock's end
+                self._recorder.submit(event(self._clock(), "error", seq, error=text))
+            self._stop_reason = "vehicle_lost"
+        self._alerts.raise_(Alert.ENGINE_ERROR, text)
+
     def estop(self) -> None:
         """Neutral + disarm; always works, also while a slow tracker update runs."""
         self._thruster.halted = True  # the control thread sends nothing but neutral from now on

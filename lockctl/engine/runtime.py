@@ -102,6 +102,7 @@ class Runtime:
         self._bridge: SimBridge | None = None
         self._threads: list[threading.Thread] = []
         self._started = self._closed = False
+        self._stop_reason = "shutdown"  # lock_stop's reason at close ("vehicle_lost": gone)
         self._release_switch: Callable[[], None] | None = None
         self._names = NextName(monotonic)
         self.sim: SimProcess | None = None
@@ -179,7 +180,7 @@ class Runtime:
                 self.link.neutral()
             with self._core_lock:
                 out = self._core.unlock(
-                    self._clock(), reason="shutdown", frame_seq=self._last_seq()
+                    self._clock(), reason=self._stop_reason, frame_seq=self._last_seq()
                 )
                 self._recorder.emit(out)
                 self._core.state = LockState.STOPPED

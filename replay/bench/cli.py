@@ -10,9 +10,12 @@ makes the plan.  See docs/bench.md.
 from __future__ import annotations
 
 import argparse
+import contextlib
 import json
+import signal
 import sys
 import time
+from collections.abc import Iterator
 from pathlib import Path
 from typing import Any
 
@@ -174,15 +177,65 @@ def _execute(
     import multiprocessing as mp
     from concurrent.futures import ProcessPoolExecutor, as_completed
 
-    with ProcessPoolExecutor(max_workers=jobs, mp_context=mp.get_context("spawn")) as pool:
+    ctx = mp.get_context("spawn")
+    with ProcessPoolExecutor(max_workers=jobs, mp_context=ctx, initializer=_worker_init) as pool:
         # submitted longest first: the pool takes them in order (a FIFO queue)
-        futures = {pool.submit(run_closed_loop, specs[i]): i for i in schedule(specs)}
-        for fut in as_completed(futures):
-            try:
-                done(futures[fut], fut.result())
-            except Exception as exc:  # noqa: BLE001 - as above
-                done(futures[fut], error=exc)
+        futures = {pool.submit(_run_in_worker, specs[i]): i for i in schedule(specs)}
+        try:
+            for fut in as_completed(futures):
+                try:
+                    done(futures[fut], fut.result())
+                except Exception as exc:  # noqa: BLE001 - as above
+                    done(futures[fut], error=exc)
+        except KeyboardInterrupt:  # Ctrl-C, SIGTERM, SIGHUP: no new run starts, and the
+            _interrupt_workers(pool)  # running ones stop as at Ctrl-C (their .part kept)
+            pool.shutdown(wait=True, cancel_futures=True)
+            raise
     return results, [failed[i] for i in sorted(failed)]
+
+
+_STOPPING = False  # in a worker process: a stop signal came, no further run starts
+_RUNNING = False  # in a worker process: a run is under way (a stop interrupts it)
+
+
+def _worker_init() -> None:
+    """A bench worker process stops as Ctrl-C stops the bench itself: SIGINT, SIGTERM and
+    SIGHUP raise KeyboardInterrupt in the run (its file kept as ``.part``), also when the
+    worker inherited SIGINT ignored (started in the background of a script)."""
+
+    def stop(_signum: int, _frame: object) -> None:
+        global _STOPPING
+        if not _STOPPING:
+            _STOPPING = True
+            if _RUNNING:  # between runs (or still importing) the flag is enough
+                raise KeyboardInterrupt
+
+    for s in (signal.SIGINT, signal.SIGTERM, signal.SIGHUP):
+        signal.signal(s, stop)
+
+
+def _run_in_worker(spec: Any) -> Any:
+    from replay.bench.closed_loop import run_closed_loop
+
+    global _RUNNING
+    if _STOPPING:  # a run queued before the stop: not started
+        raise KeyboardInterrupt
+    _RUNNING = True
+    try:
+        return run_closed_loop(spec)
+    finally:
+        _RUNNING = False
+
+
+def _interrupt_workers(pool: Any) -> None:
+    """SIGTERM to the pool's worker processes (see ``_worker_init``): a SIGTERM or SIGHUP
+    sent to rovlock alone does not reach them, a terminal's Ctrl-C does."""
+    import os
+
+    for proc in list(getattr(pool, "_processes", {}).values()):
+        with contextlib.suppress(OSError, AttributeError, TypeError):
+            if proc.is_alive():
+                os.kill(proc.pid, signal.SIGTERM)
 
 
 def run(args: argparse.Namespace) -> int:
@@ -190,13 +243,28 @@ def run(args: argparse.Namespace) -> int:
         from replay.report.robustness import run_severities
 
         return run_severities(args, run)  # each severity is this run, in its own folder
-    from lockctl.metadata import json_safe
+    from lockctl.cli.json_out import stdout_to_stderr
     from replay.bench.plan import plan
+
+    with stdout_to_stderr(args.json):  # a plugin's print must not break --json
+        specs, costs = plan(args)  # every bad option refused before anything is written
+        status, good, text = _bench(args, specs, costs)
+    if args.json:
+        print(_rows_json(good))
+    else:
+        print(text, end="")
+    return status
+
+
+def _bench(
+    args: argparse.Namespace, specs: list[Any], costs: dict[str, Any]
+) -> tuple[int, list[Any], str]:
+    """Run the plan and write the report: (status, the good results, the text to print)."""
+    from lockctl.metadata import json_safe
     from replay.bench.report import write_bench_report
     from replay.bench.rows import PACE
     from replay.report.results import frames_path, write_frames
 
-    specs, costs = plan(args)
     out = Path(args.out)
     _prepare(out)
     (out / "costs.json").write_text(json.dumps(costs, indent=1) + "\n", encoding="utf-8")
@@ -204,47 +272,65 @@ def run(args: argparse.Namespace) -> int:
     results, errors = _execute(
         specs, args.jobs, getattr(args, "engine", "local"), getattr(args, "scheduler", None)
     )
-    good = [r for r in results if r is not None]
-    for spec, r in zip(specs, results, strict=True):
-        if r is not None:
-            write_frames(r.frames, frames_path(out, spec.name.stem, spec.tracker, PACE))
-    meta = {
-        "kind": "bench",
-        "pace": PACE,
-        "trackers": sorted({s.tracker for s in specs}),
-        "objects": args.objects,
-        "disturbances": args.disturbances,
-        "seeds": ",".join(str(s) for s in dict.fromkeys(s.seed for s in specs)),
-        "duration_s": args.duration,
-        "mode": args.mode,
-        "costs": costs,
-        "severity": float(getattr(args, "severity", 1.0)),
-        "gains": specs[0].gains,
-        "criterion": json_safe(specs[0].criterion.to_dict()),
-        "recordings": [s.name.filename for s, r in zip(specs, results, strict=True) if r],
-        "errors": errors,
-    }
-    write_bench_report(out, [r.row for r in good], [r.frames for r in good], meta)
-    index_note = _index(out)
-    wall = {
-        "jobs": args.jobs,
-        "engine": getattr(args, "engine", "local"),
-        "scheduler": getattr(args, "scheduler", None),
-        "total_wall_s": round(time.perf_counter() - t0, 1),
-        "runs": [r.wall for r in good],
-    }
-    (out / "wall.json").write_text(json.dumps(wall, indent=1) + "\n", encoding="utf-8")
-    if args.json:
-        print(_rows_json(good))
-    else:
-        print((out / "table.md").read_text(encoding="utf-8"), end="")
-        print(
-            f"\n{len(good)} runs recorded in {out}/ ({wall['total_wall_s']:.0f} s wall; "
-            f"timings in {out / 'wall.json'}){index_note}"
-        )
+    with deferred_stop():  # the report is written whole: a signal now stops after it
+        good = [r for r in results if r is not None]
+        for spec, r in zip(specs, results, strict=True):
+            if r is not None:
+                write_frames(r.frames, frames_path(out, spec.name.stem, spec.tracker, PACE))
+        meta = {
+            "kind": "bench",
+            "pace": PACE,
+            "trackers": sorted({s.tracker for s in specs}),
+            "objects": args.objects,
+            "disturbances": args.disturbances,
+            "seeds": ",".join(str(s) for s in dict.fromkeys(s.seed for s in specs)),
+            "duration_s": args.duration,
+            "mode": args.mode,
+            "costs": costs,
+            "severity": float(getattr(args, "severity", 1.0)),
+            "gains": specs[0].gains,
+            "criterion": json_safe(specs[0].criterion.to_dict()),
+            "recordings": [s.name.filename for s, r in zip(specs, results, strict=True) if r],
+            "errors": errors,
+        }
+        write_bench_report(out, [r.row for r in good], [r.frames for r in good], meta)
+        index_note = _index(out)
+        wall = {
+            "jobs": args.jobs,
+            "engine": getattr(args, "engine", "local"),
+            "scheduler": getattr(args, "scheduler", None),
+            "total_wall_s": round(time.perf_counter() - t0, 1),
+            "runs": [r.wall for r in good],
+        }
+        (out / "wall.json").write_text(json.dumps(wall, indent=1) + "\n", encoding="utf-8")
+    text = (out / "table.md").read_text(encoding="utf-8") + (
+        f"\n{len(good)} runs recorded in {out}/ ({wall['total_wall_s']:.0f} s wall; "
+        f"timings in {out / 'wall.json'}){index_note}\n"
+    )
     for e in errors:
         print(f"rovlock bench: error: {e}", file=sys.stderr)
-    return 1 if errors else 0
+    return (1 if errors else 0), good, text
+
+
+@contextlib.contextmanager
+def deferred_stop() -> Iterator[None]:
+    """SIGINT, SIGTERM and SIGHUP wait until the block is done (the report is never left
+    half-written); then the first one stops the command as it would have (128 + n)."""
+    from lockctl.cli.main import Stopped
+
+    sigs = (signal.SIGINT, signal.SIGTERM, signal.SIGHUP)
+    caught: list[int] = []
+    old = {s: signal.signal(s, lambda n, _f: caught.append(n)) for s in sigs}
+    try:
+        yield
+    finally:
+        for s, handler in old.items():
+            signal.signal(s, handler)
+    if caught:
+        print("rovlock bench: stopping: the report was completed first", file=sys.stderr)
+        if caught[0] == signal.SIGINT:
+            raise KeyboardInterrupt
+        raise Stopped(caught[0])
 
 
 def _index(out: Path) -> str:

@@ -197,6 +197,7 @@ class _ClosedLoopRun:
 
     def run(self) -> RunOutcome:
         wall0 = time.perf_counter()
+        stopped = False
         try:
             for k in range(self.n_frames):
                 self._frame(k)
@@ -206,9 +207,14 @@ class _ClosedLoopRun:
                     self._complete()
                 end = self.core.unlock(BENCH_EPOCH_NS + self.sim.time_ns, reason="end of run")
                 self.rec.put_all(end.records)
+        except KeyboardInterrupt:  # Ctrl-C, SIGTERM, SIGHUP (lockctl.cli.main.Stopped)
+            stopped = True
+            raise
         finally:
             self.sim.manual_control(*NEUTRAL)  # every exit path: neutral first, then the file
             self._finish_recording()
+            if stopped:
+                self._keep_as_part()
         frames = frame_table(self.spec, self.rows)
         row = summary_row(self.spec, frames, self.fail, self.lock_k, self.n_frames, self.cfg.fps)
         return RunOutcome(row, frames, self._wall(time.perf_counter() - wall0))
@@ -356,6 +362,22 @@ class _ClosedLoopRun:
             self.rec.writer.finish(timeout=120)
         except RecorderError as exc:
             raise ReplayError(str(exc)) from None
+
+    def _keep_as_part(self) -> None:
+        """A run stopped before its end is not a bench recording: its file (readable, but
+        short) goes back to ``NAME.mcap.part``, as a file that was never published, so no
+        report or rerun takes it for a finished run (docs/bench.md, "Stopping a bench")."""
+        from recorder.files import part_path_for
+
+        final = self.rec.writer.on_disk if self.rec is not None else None
+        if final is None or final.suffix == ".part":
+            return
+        part = part_path_for(final)
+        try:
+            if not part.exists():
+                final.rename(part)
+        except OSError:
+            pass  # the file stays as it is; the stop goes on
 
     def _wall(self, wall_s: float) -> dict[str, Any]:
         """The wall-clock figures of this run (not deterministic: kept out of the row)."""

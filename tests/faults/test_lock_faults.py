@@ -15,6 +15,9 @@ from pathlib import Path
 
 from fault_helpers import ENV
 
+from recorder.read.reader import open_recording
+from recorder.records import EventRecord
+
 LOCK = [
     sys.executable,
     "-m",
@@ -81,6 +84,14 @@ def test_the_simulator_killed_mid_session_is_exit_1_and_said(tmp_path: Path) -> 
     assert "the simulator process ended (killed by SIGKILL)" in summary["vehicle_error"]
     assert summary["file"] and Path(summary["file"]).exists()  # the recording finished
     assert "Traceback" not in err
+    # the recording says so itself: an error event with the reason, and the lock's end
+    with open_recording(summary["file"]) as rec:
+        events = [r for r in rec.records(["/lock/event"]) if isinstance(r, EventRecord)]
+    errors = [e for e in events if e.kind == "error"]
+    assert errors and "the simulator process ended (killed by SIGKILL)" in errors[0].detail
+    stop = [e for e in events if e.kind == "lock_stop"]
+    assert len(stop) == 1 and json.loads(stop[0].detail)["reason"] == "vehicle_lost"
+    assert events.index(errors[0]) < events.index(stop[0])
 
 
 def _fsize_limit() -> None:
