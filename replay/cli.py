@@ -180,7 +180,7 @@ def _plan(args: argparse.Namespace, warn: list[str]) -> tuple[list[Any], list[An
     from replay.criterion import FailCriterion
     from replay.errors import ReplayError
     from replay.runner import Job
-    from replay.source import find_recordings, load_session_cached
+    from replay.source import check_utf8_name, find_recordings, load_session_cached
 
     trackers = _trackers(args.trackers)
     try:
@@ -189,6 +189,8 @@ def _plan(args: argparse.Namespace, warn: list[str]) -> tuple[list[Any], list[An
         raise ReplayError(str(exc)) from None
     files, notes = find_recordings(args.paths)
     warn.extend(notes)
+    for f in files:  # the results name them in UTF-8 text (summary, Parquet, replay.json)
+        check_utf8_name(f, "the recording")
     explicit = {Path(p).resolve() for p in args.paths if Path(p).is_file()}
     crit = FailCriterion(reinit=bool(args.reinit))
     if args.error_bound is not None or args.hold is not None:
@@ -230,7 +232,9 @@ def _plan(args: argparse.Namespace, warn: list[str]) -> tuple[list[Any], list[An
 
 def _prepare_out(out: Path) -> None:
     from replay.errors import ReplayError
+    from replay.source import check_utf8_name
 
+    check_utf8_name(out, "the results folder")  # replay.json and the report name it
     if out.exists() and not out.is_dir():
         msg = f"{out}: exists and is not a folder"
         raise ReplayError(msg)
@@ -356,7 +360,10 @@ def run_report(args: argparse.Namespace) -> int:
     from replay.report.results import rebuild_report
 
     out = Path(args.dir)
-    written = rebuild_report(out)
+    warn: list[str] = []
+    written = rebuild_report(out, warn)
     print((out / "table.md").read_text(encoding="utf-8"))
     print(f"rebuilt {', '.join(str(p) for p in written)}")
+    for line in warn:
+        print(f"rovlock report: warning: {line}", file=sys.stderr)
     return 0

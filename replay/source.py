@@ -140,6 +140,26 @@ def _reason(exc: BaseException) -> str:
     return text if isinstance(exc, RecorderError) else f"{type(exc).__name__}: {text}"
 
 
+def shown(path: str | os.PathLike[str]) -> str:
+    """A path as text that can always be printed and written: bytes that are not UTF-8
+    appear as ``\\xff`` escapes."""
+    return os.fsencode(path).decode("utf-8", "backslashreplace")
+
+
+def check_utf8_name(path: str | os.PathLike[str], what: str) -> None:
+    """One-line ReplayError (exit 2) when ``path`` has a file or folder name that is not
+    UTF-8: results, manifests and reports name their files in UTF-8 text (JSON, CSV,
+    Parquet), so such a name cannot go into them; the fix is to rename it."""
+    try:
+        os.fsencode(path).decode("utf-8")
+    except UnicodeDecodeError:
+        msg = (
+            f"{what} {shown(path)} has a name that is not UTF-8; results and manifests "
+            "name their files in UTF-8 text: rename it (e.g. with convmv or mv) and run again"
+        )
+        raise ReplayError(msg) from None
+
+
 def find_recordings(paths: list[str | Path]) -> tuple[list[Path], list[str]]:
     """The recordings named by files and folders (folders: ``*.mcap`` and ``*.mcap.part``
     not yet recovered), and notes on what was left out.  ReplayError for a bad path."""

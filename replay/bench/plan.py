@@ -137,6 +137,7 @@ def plan(args: argparse.Namespace) -> tuple[list[Any], dict[str, Any]]:
     from replay.bench.closed_loop import RunSpec
     from replay.cli import check_parallel
     from replay.errors import ReplayError
+    from replay.source import check_utf8_name
 
     names, spec_of = (
         (list(ALL_TRACKERS), {}) if args.trackers == "all" else _trackers(args.trackers)
@@ -154,8 +155,9 @@ def plan(args: argparse.Namespace) -> tuple[list[Any], dict[str, Any]]:
             gains = Gains.load(args.gains).to_dict()
         except LockctlError as exc:
             raise ReplayError(str(exc)) from None
-    costs = _costs(args.costs, names, spec_of)
     out = Path(args.out)
+    check_utf8_name(out, "the bench folder")  # before the costs are measured or anything run
+    costs = _costs(args.costs, names, spec_of)
     specs = []
     for obj in objects:
         for dist in disturbances:

@@ -28,6 +28,7 @@ from __future__ import annotations
 
 import datetime as _dt
 import json
+import os
 from collections.abc import Callable, Iterator
 from dataclasses import dataclass
 from pathlib import Path
@@ -309,6 +310,18 @@ def build_croissant(
 
 
 # -- check ------------------------------------------------------------------------------------
+def outside(folder: Path, rel: str) -> str | None:
+    """Why ``rel`` (a FileObject's contentUrl) does not name a file inside ``folder``, or
+    None: absolute, a URL, or ``..`` out of the folder (judged on the text: a symbolic link
+    the dataset itself holds is its own business)."""
+    if not rel or "://" in rel or rel.startswith("/") or Path(rel).is_absolute():
+        return "is not a path relative to the dataset folder"
+    norm = os.path.normpath(rel)
+    if norm == ".." or norm.startswith(".." + os.sep) or "\0" in rel:
+        return "points outside the dataset folder"
+    return None
+
+
 def check_croissant(
     folder: Path, recordings: list[str], *, sha256: Hasher = _sha256
 ) -> Iterator[tuple[str, str]]:
@@ -335,6 +348,9 @@ def check_croissant(
         if rel not in files:
             yield rel, f"not listed in {CROISSANT_FILE} (stale: run rovlock dataset index)"
     for rel, obj in sorted((k, v) for k, v in files.items() if isinstance(k, str)):
+        if (why := outside(folder, rel)) is not None:
+            yield rel, f"contentUrl {why}: refused, not read (croissant.json edited by hand?)"
+            continue
         target = folder / rel
         if not target.is_file():
             yield rel, f"listed in {CROISSANT_FILE} but missing"

@@ -48,6 +48,7 @@ from replay.dataset.row import (
     summarize,
 )
 from replay.errors import ReplayError
+from replay.source import check_utf8_name, shown
 
 MANIFEST_VERSION = 1
 MANIFEST_JSON = "manifest.json"
@@ -156,6 +157,9 @@ def index_dataset(
     if not recordings:
         msg = f"{folder}: no recordings (*.mcap) to index"
         raise ReplayError(msg)
+    check_utf8_name(folder.resolve().name, "the dataset folder")  # the manifest names it
+    for p in recordings:  # before anything is read or written
+        check_utf8_name(rel_path(folder, p), f"{shown(folder)}: the recording")
     rows = [{k: _clean(v) for k, v in summarize(folder, p).items()} for p in recordings]
     manifest = {
         "manifest_version": MANIFEST_VERSION,
@@ -267,7 +271,12 @@ def check_dataset(folder: str | os.PathLike[str]) -> tuple[list[Problem], int]:
             )
         for e in manifest["recordings"]:
             if isinstance(e, dict) and isinstance(e.get("file"), str):
-                entries[e["file"]] = e
+                if e["file"] in entries:  # a row twice: counted twice by every reader
+                    what = "identical" if entries[e["file"]] == e else "different"
+                    problems.append(
+                        Problem(e["file"], f"listed twice in {MANIFEST_JSON} ({what} rows)")
+                    )
+                entries.setdefault(e["file"], e)
             else:
                 problems.append(Problem(MANIFEST_JSON, f"entry without a file name: {e!r}"))
     except ReplayError as exc:

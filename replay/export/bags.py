@@ -278,7 +278,7 @@ def export_recording(
         from replay.export.rerun import export_rerun
 
         out = Path(output) if output is not None else default_output(Path(source), target)
-        return export_rerun(source, out, clock=clock)  # type: ignore[no-any-return]
+        return export_rerun(source, out, clock=clock, salvage=salvage)  # type: ignore[no-any-return]
     if target not in TARGETS:
         msg = f"unknown target {target!r} (choose from {', '.join(TARGETS)})"
         raise ReplayError(msg)

@@ -92,9 +92,15 @@ def run(args: argparse.Namespace) -> int:
         if out.exists() or out.is_symlink():
             msg = f"{out} exists already; it is never overwritten (choose another -o)"
             raise ReplayError(msg)
+    for folder in dict.fromkeys(out.parent for out in outputs):
+        writable(folder)
     preflight(paths, salvage=args.salvage)
     for path, out in zip(paths, outputs, strict=True):
-        res = export_recording(path, args.to, out, salvage=args.salvage)
+        try:
+            res = export_recording(path, args.to, out, salvage=args.salvage)
+        except OSError as exc:  # what the probe could not foresee (e.g. a folder made r/o)
+            msg = f"cannot write {out}: {exc.strerror or exc}; nothing of it was kept"
+            raise ReplayError(msg) from None
         rate = res.bytes / 1e6 / res.seconds if res.seconds > 0 else float("inf")
         print(
             f"{res.output}  {res.messages} messages on {res.topics} topics, "
@@ -103,6 +109,24 @@ def run(args: argparse.Namespace) -> int:
         for what in res.skipped:
             print(f"  skipped damaged {what}")
     return 0
+
+
+def writable(folder: Path) -> None:
+    """One line (exit 2) when nothing can be created in ``folder`` (a read-only file
+    system, no permission): found by creating and removing a probe file there, as the
+    export itself would, before any export starts."""
+    import os
+    import tempfile
+
+    from replay.errors import ReplayError
+
+    try:
+        fd, probe = tempfile.mkstemp(prefix=".rovlock-probe-", dir=folder or Path("."))
+    except OSError as exc:
+        msg = f"cannot write into {folder or Path('.')}: {exc.strerror or exc}; nothing exported"
+        raise ReplayError(msg) from None
+    os.close(fd)
+    os.unlink(probe)
 
 
 def expand(paths: list[Path]) -> list[Path]:

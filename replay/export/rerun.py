@@ -186,13 +186,16 @@ def export_rerun(
     output: str | os.PathLike[str],
     *,
     clock: Callable[[], int] = time.perf_counter_ns,
+    salvage: bool = False,
 ) -> Any:
     """Write ``output`` (``.rrd``) from the recording ``source``; an ``ExportResult``.
 
     Written as ``NAME.rrd.part`` and renamed when complete; an existing output is never
-    replaced and a failed export leaves nothing behind.
+    replaced and a failed export leaves nothing behind.  A damaged recording is refused
+    (``DamagedError``) unless ``salvage``: then its intact records are written and the
+    result's ``skipped`` names what was left out, as for the bags.
     """
-    from replay.export.bags import ExportResult, _publish, _refuse_existing
+    from replay.export.bags import ExportResult, _publish, _refuse_existing, check_damage
     from replay.source import open_log
 
     source, out = Path(source), Path(output)
@@ -216,6 +219,7 @@ def export_rerun(
                 f"export refuses it: make it whole first with: rovlock recover {source}"
             )
             raise ReplayError(msg)
+        skipped = check_damage(recording, source, salvage=salvage)
         stream = rr.RecordingStream(APPLICATION_ID, recording_id=source.name)
         # the export's own wall clock is not the recording's time: no log_time/log_tick
         stream.set_log_time_enabled(False)
@@ -226,7 +230,7 @@ def export_rerun(
         logger = _Logger(rr, stream)
         try:
             with open(part, "xb") as f:
-                for record in recording.records():
+                for record in recording.records(skip_damaged=salvage):
                     logger.record(record)
                     if logger.count % 4096 == 0:
                         f.write(binary.read(flush=False) or b"")
@@ -242,4 +246,6 @@ def export_rerun(
             raise ReplayError(msg, status=1) from None
     seconds = (clock() - t0) / 1e9
     size = out.stat().st_size
-    return ExportResult(source, "rerun", out, logger.count, len(logger.entities), size, seconds)
+    return ExportResult(
+        source, "rerun", out, logger.count, len(logger.entities), size, seconds, skipped
+    )

@@ -113,10 +113,34 @@ def write_report(out_dir: Path, summary: pd.DataFrame, frames: pd.DataFrame) -> 
     return [md, tex, *write_plots(frames, summary, out_dir), *write_stats(out_dir, summary)]
 
 
-def rebuild_report(out_dir: Path) -> list[Path]:
+def without_frames(out_dir: Path, summary: pd.DataFrame) -> list[str]:
+    """The experiments with a run whose ``frames/*.parquet`` is not there (removed, or
+    never copied): their box plots would show only some of their runs."""
+    have: dict[tuple[str, str, str], int] = {}
+    for f in (out_dir / "frames").glob("*.parquet"):
+        parts = f.name.removesuffix(".parquet").rsplit(".", 2)  # ACQ.TRACKER.PACE
+        if len(parts) != 3:
+            continue
+        acq, tracker, pace = parts
+        key = (acq.split("~", 1)[0], tracker, pace)  # NAME~2: the same name in two folders
+        have[key] = have.get(key, 0) + 1
+    missing: set[str] = set()
+    for row in summary.to_dict(orient="records"):
+        acq = str(row.get("acquisition") or Path(str(row["recording"])).stem)
+        key = (safe_name(acq), str(row["tracker"]), str(row["pace"]))
+        if have.get(key, 0) > 0:
+            have[key] -= 1
+        else:
+            missing.add(str(row["experiment"]))
+    return sorted(missing)
+
+
+def rebuild_report(out_dir: Path, warn: list[str] | None = None) -> list[Path]:
     """``rovlock report DIR``: the table and plots again from the saved results, all read
     and checked before anything is written, and written all or nothing (a disk full
-    leaves the earlier table and plots as they were)."""
+    leaves the earlier table and plots as they were).  An experiment with a run whose
+    per-frame results are missing gets no box plot (its old one is removed, not kept as
+    if rebuilt); ``warn`` gets a line saying so."""
     from recorder.files import StagedFiles
 
     if not out_dir.is_dir():
@@ -124,6 +148,14 @@ def rebuild_report(out_dir: Path) -> list[Path]:
         raise ReplayError(msg)
     summary = read_summary(out_dir)
     frames = read_frames(out_dir)
+    if lacking := without_frames(out_dir, summary):
+        frames = frames[~frames["experiment"].astype(str).isin(lacking)]
+        if warn is not None:
+            warn.append(
+                f"{out_dir}/frames: per-frame results missing for runs of "
+                f"{', '.join(lacking)}: no box plot for {'it' if len(lacking) == 1 else 'them'}"
+                " (the old one removed); the tables and statistics come from the summary"
+            )
     with StagedFiles(out_dir, what=f"the report in {out_dir}/") as stage:
         stage.replaces = [p.relative_to(out_dir) for p in (out_dir / "plots").glob("*.png")]
         staged = write_report(stage.root, summary, frames)

@@ -14,6 +14,7 @@ from __future__ import annotations
 
 import functools
 import math
+import re
 from collections.abc import Callable
 from dataclasses import dataclass
 from pathlib import Path
@@ -66,6 +67,8 @@ REQUIRED_TEXT = ("recording", "experiment", "tracker", "pace")
 #: ... and numbers (or empty: null in JSON, an empty CSV cell)
 REQUIRED_NUMBERS = ("median_position_error_px", "median_yaw_error_rad")
 _TRUE, _FALSE = ("true", "1", "1.0", "yes"), ("false", "0", "0.0", "no")
+#: the summary's error columns (median_position_error_px, true_yaw_error_rad, ...)
+_ERROR_COLUMN = re.compile(r"_error_(px|rad|m)(_max)?$")
 
 
 def _is_missing(value: object) -> bool:
@@ -102,12 +105,33 @@ def validate_rows(rows: object, source: str) -> list[dict]:
             if not _is_missing(v) and (isinstance(v, bool) or not isinstance(v, int | float)):
                 msg = f"{source}: run {i}: {col} is {v!r}, expected a number or empty"
                 raise ReplayError(msg)
+        for col, v in row.items():  # an error is a distance or an angle: finite, >= 0
+            if (
+                _ERROR_COLUMN.search(str(col))
+                and isinstance(v, int | float)
+                and not (isinstance(v, bool) or _is_missing(v) or (math.isfinite(v) and v >= 0))
+            ):
+                msg = (
+                    f"{source}: run {i}: {col} is {v!r}, expected a finite number >= 0 "
+                    "or empty (an error cannot be negative or infinite)"
+                )
+                raise ReplayError(msg)
         fail = str(row["fail"]).strip().lower()
         if fail not in (*_TRUE, *_FALSE):
             msg = f"{source}: run {i}: fail is {row['fail']!r}, expected True or False"
             raise ReplayError(msg)
         row["fail"] = fail in _TRUE
         out.append(row)
+    seen: dict[str, int] = {}
+    for i, row in enumerate(out, 1):  # every column the same, timings too: one run twice
+        key = repr(sorted((str(k), repr(v)) for k, v in row.items()))
+        if key in seen:
+            msg = (
+                f"{source}: run {i} is run {seen[key]} again ({row['recording']}, "
+                f"{row['tracker']}, {row['pace']}): a run listed twice would count twice"
+            )
+            raise ReplayError(msg)
+        seen[key] = i
     return out
 
 

@@ -4,6 +4,7 @@ hand-edited summary is one line and exit 2, and the good table.md/table.tex stay
 from __future__ import annotations
 
 import json
+import math
 import shutil
 import subprocess
 from collections.abc import Callable
@@ -51,7 +52,42 @@ def _json(doc: object) -> Callable[[Path], None]:
     return apply
 
 
+def _rows(edit: Callable[[list[dict]], str]) -> Callable[[Path], None]:
+    """An edit of summary.json's rows; ``edit`` returns the new text (JSON as Python's
+    json module writes it: ``Infinity`` and ``NaN`` included)."""
+
+    def apply(folder: Path) -> None:
+        rows = json.loads((folder / "summary.json").read_text())
+        (folder / "summary.json").write_text(edit(rows))
+
+    return apply
+
+
+def _set(i: int, col: str, value: float) -> Callable[[list[dict]], str]:
+    def edit(rows: list[dict]) -> str:
+        rows[i][col] = value
+        return json.dumps(rows)
+
+    return edit
+
+
 EDITS = {
+    "summary.json: a negative error": (
+        _rows(_set(1, "median_position_error_px", -5.0)),
+        "run 2: median_position_error_px is -5.0, expected a finite number >= 0",
+    ),
+    "summary.json: an infinite error": (
+        _rows(_set(0, "median_yaw_error_rad", math.inf)),
+        "median_yaw_error_rad is inf, expected a finite number >= 0",
+    ),
+    "summary.json: a negative error in another error column": (
+        _rows(_set(0, "p95_position_error_px", -1.0)),
+        "p95_position_error_px is -1.0",
+    ),
+    "summary.json: a run listed twice": (
+        _rows(lambda rows: json.dumps([*rows, rows[0]])),
+        "is run 1 again",
+    ),
     "foreign summary.json (an object)": (_json({"name": "x", "v": 3}), "not a rovlock summary"),
     "foreign summary.json (other rows)": (_json([{"foo": 1}]), "not a rovlock summary"),
     "empty summary.json": (_json([]), "not a rovlock summary"),
@@ -114,3 +150,21 @@ def test_a_good_summary_rebuilds_the_same_table(results: Path, tmp_path: Path) -
     (folder / "summary.json").unlink()  # the CSV alone gives the same table
     assert main(["report", str(folder)]) == 0
     assert (folder / "table.md").read_text() == table
+
+
+def test_missing_per_frame_results_leave_no_stale_box_plot(results: Path, tmp_path: Path) -> None:
+    folder = tmp_path / "results"
+    shutil.copytree(results, folder)
+    boxes = [p for p in (folder / "plots").glob("*.png") if "intervals" not in p.name]
+    assert boxes  # the experiment's box plot, drawn from frames/*.parquet
+    parquet = sorted((folder / "frames").glob("*.parquet"))
+    parquet[0].unlink()  # one run's per-frame results gone
+    res = rovlock("report", str(folder))
+    assert res.returncode == 0, res.stderr
+    assert "per-frame results missing" in res.stderr and "no box plot" in res.stderr
+    assert not any(p.exists() for p in boxes)  # not kept as if it had been rebuilt
+    for p in parquet[1:]:
+        p.unlink()
+    res = rovlock("report", str(folder))
+    assert res.returncode == 0 and "per-frame results missing" in res.stderr
+    assert (folder / "table.md").exists() and (folder / "stats.csv").exists()
