@@ -114,24 +114,40 @@ def write_report(out_dir: Path, summary: pd.DataFrame, frames: pd.DataFrame) -> 
 
 
 def without_frames(out_dir: Path, summary: pd.DataFrame) -> list[str]:
-    """The experiments with a run whose ``frames/*.parquet`` is not there (removed, or
-    never copied): their box plots would show only some of their runs."""
+    """The experiments with a run whose per-frame results are not in ``frames/*.parquet``
+    (removed, or never copied): their box plots would show only some of their runs.  A
+    run is known by its frames' ``acquisition``, ``tracker`` and ``pace``; a Parquet file
+    without those columns (not written by replay or the bench) covers the runs of the
+    experiments and trackers it holds."""
+    import pyarrow.parquet as pq
+
     have: dict[tuple[str, str, str], int] = {}
-    for f in (out_dir / "frames").glob("*.parquet"):
-        parts = f.name.removesuffix(".parquet").rsplit(".", 2)  # ACQ.TRACKER.PACE
-        if len(parts) != 3:
-            continue
-        acq, tracker, pace = parts
-        key = (acq.split("~", 1)[0], tracker, pace)  # NAME~2: the same name in two folders
-        have[key] = have.get(key, 0) + 1
+    loose: set[tuple[str, str]] = set()
+    ids = ["acquisition", "tracker", "pace"]
+    for f in sorted((out_dir / "frames").glob("*.parquet")):
+        try:
+            names = set(pq.read_schema(f).names)
+            if set(ids) <= names:
+                runs = pd.read_parquet(f, columns=ids).drop_duplicates()
+                for acq, trk, pace in runs.itertuples(index=False):
+                    key = (str(acq), str(trk), str(pace))
+                    have[key] = have.get(key, 0) + 1
+            elif {"experiment", "tracker"} <= names:
+                cells = pd.read_parquet(f, columns=["experiment", "tracker"]).drop_duplicates()
+                loose.update((str(e), str(t)) for e, t in cells.itertuples(index=False))
+        except (OSError, ValueError) as exc:
+            msg = f"{f}: unreadable per-frame results: {exc}"
+            raise ReplayError(msg) from None
     missing: set[str] = set()
     for row in summary.to_dict(orient="records"):
-        acq = str(row.get("acquisition") or Path(str(row["recording"])).stem)
-        key = (safe_name(acq), str(row["tracker"]), str(row["pace"]))
+        exp, trk = str(row["experiment"]), str(row["tracker"])
+        acq = row.get("acquisition")
+        acq = str(acq) if isinstance(acq, str) and acq else Path(str(row["recording"])).stem
+        key = (acq, trk, str(row["pace"]))
         if have.get(key, 0) > 0:
             have[key] -= 1
-        else:
-            missing.add(str(row["experiment"]))
+        elif (exp, trk) not in loose:
+            missing.add(exp)
     return sorted(missing)
 
 
