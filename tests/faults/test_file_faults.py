@@ -41,8 +41,12 @@ def read_only(rec: Path, tmp_path: Path) -> Iterator[Path]:
     read-only (root), else a folder with mode 0555 (a non-root user cannot write there)."""
     ro = tmp_path / "ro"
     ro.mkdir()
-    if os.geteuid() == 0 and shutil.which("mount"):
-        subprocess.run(["mount", "-t", "tmpfs", "-o", "size=8m", "tmpfs", str(ro)], check=True)
+    if os.geteuid() == 0:
+        mounted = subprocess.run(
+            ["mount", "-t", "tmpfs", "-o", "size=8m", "tmpfs", str(ro)], capture_output=True
+        )
+        if mounted.returncode != 0:  # no CAP_SYS_ADMIN: and root ignores a folder's mode
+            pytest.skip(f"cannot mount a tmpfs here: {mounted.stderr.decode().strip()}")
         try:
             shutil.copy(rec, ro / rec.name)
             subprocess.run(["mount", "-o", "remount,ro", str(ro)], check=True)
