@@ -179,7 +179,11 @@ class Tracker:
             msg = f"tracker {self.name}: its params raised {one_line(exc)}"
             raise LockctlError(msg) from None
         check_finite(params, f"tracker {self.name}")
-        own = getattr(self.impl, "seeds", None)
+        try:
+            own = getattr(self.impl, "seeds", None)
+        except Exception as exc:  # noqa: BLE001 - as for params
+            msg = f"tracker {self.name}: its seeds raised {one_line(exc)}"
+            raise LockctlError(msg) from None
         if own is None:
             return
         if not isinstance(own, dict):
