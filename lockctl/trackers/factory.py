@@ -10,7 +10,7 @@ from typing import Any
 
 from lockctl.errors import LockctlError
 from lockctl.geometry import Box
-from lockctl.trackers.opencv import TRACKER_NAMES, TruthTracker, builtin_params
+from lockctl.trackers.opencv import TRACKER_NAMES, TruthTracker, builtin_params, check_seed
 from lockctl.trackers.protocol import Tracker, one_line
 from lockctl.trackers.registry import resolve
 
@@ -45,15 +45,13 @@ def create_tracker(
             msg = "tracker truth takes no parameters"
             raise LockctlError(msg)
         return Tracker(TruthTracker(truth), name="truth")
-    if isinstance(seed, bool) or not isinstance(seed, int) or seed < 0:
-        msg = f"tracker seed {seed!r} must be a non-negative integer"
-        raise LockctlError(msg)
+    check_seed(seed, "tracker seed")
     src = resolve(name)
     impl = _call(src.name, "factory", lambda: src.factory(**dict(params or {})))
     seeder = getattr(impl, "seed", None)
     if callable(seeder):
         _call(src.name, "seed()", lambda: seeder(seed))
-    return Tracker(
+    host = Tracker(
         impl,
         name=src.name,
         spec=src.spec,
@@ -61,6 +59,8 @@ def create_tracker(
         params=params,
         seed=seed if callable(seeder) else None,
     )
+    host.check_recordable()  # params and seeds as the metadata will read them
+    return host
 
 
 def _call(name: str, what: str, fn: Callable[[], Any]) -> Any:

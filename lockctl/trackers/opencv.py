@@ -42,17 +42,19 @@ import numpy as np
 
 from lockctl.errors import LockctlError
 from lockctl.geometry import Box
-from lockctl.trackers.protocol import Tracker, as_bgr, validate_box
+from lockctl.trackers.protocol import MAX_SEED, Tracker, as_bgr, validate_box
 
 __all__ = [
     "ALL_TRACKERS",
     "TRACKER_NAMES",
     "FIXED_SCALE",
+    "MAX_SEED",
     "OpenCVTracker",
     "Tracker",
     "TruthTracker",
     "as_bgr",
     "builtin_params",
+    "check_seed",
     "tracker_info",
     "validate_box",
 ]
@@ -321,3 +323,11 @@ def builtin_factory(name: str) -> Callable[..., OpenCVTracker]:
 
     factory.name = name  # type: ignore[attr-defined]
     return factory
+
+
+def check_seed(seed: Any, what: str) -> int:
+    """``seed`` when it is a whole number OpenCV can take (0..MAX_SEED), else one line."""
+    if isinstance(seed, bool) or not isinstance(seed, int) or not 0 <= seed <= MAX_SEED:
+        msg = f"{what} {seed!r} must be a whole number from 0 to {MAX_SEED} (OpenCV's C int)"
+        raise LockctlError(msg)
+    return seed

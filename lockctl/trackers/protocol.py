@@ -41,6 +41,8 @@ Box4 = tuple[float, float, float, float]
 EXCEPTION = "exception"
 MALFORMED = "malformed"
 PLUGIN_REASONS = (EXCEPTION, MALFORMED)
+#: the largest seed: OpenCV's cv2.setRNGSeed and libc srand take a C int
+MAX_SEED = 2**31 - 1
 
 
 @runtime_checkable
@@ -165,6 +167,38 @@ class Tracker:
             return {str(k): int(v) for k, v in own.items()}
         return {"seed": int(self._seed)} if self._seed is not None else {}
 
+    def check_recordable(self) -> None:
+        """Read ``params`` and ``seeds`` once, as the session metadata will: a property that
+        raises, a seed that is not a whole number in 0..MAX_SEED or a NaN/infinite parameter
+        is a one-line LockctlError now, before the tracker is used or anything recorded."""
+        try:
+            params = self.params
+        except Exception as exc:  # noqa: BLE001 - a plugin's fault, said in one line
+            msg = f"tracker {self.name}: its params raised {one_line(exc)}"
+            raise LockctlError(msg) from None
+        check_finite(params, f"tracker {self.name}")
+        try:
+            own = getattr(self.impl, "seeds", None)
+        except Exception as exc:  # noqa: BLE001 - as for params
+            msg = f"tracker {self.name}: its seeds raised {one_line(exc)}"
+            raise LockctlError(msg) from None
+        if own is None:
+            return
+        if not isinstance(own, dict):
+            msg = f"tracker {self.name}: seeds is {type(own).__name__}, not a dict of name: int"
+            raise LockctlError(msg)
+        for key, value in own.items():
+            if (
+                isinstance(value, bool)
+                or not isinstance(value, numbers.Integral)
+                or not 0 <= int(value) <= MAX_SEED
+            ):
+                msg = (
+                    f"tracker {self.name}: seed {key!r} is {value!r:.40}, not a whole "
+                    f"number from 0 to {MAX_SEED}"
+                )
+                raise LockctlError(msg)
+
     @property
     def fixed_scale(self) -> bool | None:
         value = getattr(self.impl, "fixed_scale", None)
@@ -219,3 +253,34 @@ class Tracker:
             self._last = box
             return True, box
         return False, self._last
+
+
+def non_finite(value: Any, path: str = "") -> str:
+    """The first key path in ``value`` (dicts, lists) whose number is NaN or infinite, or
+    "" when there is none: JSON has no such numbers, so they cannot be recorded."""
+    if isinstance(value, float | int) and not isinstance(value, bool):
+        return "" if math.isfinite(value) else (path or "value")
+    if hasattr(value, "item") and not isinstance(value, str | bytes | dict | list | tuple):
+        try:  # numpy scalars
+            return non_finite(value.item(), path)
+        except (TypeError, ValueError):
+            return ""
+    if isinstance(value, dict):
+        for k, v in value.items():
+            if found := non_finite(v, f"{path}.{k}" if path else str(k)):
+                return found
+    elif isinstance(value, list | tuple):
+        for i, v in enumerate(value):
+            if found := non_finite(v, f"{path}[{i}]"):
+                return found
+    return ""
+
+
+def check_finite(params: Any, where: str) -> None:
+    """One-line LockctlError when ``params`` holds NaN or an infinity (see ``non_finite``)."""
+    if found := non_finite(params):
+        msg = (
+            f"{where}: parameter {found} is not a finite number; NaN and infinity cannot "
+            "be recorded (JSON has neither)"
+        )
+        raise LockctlError(msg)

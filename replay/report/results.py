@@ -129,10 +129,50 @@ def write_stats(out_dir: Path, summary: pd.DataFrame, *, plots: bool = True) -> 
     return paths
 
 
-def rebuild_report(out_dir: Path) -> list[Path]:
+def without_frames(out_dir: Path, summary: pd.DataFrame) -> list[str]:
+    """The experiments with a run whose per-frame results are not in ``frames/*.parquet``
+    (removed, or never copied): their box plots would show only some of their runs.  A
+    run is known by its frames' ``acquisition``, ``tracker`` and ``pace``; a Parquet file
+    without those columns (not written by replay or the bench) covers the runs of the
+    experiments and trackers it holds."""
+    import pyarrow.parquet as pq
+
+    have: dict[tuple[str, str, str], int] = {}
+    loose: set[tuple[str, str]] = set()
+    ids = ["acquisition", "tracker", "pace"]
+    for f in sorted((out_dir / "frames").glob("*.parquet")):
+        try:
+            names = set(pq.read_schema(f).names)
+            if set(ids) <= names:
+                runs = pd.read_parquet(f, columns=ids).drop_duplicates()
+                for acq, trk, pace in runs.itertuples(index=False):
+                    key = (str(acq), str(trk), str(pace))
+                    have[key] = have.get(key, 0) + 1
+            elif {"experiment", "tracker"} <= names:
+                cells = pd.read_parquet(f, columns=["experiment", "tracker"]).drop_duplicates()
+                loose.update((str(e), str(t)) for e, t in cells.itertuples(index=False))
+        except (OSError, ValueError) as exc:
+            msg = f"{f}: unreadable per-frame results: {exc}"
+            raise ReplayError(msg) from None
+    missing: set[str] = set()
+    for row in summary.to_dict(orient="records"):
+        exp, trk = str(row["experiment"]), str(row["tracker"])
+        acq = row.get("acquisition")
+        acq = str(acq) if isinstance(acq, str) and acq else Path(str(row["recording"])).stem
+        key = (acq, trk, str(row["pace"]))
+        if have.get(key, 0) > 0:
+            have[key] -= 1
+        elif (exp, trk) not in loose:
+            missing.add(exp)
+    return sorted(missing)
+
+
+def rebuild_report(out_dir: Path, warn: list[str] | None = None) -> list[Path]:
     """``rovlock report DIR``: the table and plots again from the saved results, all read
     and checked before anything is written, and written all or nothing (a disk full
-    leaves the earlier table and plots as they were)."""
+    leaves the earlier table and plots as they were).  An experiment with a run whose
+    per-frame results are missing gets no box plot (its old one is removed, not kept as
+    if rebuilt); ``warn`` gets a line saying so."""
     from recorder.files import StagedFiles
 
     if not out_dir.is_dir():
@@ -140,6 +180,14 @@ def rebuild_report(out_dir: Path) -> list[Path]:
         raise ReplayError(msg)
     summary = read_summary(out_dir)
     frames = read_frames(out_dir)
+    if lacking := without_frames(out_dir, summary):
+        frames = frames[~frames["experiment"].astype(str).isin(lacking)]
+        if warn is not None:
+            warn.append(
+                f"{out_dir}/frames: per-frame results missing for runs of "
+                f"{', '.join(lacking)}: no box plot for {'it' if len(lacking) == 1 else 'them'}"
+                " (the old one removed); the tables and statistics come from the summary"
+            )
     with StagedFiles(out_dir, what=f"the report in {out_dir}/") as stage:
         stage.replaces = [p.relative_to(out_dir) for p in (out_dir / "plots").glob("*.png")]
         staged = write_report(stage.root, summary, frames)
