@@ -129,6 +129,9 @@ def _tracker(core: LockCore) -> dict[str, Any]:
         "params": json_safe(getattr(tracker, "params", {}) or {}),
         "seeds": {k: int(v) for k, v in (getattr(tracker, "seeds", {}) or {}).items()},
         "failure": core.failure_config.to_dict(),
+        # an update later than this is the frame's failure "timeout"; where it runs
+        "deadline_s": float(core.deadline_s),
+        "isolation": core.run.isolation if core.run is not None else None,
         **_provenance(tracker),
     }
 

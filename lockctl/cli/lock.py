@@ -130,10 +130,13 @@ def run(args: argparse.Namespace) -> int:
     engine = Engine(cfg)
     stop = threading.Event()
     caught: list[int] = []
+    locking: list[bool] = []
 
     def on_signal(signum: int, _frame: Any) -> None:
         caught.append(signum)
         stop.set()
+        if locking:  # a plugin tracker being started (spawn, init): stopped at once
+            engine.interrupt()
 
     old = {s: signal.signal(s, on_signal) for s in (signal.SIGINT, signal.SIGTERM, signal.SIGHUP)}
     out = sys.stderr if args.json else sys.stdout
@@ -143,7 +146,14 @@ def run(args: argparse.Namespace) -> int:
         engine.start(link_timeout_s=args.link_timeout)
         _prepare(engine, args, sim, out)
         if _wait_for_target(engine, box, stop):
-            _lock(engine, args, box, summary, out)
+            locking.append(True)
+            try:
+                _lock(engine, args, box, summary, out)
+            except LockctlError:
+                if not caught:
+                    raise
+            finally:
+                locking.clear()
         _hold(engine, args, stop, out)
     finally:
         fault = _vehicle_fault(engine, at_end=True)

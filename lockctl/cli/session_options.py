@@ -47,6 +47,14 @@ def add_session_options(p: argparse.ArgumentParser) -> None:
         help="a tracker parameter (repeatable; VALUE as JSON, else a string)",
     )
     p.add_argument(
+        "--tracker-deadline",
+        type=float,
+        default=None,
+        metavar="S",
+        help="seconds each tracker update may take (default 1); a later one fails the "
+        "frame as 'timeout', neutral, and a plugin's worker process is killed",
+    )
+    p.add_argument(
         "--object", default="s", help="object code: s (structure, default), l (ladder) or yours"
     )
     p.add_argument(
@@ -89,12 +97,15 @@ def session_config(args: argparse.Namespace) -> EngineConfig:
     from lockctl.engine.config import validate_config
     from lockctl.link.vehicle import load_signing_key
     from lockctl.sim.config import parse_size
+    from lockctl.trackers.isolation import DEADLINE_S, check_deadline
     from lockctl.trackers.registry import parse_params, tracker_name
 
     gains = Gains.load(args.gains) if args.gains is not None else DEFAULT_GAINS
     if args.signing_key is not None:
         load_signing_key(args.signing_key)  # an unreadable key is one line here
     work = parse_size(args.work_size) if args.work_size else None
+    given = getattr(args, "tracker_deadline", None)
+    deadline = check_deadline(given) if given is not None else DEADLINE_S
     # a plugin given as module:attribute is imported here and goes on by its name
     tracker = args.tracker if args.tracker == "truth" else tracker_name(args.tracker)
     cfg = EngineConfig(
@@ -109,6 +120,7 @@ def session_config(args: argparse.Namespace) -> EngineConfig:
         work_size=work,
         signing_key=args.signing_key,
         tracker_params=parse_params(args.tracker_param) or None,
+        tracker_deadline_s=deadline,
     )
     validate_config(cfg)
     make_folder(cfg.out_dir)

@@ -35,6 +35,7 @@ The reference is recorded in ``lock_start`` (``ref_box``, ``ref_source``) and in
 
 from __future__ import annotations
 
+import threading
 import time
 from collections.abc import Callable, Sequence
 from typing import Any, NamedTuple, Protocol
@@ -59,6 +60,7 @@ from lockctl.core.tracking import (
     start_lock,
 )
 from lockctl.errors import LockctlError
+from lockctl.trackers.isolation import DEADLINE_S, check_deadline
 from lockctl.trackers.registry import tracker_name
 from lockctl.video.sources import RESIZE_METHOD
 from recorder.records import EventRecord, ImuRecord, Record
@@ -151,8 +153,14 @@ class LockCore:
         perf: Callable[[], int] = time.perf_counter_ns,
         controller: Controller | None = None,
         around_update: tuple[Callable[[], None], Callable[[], None]] | None = None,
+        deadline_s: float = DEADLINE_S,
+        cancel: threading.Event | None = None,
     ) -> None:
         self.tracker_name = tracker_name(tracker)  # a plugin's spec becomes its name
+        # every update's deadline (a later one fails as "timeout"); cancel: the engine's
+        # close ends a plugin's wait at once (lockctl.core.tracking, lockctl.trackers.isolation)
+        self.deadline_s = check_deadline(deadline_s)
+        self.cancel = cancel
         self.work_size = (int(work_size[0]), int(work_size[1])) if work_size else None
         self.failure_config = failure or FailureConfig()
         self.tracker_params = dict(tracker_params or {})
@@ -222,6 +230,8 @@ class LockCore:
             params=self.tracker_params or None,
             seed=self.seed,
             truth=self._truth,
+            deadline_s=self.deadline_s,
+            cancel=self.cancel,
         )
         box = started.box
         self.run, self.frame_size = started.run, (w, h)
@@ -326,7 +336,9 @@ class LockCore:
     # -- helpers ------------------------------------------------------------------------
     def _drop_track(self, state: LockState) -> None:
         self.state = state
-        self.run = None
+        run, self.run = self.run, None
+        if run is not None:
+            run.close()  # a plugin's worker ends now (an update still waiting ends with it)
         self.command = NEUTRAL
         self.controller.reset()
 

@@ -10,6 +10,14 @@ update and takes the tracker's own fault (``lockctl.trackers.protocol``: excepti
 malformed) as the failure before the caller's check (the live ``FailureDetector`` or
 replay's ``FailureJudge``).
 
+Every update has a deadline (``deadline_s``, default
+``lockctl.trackers.isolation.DEADLINE_S``, recorded as the metadata's
+``tracker.deadline_s``): an update that ends past it, on the monotonic clock whatever
+``perf`` the caller times with, is the frame's failure ``timeout``.  A plugin runs in a
+worker process (``lockctl.trackers.isolation``), which is killed at the deadline, so an
+update that never returns ends there too; the built-ins run in process and are judged
+when they return.
+
 ``start_lock`` is the lock: besides the run it gives the *deviation reference*, what dX,
 dY, dS are taken against (``lockctl.core.lock_core`` explains why): for the fixed-window
 trackers, the box a throwaway instance of the same tracker, seeded the same, reports
@@ -24,6 +32,7 @@ call these and nothing else to init, update and scale.
 from __future__ import annotations
 
 import math
+import threading
 import time
 from collections.abc import Callable
 from typing import Any, NamedTuple
@@ -33,7 +42,9 @@ import numpy as np
 from lockctl.core.failure import ORACLE
 from lockctl.core.geometry import Box
 from lockctl.errors import LockctlError
+from lockctl.trackers.isolation import DEADLINE_S, IN_PROCESS, check_deadline, host_tracker
 from lockctl.trackers.opencv import FIXED_SCALE, create_tracker
+from lockctl.trackers.protocol import TIMEOUT
 from lockctl.trackers.registry import fixed_scale
 from lockctl.video.sources import resize_for_tracker
 
@@ -85,11 +96,14 @@ class TrackerRun:
         tracker: Any,
         scale: tuple[float, float],
         work_size: tuple[int, int] | None,
+        deadline_s: float = DEADLINE_S,
     ) -> None:
         self.name = name
         self.tracker = tracker
         self.scale = scale
         self.work_size = work_size
+        self.deadline_s = deadline_s
+        self._deadline_ns = round(deadline_s * 1e9)
 
     @classmethod
     def start(
@@ -102,11 +116,14 @@ class TrackerRun:
         params: dict[str, Any] | None = None,
         seed: int = 0,
         truth: Callable[[], Box | None] | None = None,
+        deadline_s: float = DEADLINE_S,
+        cancel: threading.Event | None = None,
     ) -> TrackerRun:
         """Create ``name`` (``truth``: the oracle reading ``truth()``) and initialise it on
         ``img``'s working image with ``box`` (camera pixels).  LockctlError when it cannot."""
         work, scale = working_image(name, img, work_size)
-        return cls._init(name, work, scale, box, work_size, params, seed, truth)
+        host = _Host(params, seed, truth, deadline_s, cancel)
+        return cls._init(name, work, scale, box, work_size, host)
 
     @classmethod
     def _init(
@@ -116,19 +133,37 @@ class TrackerRun:
         scale: tuple[float, float],
         box: Box,
         work_size: tuple[int, int] | None,
-        params: dict[str, Any] | None,
-        seed: int,
-        truth: Callable[[], Box | None] | None,
+        host: _Host,
     ) -> TrackerRun:
         if name == TRUTH:
-            if truth is None:
+            if host.truth is None:
                 msg = "tracker 'truth' exists only with the simulator"
                 raise LockctlError(msg)
-            tracker = create_tracker(TRUTH, truth=truth)
+            tracker = create_tracker(TRUTH, truth=host.truth)
         else:
-            tracker = create_tracker(name, params=params, seed=seed)
-        tracker.init(work, box.scaled(*scale))
-        return cls(name, tracker, scale, work_size)
+            tracker = host.make(name)
+        try:
+            tracker.init(work, box.scaled(*scale))
+        except BaseException:
+            _close(tracker)
+            raise
+        return cls(name, tracker, scale, work_size, host.deadline_s)
+
+    @property
+    def isolation(self) -> str:
+        """Where the tracker runs: ``process`` (a plugin) or ``in-process``."""
+        return str(getattr(self.tracker, "isolation", IN_PROCESS))
+
+    def close(self) -> None:
+        """End a hosted tracker's worker now (the garbage collector would, later)."""
+        _close(self.tracker)
+
+    def cancel(self, why: str) -> None:
+        """End a hosted tracker's update under way now (any thread): it fails as
+        ``timeout``.  A built-in's update cannot be cut short: nothing happens."""
+        fn = getattr(self.tracker, "cancel", None)
+        if callable(fn):
+            fn(why)
 
     @property
     def params(self) -> dict[str, Any]:
@@ -152,15 +187,53 @@ class TrackerRun:
         work, _ = working_image(self.name, img, self.work_size)
         if around is not None:
             around[0]()
+        m0 = time.monotonic_ns()
         t0 = perf()
         raw_ok, raw = self.tracker.update(work)
         update_ns = perf() - t0
+        took = time.monotonic_ns() - m0
         if around is not None:
             around[1]()
         box = _unscale(raw, self.scale)
         ok = bool(raw_ok)
-        failure = self.tracker.failure or (check(ok, box) if check is not None else "")
-        return TrackerStep(ok, box, int(update_ns), failure, self.tracker.error)
+        failure, error = self.tracker.failure, self.tracker.error
+        if not failure and took > self._deadline_ns:
+            failure = TIMEOUT
+            error = f"update took {took / 1e9:.3f} s, past the {self.deadline_s:g} s deadline"
+        if not failure and check is not None:
+            failure = check(ok, box)
+        return TrackerStep(ok, box, int(update_ns), failure, error)
+
+
+class _Host:
+    """How a lock's trackers are made: parameters, seed, oracle, deadline, cancel."""
+
+    def __init__(
+        self,
+        params: dict[str, Any] | None,
+        seed: int,
+        truth: Callable[[], Box | None] | None,
+        deadline_s: float,
+        cancel: threading.Event | None,
+    ) -> None:
+        self.params, self.seed, self.truth = params, seed, truth
+        self.deadline_s = check_deadline(deadline_s)
+        self.cancel = cancel
+
+    def make(self, name: str) -> Any:
+        return host_tracker(
+            name,
+            params=self.params,
+            seed=self.seed,
+            deadline_s=self.deadline_s,
+            cancel=self.cancel,
+        )
+
+
+def _close(tracker: Any) -> None:
+    close = getattr(tracker, "close", None)
+    if callable(close):
+        close()
 
 
 class LockStart(NamedTuple):
@@ -181,14 +254,18 @@ def start_lock(
     truth: Callable[[], Box | None] | None = None,
     probe_size: bool = True,
     own_reference: bool = True,
+    deadline_s: float = DEADLINE_S,
+    cancel: threading.Event | None = None,
 ) -> LockStart:
     """The lock on ``img`` with ``box`` (camera pixels): the tracker and its deviation
     reference (see the module doc).  ``probe_size``: try MOSSE box sizes near ``box``
     (live; replay starts on the recorded ROI as it is).  ``own_reference=False``: no
     probe for the reference, which is then ``box`` (replay has the recorded one).
-    LockctlError when the tracker cannot start."""
+    LockctlError when the tracker cannot start.  ``deadline_s``: each update's deadline;
+    ``cancel``: set, a hosted tracker's waits end at once (the engine's close)."""
     work, scale = working_image(name, img, work_size)
     size = (img.shape[1], img.shape[0])
+    host = _Host(params, seed, truth, deadline_s, cancel)
     first: Box | None = None
     if not own_reference:
         pass
@@ -196,10 +273,10 @@ def start_lock(
         box, first = probe_box(name, work, box, scale, size, params=params, seed=seed)
     elif fixed_scale(name):
         try:
-            first = lock_reference(name, work, box, scale, params=params, seed=seed)
+            first = lock_reference(name, work, box, scale, params=params, seed=seed, host=host)
         except LockctlError:
             first = None  # the real init reports its own error; the reference falls back
-    run = TrackerRun._init(name, work, scale, box, work_size, params, seed, truth)
+    run = TrackerRun._init(name, work, scale, box, work_size, host)
     if first is None:
         return LockStart(run, box, box, REF_ROI)
     return LockStart(run, box, first, REF_TRACKER)
@@ -242,6 +319,7 @@ def lock_reference(
     *,
     params: dict[str, Any] | None = None,
     seed: int = 0,
+    host: _Host | None = None,
 ) -> Box | None:
     """The tracker's own box for ``box`` (camera pixels): what a throwaway ``name`` tracker,
     seeded ``seed``, reports when initialised on ``work`` (the working image, ``scale``
@@ -249,10 +327,16 @@ def lock_reference(
     update fails or gives no usable box.  Seeding is per call (lockctl.trackers.opencv), so a real
     tracker created afterwards is unaffected; replay can call this on the recorded lock
     frame and ``roi`` to get the recorded ``ref_box`` back."""
-    probe = create_tracker(name, params=params, seed=seed)
-    probe.init(work, box.scaled(*scale))
-    ok, raw = probe.update(work)
+    host = host or _Host(params, seed, None, DEADLINE_S, None)
+    probe = host.make(name)  # a plugin in a worker process of its own, under the deadline
+    try:
+        probe.init(work, box.scaled(*scale))
+        ok, raw = probe.update(work)
+    finally:
+        _close(probe)
     got = _unscale(raw, scale)
+    if getattr(probe, "failure", ""):
+        return None
     if not ok or not got.is_valid() or not all(math.isfinite(v) for v in got):
         return None
     return got

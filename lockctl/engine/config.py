@@ -13,6 +13,7 @@ from lockctl.core.lock_state import LockState
 from lockctl.engine.tuning import SWITCH_INTERVAL_S
 from lockctl.errors import LockctlError
 from lockctl.link.vehicle import parse_url
+from lockctl.trackers.isolation import DEADLINE_S, check_deadline
 from lockctl.trackers.registry import choices, is_known
 from lockctl.video.sources import open_source
 from recorder.errors import RecorderError
@@ -32,6 +33,9 @@ class EngineConfig:
     work_size: tuple[int, int] | None = None  # tracker working size, None = camera size
     signing_key: Path | None = None
     tracker_params: dict[str, Any] | None = None  # --tracker-param KEY=VALUE
+    # every tracker update's deadline (s): a later one is the frame's failure "timeout";
+    # a plugin's worker process is killed there (lockctl.trackers.isolation)
+    tracker_deadline_s: float = DEADLINE_S
     # process-wide settings while the engine runs (lockctl/engine/tuning.py): the GIL
     # switch interval held from start to close (None: the interpreter's is left alone),
     # and SCHED_FIFO for the control thread where permitted (ROVLOCK_RT=0 also turns it off)
@@ -107,6 +111,7 @@ def validate_config(config: EngineConfig) -> None:
     ):
         msg = f"working size {config.work_size!r} must be (width, height), each >= 16"
         raise LockctlError(msg)
+    check_deadline(config.tracker_deadline_s)
     s = config.switch_interval_s
     if s is not None and not (0 < s < 1):
         msg = f"switch interval {s!r} s must be in (0, 1) (None leaves the interpreter's)"

@@ -88,7 +88,9 @@ class Engine(Runtime):
 
     def stop_lock(self) -> None:
         """Neutral, state idle, recording finished."""
-        with self._core_lock:
+        self._thruster.neutral()
+        self._thruster.failsafe = "stop"  # an update under way sends no command after this
+        with self.core_held("stop"):
             self._thruster.neutral()
             self._recorder.emit(self._core.unlock(self._clock(), frame_seq=self._last_seq()))
         self._recorder.finish()
@@ -97,12 +99,8 @@ class Engine(Runtime):
         """Neutral + disarm; always works, also while a slow tracker update runs."""
         self._thruster.halted = True  # the control thread sends nothing but neutral from now on
         self._thruster.neutral()
-        got = self._core_lock.acquire(timeout=1.0)
-        try:
+        with self.core_held("e-stop"):
             self._recorder.emit(self._core.estop(self._clock(), frame_seq=self._last_seq()))
-        finally:
-            if got:
-                self._core_lock.release()
         self._thruster.neutral()
         if self.link is not None:
             try:

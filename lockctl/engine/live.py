@@ -7,14 +7,16 @@
                  ├─► Mailbox.post(frame)    newest decoded frame, one slot (first: the
                  │                          command must not wait for the recording)
                  └─► LiveRecorder.frame()   every frame, from the last keyframe on
-               Mailbox.take() ◄── ControlLoop.run (thread rovlock-control, every 20 ms)
-                 ├─► Watchdog.check()       link lost / video stalled / disk -> neutral
+               Mailbox.take() ◄── ControlLoop.run (thread rovlock-control)
                  └─► ControlLoop._step(frame)
                        ├─► LockCore.step()       tracker, failure check, deviation, PI
                        ├─► Thruster.send()       MANUAL_CONTROL out at once (link thread
                        │                         repeats it at 25 Hz, neutral on its own
                        │                         if it is not refreshed)
                        └─► LiveRecorder.submit_all()  /lock/track, deviation, command
+
+Watchdog.run (thread rovlock-watchdog, every 20 ms): link lost / video stalled / disk
+-> neutral, on its own thread so that no tracker can hold it up.
 
 The link's reader thread adds ATTITUDE (to :class:`Attitudes` and the recording) and
 raw MAVLink (to the recording); the writer's own thread writes the file.
@@ -35,7 +37,7 @@ from lockctl.engine.watchdog import Watchdog
 from lockctl.errors import LockctlError
 from lockctl.video.sources import VideoFrame
 
-WATCHDOG_S = 0.02  # the control loop runs the watchdog at least this often
+WATCHDOG_S = 0.02  # the control loop looks at ``stop`` at least this often
 
 
 class VideoPump:
@@ -106,11 +108,13 @@ class ControlLoop:
         while not self._stop.is_set():
             vf = self._mailbox.take(WATCHDOG_S)
             try:
-                self._watchdog.check()
                 if vf is not None:
                     self._step(vf)
-            except Exception as exc:  # noqa: BLE001 - the loop must survive to keep neutral
-                self._error(exc, vf)
+            except BaseException as exc:  # noqa: BLE001 - SystemExit too: the loop goes on
+                try:
+                    self._error(exc, vf)
+                except BaseException:  # noqa: BLE001 - neutral was sent first; keep looping
+                    self._thruster.neutral()
 
     def _step(self, vf: VideoFrame) -> None:
         with self._core_lock:
@@ -135,7 +139,7 @@ class ControlLoop:
             self.on_step(vf, out)
         self._stats.busy_until = self._mono()
 
-    def _error(self, exc: Exception, vf: VideoFrame | None) -> None:
+    def _error(self, exc: BaseException, vf: VideoFrame | None) -> None:
         """Anything unexpected in a step (e.g. the camera changed size under the tracker):
         neutral at once, state lost, the error recorded and shown; the loop goes on."""
         self._thruster.neutral()
@@ -151,4 +155,5 @@ class ControlLoop:
         wait, like the wait for a slow update."""
         self._alerts.clear(Alert.TRACK_LOST)
         self._alerts.clear(Alert.ENGINE_ERROR)
+        self._thruster.failsafe = ""  # the operator's new lock: thrust may flow again
         self._stats.busy_until = self._mono()

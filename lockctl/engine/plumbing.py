@@ -69,12 +69,16 @@ class Mailbox:
 
 class Thruster:
     """The one way thrust leaves the engine: MANUAL_CONTROL through the link (set once
-    it is open).  ``halted`` (e-stop, close) sends only neutral until the next lock."""
+    it is open).  ``halted`` (e-stop, close) sends only neutral until the next lock;
+    so does ``failsafe`` (set by the watchdog's own thread the moment a failsafe fires,
+    before it can record the failure: a tracker update still under way cannot then send
+    its command)."""
 
     def __init__(self, mono: Callable[[], int]) -> None:
         self._mono = mono
         self.link: VehicleLink | None = None
         self.halted = False
+        self.failsafe = ""  # "" or the failsafe that holds neutral until the next lock
 
     def neutral(self) -> int:
         """Send neutral; the monotonic send time."""
@@ -84,7 +88,7 @@ class Thruster:
 
     def send(self, command: ManualControl) -> int:
         """Send ``command`` (neutral while halted); the monotonic send time."""
-        if self.halted or self.link is None:
+        if self.halted or self.failsafe or self.link is None:
             return self.neutral()
         return self.link.send_manual(*command)
 

@@ -12,7 +12,8 @@ from __future__ import annotations
 
 import threading
 import time
-from collections.abc import Callable
+from collections.abc import Callable, Iterator
+from contextlib import contextmanager
 from typing import Any, Self
 
 import numpy as np
@@ -35,6 +36,8 @@ from lockctl.video.sources import VideoFrame, open_source
 from recorder.records import ImuRecord
 
 _SEC = 1_000_000_000
+CANCEL_AFTER_S = 0.2  # a stop waits this long for a tracker update, then cancels a plugin's
+GIVE_UP_S = 1.0  # and this much longer before it goes on without the core lock
 DEFAULT_VIDEO = "rtp://0.0.0.0:5600"  # BlueOS's camera stream
 
 
@@ -51,6 +54,8 @@ class Runtime:
         validate_config(config)
         self.config = config
         self._clock, self._mono = clock, monotonic
+        # set by close() (and interrupt()): a plugin's worker is killed and its wait ends
+        self._cancel = threading.Event()
         self._core = LockCore(
             tracker=config.tracker,
             gains=config.gains,
@@ -58,6 +63,8 @@ class Runtime:
             work_size=config.work_size,
             seed=config.seed,
             truth=self._oracle,
+            deadline_s=config.tracker_deadline_s,
+            cancel=self._cancel,
         )
         self._core_lock = threading.RLock()
         self._stop = threading.Event()
@@ -134,6 +141,7 @@ class Runtime:
         for name, run in (
             ("video", lambda: self._pump.run(source)),
             ("control", self._control.run),
+            ("watchdog", lambda: self._watchdog.run(self._stop)),
         ):
             t = threading.Thread(target=run, name=f"rovlock-{name}", daemon=True)
             t.start()
@@ -177,12 +185,13 @@ class Runtime:
         try:
             if self.link is not None:
                 self.link.neutral()
-            with self._core_lock:
+            with self.core_held("shutdown"):
                 out = self._core.unlock(
                     self._clock(), reason="shutdown", frame_seq=self._last_seq()
                 )
                 self._recorder.emit(out)
                 self._core.state = LockState.STOPPED
+            self._cancel.set()  # nothing starts a plugin's worker from now on
             self._recorder.finish()
             self._stop.set()
             self._mailbox.wake()
@@ -192,6 +201,34 @@ class Runtime:
         finally:
             if self._release_switch is not None:
                 self._release_switch()  # idempotent; also when a part's close raised
+
+    @contextmanager
+    def core_held(self, why: str) -> Iterator[bool]:
+        """The core lock for an operator's stop (stop, e-stop, close), never waited on for
+        long: a tracker update holds it at most its deadline, and a plugin's update still
+        under way after ``CANCEL_AFTER_S`` is cancelled (its worker killed: the frame fails
+        as ``timeout``).  A built-in update still running after ``GIVE_UP_S`` is not
+        waited for: the stop goes on without the lock (neutral was sent first, and
+        ``Thruster.halted`` keeps the update's command from being sent).  Yields whether
+        the lock was got."""
+        got = self._core_lock.acquire(timeout=CANCEL_AFTER_S)
+        if not got:
+            run = self._core.run
+            if run is not None:
+                run.cancel(f"the operator's {why}")
+            if why == "shutdown":
+                self._cancel.set()  # a plugin still starting (spawn, init) ends too
+            got = self._core_lock.acquire(timeout=GIVE_UP_S)
+        try:
+            yield got
+        finally:
+            if got:
+                self._core_lock.release()
+
+    def interrupt(self) -> None:
+        """A signal arrived (``rovlock lock``'s handler): a plugin being started or
+        updated is stopped at once, so that the session can close within a poll slice."""
+        self._cancel.set()
 
     def _close_parts(self) -> None:
         """Idempotent: the link (neutral again, three times), the video, the simulator."""

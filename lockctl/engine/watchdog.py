@@ -1,4 +1,9 @@
-"""The failsafe watchdog: run by the control thread every 20 ms and between frames.
+"""The failsafe watchdog: its own thread (``rovlock-watchdog``), every 20 ms.
+
+It never depends on the tracker's thread: a failsafe that fires while a tracker update
+is under way (which holds the core lock) latches neutral at once (``Thruster.failsafe``:
+the update's command, when it comes, is not sent) and records the failure as soon as it
+gets the core lock.
 
 While locked it fails the lock (neutral, state ``lost``, one event) on the first of: the
 link lost (no heartbeat for the link's ``lost_after``), the video stalled (no decoded
@@ -25,6 +30,8 @@ from lockctl.video.sources import VideoFrame
 
 _SEC = 1_000_000_000
 STALL_NS = _SEC // 2  # no decoded frame for this long: the video has stalled
+PERIOD_S = 0.02  # the watchdog checks this often
+LOCK_WAIT_S = 0.05  # how long one check waits for the core lock to record a failsafe
 
 
 class Watchdog:
@@ -45,6 +52,15 @@ class Watchdog:
         self._alerts, self._clock, self._mono = alerts, clock, mono
         self._link_was_ok = False
 
+    def run(self, stop: threading.Event) -> None:
+        """Check every ``PERIOD_S`` until ``stop``; nothing ends this thread but ``stop``."""
+        while not stop.wait(PERIOD_S):
+            try:
+                self.check()
+            except BaseException as exc:  # noqa: BLE001 - the failsafes must outlive any fault
+                self._thruster.neutral()
+                self._alerts.raise_(Alert.ENGINE_ERROR, f"watchdog: {type(exc).__name__}: {exc}")
+
     def check(self) -> None:
         link, now = self._thruster.link, self._mono()
         link_ok = link is not None and link.link_ok()
@@ -63,11 +79,16 @@ class Watchdog:
             elif disk is not None:
                 kind, detail = "disk_error", {"error": str(disk)}
             if kind:
-                with self._core_lock:
-                    self._thruster.neutral()
-                    self._recorder.emit(self._core.fail(self._clock(), kind, **detail))
-                if kind == "disk_error":
-                    self._recorder.finish()
+                self._thruster.failsafe = kind  # neutral from now on, whatever else runs
+                self._thruster.neutral()
+                if self._core_lock.acquire(timeout=LOCK_WAIT_S):
+                    try:
+                        self._recorder.emit(self._core.fail(self._clock(), kind, **detail))
+                    finally:
+                        self._core_lock.release()
+                    if kind == "disk_error":
+                        self._recorder.finish()
+                # else: a tracker update holds the core lock; the next check records it
         elif lost_now:  # not locked: no failsafe to act, the loss is still recorded
             self._recorder.submit(event(self._clock(), "link_lost", -1, heartbeat_age_s=age))
         # alerts last: a snapshot that shows one already shows the neutral and the state

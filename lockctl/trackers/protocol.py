@@ -18,7 +18,12 @@ a tracker's faults, so that a plugin can never crash the engine, replay or the b
   exception's one-line ``error``; in ``init`` (or the factory) a one-line LockctlError,
   so the lock is refused with the message;
 - a result that is not ``(bool, 4 finite numbers with w, h >= 0)`` is a failed frame with
-  ``failure = "malformed"`` and what was wrong in ``error``.
+  ``failure = "malformed"`` and what was wrong in ``error``;
+- an update past its deadline is a failed frame with ``failure = "timeout"``.
+
+A plugin (anything but the built-ins and ``truth``) runs in this host inside a worker
+process of its own (``lockctl.trackers.isolation``), so that also ``SystemExit``,
+``KeyboardInterrupt``, an update that never returns and ``os._exit`` are contained.
 
 Callers take ``tracker.failure`` as the frame's failure reason before the failure
 detector's own tests (``lockctl.core.lock_core.LockCore``, replay, the bench).
@@ -40,7 +45,8 @@ Box4 = tuple[float, float, float, float]
 #: the failure reasons of a tracker's own faults (beside lockctl.core.failure.REASONS)
 EXCEPTION = "exception"
 MALFORMED = "malformed"
-PLUGIN_REASONS = (EXCEPTION, MALFORMED)
+TIMEOUT = "timeout"  # the update did not end by its deadline (lockctl.trackers.isolation)
+PLUGIN_REASONS = (EXCEPTION, MALFORMED, TIMEOUT)
 
 
 @runtime_checkable

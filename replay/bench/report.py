@@ -148,6 +148,37 @@ def load_costs(path: Path) -> dict[str, Any]:
     }
 
 
+def _measure(name: str, frames: list[Any], box: Any) -> float:
+    """Median update ms of ``name`` in its host (a plugin in its worker process, under the
+    deadline): a tracker that fails is measured up to its failure (a timeout counts as
+    the deadline; its runs then fail with the reason, not the whole bench)."""
+    from lockctl.errors import LockctlError
+    from lockctl.trackers.isolation import DEADLINE_S, host_tracker
+    from lockctl.trackers.protocol import TIMEOUT
+
+    try:
+        tr = host_tracker(name)
+        tr.init(frames[0], box)
+    except LockctlError:
+        return 0.0  # it cannot start: each of its runs says why
+    times: list[float] = []
+    try:
+        for f in frames[1:]:
+            t0 = time.perf_counter_ns()
+            tr.update(f)
+            times.append((time.perf_counter_ns() - t0) / 1e6)
+            if tr.failure == TIMEOUT:
+                times = [DEADLINE_S * 1e3]
+                break
+            if tr.failure:
+                break
+    finally:
+        close = getattr(tr, "close", None)
+        if callable(close):
+            close()
+    return round(statistics.median(times[3:] or times), 3) if times else 0.0
+
+
 def measure_costs(trackers: list[str], n_frames: int = 40) -> dict[str, Any]:
     """Median update ms of each tracker on simulator frames (structure, no disturbance,
     the vehicle holding still), single-threaded OpenCV as in the runs, on this machine."""
@@ -155,7 +186,6 @@ def measure_costs(trackers: list[str], n_frames: int = 40) -> dict[str, Any]:
 
     from lockctl.sim.config import SimConfig
     from lockctl.sim.lockstep import Lockstep
-    from lockctl.trackers.opencv import create_tracker
     from lockctl.video.sources import decode_jpeg, encode_jpeg
 
     sim = Lockstep(SimConfig(object="s", disturbance="no", seed=0))
@@ -177,14 +207,7 @@ def measure_costs(trackers: list[str], n_frames: int = 40) -> dict[str, Any]:
             if name == "truth":
                 costs[name] = 0.0
                 continue
-            tr = create_tracker(name)
-            tr.init(frames[0], box)
-            times = []
-            for f in frames[1:]:
-                t0 = time.perf_counter_ns()
-                tr.update(f)
-                times.append((time.perf_counter_ns() - t0) / 1e6)
-            costs[name] = round(statistics.median(times[3:] or times), 3)
+            costs[name] = _measure(name, frames, box)
     finally:
         cv2.setNumThreads(threads)
     return {
