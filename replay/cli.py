@@ -58,6 +58,14 @@ def register(subparsers: Any) -> None:
             "it keeps the recorded ones); repeatable, VALUE as JSON [none]",
         )
         p.add_argument(
+            "--tracker-deadline",
+            type=float,
+            default=None,
+            metavar="S",
+            help="seconds each tracker update may take; a later one is the run's FAIL "
+            "'timeout' (a plugin's worker process is killed) [the recorded one, else 1]",
+        )
+        p.add_argument(
             "--pace",
             default="recorded",
             choices=("recorded", "every", "realtime"),
@@ -176,6 +184,7 @@ def _trackers(text: str) -> list[str]:
 def _plan(args: argparse.Namespace, warn: list[str]) -> tuple[list[Any], list[Any]]:
     """(jobs, logs) for the paths and trackers; bad files named explicitly are errors."""
     from lockctl.errors import LockctlError
+    from lockctl.trackers.isolation import check_deadline
     from lockctl.trackers.registry import parse_params, recorded_spec
     from replay.criterion import FailCriterion
     from replay.errors import ReplayError
@@ -185,6 +194,8 @@ def _plan(args: argparse.Namespace, warn: list[str]) -> tuple[list[Any], list[An
     trackers = _trackers(args.trackers)
     try:
         given = tuple(sorted(parse_params(getattr(args, "tracker_param", None)).items()))
+        deadline = getattr(args, "tracker_deadline", None)
+        deadline = check_deadline(deadline) if deadline is not None else None
     except LockctlError as exc:
         raise ReplayError(str(exc)) from None
     files, notes = find_recordings(args.paths)
@@ -219,7 +230,7 @@ def _plan(args: argparse.Namespace, warn: list[str]) -> tuple[list[Any], list[An
             if not name:
                 warn.append(f"{f.name}: no recorded tracker named in the file")
                 continue
-            job = Job(str(f), name, args.pace, crit, () if t == "recorded" else given)
+            job = Job(str(f), name, args.pace, crit, () if t == "recorded" else given, deadline)
             if job not in jobs:
                 jobs.append(job)
     if not jobs:

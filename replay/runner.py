@@ -65,6 +65,8 @@ class Job:
     criterion: FailCriterion = field(default_factory=FailCriterion)
     #: ``--tracker-param`` (key, value) pairs: the tracker's parameters instead of the recorded
     params: tuple[tuple[str, Any], ...] = ()
+    #: ``--tracker-deadline``: each update's deadline (None: the recorded one, else the default)
+    deadline_s: float | None = None
 
 
 class RunResult(NamedTuple):
@@ -91,6 +93,16 @@ class _SegmentRun:
         self.wait = -1  # frames left before re-initialising; -1 when not waiting
         self.newest = NewestFrame(0)  # --pace realtime: when the tracker is free again
         self.ref = seg.roi  # the deviation reference (lockctl.core.tracking.start_lock)
+
+
+def _deadline(recorded: Any) -> float:
+    """The recording's update deadline when it has a usable one, else the default."""
+    from lockctl.trackers.isolation import DEADLINE_S, check_deadline
+
+    try:
+        return check_deadline(recorded) if recorded is not None else DEADLINE_S
+    except LockctlError:
+        return DEADLINE_S
 
 
 def _truth_box(t: R.TruthRecord | None) -> Box | None:
@@ -131,6 +143,8 @@ class Runner:
             msg = f"{self.log.name}: tracker truth needs a simulator recording (/sim/truth)"
             raise ReplayError(msg)
         self.name, self.spec = name, spec
+        recorded = meta_trk.get("deadline_s") if isinstance(meta_trk, dict) else None
+        self.deadline_s = float(job.deadline_s or _deadline(recorded))
         self.progress = progress
         self.perf = perf  # times the tracker updates (injected by the tests)
         self.read_ahead = read_ahead
@@ -187,6 +201,7 @@ class Runner:
             "params": self._params(run),
             "seed": seg.seed,
             "truth": lambda: self._truth_now,
+            "deadline_s": self.deadline_s,
         }
         try:
             if box is seg.roi:  # the lock (not a VOT re-init): the reference, as live

@@ -150,8 +150,9 @@ def load_costs(path: Path) -> dict[str, Any]:
 
 def _measure(name: str, frames: list[Any], box: Any) -> float:
     """Median update ms of ``name`` in its host (a plugin in its worker process, under the
-    deadline): a tracker that fails is measured up to its failure (a timeout counts as
-    the deadline; its runs then fail with the reason, not the whole bench)."""
+    deadline): a tracker that fails is measured on its updates before the failure (a
+    timeout on the very first counts as the deadline); its runs then fail with the
+    reason, not the whole bench."""
     from lockctl.errors import LockctlError
     from lockctl.trackers.isolation import DEADLINE_S, host_tracker
     from lockctl.trackers.protocol import TIMEOUT
@@ -166,12 +167,11 @@ def _measure(name: str, frames: list[Any], box: Any) -> float:
         for f in frames[1:]:
             t0 = time.perf_counter_ns()
             tr.update(f)
-            times.append((time.perf_counter_ns() - t0) / 1e6)
-            if tr.failure == TIMEOUT:
-                times = [DEADLINE_S * 1e3]
-                break
+            took = (time.perf_counter_ns() - t0) / 1e6
             if tr.failure:
+                times = times or ([DEADLINE_S * 1e3] if tr.failure == TIMEOUT else [])
                 break
+            times.append(took)
     finally:
         close = getattr(tr, "close", None)
         if callable(close):
