@@ -255,6 +255,11 @@ class RovlockApp(App[int]):
             self.push_screen(PreflightScreen(self.preflight_checks()))
 
     def ask_arm(self, armed: bool) -> None:
+        if not self.started or self.closing or self.closed:
+            # no engine (it failed to start, or has not yet, or is closing): there is no
+            # link to arm over, so nothing is offered
+            self.notify("The engine is not running: nothing to arm", severity="error")
+            return
         question = (
             "Disarm the vehicle?"
             if armed

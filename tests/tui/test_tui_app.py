@@ -173,6 +173,24 @@ async def test_engine_that_cannot_start_is_shown_not_a_crash(tmp_path: Path) -> 
     assert not engine.called("start_lock") and engine.called("close")
 
 
+async def test_arm_is_not_offered_when_no_engine_runs(tmp_path: Path) -> None:
+    """`a` with an engine that could not start: no arming question, a notice, no call."""
+    engine = FakeEngine(FakeConfig(out_dir=tmp_path), start_error="no heartbeat from udpin:...")
+    app = app_for(engine)
+    async with app.run_test(size=(80, 24)) as pilot:
+        bar = app.main.alert_bar
+        await wait_for(pilot, lambda: bar.has_class("-active"), what="alert shown")
+        await pilot.press("a")
+        await pilot.pause(0.2)
+        assert app.screen is app.main and not isinstance(app.screen, ConfirmScreen)
+        notes = [n.message for n in app._notifications]
+        assert any("not running" in n and "nothing to arm" in n for n in notes), notes
+        await pilot.press("y")  # had a question been shown, this would have armed
+        await pilot.press("q")
+        await wait_for(pilot, lambda: not app.is_running, what="exit")
+    assert not engine.called("arm") and not engine.called("disarm")
+
+
 @pytest.mark.parametrize("answer,expected", [("y", True), ("n", False), ("escape", False)])
 async def test_arm_asks_first(engine: FakeEngine, answer: str, expected: bool) -> None:
     app = app_for(engine)
