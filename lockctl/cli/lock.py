@@ -67,6 +67,12 @@ def register(subparsers: Any) -> None:
         "refused when the preflight check fails",
     )
     p.add_argument(
+        "--stay-armed",
+        action="store_true",
+        help="leave the vehicle armed at the end (default: a session that armed it "
+        "disarms it at its end, neutral first)",
+    )
+    p.add_argument(
         "--force",
         action="store_true",
         help="arm even when the preflight check fails (see rovlock vehicle --check)",
@@ -142,9 +148,11 @@ def run(args: argparse.Namespace) -> int:
     out = sys.stderr if args.json else sys.stdout
     summary = LockSummary()
     engine.on_step = summary.on_step  # the control thread: LockSummary never blocks it
+    armed: list[bool] = []  # this session armed the vehicle
+    disarm: dict[str, Any] = {}
     try:
         engine.start(link_timeout_s=args.link_timeout)
-        _prepare(engine, args, sim, out)
+        armed.append(_prepare(engine, args, sim, out))
         if _wait_for_target(engine, box, stop):
             locking.append(True)
             try:
@@ -157,6 +165,8 @@ def run(args: argparse.Namespace) -> int:
         _hold(engine, args, stop, out)
     finally:
         fault = _vehicle_fault(engine, at_end=True)
+        if any(armed) and fault is None:
+            disarm = _disarm_at_end(engine, args, out)
         engine.close()  # neutral first, then the recording finished
         summary.finish()
         for s, h in old.items():
@@ -164,6 +174,7 @@ def run(args: argparse.Namespace) -> int:
     result = lock_result(engine, summary, sim, caught)
     if fault is not None:
         result["vehicle_error"] = fault
+    result.update(disarm)
     if args.json:
         _say(json.dumps(result, sort_keys=True), sys.stdout)
     else:
@@ -173,6 +184,8 @@ def run(args: argparse.Namespace) -> int:
         return 1  # the recording could not be finished (the reason is in "recording_error")
     if fault is not None:
         return 1  # the vehicle went away (the reason is in "vehicle_error")
+    if "disarm_error" in disarm:
+        return 1  # the vehicle stayed armed although asked (the reason is in "disarm_error")
     return 128 + caught[0] if caught else 0
 
 
@@ -283,8 +296,23 @@ def _vehicle_fault(engine: Any, *, at_end: bool = False) -> str | None:
     return None
 
 
-def _prepare(engine: Any, args: argparse.Namespace, sim: bool, out: Any) -> None:
-    """Mode, the preflight check said (after the mode, so it checks that one), then arm."""
+def _disarm_at_end(engine: Any, args: argparse.Namespace, out: Any) -> dict[str, Any]:
+    """The session armed the vehicle: at its end (normal, a signal, an error) neutral first,
+    then disarm, unless ``--stay-armed``.  What the summary says of it."""
+    if args.stay_armed:
+        _say("leaving the vehicle armed (--stay-armed)", out)
+        return {"disarmed_at_end": False}
+    try:
+        engine.end_armed()
+    except LockctlError as exc:
+        _say(f"warning: the vehicle may still be armed: {exc}", sys.stderr)
+        return {"disarmed_at_end": False, "disarm_error": str(exc)}
+    return {"disarmed_at_end": True}
+
+
+def _prepare(engine: Any, args: argparse.Namespace, sim: bool, out: Any) -> bool:
+    """Mode, the preflight check said (after the mode, so it checks that one), then arm;
+    whether it armed."""
     from lockctl.link import preflight
 
     mode = args.mode or ("ALT_HOLD" if sim else None)
@@ -297,3 +325,5 @@ def _prepare(engine: Any, args: argparse.Namespace, sim: bool, out: Any) -> None
             msg = f"not arming: {preflight.summary(checks)} (--force arms anyway)"
             raise LockctlError(msg)
         engine.arm()
+        return True
+    return False

@@ -116,6 +116,14 @@ class Engine(Runtime):
         self.link.disarm(timeout_s=timeout_s)
         self._alerts.clear(Alert.DISARM_FAILED)
 
+    def end_armed(self) -> None:
+        """The end of a session that armed the vehicle: nothing but neutral from now on
+        (sent first), then disarm (recorded); LockctlError when the vehicle refuses."""
+        self._need_running()
+        self._thruster.halted = True
+        self._thruster.neutral()
+        self.disarm()
+
     def arm(self) -> None:
         self._vehicle_action("arm", lambda lk: lk.arm())
 
