@@ -40,8 +40,10 @@ def _one(tree: Path, seconds: float, trackers: list[str]) -> dict:
     )
     line = next((x for x in res.stdout.splitlines() if x.startswith("RESULT ")), None)
     if line is None:
-        msg = f"perf_engine in {tree} failed: {res.stderr.strip()[-400:]}"
-        raise SystemExit(msg)
+        # e.g. the vehicle drifted out of view after a tracker lost it: said, and retried
+        last = res.stderr.strip().splitlines()[-1:] or ["no output"]
+        print(f"perf_engine in {tree} failed ({last[0]}); once more", file=sys.stderr)
+        return {}
     return json.loads(line[len("RESULT ") :])
 
 
@@ -72,7 +74,9 @@ def main(argv: list[str] | None = None) -> int:
                 ("base", args.base),
             )
         ):
-            res = _one(tree, args.seconds, trackers)
+            res = _one(tree, args.seconds, trackers) or _one(tree, args.seconds, trackers)
+            if not res:
+                raise SystemExit(f"perf_engine in {tree} failed twice")
             loads.append(res["load_average_1min"])
             runs[label].append(_figures(res))
             print(f"round {i + 1} {label}: load {res['load_average_1min']}", file=sys.stderr)

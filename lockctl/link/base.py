@@ -56,6 +56,9 @@ class LinkStatus:
     attitude_stamp_ns: int
     other_gcs: bool  # another ground station sends MANUAL_CONTROL
     params: dict[str, float] = field(default_factory=dict)
+    # RC_CHANNELS checked while rovlock sent neutral, those not centred, the first of them
+    # (lockctl.link.sticks: another pilot on another port of the autopilot)
+    sticks: tuple[int, int, str] = (0, 0, "")
 
 
 def parse_url(url: str) -> tuple[str, int]:

@@ -102,6 +102,7 @@ class Preflight:
             signing=self.signing,
             vehicle_signs=bool(link.vehicle_signs),
             pilot_gain=link.pilot_gain,
+            sticks=tuple(getattr(st, "sticks", (0, 0, ""))),  # type: ignore[arg-type]
         )
         return evaluate(params, m)
 

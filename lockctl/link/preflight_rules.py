@@ -12,17 +12,33 @@ from __future__ import annotations
 import statistics
 from collections.abc import Mapping, Sequence
 from dataclasses import dataclass
-from typing import Any, NamedTuple
 
-OK, WARN, FAIL = "ok", "warn", "fail"
-RANK = {OK: 0, WARN: 1, FAIL: 2}
+from lockctl.link.preflight_check import FAIL, OK, RANK, WARN, Check, _int
+from lockctl.link.preflight_failsafes import (
+    GCS_TIMEOUT_LOW_S,
+    PILOT_TIMEOUT_LOW_S,
+    PILOT_TIMEOUT_WARN_S,
+    _gcs_failsafe,
+    _pilot_input,
+    _pilot_timeout,
+    topside_loss,
+)
 
-#: above this a stale thrust lasts longer than the operator can react to it in a pool
-PILOT_TIMEOUT_WARN_S = 1.0
-#: below this a short link stall (7 lost repeats of rovlock's 25 Hz MANUAL_CONTROL) disarms
-PILOT_TIMEOUT_LOW_S = 0.3
-#: below this one or two lost 1 Hz GCS heartbeats trip the GCS failsafe
-GCS_TIMEOUT_LOW_S = 2.0
+__all__ = [
+    "FAIL",
+    "GCS_TIMEOUT_LOW_S",
+    "OK",
+    "PILOT_TIMEOUT_LOW_S",
+    "PILOT_TIMEOUT_WARN_S",
+    "RANK",
+    "WARN",
+    "Check",
+    "Measured",
+    "evaluate",
+    "gcs_sysid_name",
+    "topside_loss",
+]
+
 #: the pilot gain rovlock's default PI gains were tuned at (ArduSub's JS_GAIN_DEFAULT)
 JS_GAIN_EXPECTED = 0.5
 JS_GAIN_TOLERANCE = 0.01
@@ -32,7 +48,8 @@ HEARTBEAT_MIN_HZ = 0.8
 ROUND_TRIP_WARN_S = 0.1
 #: round trip above which commands lag by more than 7 frames: the PI loops would oscillate
 ROUND_TRIP_FAIL_S = 0.5
-#: rovlock's MAVLink system id; ArduSub takes MANUAL_CONTROL only from its SYSID_MYGCS
+#: rovlock's MAVLink system id; ArduSub takes MANUAL_CONTROL only from its GCS sysid
+#: (MAV_GCS_SYSID, SYSID_MYGCS on older firmware)
 ROVLOCK_SYSID = 255
 
 #: modes where ArduSub flies the sticks rovlock sends (MANUAL passes them to the thrusters;
@@ -40,16 +57,6 @@ ROVLOCK_SYSID = 255
 PILOT_MODES = ("MANUAL", "STABILIZE", "ALT_HOLD", "POSHOLD")
 #: modes that take the sticks in a way rovlock's gains were not made for
 ODD_MODES = ("ACRO", "SURFTRAK")
-
-
-class Check(NamedTuple):
-    name: str
-    status: str  # ok | warn | fail
-    value: Any  # JSON-able: a number, a string, or None when the vehicle did not report it
-    why: str
-
-    def to_dict(self) -> dict[str, Any]:
-        return {"name": self.name, "status": self.status, "value": self.value, "why": self.why}
 
 
 @dataclass(frozen=True)
@@ -64,6 +71,8 @@ class Measured:
     signing: bool = False  # rovlock signs its messages
     vehicle_signs: bool = False  # the vehicle's heartbeats come signed
     pilot_gain: float | None = None  # ArduSub's live PilotGain, when it sends it
+    # RC_CHANNELS checked while rovlock sent neutral, those not centred, the first of them
+    sticks: tuple[int, int, str] = (0, 0, "")
 
 
 def evaluate(params: Mapping[str, float], m: Measured) -> list[Check]:
@@ -72,12 +81,13 @@ def evaluate(params: Mapping[str, float], m: Measured) -> list[Check]:
         _pilot_input(params),
         _pilot_timeout(params),
         _gcs_failsafe(params),
+        topside_loss(params),
         _leak(params),
         _battery(params),
         _js_gain(params, m.pilot_gain),
         _gcs_sysid(params),
         _mode(m.mode),
-        _other_gcs(m.other_gcs),
+        _other_gcs(m.other_gcs, m.sticks),
         _signing(m.signing, m.vehicle_signs),
         _heartbeat(m.heartbeat_hz, m.link_ok),
         _round_trip(m.round_trips_s),
@@ -85,88 +95,6 @@ def evaluate(params: Mapping[str, float], m: Measured) -> list[Check]:
 
 
 # -- the items ----------------------------------------------------------------------------
-def _int(v: float | None) -> int | None:
-    """An enumeration parameter as the integer it is (PARAM_VALUE carries floats)."""
-    return None if v is None else int(round(v))
-
-
-def _pilot_input(p: Mapping[str, float]) -> Check:
-    v = _int(p.get("FS_PILOT_INPUT"))
-    name = "FS_PILOT_INPUT"
-    if v is None:
-        return Check(name, WARN, None, "not reported: cannot tell what a dead topside leaves on")
-    if v == 0:
-        return Check(
-            name,
-            FAIL,
-            0,
-            "pilot-input failsafe off: a killed or hung topside leaves "
-            "the last thrust on until someone disarms",
-        )
-    if v == 1:
-        return Check(
-            name,
-            WARN,
-            1,
-            "warn only: sticks go neutral after FS_PILOT_TIMEOUT but the vehicle stays armed",
-        )
-    return Check(name, OK, v, "disarms when MANUAL_CONTROL stops for FS_PILOT_TIMEOUT")
-
-
-def _pilot_timeout(p: Mapping[str, float]) -> Check:
-    v, action = p.get("FS_PILOT_TIMEOUT"), p.get("FS_PILOT_INPUT")
-    name = "FS_PILOT_TIMEOUT"
-    if v is None:
-        return Check(name, WARN, None, "not reported: how long a stale thrust lasts is unknown")
-    then = "disarms" if action == 2 else "goes neutral"
-    if action == 0:
-        return Check(name, WARN, v, "no effect while FS_PILOT_INPUT is 0")
-    if v > PILOT_TIMEOUT_WARN_S:
-        why = (
-            f"a dead topside leaves the last thrust on for {v:g} s before the vehicle {then}"
-            f" (warn above {PILOT_TIMEOUT_WARN_S:g} s)"
-        )
-        return Check(name, WARN, v, why)
-    if v < PILOT_TIMEOUT_LOW_S:
-        return Check(
-            name,
-            WARN,
-            v,
-            f"under {PILOT_TIMEOUT_LOW_S:g} s a short link stall "
-            f"already {'disarms' if action == 2 else 'cuts the thrust'}",
-        )
-    return Check(name, OK, v, f"a stale thrust lasts at most {v:g} s, then the vehicle {then}")
-
-
-_GCS_ACTIONS = {0: "off", 1: "warn only", 2: "disarm", 3: "depth hold", 4: "surface"}
-
-
-def _gcs_failsafe(p: Mapping[str, float]) -> Check:
-    v, t = p.get("FS_GCS_ENABLE"), p.get("FS_GCS_TIMEOUT")
-    name = "FS_GCS_ENABLE"
-    if v is None:
-        return Check(name, WARN, None, "not reported: no backup to the pilot-input failsafe known")
-    act = _GCS_ACTIONS.get(int(v), str(v))
-    value = f"{int(v)} ({act})" + (f", FS_GCS_TIMEOUT {t:g} s" if t is not None else "")
-    if v in (0, 1):
-        return Check(
-            name,
-            WARN,
-            value,
-            f"GCS failsafe {act}: losing the topside's heartbeat does not stop the vehicle",
-        )
-    if t is not None and t < GCS_TIMEOUT_LOW_S:
-        return Check(
-            name,
-            WARN,
-            value,
-            f"FS_GCS_TIMEOUT under {GCS_TIMEOUT_LOW_S:g} s: one or "
-            "two lost 1 Hz heartbeats trip it",
-        )
-    after = f" after {t:g} s" if t is not None else ""
-    return Check(name, OK, value, f"no topside heartbeat{after}: {act}")
-
-
 def _leak(p: Mapping[str, float]) -> Check:
     v = _int(p.get("FS_LEAK_ENABLE"))
     name = "FS_LEAK_ENABLE"
@@ -221,11 +149,20 @@ def _js_gain(p: Mapping[str, float], live: float | None) -> Check:
     return Check(name, OK, round(g, 3), f"{src} {g:g}, the gain rovlock's PI gains assume")
 
 
+def gcs_sysid_name(p: Mapping[str, float]) -> str:
+    """The vehicle's name for the GCS sysid: MAV_GCS_SYSID (ArduPilot 4.6 on, measured on
+    SITL 90700977c5), SYSID_MYGCS before; MAV_GCS_SYSID when it reported neither."""
+    return "SYSID_MYGCS" if "SYSID_MYGCS" in p and "MAV_GCS_SYSID" not in p else "MAV_GCS_SYSID"
+
+
 def _gcs_sysid(p: Mapping[str, float]) -> Check:
-    v = p.get("SYSID_MYGCS", p.get("MAV_GCS_SYSID"))
-    name = "SYSID_MYGCS"
+    name = gcs_sysid_name(p)
+    v = p.get(name)
     if v is None:
-        why = f"not reported: the vehicle may ignore sysid {ROVLOCK_SYSID}"
+        why = (
+            f"neither MAV_GCS_SYSID nor SYSID_MYGCS reported: the vehicle may ignore "
+            f"sysid {ROVLOCK_SYSID}"
+        )
         return Check(name, WARN, None, why)
     if int(v) != ROVLOCK_SYSID:
         return Check(
@@ -249,22 +186,58 @@ def _mode(mode: str) -> Check:
     return Check("mode", FAIL, mode, f"{mode}: ArduSub ignores or overrides pilot input")
 
 
-def _other_gcs(seen: bool) -> Check:
+def _other_gcs(seen: bool, sticks: tuple[int, int, str] = (0, 0, "")) -> Check:
+    """What was and was not seen of another pilot.  rovlock's socket shows another
+    station's MANUAL_CONTROL only where a router copies it there (BlueOS); ArduSub obeys
+    a pilot on any of its ports and forwards nothing between them, so the vehicle's own
+    RC_CHANNELS (lockctl.link.sticks) are the evidence where it sends them."""
+    samples, foreign, example = sticks
     if seen:
         return Check(
             "other_gcs",
             FAIL,
-            True,
-            "another ground station sends MANUAL_CONTROL: "
+            "MANUAL_CONTROL seen",
+            "another ground station's MANUAL_CONTROL reaches rovlock's link: "
             "two pilots' commands interleave at the vehicle",
         )
-    return Check("other_gcs", OK, False, "no other MANUAL_CONTROL seen on the link")
+    if foreign:
+        return Check(
+            "other_gcs",
+            FAIL,
+            f"sticks off neutral in {foreign} of {samples} RC_CHANNELS",
+            f"the vehicle applies {example} while rovlock sends neutral: another pilot "
+            "commands it (on another port: its MANUAL_CONTROL never reaches this link)",
+        )
+    if samples:
+        return Check(
+            "other_gcs",
+            OK,
+            f"none in {samples} RC_CHANNELS",
+            "no other MANUAL_CONTROL on this link, and the vehicle's sticks (RC_CHANNELS) "
+            "followed rovlock's neutral: no other pilot acted while checked",
+        )
+    return Check(
+        "other_gcs",
+        WARN,
+        "not seen on this link; RC_CHANNELS not sent",
+        "no other MANUAL_CONTROL on this link, but a pilot on another port of the "
+        "autopilot would not show here and the vehicle sends no RC_CHANNELS to check",
+    )
 
 
 def _signing(ours: bool, theirs: bool) -> Check:
+    """ArduSub with a key refuses unsigned packets on its other ports but accepts them on
+    its first serial port (MAVLink channel 0, "assumed secure, USB"; measured on SITL: an
+    unsigned DO_SET_MODE there was obeyed), the port BlueOS reaches it through."""
     value = "on" if ours and theirs else "rovlock only" if ours else "off"
     if ours and theirs:
-        return Check("signing", OK, value, "MAVLink 2 signing: only key holders command it")
+        return Check(
+            "signing",
+            WARN,
+            value,
+            "MAVLink 2 signing both ways, but ArduSub's first serial port (channel 0, the "
+            "usual BlueOS path) still takes unsigned commands",
+        )
     if ours:
         return Check(
             "signing",

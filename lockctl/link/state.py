@@ -18,6 +18,7 @@ from typing import Any
 
 from lockctl.link.base import MODE_NAMES, LinkStatus, mav
 from lockctl.link.params import ParamCache
+from lockctl.link.sticks import StickWatch
 from recorder.records import ImuRecord
 
 OTHER_GCS_NS = 5_000_000_000  # another pilot's MANUAL_CONTROL counts this long
@@ -49,6 +50,7 @@ class LinkState:
         self._acks: dict[int, int] = {}
         self._timesync: dict[int, int] = {}  # ts1 sent -> monotonic ns answered
         self._other_gcs_ns = 0
+        self.sticks = StickWatch(monotonic)  # RC_CHANNELS against rovlock's own commands
         self._was_ok = self._ever_ok = False
         self._handlers: dict[str, Callable[[Any, int], None]] = {
             "HEARTBEAT": self._heartbeat,
@@ -59,6 +61,7 @@ class LinkState:
             "TIMESYNC": self._timesync_answer,
             "NAMED_VALUE_FLOAT": self._named_value,
             "MANUAL_CONTROL": self._other_pilot,
+            "RC_CHANNELS": self.sticks.rc_channels,
         }
 
     # -- the reader thread ----------------------------------------------------------------
@@ -209,4 +212,5 @@ class LinkState:
             attitude_stamp_ns=att.stamp_ns if att else 0,
             other_gcs=self.other_gcs(),
             params=self.param_cache.values(),
+            sticks=tuple(self.sticks.evidence()),  # type: ignore[arg-type]
         )

@@ -119,8 +119,10 @@ class VehicleLink:
         if self.vehicle_signs and self._key is None:
             self.close()
             msg = (
-                f"the vehicle at {self.url} signs its MAVLink and ignores unsigned commands:"
-                " give its signing key"
+                f"the vehicle at {self.url} signs its MAVLink: give its signing key (ArduSub"
+                " refuses unsigned commands on its signed ports; its first serial port takes"
+                " them, so this one may, but rovlock does not command a signed vehicle"
+                " unsigned)"
             )
             raise LockctlError(msg)
         self._request_streams()
@@ -163,6 +165,7 @@ class VehicleLink:
 
     def _send_manual(self, cmd: tuple[int, int, int, int]) -> int:
         self.send_msg(self._conn.mav.manual_control_encode(self.rx.target[0], *cmd, 0))
+        self.rx.sticks.sent(cmd)
         self._last_manual_ns = self._mono()
         return self._last_manual_ns
 
@@ -190,7 +193,7 @@ class VehicleLink:
 
     def _hint(self) -> str:
         if self.vehicle_signs and self._key is None:
-            return " (the vehicle signs its messages and ignores unsigned ones: give its key)"
+            return " (the vehicle signs its messages and may refuse unsigned ones: give its key)"
         return ""
 
     def set_mode(self, mode: str | int, timeout_s: float = 3.0) -> None:
@@ -261,10 +264,15 @@ class VehicleLink:
             self.command_long(
                 mav.MAV_CMD_SET_MESSAGE_INTERVAL, mav.MAVLINK_MSG_ID_VFR_HUD, 2e5, timeout_s=0.5
             )
+            # the sticks the vehicle applies: evidence of another pilot (lockctl.link.sticks)
+            self.command_long(
+                mav.MAV_CMD_SET_MESSAGE_INTERVAL, mav.MAVLINK_MSG_ID_RC_CHANNELS, 2e5, timeout_s=0.5
+            )
             return
         for stream, hz in (
             (mav.MAV_DATA_STREAM_EXTRA1, self._attitude_hz),
             (mav.MAV_DATA_STREAM_EXTRA2, 5),
+            (mav.MAV_DATA_STREAM_RC_CHANNELS, 5),
         ):
             msg = self._conn.mav.request_data_stream_encode(*self.rx.target, stream, int(hz), 1)
             self.send_msg(msg)

@@ -9,14 +9,14 @@ What is modelled, and where it comes from (ArduPilot's ArduSub sources):
   PARAM_SET of JS_GAIN_DEFAULT re-latches it at once (a simulator convenience: the real vehicle
   needs a reboot or a gain button).  ArduSub has no parameter named JS_GAIN; the live gain is
   sent as NAMED_VALUE_FLOAT "PilotGain".
-- MANUAL_CONTROL is taken only from SYSID_MYGCS and only when its target is SYSID_THISMAV;
+- MANUAL_CONTROL is taken only from MAV_GCS_SYSID and only when its target is SYSID_THISMAV;
   anything else is silently ignored (``GCS_MAVLINK_Sub``).
 - Pilot-input failsafe (``failsafe.cpp``): no MANUAL_CONTROL for FS_PILOT_TIMEOUT seconds ->
   STATUSTEXT "Lost manual control", sticks to neutral, and with FS_PILOT_INPUT = 2 a disarm.
   It acts once per loss and clears when input resumes, as ArduSub does (so it also fires once
   after boot when no pilot is connected, while disarmed).  ArduSub's SITL compiles it out; this
   simulator keeps it because the controller must be tested against it.
-- GCS failsafe (``failsafe_gcs_check``): once a heartbeat from SYSID_MYGCS has been seen, none
+- GCS failsafe (``failsafe_gcs_check``): once a heartbeat from MAV_GCS_SYSID has been seen, none
   for FS_GCS_TIMEOUT seconds while armed -> STATUSTEXT "MYGCS: 255, heartbeat lost" and the
   FS_GCS_ENABLE action: 1 warn, 2 disarm (ArduSub's default), 3 ALT_HOLD; 4 (surface mode)
   is not simulated and disarms.
@@ -57,7 +57,9 @@ PARAM_INT32 = 6
 #: name -> (default, MAV_PARAM_TYPE, minimum, maximum); ArduSub's defaults.
 PARAM_SPEC: dict[str, tuple[float, int, float, float]] = {
     "SYSID_THISMAV": (1, PARAM_INT16, 1, 255),
-    "SYSID_MYGCS": (255, PARAM_INT16, 1, 255),
+    # the GCS's sysid by this firmware's name (ArduSub SITL 90700977c5: MAV_GCS_SYSID; older
+    # firmware called it SYSID_MYGCS, and had FS_BATT_ENABLE, which this one has not)
+    "MAV_GCS_SYSID": (255, PARAM_INT16, 1, 255),
     "FS_PILOT_INPUT": (2, PARAM_INT8, 0, 2),  # 0 disabled, 1 warn only, 2 disarm
     "FS_PILOT_TIMEOUT": (3.0, PARAM_REAL32, 0.1, 3.0),
     "JS_GAIN_DEFAULT": (0.5, PARAM_REAL32, 0.1, 1.0),
@@ -76,7 +78,6 @@ PARAM_SPEC: dict[str, tuple[float, int, float, float]] = {
     "FS_PRESS_ENABLE": (0, PARAM_INT8, 0, 1),
     "FS_TEMP_ENABLE": (0, PARAM_INT8, 0, 1),
     "FS_EKF_ACTION": (0, PARAM_INT8, 0, 2),
-    "FS_BATT_ENABLE": (0, PARAM_INT8, 0, 2),
     "FS_TERRAIN_ENAB": (0, PARAM_INT8, 0, 2),
     "FS_CRASH_CHECK": (0, PARAM_INT8, 0, 2),
     # the simulated 4S battery (SYS_STATUS) is measured like a BlueROV2's power sense module
@@ -220,7 +221,9 @@ class ArduSub:
         self, x: int, y: int, z: int, r: int, now_ns: int, *, sysid: int = 255, target: int = 1
     ) -> bool:
         """Take a MANUAL_CONTROL; False (and nothing changes) when ArduSub would ignore it."""
-        if sysid != int(self.params["SYSID_MYGCS"]) or target != int(self.params["SYSID_THISMAV"]):
+        if sysid != int(self.params["MAV_GCS_SYSID"]) or target != int(
+            self.params["SYSID_THISMAV"]
+        ):
             return False
         self._raw = (int(x), int(y), int(z), int(r))
         self.last_pilot_ns = now_ns
@@ -228,12 +231,13 @@ class ArduSub:
         return True
 
     def gcs_heartbeat(self, now_ns: int, *, sysid: int) -> None:
-        """A HEARTBEAT from a ground station; only SYSID_MYGCS feeds the GCS failsafe."""
-        if sysid == int(self.params["SYSID_MYGCS"]):
+        """A HEARTBEAT from a ground station; only MAV_GCS_SYSID feeds the GCS failsafe."""
+        if sysid == int(self.params["MAV_GCS_SYSID"]):
             self.last_gcs_ns = now_ns
             self.failsafe_gcs = False
 
-    def sticks(self) -> Sticks:
+    def _channels(self) -> tuple[float, float, float, float]:
+        """(throttle, yaw, forward, lateral) PWM: ArduSub's RC override of the sticks."""
         x, y, z, r = self._raw
         rpy = 0.4 * self.gain
         thr = 0.8 * self.gain * self.params["JS_THR_GAIN"]
@@ -242,7 +246,16 @@ class ArduSub:
             return _clamp(round(v), 1100, 1900)
 
         ch_thr = pwm(z * thr + 1500 - 500 * thr)
-        ch_yaw, ch_fwd, ch_lat = pwm(r * rpy + 1500), pwm(x * rpy + 1500), pwm(y * rpy + 1500)
+        return ch_thr, pwm(r * rpy + 1500), pwm(x * rpy + 1500), pwm(y * rpy + 1500)
+
+    def rc_channels(self) -> tuple[int, ...]:
+        """RC_CHANNELS 1-8 as ArduSub reports them: the pilot's overrides (3 throttle,
+        4 yaw, 5 forward, 6 lateral; 1 pitch, 2 roll, 7, 8 centred), whoever sent them."""
+        thr, yaw, fwd, lat = (int(v) for v in self._channels())
+        return (1500, 1500, thr, yaw, fwd, lat, 1500, 1500)
+
+    def sticks(self) -> Sticks:
+        ch_thr, ch_yaw, ch_fwd, ch_lat = self._channels()
         return Sticks(
             forward=(ch_fwd - 1500) / 400.0,
             lateral=(ch_lat - 1500) / 400.0,
@@ -309,7 +322,7 @@ class ArduSub:
         if self.failsafe_gcs:
             return
         self.failsafe_gcs = True
-        gcs = int(self.params["SYSID_MYGCS"])
+        gcs = int(self.params["MAV_GCS_SYSID"])
         self._texts.append((SEVERITY_WARNING, f"MYGCS: {gcs}, heartbeat lost"))
         if action == 3:
             self._pending_mode = MODES["ALT_HOLD"]

@@ -24,6 +24,7 @@ DEFAULT_RATES_HZ: dict[int, float] = {
     mav.MAVLINK_MSG_ID_SCALED_PRESSURE2: 2.0,
     mav.MAVLINK_MSG_ID_SYS_STATUS: 2.0,
     mav.MAVLINK_MSG_ID_NAMED_VALUE_FLOAT: 1.0,
+    mav.MAVLINK_MSG_ID_RC_CHANNELS: 4.0,  # the pilot's sticks as the vehicle applies them
 }
 #: what AUTOPILOT_VERSION reports: the ArduSub release whose behaviour is modelled
 ARDUSUB_VERSION = (4, 1, 2)
@@ -54,6 +55,7 @@ STREAMS: dict[int, tuple[int, ...]] = {
     mav.MAV_DATA_STREAM_EXTRA1: (mav.MAVLINK_MSG_ID_ATTITUDE,),
     mav.MAV_DATA_STREAM_EXTRA2: (mav.MAVLINK_MSG_ID_VFR_HUD,),
     mav.MAV_DATA_STREAM_EXTRA3: (mav.MAVLINK_MSG_ID_NAMED_VALUE_FLOAT,),
+    mav.MAV_DATA_STREAM_RC_CHANNELS: (mav.MAVLINK_MSG_ID_RC_CHANNELS,),
 }
 
 
@@ -112,6 +114,11 @@ def send_telemetry(
         enc.sys_status_send(ss, ss, ss, 150, 16000, 250, 90, 0, 0, 0, 0, 0, 0)
     elif msg_id == mav.MAVLINK_MSG_ID_NAMED_VALUE_FLOAT:
         enc.named_value_float_send(boot_ms, b"PilotGain", float(ap.gain))
+    elif msg_id == mav.MAVLINK_MSG_ID_RC_CHANNELS:
+        with lock:
+            ch = ap.rc_channels()
+        unused = [65535] * 10  # channels 9-18: not present
+        enc.rc_channels_send(boot_ms, 8, *ch, *unused, 255)
     elif msg_id == mav.MAVLINK_MSG_ID_AUTOPILOT_VERSION:
         # flight_sw_version: major, minor, patch, FIRMWARE_VERSION_TYPE_OFFICIAL (255)
         major, minor, patch = ARDUSUB_VERSION

@@ -34,6 +34,7 @@ GOOD = Measured(
     signing=True,
     vehicle_signs=True,
     pilot_gain=0.5,
+    sticks=(6, 0, ""),  # six RC_CHANNELS followed rovlock's neutral
 )
 
 
@@ -53,9 +54,13 @@ def test_pilot_input_failsafe_judgements() -> None:
     assert status_of(SUB_DEFAULTS, FS_PILOT_TIMEOUT=1.0)["FS_PILOT_TIMEOUT"] == OK
     assert status_of(SUB_DEFAULTS, FS_PILOT_TIMEOUT=1.01)["FS_PILOT_TIMEOUT"] == WARN
     assert status_of(SUB_DEFAULTS, FS_PILOT_TIMEOUT=0.2)["FS_PILOT_TIMEOUT"] == WARN  # too short
-    assert status_of(SUB_DEFAULTS, FS_PILOT_INPUT=0)["FS_PILOT_INPUT"] == FAIL
+    # off, the GCS failsafe still disarms after FS_GCS_TIMEOUT; with depth hold nothing does
+    assert status_of(SUB_DEFAULTS, FS_PILOT_INPUT=0)["FS_PILOT_INPUT"] == WARN
+    assert status_of(SUB_DEFAULTS, FS_PILOT_INPUT=0, FS_GCS_ENABLE=3)["FS_PILOT_INPUT"] == FAIL
     assert status_of(SUB_DEFAULTS, FS_PILOT_INPUT=1)["FS_PILOT_INPUT"] == WARN
     with_everything_right = status_of(SUB_DEFAULTS, FS_PILOT_TIMEOUT=1.0)
+    # signing never is: ArduSub's first serial port takes unsigned commands with a key set
+    assert with_everything_right.pop("signing") == WARN
     assert set(with_everything_right.values()) == {OK}, with_everything_right
 
 
@@ -148,7 +153,7 @@ def test_check_and_set_against_the_simulator(sim_url: str, tmp_path: Path) -> No
     assert by_name(out["checks"])["FS_PILOT_TIMEOUT"]["status"] == OK
     assert out["params"]["FS_PILOT_TIMEOUT"] == 1.0
 
-    res = rovlock(*base, "--set", "FS_PILOT_INPUT=0", "--arm")
+    res = rovlock(*base, "--set", "FS_PILOT_INPUT=0", "--set", "FS_GCS_ENABLE=0", "--arm")
     assert res.returncode == 1, res.stderr
     out = json.loads(res.stdout)
     assert by_name(out["checks"])["FS_PILOT_INPUT"]["status"] == FAIL and out["check"] == FAIL
@@ -210,6 +215,7 @@ class _Engine:
 
     def __init__(self, fail: bool) -> None:
         params = {**SUB_DEFAULTS, "FS_PILOT_INPUT": 0.0 if fail else 2.0}
+        params["FS_GCS_ENABLE"] = 0.0 if fail else 2.0  # nothing disarms a dead topside's
         self.preflight = type("P", (), {"checks": lambda _self: evaluate(params, GOOD)})()
         self.calls: list[str] = []
 

@@ -24,7 +24,7 @@ def armed(params: dict[str, float] | None = None, mode: str = "MANUAL") -> ArduS
 def test_defaults_are_ardusubs() -> None:
     ap = ArduSub()
     assert ap.mode == MODES["MANUAL"] and not ap.armed
-    assert ap.params["SYSID_MYGCS"] == 255 and ap.params["FS_PILOT_TIMEOUT"] == 3.0
+    assert ap.params["MAV_GCS_SYSID"] == 255 and ap.params["FS_PILOT_TIMEOUT"] == 3.0
     assert ap.gain == 0.5
     with pytest.raises(LockctlError, match="NOPE"):
         ArduSub({"NOPE": 1})
@@ -67,7 +67,7 @@ def test_manual_control_only_from_the_gcs_for_us() -> None:
     assert not ap.manual_control(1000, 0, 500, 0, 1, sysid=200)
     assert not ap.manual_control(1000, 0, 500, 0, 1, sysid=255, target=2)
     assert ap.output(LEVEL, 0.005, 2).surge == 0.0
-    assert ap.set_param("SYSID_MYGCS", 200)
+    assert ap.set_param("MAV_GCS_SYSID", 200)
     assert ap.manual_control(1000, 0, 500, 0, 3, sysid=200)
     assert ap.output(LEVEL, 0.005, 4).surge > 0.0
 

@@ -269,7 +269,7 @@ def test_parameters_read_by_name_index_and_list(rig) -> None:
         if m is not None:
             seen[m.param_id] = m.param_value
     assert len(seen) == pv.param_count
-    assert seen["SYSID_MYGCS"] == 255 and seen["JS_GAIN_DEFAULT"] == pytest.approx(0.5)
+    assert seen["MAV_GCS_SYSID"] == 255 and seen["JS_GAIN_DEFAULT"] == pytest.approx(0.5)
     gain = wait_msg(gcs, "NAMED_VALUE_FLOAT", cond=lambda m: m.name == "PilotGain")
     assert gain is not None and gain.value == pytest.approx(0.5)
 

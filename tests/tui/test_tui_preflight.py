@@ -18,7 +18,7 @@ from lockctl.tui.screens.preflight import PreflightScreen
 PARAMS = {
     "FS_PILOT_INPUT": 0.0,
     "FS_PILOT_TIMEOUT": 3.0,
-    "FS_GCS_ENABLE": 2.0,
+    "FS_GCS_ENABLE": 0.0,  # with FS_PILOT_INPUT 0: nothing stops a dead topside's thrust
     "FS_GCS_TIMEOUT": 5.0,
     "FS_LEAK_ENABLE": 1.0,
     "SYSID_MYGCS": 255.0,
@@ -33,7 +33,13 @@ class Checks:
         self.params = params
 
     def checks(self):
-        m = Measured(mode="MANUAL", heartbeat_hz=1.0, link_ok=True, round_trips_s=[0.001])
+        m = Measured(
+            mode="MANUAL",
+            heartbeat_hz=1.0,
+            link_ok=True,
+            round_trips_s=[0.001],
+            sticks=(4, 0, ""),  # the vehicle's RC_CHANNELS followed rovlock's neutral
+        )
         return evaluate(self.params, m)
 
 
@@ -57,7 +63,7 @@ async def test_panel_line_list_on_p_and_before_arming(engine: FakeEngine) -> Non
         await pilot.pause(0.1)
         shown = text_of(app)
         assert "FAIL FS_PILOT_INPUT = 0" in shown and "WARN FS_PILOT_TIMEOUT = 3.0" in shown
-        assert "pilot-input failsafe off: a killed or hung topside" in shown
+        assert "pilot-input failsafe off and no GCS failsafe that disarms" in shown
         assert "OK   mode = MANUAL" in shown and "WARN signing = off" in shown
         await pilot.press("escape")
         await wait_for(pilot, lambda: app.screen is app.main, what="back")
@@ -65,14 +71,17 @@ async def test_panel_line_list_on_p_and_before_arming(engine: FakeEngine) -> Non
         await wait_for(pilot, lambda: isinstance(app.screen, ConfirmScreen), what="confirm")
         question = app.screen.question
         assert "PREFLIGHT FAIL" in question and "fail FS_PILOT_INPUT" in question
-        assert "until someone disarms" in question and "- warn: signing" in question
+        assert "until someone disarms" in question and "topside_loss" in question
+        assert question.splitlines()[-1] == "- warn: FS_GCS_ENABLE, signing"
         await pilot.press("n")
         await wait_for(pilot, lambda: app.screen is app.main, what="back")
     assert not engine.called("arm")
 
 
 async def test_all_ok_shows_no_line(engine: FakeEngine) -> None:
-    engine.preflight = Checks({**PARAMS, "FS_PILOT_INPUT": 2.0, "FS_PILOT_TIMEOUT": 1.0})
+    engine.preflight = Checks(
+        {**PARAMS, "FS_PILOT_INPUT": 2.0, "FS_PILOT_TIMEOUT": 1.0, "FS_GCS_ENABLE": 2.0}
+    )
     app = make_app(engine.config, engine=engine, camera_fps=50.0, poll_hz=50.0)
     async with app.run_test(size=(80, 24)) as pilot:
         await ready(pilot, engine)
