@@ -88,7 +88,13 @@ class Watchdog:
                         self._core_lock.release()
                     if kind == "disk_error":
                         self._recorder.finish()
-                # else: a tracker update holds the core lock; the next check records it
+                else:
+                    # a tracker update holds the core lock: a plugin's is cancelled (its
+                    # frame fails as "timeout", naming this failsafe); the next check or
+                    # that step records the end of the lock
+                    run = self._core.run
+                    if run is not None:
+                        run.cancel(f"the {kind} failsafe")
         elif lost_now:  # not locked: no failsafe to act, the loss is still recorded
             self._recorder.submit(event(self._clock(), "link_lost", -1, heartbeat_age_s=age))
         # alerts last: a snapshot that shows one already shows the neutral and the state

@@ -53,7 +53,7 @@ async def test_live_without_the_key_is_refused_as_lock_refuses(signing_sim, tmp_
         await wait_for(pilot, lambda: app.main.local_alerts, timeout=40, what="the refusal")
         alert = " ".join(app.main.local_alerts)
         # the very words `rovlock lock` ends with for the same vehicle
-        assert f"the vehicle at {url} signs its MAVLink and ignores unsigned commands" in alert
+        assert f"the vehicle at {url} signs its MAVLink: give its signing key" in alert
         assert not app.started
         await pilot.press("q")
         await wait_for(pilot, lambda: not app.is_running, timeout=20, what="exit")
