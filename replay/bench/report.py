@@ -138,6 +138,37 @@ def load_costs(path: Path) -> dict[str, Any]:
     }
 
 
+def _measure(name: str, frames: list[Any], box: Any) -> float:
+    """Median update ms of ``name`` in its host (a plugin in its worker process, under the
+    deadline): a tracker that fails is measured on its updates before the failure (a
+    timeout on the very first counts as the deadline); its runs then fail with the
+    reason, not the whole bench."""
+    from lockctl.errors import LockctlError
+    from lockctl.trackers.isolation import DEADLINE_S, host_tracker
+    from lockctl.trackers.protocol import TIMEOUT
+
+    try:
+        tr = host_tracker(name)
+        tr.init(frames[0], box)
+    except LockctlError:
+        return 0.0  # it cannot start: each of its runs says why
+    times: list[float] = []
+    try:
+        for f in frames[1:]:
+            t0 = time.perf_counter_ns()
+            tr.update(f)
+            took = (time.perf_counter_ns() - t0) / 1e6
+            if tr.failure:
+                times = times or ([DEADLINE_S * 1e3] if tr.failure == TIMEOUT else [])
+                break
+            times.append(took)
+    finally:
+        close = getattr(tr, "close", None)
+        if callable(close):
+            close()
+    return round(statistics.median(times[3:] or times), 3) if times else 0.0
+
+
 def measure_costs(trackers: list[str], n_frames: int = 40) -> dict[str, Any]:
     """Median update ms of each tracker on simulator frames (structure, no disturbance,
     the vehicle holding still), single-threaded OpenCV as in the runs, on this machine."""
@@ -145,7 +176,6 @@ def measure_costs(trackers: list[str], n_frames: int = 40) -> dict[str, Any]:
 
     from lockctl.sim.config import SimConfig
     from lockctl.sim.lockstep import Lockstep
-    from lockctl.trackers.factory import create_tracker
     from lockctl.video.frames import decode_jpeg, encode_jpeg
 
     sim = Lockstep(SimConfig(object="s", disturbance="no", seed=0))
@@ -167,14 +197,7 @@ def measure_costs(trackers: list[str], n_frames: int = 40) -> dict[str, Any]:
             if name == "truth":
                 costs[name] = 0.0
                 continue
-            tr = create_tracker(name)
-            tr.init(frames[0], box)
-            times = []
-            for f in frames[1:]:
-                t0 = time.perf_counter_ns()
-                tr.update(f)
-                times.append((time.perf_counter_ns() - t0) / 1e6)
-            costs[name] = round(statistics.median(times[3:] or times), 3)
+            costs[name] = _measure(name, frames, box)
     finally:
         cv2.setNumThreads(threads)
     return {
