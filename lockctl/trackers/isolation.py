@@ -39,7 +39,7 @@ import numpy as np
 
 from lockctl.errors import LockctlError
 from lockctl.geometry import Box
-from lockctl.trackers.protocol import EXCEPTION, TIMEOUT
+from lockctl.trackers.protocol import EXCEPTION, TIMEOUT, UnrecordableError
 
 #: an update past this many seconds fails as ``timeout`` (``--tracker-deadline``)
 DEADLINE_S = 1.0
@@ -177,6 +177,8 @@ class IsolatedTracker:
                 raise LockctlError(msg) from None
             raise
         kind, value = answer
+        if kind == "unrecordable":  # its params or seeds cannot be recorded: bad input
+            raise UnrecordableError(str(value))
         if kind == "error":  # the plugin's own LockctlError or exception, one line
             raise LockctlError(str(value))
         if kind == "fault":

@@ -51,6 +51,12 @@ PLUGIN_REASONS = (EXCEPTION, MALFORMED, TIMEOUT)
 MAX_SEED = 2**31 - 1
 
 
+class UnrecordableError(LockctlError):
+    """A tracker's params or seeds that cannot be recorded (NaN or an infinity, a seed
+    OpenCV cannot take, a property that raises): bad input, refused before anything is
+    recorded, wherever the tracker runs (a plugin's worker process says it as such)."""
+
+
 @runtime_checkable
 class TrackerProtocol(Protocol):
     """What rovlock calls on a tracker (the optional attributes are read with getattr)."""
@@ -181,18 +187,18 @@ class Tracker:
             params = self.params
         except Exception as exc:  # noqa: BLE001 - a plugin's fault, said in one line
             msg = f"tracker {self.name}: its params raised {one_line(exc)}"
-            raise LockctlError(msg) from None
+            raise UnrecordableError(msg) from None
         check_finite(params, f"tracker {self.name}")
         try:
             own = getattr(self.impl, "seeds", None)
         except Exception as exc:  # noqa: BLE001 - as for params
             msg = f"tracker {self.name}: its seeds raised {one_line(exc)}"
-            raise LockctlError(msg) from None
+            raise UnrecordableError(msg) from None
         if own is None:
             return
         if not isinstance(own, dict):
             msg = f"tracker {self.name}: seeds is {type(own).__name__}, not a dict of name: int"
-            raise LockctlError(msg)
+            raise UnrecordableError(msg)
         for key, value in own.items():
             if (
                 isinstance(value, bool)
@@ -203,7 +209,7 @@ class Tracker:
                     f"tracker {self.name}: seed {key!r} is {value!r:.40}, not a whole "
                     f"number from 0 to {MAX_SEED}"
                 )
-                raise LockctlError(msg)
+                raise UnrecordableError(msg)
 
     @property
     def fixed_scale(self) -> bool | None:
@@ -289,4 +295,4 @@ def check_finite(params: Any, where: str) -> None:
             f"{where}: parameter {found} is not a finite number; NaN and infinity cannot "
             "be recorded (JSON has neither)"
         )
-        raise LockctlError(msg)
+        raise UnrecordableError(msg)

@@ -43,6 +43,7 @@ class _Server:
     def handle(self, what: str, payload: Any) -> tuple[str, Any]:
         from lockctl.errors import LockctlError
         from lockctl.geometry import Box
+        from lockctl.trackers.protocol import UnrecordableError
 
         try:
             if what == "start":
@@ -63,6 +64,8 @@ class _Server:
                 t = self.tracker
                 return "ok", (bool(ok), tuple(float(v) for v in box), t.failure, t.error)
             return "fault", f"unknown request {what!r}"
+        except UnrecordableError as exc:
+            return "unrecordable", str(exc)
         except LockctlError as exc:
             return "error", str(exc)
         except BaseException as exc:  # noqa: BLE001 - SystemExit, KeyboardInterrupt too

@@ -145,11 +145,13 @@ def _measure(name: str, frames: list[Any], box: Any) -> float:
     reason, not the whole bench."""
     from lockctl.errors import LockctlError
     from lockctl.trackers.isolation import DEADLINE_S, host_tracker
-    from lockctl.trackers.protocol import TIMEOUT
+    from lockctl.trackers.protocol import TIMEOUT, UnrecordableError
 
     try:
         tr = host_tracker(name)
         tr.init(frames[0], box)
+    except UnrecordableError:
+        raise  # bad input (NaN params, bad seeds): the bench refuses before it writes
     except LockctlError:
         return 0.0  # it cannot start: each of its runs says why
     times: list[float] = []
