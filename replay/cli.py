@@ -93,6 +93,7 @@ def register(subparsers: Any) -> None:
             help="... for longer than S seconds of recorded time [3]",
         )
         p.add_argument("--no-progress", action="store_true", help="no progress bar")
+        add_discarded_option(p)
         p.set_defaults(func=run_replay)
     if "report" not in subparsers.choices:
         r = subparsers.add_parser(
@@ -105,7 +106,16 @@ def register(subparsers: Any) -> None:
             formatter_class=argparse.RawDescriptionHelpFormatter,
         )
         r.add_argument("dir", metavar="DIR", help="a folder written by rovlock replay")
+        add_discarded_option(r)
         r.set_defaults(func=run_report)
+
+
+def add_discarded_option(parser: argparse.ArgumentParser) -> None:
+    parser.add_argument(
+        "--include-discarded",
+        action="store_true",
+        help="also the runs discarded on a campaign's verdict card (left out by default)",
+    )
 
 
 def add_parallel_options(
@@ -190,6 +200,13 @@ def _plan(args: argparse.Namespace, warn: list[str]) -> tuple[list[Any], list[An
     files, notes = find_recordings(args.paths)
     warn.extend(notes)
     explicit = {Path(p).resolve() for p in args.paths if Path(p).is_file()}
+    if not getattr(args, "include_discarded", False):  # named files: the user asked for them
+        from replay.discarded import split_discarded
+
+        _, thrown = split_discarded(f for f in files if f.resolve() not in explicit)
+        for f in thrown:
+            warn.append(f"{f.name} left out: discarded on its verdict card (--include-discarded)")
+        files = [f for f in files if f not in thrown]
     crit = FailCriterion(reinit=bool(args.reinit))
     if args.error_bound is not None or args.hold is not None:
         kw = {"error_bound": args.error_bound, "hold_s": args.hold}
@@ -356,7 +373,14 @@ def run_report(args: argparse.Namespace) -> int:
     from replay.report.results import rebuild_report
 
     out = Path(args.dir)
-    written = rebuild_report(out)
+    left_out: list[str] = []
+    written = rebuild_report(out, include_discarded=args.include_discarded, left_out=left_out)
+    for name in left_out:
+        print(
+            f"rovlock report: note: {name} left out: discarded on its verdict card "
+            "(--include-discarded)",
+            file=sys.stderr,
+        )
     print((out / "table.md").read_text(encoding="utf-8"))
     print(f"rebuilt {', '.join(str(p) for p in written)}")
     return 0

@@ -31,6 +31,7 @@ COMMANDS: dict[str, str] = {
     "lock": "lockctl.cli.lock",
     "vehicle": "lockctl.cli.vehicle",
     "live": "lockctl.tui.cli",
+    "plan": "lockctl.cli.plan",
     "export": "replay.export.cli",
     "dataset": "replay.dataset.cli",
     "replay": "replay.cli",

@@ -86,11 +86,13 @@ class Engine(Runtime):
             receive=getattr(source, "metadata", None),  # RTP: jitter window, policy, counters
         )
 
-    def stop_lock(self) -> None:
-        """Neutral, state idle, recording finished."""
+    def stop_lock(self, reason: str = "operator") -> None:
+        """Neutral, state idle, recording finished.  ``reason`` goes into the lock_stop
+        event (``planned``: a campaign's lock at its planned duration)."""
         with self._core_lock:
             self._thruster.neutral()
-            self._recorder.emit(self._core.unlock(self._clock(), frame_seq=self._last_seq()))
+            out = self._core.unlock(self._clock(), reason=reason, frame_seq=self._last_seq())
+            self._recorder.emit(out)
         self._recorder.finish()
 
     def estop(self) -> None:
@@ -160,8 +162,16 @@ class Engine(Runtime):
                 self.sim.set_disturbance(disturbance)
             self.config = replace(self.config, object=object, disturbance=disturbance)
 
-    def mark(self, text: str) -> None:
-        self._recorder.submit(event(self._clock(), "mark", self._last_seq(), text=text))
+    def mark(self, text: str, **detail: Any) -> None:
+        """A ``mark`` event in the recording: ``text`` and any JSON ``detail`` (a campaign's
+        push: ``step``, ``cue_to_key_s``)."""
+        self._recorder.submit(event(self._clock(), "mark", self._last_seq(), text=text, **detail))
+
+    def restart_disturbance(self) -> None:
+        """With the simulator, its disturbance schedule starts again now (a campaign's
+        lock: the pole's pushes then follow the cues, lockctl.protocol); no-op otherwise."""
+        if self.sim is not None:
+            self.sim.set_disturbance(self.config.disturbance)
 
     def truth_box(self) -> Box | None:
         """The simulator's true target box now (None with a real vehicle or out of view)."""

@@ -11,6 +11,7 @@ from __future__ import annotations
 import math
 from dataclasses import dataclass, fields
 
+from lockctl import protocol
 from lockctl.errors import LockctlError
 
 OBJECTS = ("s", "l")
@@ -51,11 +52,12 @@ class SimConfig:
     start_depth_m: float | None = None
     # The schedule: the first disturbance starts here; then each push lasts
     # push_duration_s and is followed by push_pause_s of quiet.
-    disturb_start_s: float = 5.0
-    push_duration_s: float = 1.5
-    push_pause_s: float = 4.0
-    push_distance_m: float = 0.30
-    push_angle_deg: float = 30.0
+    # (the protocol's values: lockctl.protocol, also cued to the operator by rovlock live)
+    disturb_start_s: float = protocol.DISTURB_START_S
+    push_duration_s: float = protocol.PUSH_DURATION_S
+    push_pause_s: float = protocol.PUSH_PAUSE_S
+    push_distance_m: float = protocol.PUSH_DISTANCE_M
+    push_angle_deg: float = protocol.PUSH_ANGLE_DEG
     # A slow, seeded, horizontal water current (pool circulation); its speed
     # wanders between 0.5 and 1.0 times this value.
     current_mps: float = 0.03

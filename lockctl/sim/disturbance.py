@@ -33,13 +33,12 @@ from typing import NamedTuple
 
 import numpy as np
 
+from lockctl.protocol import PHASES, push_steps
 from lockctl.sim.config import SimConfig
 from lockctl.sim.physics import VehicleParams, VehicleState, Wrench, wrap_pi
 
-PHASES = ("yaw+", "yaw-", "surge+", "surge-", "sway+", "sway-", "heave+", "heave-")
-"""The paper's push sequence, in order; these strings are the ground truth's ``phase``."""
+__all__ = ["PHASES", "Current", "Disturbance", "Push"]
 
-_SIGN = {"+": 1.0, "-": -1.0}
 _FORCE_CAP = 2.5  # the pole's force limit, in multiples of the axis' maximum thrust
 _LAG = {"yaw": math.radians(3.0), "other": 0.06}  # tip-to-vehicle lag at full thrust
 
@@ -114,19 +113,23 @@ class Disturbance:
             k = min(2.0 * p.max_effort / lag, p.mass * (0.5 / dt) ** 2)
             c = 2.0 * math.sqrt(k * p.mass)
             self._contacts[axis] = _Contact(k, c, _FORCE_CAP * p.max_effort)
+        # the one schedule (lockctl.protocol), also cued to the operator by rovlock live;
+        # severity scales the pushes (docs/sim-world.md)
         dur_ns = round(config.push_duration_s * 1e9)
         step_ns = dur_ns + round(config.push_pause_s * 1e9)
         start = origin_ns + round(config.disturb_start_s * 1e9)
-        pushes = []
-        for i, phase in enumerate(PHASES):
-            size = config.severity * (  # severity scales the pushes (docs/sim-world.md)
-                math.radians(config.push_angle_deg)
-                if phase.startswith("yaw")
-                else config.push_distance_m
-            )
-            begin = start + i * step_ns
-            pushes.append(Push(phase, begin, begin + dur_ns, _SIGN[phase[-1]] * size))
-        self.pushes = tuple(pushes)
+        steps = push_steps(
+            start_s=config.disturb_start_s,
+            duration_s=config.push_duration_s,
+            pause_s=config.push_pause_s,
+            distance_m=config.push_distance_m,
+            angle_deg=config.push_angle_deg,
+            severity=config.severity,
+        )
+        self.pushes = tuple(
+            Push(s.name, start + i * step_ns, start + i * step_ns + dur_ns, s.size)
+            for i, s in enumerate(steps)
+        )
 
     @property
     def end_ns(self) -> int:

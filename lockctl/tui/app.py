@@ -30,6 +30,8 @@ from lockctl.core.control import Gains
 from lockctl.core.geometry import Box
 from lockctl.engine.api import EngineAPI
 from lockctl.engine.config import EngineConfig
+from lockctl.tui.campaign import CampaignDriver
+from lockctl.tui.campaign_app import CampaignMixin
 from lockctl.tui.graphics import DEFAULT_CELL, Detection
 from lockctl.tui.graphics import detect as detect_graphics
 from lockctl.tui.messages import CommandDone, EngineFailed, EngineStarted, FrameReady
@@ -47,7 +49,7 @@ POLL_HZ = 10.0
 HALFBLOCK = Detection("halfblock", DEFAULT_CELL, "default")
 
 
-class RovlockApp(App[int]):
+class RovlockApp(CampaignMixin, App[int]):
     CSS_PATH = "rovlock.tcss"
     TITLE = "rovlock live"
     ENABLE_COMMAND_PALETTE = False
@@ -68,8 +70,15 @@ class RovlockApp(App[int]):
         camera_fps: float = CAMERA_FPS,
         poll_hz: float = POLL_HZ,
         graphics: Detection = HALFBLOCK,
+        campaign_duration_s: float | None = None,
     ) -> None:
         super().__init__()
+        #: the campaign when the output folder has a plan (lockctl/tui/campaign.py);
+        #: ``campaign_duration_s`` shortens its planned runs (tests)
+        self.campaign = CampaignDriver.for_folder(
+            Path(config.out_dir), duration_s=campaign_duration_s
+        )
+        self.card_shown = 0
         self.config = config
         self.engine = engine
         self.camera_fps = camera_fps
@@ -131,6 +140,7 @@ class RovlockApp(App[int]):
             self.main.show_alerts()
             return
         self.main.show(snap)
+        self.campaign_poll(snap)
 
     @work(thread=True, group="frames")
     def _frame_feed(self) -> None:
@@ -179,6 +189,7 @@ class RovlockApp(App[int]):
         if message.action == "start_lock":
             self.main.camera.draft = None
             self.main.camera.refresh()
+            self.campaign_lock_started()
         done = {
             "stop_lock": "Lock stopped: neutral, recording finished",
             "arm": "Armed",
@@ -334,6 +345,8 @@ class RovlockApp(App[int]):
         self.push_screen(RecordingsScreen(self.out_dir))
 
     def mark(self) -> None:
+        if self.campaign_mark():  # a cued step of the protocol, named in the recording
+            return
         self.marks += 1
         self.engine_call("mark", partial(self.engine.mark, f"operator mark {self.marks}"))
         self.notify(f"Mark {self.marks} recorded")

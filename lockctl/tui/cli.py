@@ -44,8 +44,26 @@ def register(subparsers: Any) -> None:
 
 
 def build_config(args: argparse.Namespace) -> EngineConfig:
-    """The EngineConfig for these arguments (one-line LockctlError on a bad option)."""
-    return session_config(args)
+    """The EngineConfig for these arguments (one-line LockctlError on a bad option).
+
+    With a plan in ``--out`` (``rovlock plan init``) the session picks the campaign up:
+    it starts on the plan's next cell (its tracker, object and series); a plan that does
+    not read, or names a tracker rovlock cannot run, is one line and exit 2."""
+    from dataclasses import replace
+
+    from lockctl.cli.plan import open_campaign
+    from lockctl.engine.config import validate_config
+    from recorder.campaign import campaign_state
+
+    cfg = session_config(args)
+    plan = open_campaign(cfg.out_dir)
+    if plan is None:
+        return cfg
+    nxt = campaign_state(cfg.out_dir, plan).next
+    if nxt is not None:
+        cfg = replace(cfg, disturbance=nxt.disturbance, object=nxt.object, tracker=nxt.tracker)
+        validate_config(cfg)
+    return cfg
 
 
 def run(args: argparse.Namespace) -> int:

@@ -87,7 +87,9 @@ def run(args: argparse.Namespace) -> int:
         manifest = index_dataset(args.dir, force=args.force, info=info)
         rows = manifest["recordings"]
         failed = sum(1 for r in rows if r.get("fail"))
-        print(f"indexed {len(rows)} recordings ({failed} FAIL) in {args.dir}")
+        thrown = sum(1 for r in rows if r.get("discarded"))
+        out = f", {thrown} discarded on the verdict card" if thrown else ""
+        print(f"indexed {len(rows)} recordings ({failed} FAIL{out}) in {args.dir}")
         for name in (MANIFEST_JSON, MANIFEST_CSV, CROISSANT_FILE, LAYOUT_FILE, DATASHEET):
             print(f"  wrote {args.dir / name}")
         for warning in manifest.get("warnings", []):
@@ -102,11 +104,45 @@ def run(args: argparse.Namespace) -> int:
     problems, count = check_dataset(args.dir)
     for problem in problems:
         print(f"PROBLEM {problem}")
+    for line in plan_completeness(args.dir):
+        print(line)
     if problems:
         print(f"{len(problems)} problem(s) in {args.dir} ({count} recordings)")
         return 1
     print(f"ok: {count} recordings in {args.dir}, no problems")
     return 0
+
+
+def plan_completeness(folder: Path) -> list[str]:
+    """With a campaign plan in ``folder``: how complete the dataset is against it (lines
+    to print; a campaign not finished is reported, not a problem of the files)."""
+    from recorder.campaign import campaign_state
+    from recorder.errors import RecorderError
+    from recorder.plan import load_plan
+    from replay.errors import ReplayError
+
+    try:
+        plan = load_plan(folder)
+    except RecorderError as exc:
+        raise ReplayError(str(exc)) from None
+    if plan is None:
+        return []
+    state = campaign_state(folder, plan)
+    doc = state.to_json()
+    lines = [
+        f"plan: {doc['runs_done']} of {doc['runs_wanted']} planned runs done, "
+        f"{sum(1 for c in state.cells if not c.missing)} of {len(state.cells)} cells complete"
+    ]
+    for c in state.cells:
+        bits = [f"{c.missing} missing"] if c.missing else []
+        bits += [f"{len(c.of(k))} {k}" for k in ("failed", "discarded") if c.of(k)]
+        bits += [f"{len(c.parts)} .part"] if c.parts else []
+        if bits:
+            lines.append(
+                f"  plan: {c.name}: {len(c.of('done'))}/{c.wanted} done, {', '.join(bits)}"
+            )
+    lines += [f"  plan: {name} is no cell of the plan" for name in state.outside]
+    return lines
 
 
 def publish_info(args: argparse.Namespace) -> PublishInfo:

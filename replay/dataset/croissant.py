@@ -105,6 +105,7 @@ MANIFEST_TYPES = {
     "lock_segments": "sc:Integer",
     "processed_frames": "sc:Integer",
     "fail": "sc:Boolean",
+    "discarded": "sc:Boolean",
     "first_failed_frame": "sc:Integer",
     "median_position_error_px": "sc:Float",
     "median_yaw_error_rad": "sc:Float",

@@ -42,12 +42,16 @@ MANIFEST_NOTES = (
     ("median_yaw_error_rad", "median |dYaw| over the processed frames"),
     ("drops", "records the recorder had to drop (queue full); normally 0"),
     ("operator", "who ran the session (the session metadata's operator name)"),
+    ("discarded", "true: discarded on the campaign's verdict card (kept on disk, not reported)"),
 )
 
 
 def _results_table(rows: list[dict[str, Any]]) -> str:
     from replay.report.tables import build_summary, paper_table, to_markdown
 
+    rows = [r for r in rows if not r.get("discarded")] or rows[:0]
+    if not rows:
+        return "(every run was discarded on its verdict card)\n"
     summary = build_summary(
         [
             {
@@ -58,7 +62,7 @@ def _results_table(rows: list[dict[str, Any]]) -> str:
                 "tracker": r.get("tracker") or "?",
                 "fail": bool(r.get("fail")),
             }
-            for r in rows
+            for r in rows  # those discarded on the verdict card are not results
         ]
     )
     for col in ("median_position_error_px", "median_yaw_error_rad"):

@@ -42,6 +42,7 @@ MANIFEST_COLUMNS = (
     "drops",
     "note",
     "operator",
+    "discarded",
 )
 
 
@@ -215,6 +216,9 @@ def summarize(folder: Path, path: Path) -> dict[str, Any]:
     else:
         row.update(lock_segments=0, processed_frames=0, fail=False)
         notes.append("no camera topic")
+    from replay.discarded import discarded_in
+
+    row["discarded"] = path.name in discarded_in(path.parent)  # the verdict card's discard
     row["sha256"] = sha256_file(path)
     row["bytes"] = path.stat().st_size
     row["note"] = "; ".join(dict.fromkeys(notes))

@@ -113,17 +113,26 @@ def write_report(out_dir: Path, summary: pd.DataFrame, frames: pd.DataFrame) -> 
     return [md, tex, *write_plots(frames, summary, out_dir), *write_stats(out_dir, summary)]
 
 
-def rebuild_report(out_dir: Path) -> list[Path]:
+def rebuild_report(
+    out_dir: Path, *, include_discarded: bool = False, left_out: list[str] | None = None
+) -> list[Path]:
     """``rovlock report DIR``: the table and plots again from the saved results, all read
     and checked before anything is written, and written all or nothing (a disk full
-    leaves the earlier table and plots as they were)."""
+    leaves the earlier table and plots as they were).  Runs discarded on the campaign's
+    verdict card are left out (their names appended to ``left_out``) unless
+    ``include_discarded`` (replay/discarded.py)."""
     from recorder.files import StagedFiles
+    from replay.discarded import drop_discarded
 
     if not out_dir.is_dir():
         msg = f"{out_dir}: no such folder"
         raise ReplayError(msg)
     summary = read_summary(out_dir)
     frames = read_frames(out_dir)
+    if not include_discarded:
+        summary, frames, gone = drop_discarded(out_dir, summary, frames)
+        if left_out is not None:
+            left_out.extend(gone)
     with StagedFiles(out_dir, what=f"the report in {out_dir}/") as stage:
         stage.replaces = [p.relative_to(out_dir) for p in (out_dir / "plots").glob("*.png")]
         staged = write_report(stage.root, summary, frames)

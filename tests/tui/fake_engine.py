@@ -170,8 +170,8 @@ class FakeEngine:
         self.recording = self._next_name()
         self.controller.reset()
 
-    def stop_lock(self) -> None:
-        self._log("stop_lock")
+    def stop_lock(self, reason: str = "operator") -> None:
+        self._log("stop_lock", *([reason] if reason != "operator" else []))
         self.command = NEUTRAL
         self.state = "idle"
         self._finish()
@@ -208,10 +208,13 @@ class FakeEngine:
         self._log("set_experiment", object, disturbance)
         self.object, self.disturbance = object, disturbance
 
-    def mark(self, text: str) -> None:
-        self._log("mark", text)
+    def mark(self, text: str, **detail: Any) -> None:
+        self._log("mark", text, *([detail] if detail else []))
         if self.gate is not None:
             self.gate.wait(10)
+
+    def restart_disturbance(self) -> None:
+        self._log("restart_disturbance")
 
     def truth_box(self) -> Box | None:
         return target_box(self.seq) if self.config.vehicle == "sim" else None

@@ -14,7 +14,7 @@ from textual.app import ComposeResult
 from textual.binding import Binding
 from textual.containers import Horizontal, Vertical
 from textual.screen import Screen
-from textual.widgets import Footer
+from textual.widgets import Footer, Static
 
 from lockctl.core.geometry import Box
 from lockctl.core.lock_state import LockState
@@ -45,6 +45,7 @@ class MainScreen(Screen[None]):
         Binding("r", "recordings", "Recs", show=False),
         Binding("m", "mark", "Mark", show=False),
         Binding("o", "mode", "Mode", show=False),
+        Binding("n", "campaign", "Plan"),  # shown only with a plan (check_action)
     ]
 
     def __init__(self, graphics: str = "halfblock", cell: tuple[int, int] = (10, 20)) -> None:
@@ -58,6 +59,8 @@ class MainScreen(Screen[None]):
         self.lock_panel = LockPanel(id="lock")
         self.recording = RecordingPanel(id="recording")
         self.telemetry = TelemetryPanel(id="telemetry")
+        self.cue = Static("", id="cue", markup=False)  # a campaign run's clock and cue
+        self.cue_text = ""
 
     def compose(self) -> ComposeResult:
         yield self.alert_bar
@@ -68,6 +71,7 @@ class MainScreen(Screen[None]):
                 yield self.lock_panel
                 yield self.recording
         yield self.telemetry
+        yield self.cue
         yield Footer()
 
     def on_mount(self) -> None:
@@ -99,6 +103,18 @@ class MainScreen(Screen[None]):
         camera.set_class(state == LockState.LOCKED, "-locked")
         camera.set_class(state == LockState.LOST, "-lost")
         self.show_alerts()
+
+    def show_cue(self, text: str) -> None:
+        if text != self.cue_text:
+            self.cue_text = text
+            self.cue.update(text)
+        self.cue.set_class(bool(text), "-on")
+        self.cue.set_class("NOW:" in text, "-now")
+
+    def check_action(self, action: str, parameters: tuple[object, ...]) -> bool | None:
+        if action == "campaign":  # the footer shows Plan only where there is a plan
+            return self.rovlock.campaign is not None
+        return True
 
     def show_alerts(self) -> None:
         snap = self.snapshot
@@ -141,6 +157,9 @@ class MainScreen(Screen[None]):
 
     def action_mode(self) -> None:
         self.rovlock.open_mode(self.snapshot.mode if self.snapshot is not None else "")
+
+    def action_campaign(self) -> None:
+        self.rovlock.open_campaign()
 
     def action_mark(self) -> None:
         self.rovlock.mark()
