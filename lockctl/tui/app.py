@@ -71,12 +71,14 @@ class RovlockApp(CampaignMixin, App[int]):
         poll_hz: float = POLL_HZ,
         graphics: Detection = HALFBLOCK,
         campaign_duration_s: float | None = None,
+        campaign_timing: dict[str, float] | None = None,
     ) -> None:
         super().__init__()
         #: the campaign when the output folder has a plan (lockctl/tui/campaign.py);
-        #: ``campaign_duration_s`` shortens its planned runs (tests)
+        #: ``campaign_duration_s`` shortens its planned runs, ``campaign_timing`` its
+        #: schedule (tests)
         self.campaign = CampaignDriver.for_folder(
-            Path(config.out_dir), duration_s=campaign_duration_s
+            Path(config.out_dir), duration_s=campaign_duration_s, timing=campaign_timing
         )
         self.card_shown = 0
         self.config = config

@@ -64,12 +64,16 @@ class CampaignDriver:
         plan: Plan,
         *,
         duration_s: float | None = None,
+        timing: dict[str, float] | None = None,
         clock: Callable[[], float] = time.monotonic,
     ) -> None:
         self.folder = folder
         self.plan = plan
         #: the planned duration of a run (the plan's; tests shorten it)
         self.duration_s = duration_s if duration_s is not None else plan.duration_s
+        #: lockctl.protocol.push_steps' keywords (None: the protocol's own timing; tests
+        #: compress it, as SimConfig may for the simulator's pole)
+        self.timing = dict(timing or {})
         self._clock = clock
         self._ended: dict[str, str] = {}  # file -> how it ended (cached: it never changes)
         self.state: Campaign = campaign_state(folder, plan, ended=self._ended)
@@ -78,9 +82,17 @@ class CampaignDriver:
         self.finished: str | None = None
 
     @classmethod
-    def for_folder(cls, folder: Path, **kw: float | None) -> CampaignDriver | None:
+    def for_folder(
+        cls,
+        folder: Path,
+        *,
+        duration_s: float | None = None,
+        timing: dict[str, float] | None = None,
+    ) -> CampaignDriver | None:
         plan = load_plan(folder)
-        return cls(folder, plan, **kw) if plan is not None else None  # type: ignore[arg-type]
+        if plan is None:
+            return None
+        return cls(folder, plan, duration_s=duration_s, timing=timing)
 
     # -- the grid -------------------------------------------------------------------------
     def refresh(self) -> Campaign:
@@ -101,7 +113,7 @@ class CampaignDriver:
     def lock_started(self, snap: EngineSnapshot | None) -> None:
         """The engine confirmed a lock: the run's clock and its schedule start now."""
         series = snap.disturbance if snap is not None else "no"
-        self.active = ActiveRun(series, self._clock(), schedule(series, self.duration_s))
+        self.active = ActiveRun(series, self._clock(), schedule(series, self.duration_s, **self.timing))
         if snap is not None and snap.recording:
             self.active.recording = snap.recording
 

@@ -86,7 +86,7 @@ class CampaignScreen(ModalScreen["Key | None"]):
         nxt = self.state.next
         row = 0
         for i, cell in enumerate(self.state.cells):
-            name = cell.name.replace("-disturb-", " ")
+            name = " ".join(cell.key)
             if nxt is not None and cell.key == nxt.key:
                 name, row = f"> {name}", i
             table.add_row(
