@@ -138,3 +138,59 @@ def _discarded_left_out(out: Path, tmp_path: Path, capsys: pytest.CaptureFixture
     assert rovlock(["report", str(everything), "--include-discarded"]) == 0
     assert "left out" not in capsys.readouterr().err
     assert "(0/3 FAIL)" in (everything / "table.md").read_text()
+
+
+async def test_with_run_cues_and_marks_the_pushes_in_schedule_order(tmp_path: Path) -> None:
+    """A `with` run: the cue counts down to each push of the one schedule (compressed
+    here: the pushes 0.5 s apart; the oracle tracker, which does not lose the target), m
+    marks each done, the recording has the eight mark events with the pushes' names in
+    order and the cue-to-key times; the card lists them."""
+    from lockctl.protocol import PHASES, schedule
+    from recorder.read.reader import open_recording
+
+    out = tmp_path / "pool"
+    assert rovlock(["plan", "init", str(out), "--trackers", "truth", "--objects", "s",
+                    "--disturbances", "with", "--duration", "60"]) == 0  # fmt: skip
+    timing = {"start_s": 3.0, "duration_s": 0.3, "pause_s": 0.2}
+    config = engine_mod.EngineConfig(
+        vehicle="sim", out_dir=out, tracker="truth", disturbance="with"
+    )
+    app = make_app(config, campaign_duration_s=30.0, campaign_timing=timing)
+    steps = schedule("with", 30.0, **timing)
+    assert [s.name for s in steps] == list(PHASES)
+    async with app.run_test(size=(80, 24)) as pilot:
+        await wait_for(pilot, lambda: first_frame(app), timeout=40, what="first frame")
+        await pilot.press("c", "enter")
+        await wait_for(pilot, lambda: app.campaign.active is not None, timeout=15, what="run")
+        await wait_for(
+            pilot,
+            lambda: "next: yaw +30 deg in 1 s" in app.main.cue_text,
+            what=f"countdown {app.main.cue_text!r}",
+        )
+        for i, step in enumerate(steps):
+            await wait_for(
+                pilot,
+                lambda s=step: f"NOW: {s.describe()}" in app.main.cue_text,
+                what=step.name,
+            )
+            assert f"[{i}/8]" in app.main.cue_text
+            await pilot.press("m")
+        await wait_for(pilot, lambda: "all 8 steps marked" in app.main.cue_text, what="all")
+        await pilot.press("s")  # the operator stops before the planned end
+        await wait_for(pilot, lambda: isinstance(app.screen, VerdictScreen), timeout=30)
+        card = app.screen.card
+        # the operator's stop (under heavy load a failsafe may have come first: still not
+        # the planned end, and the marks are recorded either way)
+        assert card.ended != "planned" and [m.step for m in card.marked] == list(PHASES)
+        await pilot.press("k")
+        await pilot.press("q")
+        await wait_for(pilot, lambda: not app.is_running, timeout=20, what="exit")
+    with open_recording(out / "with-disturb-s-truth.mcap") as rec:
+        marks = [json.loads(r.detail) for r in rec.records(["/lock/event"]) if r.kind == "mark"]
+    assert [m["step"] for m in marks] == list(PHASES)
+    assert [m["text"] for m in marks][:2] == ["yaw +30 deg done", "yaw -30 deg done"]
+    for m, step in zip(marks, steps, strict=True):
+        # pressed once the cue said NOW: after the step's start
+        assert 0 <= m["cue_to_key_s"] < 10.0, m
+        assert m["series"] == "with" and m["step_index"] == steps.index(step)
+    assert load_plan(out).verdict("with-disturb-s-truth.mcap") == "keep"
