@@ -3,8 +3,9 @@
 For each cell (disturbance, object, tracker) of ``recorder.plan.Plan``, the recordings
 named for it (``recorder.naming``) are its runs.  A run is
 
-- ``done``: complete, not discarded, and its lock ended by the operator, by the plan
-  (``planned``; the bench's ``end of run``) or by losing the track (the paper's FAIL is a
+- ``done``: complete, not discarded, and its lock ended by the operator (``operator``,
+  ``relock``), by the plan (``planned``; the bench's ``end of run``), with the session
+  (``shutdown``: ``rovlock lock --duration``, ``q``) or by losing the track (the paper's FAIL is a
   result: the run counts, its verdict says FAIL);
 - ``failed``: complete and not discarded, but its lock was ended by something else than
   the experiment (a failsafe: link lost, video stalled, disk error; an engine error; the
@@ -30,7 +31,10 @@ from recorder.plan import Plan
 
 #: how a lock ended, by the first of these events in its recording
 _FAILSAFES = ("link_lost", "video_stalled", "disk_error")
-_HELD = ("operator", "planned", "end of run")
+#: lock_stop reasons of a lock that held until it was ended on purpose: the operator's
+#: stop or relock, the plan's duration, the bench's end, the session's end (rovlock
+#: lock's --duration, q in rovlock live)
+_HELD = ("operator", "planned", "end of run", "shutdown", "relock")
 
 
 def ended_of(path: Path) -> str:
