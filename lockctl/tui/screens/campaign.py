@@ -34,7 +34,7 @@ class CampaignScreen(ModalScreen["Key | None"]):
     BINDINGS = [
         Binding("escape,n", "close", "Close"),
         Binding("x", "choose_next", "Next cell"),
-        Binding("enter", "choose", "Choose", show=True),
+        Binding("enter", "choose", "Choose", priority=True),
     ]
     DEFAULT_CSS = """
     CampaignScreen { align: center middle; }
