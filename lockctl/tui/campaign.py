@@ -113,7 +113,9 @@ class CampaignDriver:
     def lock_started(self, snap: EngineSnapshot | None) -> None:
         """The engine confirmed a lock: the run's clock and its schedule start now."""
         series = snap.disturbance if snap is not None else "no"
-        self.active = ActiveRun(series, self._clock(), schedule(series, self.duration_s, **self.timing))
+        self.active = ActiveRun(
+            series, self._clock(), schedule(series, self.duration_s, **self.timing)
+        )
         if snap is not None and snap.recording:
             self.active.recording = snap.recording
 
