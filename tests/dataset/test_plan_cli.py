@@ -80,6 +80,13 @@ def test_plan_of_a_bench_folder_and_live_locks(tmp_path: Path, capsys) -> None:
     text = capsys.readouterr().out
     assert "3 of 8 runs done" in text and "next: no-disturb-s-mosse" in text
     assert f"rovlock recover {out / 'with-disturb-s-mosse.mcap.part'}" in text
+    # rovlock live --out DIR picks the campaign up at its next cell, whatever it was given
+    from lockctl.cli.main import build_parser
+    from lockctl.tui.cli import build_config
+
+    args = build_parser().parse_args(["live", "--out", str(out), "--tracker", "csrt"])
+    cfg = build_config(args)
+    assert (cfg.disturbance, cfg.object, cfg.tracker) == ("no", "s", "mosse")
 
 
 def _fails(argv: list[str], capsys: pytest.CaptureFixture[str], words: str) -> None:
