@@ -186,7 +186,14 @@ async def test_with_run_cues_and_marks_the_pushes_in_schedule_order(tmp_path: Pa
         await pilot.press("q")
         await wait_for(pilot, lambda: not app.is_running, timeout=20, what="exit")
     with open_recording(out / "with-disturb-s-truth.mcap") as rec:
-        marks = [json.loads(r.detail) for r in rec.records(["/lock/event"]) if r.kind == "mark"]
+        events = list(rec.records(["/lock/event"]))
+        marks = [json.loads(r.detail) for r in events if r.kind == "mark"]
+        start = next(r.stamp_ns for r in events if r.kind == "lock_start")
+        pushed = next(r.stamp_ns for r in rec.records(["/sim/truth"]) if r.phase == "yaw+")
+    # the simulator's schedule restarted with the lock: its first push (the protocol's
+    # 5 s in, uncompressed there) comes 5 s after the lock, as the cues would say (plus
+    # the way of the restart request from the UI: up to about a second under load)
+    assert 4.9 < (pushed - start) / 1e9 < 7.0, (pushed - start) / 1e9
     assert [m["step"] for m in marks] == list(PHASES)
     assert [m["text"] for m in marks][:2] == ["yaw +30 deg done", "yaw -30 deg done"]
     for m, step in zip(marks, steps, strict=True):
