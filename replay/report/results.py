@@ -167,19 +167,32 @@ def without_frames(out_dir: Path, summary: pd.DataFrame) -> list[str]:
     return sorted(missing)
 
 
-def rebuild_report(out_dir: Path, warn: list[str] | None = None) -> list[Path]:
+def rebuild_report(
+    out_dir: Path,
+    warn: list[str] | None = None,
+    *,
+    include_discarded: bool = False,
+    left_out: list[str] | None = None,
+) -> list[Path]:
     """``rovlock report DIR``: the table and plots again from the saved results, all read
     and checked before anything is written, and written all or nothing (a disk full
-    leaves the earlier table and plots as they were).  An experiment with a run whose
+    leaves the earlier table and plots as they were).  Runs discarded on the campaign's
+    verdict card are left out (their names appended to ``left_out``) unless
+    ``include_discarded`` (replay/discarded.py).  An experiment with a run whose
     per-frame results are missing gets no box plot (its old one is removed, not kept as
     if rebuilt); ``warn`` gets a line saying so."""
     from recorder.files import StagedFiles
+    from replay.discarded import drop_discarded
 
     if not out_dir.is_dir():
         msg = f"{out_dir}: no such folder"
         raise ReplayError(msg)
     summary = read_summary(out_dir)
     frames = read_frames(out_dir)
+    if not include_discarded:
+        summary, frames, gone = drop_discarded(out_dir, summary, frames)
+        if left_out is not None:
+            left_out.extend(gone)
     if lacking := without_frames(out_dir, summary):
         frames = frames[~frames["experiment"].astype(str).isin(lacking)]
         if warn is not None:
