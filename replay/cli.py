@@ -113,6 +113,7 @@ def register(subparsers: Any) -> None:
             help="also write each run's boxes and times in the GOT-10k toolkit's results "
             "layout, under OUT/results/ (replay/export/toolkit_results.py) [none]",
         )
+        add_discarded_option(p)
         p.set_defaults(func=run_replay)
     if "report" not in subparsers.choices:
         r = subparsers.add_parser(
@@ -125,7 +126,16 @@ def register(subparsers: Any) -> None:
             formatter_class=argparse.RawDescriptionHelpFormatter,
         )
         r.add_argument("dir", metavar="DIR", help="a folder written by rovlock replay")
+        add_discarded_option(r)
         r.set_defaults(func=run_report)
+
+
+def add_discarded_option(parser: argparse.ArgumentParser) -> None:
+    parser.add_argument(
+        "--include-discarded",
+        action="store_true",
+        help="also the runs discarded on a campaign's verdict card (left out by default)",
+    )
 
 
 def _trackers(text: str) -> list[str]:
@@ -178,6 +188,13 @@ def _plan(args: argparse.Namespace, warn: list[str]) -> tuple[list[Any], list[An
     for f in files:  # the results name them in UTF-8 text (summary, Parquet, replay.json)
         check_utf8_name(f, "the recording")
     explicit = {Path(p).resolve() for p in args.paths if Path(p).is_file()}
+    if not getattr(args, "include_discarded", False):  # named files: the user asked for them
+        from replay.discarded import split_discarded
+
+        _, thrown = split_discarded(f for f in files if f.resolve() not in explicit)
+        for f in thrown:
+            warn.append(f"{f.name} left out: discarded on its verdict card (--include-discarded)")
+        files = [f for f in files if f not in thrown]
     crit = FailCriterion(reinit=bool(args.reinit))
     if args.error_bound is not None or args.hold is not None:
         kw = {"error_bound": args.error_bound, "hold_s": args.hold}
@@ -353,7 +370,14 @@ def run_report(args: argparse.Namespace) -> int:
 
     out = Path(args.dir)
     warn: list[str] = []
-    written = rebuild_report(out, warn)
+    left_out: list[str] = []
+    written = rebuild_report(out, warn, include_discarded=args.include_discarded, left_out=left_out)
+    for name in left_out:
+        print(
+            f"rovlock report: note: {name} left out: discarded on its verdict card "
+            "(--include-discarded)",
+            file=sys.stderr,
+        )
     print((out / "table.md").read_text(encoding="utf-8"))
     print(f"rebuilt {', '.join(str(p) for p in written)}")
     for line in warn:

@@ -31,6 +31,7 @@ COMMANDS: dict[str, str] = {
     "lock": "lockctl.cli.lock",
     "vehicle": "lockctl.cli.vehicle",
     "live": "lockctl.cli.live",
+    "plan": "lockctl.cli.plan",
     "export": "replay.export.cli",
     "import": "replay.export.import_cli",
     "dataset": "replay.dataset.cli",
