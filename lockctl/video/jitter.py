@@ -14,9 +14,16 @@ packet by packet:
 - a packet that arrived after one with a higher number but in time is *reordered*;
 - a sender restart, a new SSRC, or with the same SSRC a jump of more than
   ``max_dropout`` forward or ``max_misorder`` back, or numbers we already passed
-  carrying newer timestamps, that three packets in a row confirm (RFC 3550's probation,
-  so a stray packet restarts nothing), flushes what is held and starts over at the new
-  numbers; the consumer is told (``Out.kind == "restart"``) so it can resync.
+  carrying newer timestamps, that three packets confirm (RFC 3550's probation: the same
+  SSRC, numbers close together, no packet of the current stream between them; the first
+  stream is taken the same way, so junk before it adopts nothing),
+  flushes what is held and starts over at the new numbers; the consumer is told
+  (``Out.kind == "restart"``) so it can resync.  What was on probation and not confirmed
+  (a stray datagram, another sender, junk that parses as RTP) is counted ``stray`` and
+  dropped: it restarts nothing and the stream goes on as if it had not come.
+
+Every packet pushed is accounted for: ``received == released + duplicate + late + stray
++ held + on_probation`` at any moment (the property tests check it).
 """
 
 from __future__ import annotations
@@ -88,6 +95,7 @@ class JitterStats:
     late: int = 0  # arrived after it had been declared lost
     duplicate: int = 0
     restarts: int = 0  # new SSRC or a confirmed sequence jump
+    stray: int = 0  # on probation and never confirmed (another sender, junk), dropped
 
 
 class Out(NamedTuple):
@@ -115,25 +123,29 @@ class JitterBuffer:
     def push(self, pkt: RtpPacket) -> list[Out]:
         """Take one packet; return what can be released now, in order."""
         self.stats.received += 1
-        out: list[Out] = []
-        if self._ssrc is None:
-            self._reset(pkt)
-        elif pkt.ssrc != self._ssrc:
-            out += self._restart(pkt)
+        if self._ssrc is None or pkt.ssrc != self._ssrc:
+            # the first stream, another sender, or junk: only three packets in a row
+            # make it the stream (a stray datagram before the stream adopts nothing)
+            return self._on_probation(pkt)
         ext = self._extend(pkt.seq)
         delta = ext - self._next
         if self._suspicious(ext, delta, pkt):
-            return out + self._on_probation(pkt)
-        self.stats.late += len(self._probation)  # what was on probation were strays
+            return self._on_probation(pkt)
+        self.stats.stray += len(self._probation)  # what was on probation were strays
         self._probation = []
         if delta < 0:
             self._classify_old(ext)
-            return out
+            return []
         if ext in self._buf:
             self.stats.duplicate += 1
-            return out
+            return []
         self._store(ext, pkt)
-        return out + self._drain(pkt.arrival_ns)
+        return self._drain(pkt.arrival_ns)
+
+    @property
+    def on_probation(self) -> int:
+        """Packets held as a possible sender restart, not yet confirmed."""
+        return len(self._probation)
 
     def poll(self, now_ns: int) -> list[Out]:
         """Release what a gap's deadline allows by ``now_ns`` (call when nothing arrives)."""
@@ -165,18 +177,32 @@ class JitterBuffer:
         return ext <= self._high and 0 < (pkt.ts - self._high_ts) & 0xFFFFFFFF < 1 << 31
 
     def _on_probation(self, pkt: RtpPacket) -> list[Out]:
-        """Hold it; MIN_SEQUENTIAL + 1 (3) consecutive such packets are a restart."""
+        """Hold it; MIN_SEQUENTIAL + 1 (3) packets of one SSRC with numbers close together
+        (within ``max_misorder`` of the first held: a lossy or reordering link still
+        confirms its stream, random junk never does) are a restart, or before any stream,
+        the stream.  A copy of a held packet is a duplicate."""
         prob = self._probation
-        if prob and pkt.seq != (prob[-1].seq + 1) & 0xFFFF:
-            self.stats.late += len(prob)  # strays after all
-            prob.clear()
+        if prob:
+            d = ((pkt.seq - prob[0].seq + 0x8000) & 0xFFFF) - 0x8000
+            if pkt.ssrc == prob[0].ssrc and any(p.seq == pkt.seq for p in prob):
+                self.stats.duplicate += 1
+                return []
+            if pkt.ssrc != prob[0].ssrc or abs(d) > self.config.max_misorder:
+                self.stats.stray += len(prob)  # strays after all
+                prob.clear()
         prob.append(pkt)
         if len(prob) < _PROBATION:
             return []
         held = list(prob)
-        out = self._restart(held[0])
-        for p in held:
-            self._store(self._extend(p.seq), p)
+        if self._ssrc is None:  # the first stream: no restart to tell
+            out: list[Out] = []
+            self._reset(held[0])
+        else:
+            out = self._restart(held[0])
+        exts = sorted((self._extend(p.seq), i) for i, p in enumerate(held))
+        self._next = exts[0][0]  # from the lowest held number on
+        for ext, i in exts:
+            self._store(ext, held[i])
         return out + self._drain(pkt.arrival_ns)
 
     def _store(self, ext: int, pkt: RtpPacket) -> None:

@@ -191,6 +191,7 @@ def counters(jitter: JitterBuffer, depay: H264Depacketizer) -> dict[str, int]:
         "late": j.late,
         "duplicate": j.duplicate,
         "restarts": j.restarts,
+        "stray": j.stray,
         "units": u.units,
         "damaged_units": u.damaged_units,
         "dropped_units": u.dropped_units,

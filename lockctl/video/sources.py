@@ -200,6 +200,10 @@ def parse_sdp(text: str) -> tuple[int, int | None, bytes]:
         msg = "SDP has no 'm=video PORT RTP/AVP PT' line"
         raise LockctlError(msg)
     port, pt = int(m.group(1)), int(m.group(2))
+    check_port(port, "SDP m=video")
+    if pt > 127:
+        msg = f"SDP m=video payload type {pt} must be within 0..127"
+        raise LockctlError(msg)
     sprop = b""
     sp = re.search(r"sprop-parameter-sets=([A-Za-z0-9+/=,]+)", text)
     if sp:
@@ -208,6 +212,42 @@ def parse_sdp(text: str) -> tuple[int, int | None, bytes]:
         except ValueError:
             sprop = b""
     return port, pt, sprop
+
+
+#: an SDP is a few hundred bytes; more than this is not one (a link to /dev/zero, a log)
+SDP_MAX_BYTES = 64 * 1024
+
+
+def check_port(port: int, where: str) -> None:
+    """A UDP port to listen on: 1..65535 (0 would be a random port no sender knows)."""
+    if not 1 <= port <= 65535:
+        msg = f"{where} port {port} must be within 1..65535"
+        raise LockctlError(msg)
+
+
+def read_sdp(path: str) -> str:
+    """An SDP file's text, read at most ``SDP_MAX_BYTES`` (+1) so that a file that never
+    ends (``/dev/zero``, a FIFO) is refused instead of read whole; never blocks on a FIFO
+    without a writer (opened non-blocking)."""
+    import os
+
+    try:
+        fd = os.open(path, os.O_RDONLY | getattr(os, "O_NONBLOCK", 0))
+        with os.fdopen(fd, "rb") as fh:
+            data = fh.read(SDP_MAX_BYTES + 1) or b""
+    except BlockingIOError:  # a FIFO with a writer that has written nothing yet
+        data = b""
+    except OSError as exc:
+        msg = f"cannot read SDP file {path}: {exc.strerror or exc}"
+        raise LockctlError(msg) from None
+    if len(data) > SDP_MAX_BYTES:
+        msg = f"SDP file {path} is longer than {SDP_MAX_BYTES // 1024} KiB: not an SDP"
+        raise LockctlError(msg)
+    try:
+        return data.decode("utf-8")
+    except UnicodeDecodeError as exc:
+        msg = f"cannot read SDP file {path}: {exc}"
+        raise LockctlError(msg) from None
 
 
 def _rtp_options(url: str, query: str) -> dict[str, Any]:
@@ -260,17 +300,13 @@ def open_source(url: str, **kw: Any) -> Any:
         return _av_source(url, **kw)
     m = re.fullmatch(r"rtp://([^:/?]*):(\d{1,5})/?(?:\?(.*))?", url)
     if m:
+        check_port(int(m.group(2)), f"video URL {url!r}:")
         opts = _rtp_options(url, m.group(3) or "")
         return RtpH264Source(int(m.group(2)), host=m.group(1) or "0.0.0.0", **opts, **kw)
     if url.startswith("rtp://"):
         msg = f"malformed video URL {url!r}: expected rtp://HOST:PORT, e.g. rtp://0.0.0.0:5600"
         raise LockctlError(msg)
     if url.endswith(".sdp"):
-        try:
-            text = Path(url).read_text(encoding="utf-8")
-        except (OSError, UnicodeDecodeError) as exc:
-            msg = f"cannot read SDP file {url}: {getattr(exc, 'strerror', None) or exc}"
-            raise LockctlError(msg) from None
-        port, pt, sprop = parse_sdp(text)
+        port, pt, sprop = parse_sdp(read_sdp(url))
         return RtpH264Source(port, payload_type=pt, sprop=sprop, **kw)
     return OpenCvSource(url, **kw)

@@ -27,6 +27,24 @@ def seqs(out: list[Out]) -> list[int | str]:
     return [o.packet.seq if o.packet else f"{o.kind}{o.lost or ''}" for o in out]
 
 
+def started(first: int, config: JitterConfig | None = None) -> JitterBuffer:
+    """A buffer whose stream is confirmed (three packets in a row, RFC 3550's probation)
+    by the three numbers before ``first``, all released: ``first`` passes at once."""
+    jb = JitterBuffer(config)
+    got = [o for s in range(first - 3, first) for o in jb.push(pkt(s))]
+    assert seqs(got) == [s & 0xFFFF for s in range(first - 3, first)]
+    assert jb.held == jb.on_probation == 0 and jb.stats.stray == 0
+    return jb
+
+
+def test_the_first_stream_is_taken_once_three_packets_in_a_row_confirm_it() -> None:
+    jb = JitterBuffer()
+    assert jb.push(pkt(500, ssrc=9)) == []  # junk before the stream: adopts nothing
+    assert jb.push(pkt(10)) == [] and jb.push(pkt(11)) == []
+    assert seqs(jb.push(pkt(12))) == [10, 11, 12] and seqs(jb.push(pkt(13))) == [13]
+    assert jb.stats.stray == 1 and jb.stats.restarts == 0
+
+
 def test_in_order_packets_pass_at_once_across_the_16_bit_wrap() -> None:
     jb = JitterBuffer()
     got: list[int | str] = []
@@ -37,7 +55,7 @@ def test_in_order_packets_pass_at_once_across_the_16_bit_wrap() -> None:
 
 
 def test_a_reordered_packet_inside_the_window_is_put_back_in_place() -> None:
-    jb = JitterBuffer(JitterConfig(latency_ms=50))
+    jb = started(65535, JitterConfig(latency_ms=50))
     out = jb.push(pkt(65535)) + jb.push(pkt(1, t_ms=1)) + jb.push(pkt(2, t_ms=2))
     assert seqs(out) == [65535] and jb.deadline_ns() == 51 * MS
     assert jb.poll(40 * MS) == []
@@ -46,7 +64,7 @@ def test_a_reordered_packet_inside_the_window_is_put_back_in_place() -> None:
 
 
 def test_a_gap_is_declared_lost_after_the_window_and_a_late_packet_dropped() -> None:
-    jb = JitterBuffer(JitterConfig(latency_ms=50))
+    jb = started(10, JitterConfig(latency_ms=50))
     jb.push(pkt(10))
     jb.push(pkt(13, t_ms=5))
     assert jb.poll(54 * MS) == []
@@ -54,11 +72,11 @@ def test_a_gap_is_declared_lost_after_the_window_and_a_late_packet_dropped() -> 
     assert jb.push(pkt(11, t_ms=60)) == [] and jb.stats.late == 1
     assert jb.push(pkt(11, t_ms=61)) == [] and jb.stats.duplicate == 1  # a copy of a late one
     assert jb.push(pkt(13, t_ms=62)) == [] and jb.stats.duplicate == 2
-    assert jb.stats.lost == 2 and jb.stats.received == 5
+    assert jb.stats.lost == 2 and jb.stats.received == 8
 
 
 def test_the_window_in_packets_bounds_what_is_held() -> None:
-    jb = JitterBuffer(JitterConfig(latency_ms=1000, max_packets=4))
+    jb = started(0, JitterConfig(latency_ms=1000, max_packets=4))
     jb.push(pkt(0))
     out: list[Out] = []
     for s in range(2, 7):
@@ -67,26 +85,37 @@ def test_the_window_in_packets_bounds_what_is_held() -> None:
 
 
 def test_duplicates_inside_the_buffer_are_ignored() -> None:
-    jb = JitterBuffer()
+    jb = started(0)
     jb.push(pkt(0))
     jb.push(pkt(2))
     jb.push(pkt(2))
     assert seqs(jb.push(pkt(1))) == [1, 2] and jb.stats.duplicate == 1
 
 
-def test_a_new_ssrc_flushes_and_restarts() -> None:
-    jb = JitterBuffer()
+def test_a_new_ssrc_confirmed_by_three_packets_flushes_and_restarts() -> None:
+    jb = started(100)
     jb.push(pkt(100))
     jb.push(pkt(102))
-    out = jb.push(pkt(7, ssrc=2))
-    assert seqs(out) == ["lost1", 102, "restart", 7] and jb.stats.restarts == 1
+    assert jb.push(pkt(7, ssrc=2)) == [] and jb.push(pkt(8, ssrc=2)) == []
+    out = jb.push(pkt(9, ssrc=2))
+    assert seqs(out) == ["lost1", 102, "restart", 7, 8, 9] and jb.stats.restarts == 1
+
+
+def test_one_stray_packet_of_another_ssrc_restarts_nothing() -> None:
+    jb = started(100)
+    assert seqs(jb.push(pkt(100))) == [100]
+    assert jb.push(pkt(5, ssrc=99)) == []  # junk that parses as RTP: on probation
+    assert seqs(jb.push(pkt(101))) == [101]
+    assert jb.push(pkt(6, ssrc=98)) == [] and jb.push(pkt(7, ssrc=97)) == []  # no run
+    assert seqs(jb.push(pkt(102))) == [102]
+    assert jb.stats.restarts == 0 and jb.stats.stray == 3 and jb.stats.late == 0
 
 
 def test_a_sequence_jump_restarts_only_when_the_next_packets_confirm_it() -> None:
-    jb = JitterBuffer()
+    jb = started(100)
     jb.push(pkt(100))
     assert jb.push(pkt(30000)) == []  # one stray packet: on probation
-    assert seqs(jb.push(pkt(101))) == [101] and jb.stats.late == 1 and jb.stats.restarts == 0
+    assert seqs(jb.push(pkt(101))) == [101] and jb.stats.stray == 1 and jb.stats.restarts == 0
     assert jb.push(pkt(40000)) == [] and jb.push(pkt(40001)) == []
     assert seqs(jb.push(pkt(40002))) == ["restart", 40000, 40001, 40002]
     assert jb.stats.restarts == 1
