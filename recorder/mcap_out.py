@@ -10,7 +10,7 @@ from typing import Any
 from mcap.writer import CompressionType, IndexType, Writer
 
 from recorder.errors import RecorderError
-from recorder.typestore import METADATA_NAME, metadata_to_mcap, validate_metadata
+from recorder.typestore import METADATA_NAME, metadata_to_mcap, validate_metadata, with_checksum
 
 #: MCAP metadata record names written by the writer (the session one is typestore's)
 SESSION_METADATA = METADATA_NAME
@@ -72,21 +72,35 @@ def check_name(path: os.PathLike[str], metadata: dict[str, Any]) -> None:
 class McapOut:
     """Writes records' messages to an open binary file ``fh`` as MCAP (see the writer)."""
 
-    def __init__(self, fh: Any, *, chunk_bytes: int, converter: Any) -> None:
+    def __init__(self, fh: Any, *, chunk_bytes: int, converter: Any, crcs: bool = True) -> None:
         self.fh = fh
         self.converter = converter
+        # MCAP's CRCs: every chunk's, the summary's (mcap's defaults) and the data
+        # section's (off by default in mcap: a change anywhere before the summary, the
+        # metadata and message indexes included, is then caught)
         self.mcap = Writer(
-            fh, chunk_size=chunk_bytes, compression=CompressionType.NONE, index_types=IndexType.ALL
+            fh,
+            chunk_size=chunk_bytes,
+            compression=CompressionType.NONE,
+            index_types=IndexType.ALL,
+            enable_crcs=crcs,
+            enable_data_crcs=crcs,
         )
         self._channels: dict[str, int] = {}
         self._schemas: dict[str, int] = {}
         self._sequences: dict[int, int] = {}
+        # every chunk repeats the schemas and channels (mcap writes them only into the
+        # chunk where they were registered): a chunk stays readable when an earlier one
+        # is damaged (``rovlock recover`` of a .part whose first chunk is damaged)
+        self._builder: Any = getattr(self.mcap, "_Writer__chunk_builder", None)
+        self._chunk_bytes = chunk_bytes
+        self._defs: list[Any] = []  # (schema or channel record) in registration order
 
     def start(self, *, library: str, metadata: dict[str, Any], config_text: str, now: int) -> None:
         """Header, the session metadata and the configuration attachment, flushed: even a
         file cut right after this describes itself."""
         self.mcap.start(profile="ros2", library=library)
-        self.mcap.add_metadata(SESSION_METADATA, metadata_to_mcap(metadata))
+        self.mcap.add_metadata(SESSION_METADATA, with_checksum(metadata_to_mcap(metadata)))
         self.mcap.add_attachment(
             create_time=now,
             log_time=now,
@@ -103,6 +117,8 @@ class McapOut:
             channel = self._channels.get(topic)
             if channel is None:
                 channel = self._register(topic, typename)
+            elif self._builder is not None and self._builder.num_messages == 0:
+                self._repeat_definitions()
             seq = self._sequences[channel] = self._sequences[channel] + 1
             if frame_seq is not None:
                 # the camera message types have no sequence field: the MCAP message sequence
@@ -111,17 +127,40 @@ class McapOut:
             self.mcap.add_message(channel, log_time, data, publish_time, seq)
 
     def _register(self, topic: str, typename: str) -> int:
+        from mcap.records import Channel, Schema
+
+        if self._builder is not None and self._builder.num_messages == 0:
+            self._repeat_definitions()
         schema = self._schemas.get(typename)
         if schema is None:
-            text = self.converter.schema_text(typename)
-            schema = self.mcap.register_schema(typename, "ros2msg", text.encode())
+            text = self.converter.schema_text(typename).encode()
+            schema = self.mcap.register_schema(typename, "ros2msg", text)
             self._schemas[typename] = schema
-        channel = self.mcap.register_channel(
-            topic, "cdr", schema, {"offered_qos_profiles": self.converter.qos(topic)}
+            self._defs.append(Schema(id=schema, name=typename, encoding="ros2msg", data=text))
+        meta = {"offered_qos_profiles": self.converter.qos(topic)}
+        channel = self.mcap.register_channel(topic, "cdr", schema, meta)
+        self._defs.append(
+            Channel(
+                id=channel, topic=topic, message_encoding="cdr", metadata=meta, schema_id=schema
+            )
         )
         self._channels[topic] = channel
         self._sequences[channel] = 0
         return channel
+
+    def _repeat_definitions(self) -> None:
+        """A new chunk is open and empty: put every schema and channel known so far into
+        it first (once per chunk: the chunk then has messages).  Not when they would
+        take more than half a chunk (tests' tiny chunks): chunks would then
+        close after a message or two."""
+        builder = self._builder
+        if builder.count or not self._defs:
+            return  # already repeated in this chunk, or nothing to repeat
+        for rec in self._defs:
+            rec.write(builder.record_writer)
+        if builder.count * 2 > self._chunk_bytes:
+            builder.record_writer.end()  # too big to repeat: take them back
+            self._builder = None
 
     def flush(self) -> None:
         self.mcap.flush()  # closes the open chunk, writes its indexes, flushes the stream
@@ -135,7 +174,7 @@ class McapOut:
 
     def finish(self, stats: dict[str, Any]) -> int:
         """The stats metadata, the summary and footer, synced; the file's size."""
-        self.mcap.add_metadata(STATS_METADATA, metadata_to_mcap(stats))
+        self.mcap.add_metadata(STATS_METADATA, with_checksum(metadata_to_mcap(stats)))
         self.mcap.finish()
         self.fh.flush()
         os.fsync(self.fh.fileno())

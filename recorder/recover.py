@@ -31,7 +31,7 @@ from mcap.writer import CompressionType, IndexType, Writer
 from recorder.errors import DamagedError, RecorderError
 from recorder.files import create_exclusive, final_path_for, publish
 from recorder.read.scan import MAGIC, Scan
-from recorder.typestore import METADATA_NAME, metadata_to_mcap
+from recorder.typestore import METADATA_NAME, checksum_problem, metadata_to_mcap, with_checksum
 
 __all__ = ["MAGIC", "RECOVERY_METADATA", "RecoveryReport", "Scan", "default_output", "recover"]
 
@@ -155,6 +155,10 @@ class _Salvage:
         self.channels: dict[int, int] = {}  # source channel id -> new id
         self.topics: dict[int, str] = {}
         self.has_session = False
+        # a finished file's summary repeats its schemas and channels: messages of chunks
+        # after a damaged chunk that defined them stay readable (older files, which do
+        # not repeat them in every chunk)
+        self.summary_schemas, self.summary_channels = _summary_definitions(inp, report)
 
     def run(self) -> None:
         for rec in self.scan:
@@ -162,8 +166,9 @@ class _Salvage:
                 self._start(rec)
             elif isinstance(rec, Metadata):
                 assert self.writer is not None
-                if rec.name == METADATA_NAME and not _all_json(rec.metadata):
-                    self.report.skipped.append(f"{METADATA_NAME} metadata (not JSON)")
+                bad = checksum_problem(rec.metadata)
+                if bad or (rec.name == METADATA_NAME and not _all_json(rec.metadata)):
+                    self.report.skipped.append(f"{rec.name} metadata ({bad or 'not JSON'})")
                     continue
                 self.writer.add_metadata(rec.name, rec.metadata)
                 self.report.metadata += 1
@@ -208,6 +213,7 @@ class _Salvage:
             chunk_size=4 * 1024 * 1024,
             compression=CompressionType.NONE,
             index_types=IndexType.ALL,
+            enable_data_crcs=True,
         )
         self.writer.start(profile=header.profile, library=header.library)
 
@@ -215,6 +221,12 @@ class _Salvage:
         assert self.writer is not None
         if isinstance(rec, Message):
             channel = self.channels.get(rec.channel_id)
+            if channel is None and rec.channel_id in self.summary_channels:
+                ch = self.summary_channels[rec.channel_id]
+                if ch.schema_id in self.summary_schemas:
+                    self._copy(self.summary_schemas[ch.schema_id])
+                self._copy(ch)
+                channel = self.channels.get(rec.channel_id)
             if channel is None:
                 return  # a message before its channel: cannot be decoded, leave it out
             self.writer.add_message(channel, rec.log_time, rec.data, rec.publish_time, rec.sequence)
@@ -243,17 +255,19 @@ class _Salvage:
         rep = self.report
         self.writer.add_metadata(
             RECOVERY_METADATA,
-            metadata_to_mcap(
-                {
-                    "source": rep.source.name,
-                    "source_bytes": rep.source_bytes,
-                    "salvaged_bytes": rep.salvaged_bytes,
-                    "complete": rep.complete,
-                    "stopped": rep.stopped,
-                    "messages": rep.messages,
-                    "skipped": rep.skipped,
-                    "recovered_ns": time.time_ns(),
-                }
+            with_checksum(
+                metadata_to_mcap(
+                    {
+                        "source": rep.source.name,
+                        "source_bytes": rep.source_bytes,
+                        "salvaged_bytes": rep.salvaged_bytes,
+                        "complete": rep.complete,
+                        "stopped": rep.stopped,
+                        "messages": rep.messages,
+                        "skipped": rep.skipped,
+                        "recovered_ns": time.time_ns(),
+                    }
+                )
             ),
         )
         self.writer.finish()
@@ -268,3 +282,25 @@ def _all_json(values: dict[str, str]) -> bool:
     except ValueError:
         return False
     return True
+
+
+def _summary_definitions(inp: Any, report: RecoveryReport) -> tuple[dict[int, Any], dict[int, Any]]:
+    """The schemas and channels of the file's summary, by id, when it has a sound one
+    (its footer's CRC checked); empty for a ``.part`` or a damaged summary."""
+    from mcap.reader import SeekingReader
+
+    from recorder.read.integrity import check_footer
+
+    try:
+        start, _why = check_footer(inp, report.source_bytes)
+        if start <= 0:
+            return {}, {}
+        inp.seek(0)
+        summary = SeekingReader(inp, record_size_limit=report.source_bytes).get_summary()
+    except Exception:  # noqa: BLE001 - a summary that does not parse is simply not used
+        return {}, {}
+    finally:
+        inp.seek(0)
+    if summary is None:
+        return {}, {}
+    return dict(summary.schemas), dict(summary.channels)

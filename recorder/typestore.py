@@ -191,10 +191,52 @@ def metadata_to_mcap(meta: Mapping[str, Any]) -> dict[str, str]:
     return {key: json.dumps(value, sort_keys=True) for key, value in meta.items()}
 
 
+#: the key of a metadata record's own checksum (MCAP metadata records carry no CRC):
+#: ``"crc32:XXXXXXXX"`` over the other keys and values (``metadata_checksum``)
+CHECKSUM_KEY = "rovlock.crc32"
+
+
+def metadata_checksum(record: Mapping[str, str]) -> str:
+    """The checksum of a metadata record's keys and values (its own key left out), in
+    sorted key order, each key and value UTF-8 and NUL-terminated: ``"crc32:%08x"``."""
+    import zlib
+
+    crc = 0
+    for key in sorted(k for k in record if k != CHECKSUM_KEY):
+        crc = zlib.crc32(key.encode("utf-8", "surrogatepass") + b"\0", crc)
+        crc = zlib.crc32(record[key].encode("utf-8", "surrogatepass") + b"\0", crc)
+    return f"crc32:{crc:08x}"
+
+
+def with_checksum(record: Mapping[str, str]) -> dict[str, str]:
+    """The record with its checksum added (what the writer stores)."""
+    out = {k: v for k, v in record.items() if k != CHECKSUM_KEY}
+    out[CHECKSUM_KEY] = json.dumps(metadata_checksum(out))
+    return out
+
+
+def checksum_problem(record: Mapping[str, str]) -> str:
+    """Why the record's checksum does not hold ("" when it does, or when it has none: a
+    file from before the checksum)."""
+    if CHECKSUM_KEY not in record:
+        return ""
+    try:
+        stored = json.loads(record[CHECKSUM_KEY])
+    except ValueError:
+        stored = record[CHECKSUM_KEY]
+    got = metadata_checksum(record)
+    if stored != got:
+        return f"checksum mismatch (stored {str(stored)[:20]}, computed {got})"
+    return ""
+
+
 def metadata_from_mcap(record: Mapping[str, str]) -> dict[str, Any]:
-    """Inverse of ``metadata_to_mcap``; a value that is not JSON stays a string."""
+    """Inverse of ``metadata_to_mcap`` (the checksum left out: ``checksum_problem``
+    checks it); a value that is not JSON stays a string."""
     out: dict[str, Any] = {}
     for key, value in record.items():
+        if key == CHECKSUM_KEY:
+            continue
         try:
             out[key] = json.loads(value)
         except ValueError:

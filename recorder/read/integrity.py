@@ -6,8 +6,12 @@ indexes, the statistics), every attachment the CRC of its fields.  The reader ch
 them where it reads (``recorder.read.reader``): a chunk when it is parsed, the summary and the
 attachments when the file is opened.  A chunk's header has no CRC of its own, so it is
 compared with the chunk's index in the (CRC-checked) summary: times, sizes, compression
-and lengths must all agree.  Metadata records have no CRC in MCAP; the session metadata is
-checked by its form (every value the writer stores is JSON) and against its index.
+and lengths must all agree.  Metadata records have no CRC in MCAP: the writer stores a
+checksum of each of its records inside it (``rovlock.crc32``, ``recorder.typestore``),
+checked where the record is read, and (older files) every value must be JSON.  The
+writer also writes MCAP's data-section CRC (``DataEnd``, over every byte before it): a
+change the other checks cannot place (a message index, a record between the chunks) is
+damage of the ``data section``.
 
 Every length read from the file is checked against what holds it before it is used, so a
 flipped byte cannot make the reader allocate gigabytes (the ``MemoryError`` of a raw
@@ -44,9 +48,11 @@ class Damage(NamedTuple):
 
     def describe(self, t0: int = 0) -> str:
         """One line, times in seconds from ``t0`` (the recording's first message)."""
-        where = {"chunk": f"chunk {self.chunk}", "summary": "summary section"}.get(
-            self.what, f"{self.what} {self.name}".strip()
-        )
+        where = {
+            "chunk": f"chunk {self.chunk}",
+            "summary": "summary section",
+            "data": "data section",
+        }.get(self.what, f"{self.what} {self.name}".strip())
         if self.offset >= 0:
             where += f" at byte {self.offset}"
         if self.start_ns or self.end_ns:
@@ -159,6 +165,33 @@ def check_footer(fh: Any, size: int) -> tuple[int, str]:
         if got != crc:
             return -1, f"CRC mismatch (stored 0x{crc:08x}, computed 0x{got:08x})"
     return start, ""
+
+
+_DATA_END = struct.Struct("<BQI")  # opcode 0x0F, length 4, data section CRC
+
+
+def data_section_crc(fh: Any, summary_start: int) -> tuple[int, int, int]:
+    """(offset of the DataEnd record, stored CRC, computed CRC) of a finished file whose
+    summary starts at ``summary_start``; stored 0: the writer wrote none (mcap's
+    default), not checked; offset -1: no DataEnd record right before the summary."""
+    at = summary_start - _DATA_END.size
+    if at < 8:
+        return -1, 0, 0
+    fh.seek(at)
+    op, length, stored = _DATA_END.unpack(fh.read(_DATA_END.size))
+    if op != 0x0F or length != 4:
+        return -1, 0, 0
+    if not stored or not CHECK_CRC:
+        return at, stored, stored
+    fh.seek(0)
+    got, left = 0, at
+    while left > 0:
+        block = fh.read(min(left, 1 << 20))
+        if not block:
+            break
+        got = zlib.crc32(block, got)
+        left -= len(block)
+    return at, stored, got
 
 
 def read_indexed(fh: Any, size: int, offset: int, length: int, opcode: int) -> bytes:

@@ -28,10 +28,11 @@ from recorder.read.integrity import (
     Damage,
     check_attachment,
     check_footer,
+    data_section_crc,
     read_indexed,
 )
 from recorder.read.scan import Scan
-from recorder.typestore import METADATA_NAME, metadata_from_mcap
+from recorder.typestore import METADATA_NAME, checksum_problem, metadata_from_mcap
 
 CORRUPT = (ChunkDamaged, McapError, struct.error, UnicodeDecodeError, ValueError)
 
@@ -70,6 +71,8 @@ class Opened:
         self._chunks: list[ChunkIndex] | None = None  # set when file order is log-time order
         self._video_size: tuple[int, int] | None = None
         self._store: Any = None
+        # the data section's CRC did not match: (DataEnd offset, stored, computed)
+        self.data_crc_mismatch: tuple[int, int, int] | None = None
         try:
             self._open()
         except BaseException:
@@ -126,6 +129,9 @@ class Opened:
             self._read_indexed(mi.offset, mi.length, 0x0C, mi.name)
         for ai in summary.attachment_indexes:
             self._read_indexed(ai.offset, ai.length, 0x09, ai.name)
+        at, stored, got = data_section_crc(self._fh, start)
+        if stored != got:
+            self.data_crc_mismatch = (at, stored, got)
 
     def _read_indexed(self, offset: int, length: int, opcode: int, name: str) -> None:
         """One metadata (0x0C) or attachment (0x09) record from its index, checked."""
@@ -151,6 +157,9 @@ class Opened:
             self._damaged(Damage(kind, offset, 0, 0, str(exc) or type(exc).__name__, name=name))
 
     def _add_metadata(self, meta: Metadata) -> None:
+        bad = checksum_problem(meta.metadata)
+        if bad:
+            raise ChunkDamaged(bad)
         if meta.name == METADATA_NAME:  # the writer stores every value as JSON text
             for key, value in meta.metadata.items():
                 try:
@@ -192,6 +201,8 @@ class Opened:
             raise RecorderError(msg)
         for d in scan.damage:
             self._damaged(d)
+        if scan.data_crc_mismatch is not None:
+            self.data_crc_mismatch = scan.data_crc_mismatch
         self.truncated = cut or self.path.name.endswith(STAGING_SUFFIX) or not scan.complete
         self.stopped = "" if scan.complete else scan.stopped
         self.salvaged_bytes = scan.salvaged_bytes

@@ -80,6 +80,21 @@ class Recording(Opened):
             msg = f"{path.name} is not a rovlock recording (no {METADATA_NAME} metadata)"
             raise RecorderError(msg)
         self.metadata: dict[str, Any] = self.all_metadata.get(METADATA_NAME, {})
+        if self.data_crc_mismatch is not None:
+            self._place_data_crc(*self.data_crc_mismatch)
+
+    def _place_data_crc(self, at: int, stored: int, got: int) -> None:
+        """The data section's CRC does not match: damage the other checks name explains
+        it (every chunk is checked now); else it is damage of its own, in bytes no other
+        check covers (a message index, the stats metadata of an older file, padding)."""
+        if not any(d.what in ("chunk", "metadata", "attachment") for d in self.damage):
+            self.verify()
+        if not any(d.what in ("chunk", "metadata", "attachment") for d in self.damage):
+            why = (
+                f"CRC mismatch (stored 0x{stored:08x}, computed 0x{got:08x}): a byte outside "
+                "the chunks, metadata and attachments changed (a message index?)"
+            )
+            self._damaged(Damage("data", at, 0, 0, why))
 
     # -- reading ------------------------------------------------------------------------
     def attachments(self) -> list[AttachmentData]:

@@ -108,5 +108,10 @@ def bad_cdr(src: Path, dst: Path, topic: str) -> Path:
     data[at + 4 + 8 : at + 4 + 12] = struct.pack("<I", 0x7FFFFFFF)  # the frame_id length
     records = start + 9 + 8 * 3 + 4 + 4 + 8  # chunk head, empty compression, records length
     data[start + 33 : start + 37] = struct.pack("<I", zlib.crc32(bytes(data[records:end])))
+    # and the data section's CRC too (DataEnd, right before the summary)
+    (summary,) = struct.unpack_from("<Q", data, len(data) - 8 - 20 - 9 + 9)
+    data_end = summary - 13
+    assert data[data_end] == 0x0F
+    data[data_end + 9 : data_end + 13] = struct.pack("<I", zlib.crc32(bytes(data[:data_end])))
     dst.write_bytes(bytes(data))
     return dst
