@@ -83,7 +83,9 @@ def summarize(rec: Recording) -> dict[str, Any]:
         "file": str(rec.path),
         "bytes": rec.size,
         "truncated": rec.truncated,
-        "damaged": [d.to_dict(start or rec.start_ns) for d in rec.damage],
+        # from the recording's own start, as export, replay and check give it (the first
+        # readable message is later when the first chunk is the damaged one)
+        "damaged": [d.to_dict(rec.start_ns or start) for d in rec.damage],
         "stopped": rec.stopped,
         "readable_bytes": rec.salvaged_bytes,
         "recovered": rec.all_metadata.get("rovlock.recovery"),

@@ -194,8 +194,11 @@ class _Salvage:
             raise RecorderError(msg)
         if not self.has_session:
             # without it no rovlock command can read the result: write nothing, say why
+            damaged = [d for d in rep.skipped if d.startswith(f"{METADATA_NAME} metadata (")]
             where = (
-                f"stopped at byte {scan.salvaged_bytes}: {scan.stopped}"
+                f"damaged: {damaged[0].split(' (', 1)[1].rstrip(')')}"
+                if damaged
+                else f"stopped at byte {scan.salvaged_bytes}: {scan.stopped}"
                 if scan.stopped
                 else "it has none"
             )

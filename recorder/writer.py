@@ -295,10 +295,12 @@ class SessionWriter:
         """What stopped the recording and what is left of it, as it really is on disk."""
         head = f"recording stopped, disk error on {self.part_path}: {describe(exc)}"
         if self.part_path.exists() and self._records:
-            return (
-                f"{head}; {self._records} records kept, salvage them with: "
-                f"rovlock recover {self.part_path}"
-            )
+            kept = kept_messages(self.part_path)
+            if kept:
+                return (
+                    f"{head}; {kept} messages kept, salvage them with: "
+                    f"rovlock recover {self.part_path}"
+                )
         if self.part_path.exists():
             return f"{head}; nothing was recorded in it"
         return f"{head}; the file is gone (removed, or its folder), nothing was kept"
@@ -424,3 +426,25 @@ class SessionWriter:
             "last_log_time_ns": self._last_log,
             "finished_ns": self._clock(),
         }
+
+
+def kept_messages(part: Path) -> int:
+    """The messages ``rovlock recover`` salvages from ``part`` as it is on disk now (the
+    same scan; only messages whose channel is known count): what a writer error keeps is
+    what was written out whole, not what was handed to the MCAP writer."""
+    from mcap.records import Channel, Message
+
+    from recorder.read.scan import Scan
+
+    try:
+        with open(part, "rb") as fh:
+            channels: set[int] = set()
+            n = 0
+            for rec in Scan(fh, os.fstat(fh.fileno()).st_size):
+                if isinstance(rec, Channel):
+                    channels.add(rec.id)
+                elif isinstance(rec, Message) and rec.channel_id in channels:
+                    n += 1
+            return n
+    except OSError:
+        return 0

@@ -57,7 +57,11 @@ class Damage(NamedTuple):
             where += f" at byte {self.offset}"
         if self.start_ns or self.end_ns:
             a, b = ((t - t0) / 1e9 for t in (self.start_ns, self.end_ns))
-            where += f" (log time {a:.3f}..{b:.3f} s)" if t0 else f" (log time {a:.0f}..{b:.0f} ns)"
+            where += (
+                f" (log time {a:.3f}..{b:.3f} s)"
+                if t0
+                else f" (log time {self.start_ns}..{self.end_ns} ns)"
+            )
         return f"{where}: {self.reason}"
 
     def to_dict(self, t0: int = 0) -> dict[str, Any]:

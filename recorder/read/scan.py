@@ -44,6 +44,7 @@ from recorder.read.integrity import Damage
 MAGIC = b"\x89MCAP0\r\n"
 _VALID_OPCODES = {int(op) for op in Opcode} - {0}
 _RECORD = struct.Struct("<BQ")
+_REPAIR_MAX = 64 << 20  # the largest record read by its fields
 _CHUNK_MIN = 8 + 8 + 8 + 4 + 4 + 8  # times, uncompressed size and CRC, two lengths
 _CORRUPT = (McapError, CRCValidationError, struct.error, UnicodeDecodeError, ValueError)
 
@@ -86,6 +87,13 @@ class Scan:
                 why = f"invalid record opcode 0x{opcode:02x} at byte {offset}"
             elif offset + 9 + length > self.size:
                 why = f"the last record ({_name(opcode)}) is incomplete"
+            if why and opcode in (Opcode.METADATA, Opcode.ATTACHMENT):
+                repaired = self._repair(offset, opcode, why)
+                if repaired is not None:
+                    offset, crc = repaired[0], None
+                    self.salvaged_bytes = offset
+                    yield repaired[1]
+                    continue
             if why:
                 nxt = self._resync(offset, why, opcode if opcode in _VALID_OPCODES else -1)
                 if nxt < 0:
@@ -103,7 +111,11 @@ class Scan:
             end = offset + 9 + length
             try:
                 records, done = self._records(opcode, body)
-                if opcode in (Opcode.METADATA, Opcode.ATTACHMENT) and not self._next_ok(end):
+                if (
+                    opcode in (Opcode.METADATA, Opcode.ATTACHMENT)
+                    and not _self_checked(opcode, body)
+                    and not self._next_ok(end)
+                ):
                     msg = "its length does not end where the next record starts"
                     raise ValueError(msg)
             except _CORRUPT as exc:
@@ -113,6 +125,14 @@ class Scan:
                     records, done = [], False
                 else:
                     why = f"corrupt {_name(opcode)} record at byte {offset}: {exc}"
+                    repaired = None
+                    if opcode in (Opcode.METADATA, Opcode.ATTACHMENT):
+                        repaired = self._repair(offset, opcode, why)
+                    if repaired is not None:
+                        offset, crc = repaired[0], None
+                        self.salvaged_bytes = offset
+                        yield repaired[1]
+                        continue
                     nxt = self._resync(offset, why, opcode)
                     if nxt < 0:
                         self._stop(offset, why)
@@ -144,6 +164,38 @@ class Scan:
                 return pos
             pos = data.find(b"\x06", pos + 1)
         return -1
+
+    def _repair(self, offset: int, opcode: int, why: str) -> tuple[int, Any] | None:
+        """A metadata or attachment record whose own length is damaged, read by the
+        lengths of its fields: (where the next record starts, the record) when those
+        end where a sound record starts and its own check holds (an attachment's CRC, a
+        metadata record's checksum: one without, from an older writer, is not trusted);
+        else None."""
+        from recorder.typestore import CHECKSUM_KEY, checksum_problem
+
+        data = self._bytes()
+        body = data[offset + 9 : min(self.size, offset + 9 + _REPAIR_MAX)]
+        stream = ReadDataStream(io.BytesIO(body))
+        try:
+            if opcode == Opcode.ATTACHMENT:
+                rec: Any = Attachment.read(stream)
+                end = offset + 9 + stream.count
+                (crc,) = struct.unpack_from("<I", data, end - 4)
+                if not crc or zlib.crc32(data[offset + 9 : end - 4]) != crc:
+                    return None
+            else:
+                rec = Metadata.read(stream)
+                end = offset + 9 + stream.count
+                if CHECKSUM_KEY not in rec.metadata or checksum_problem(rec.metadata):
+                    return None
+        except _CORRUPT:
+            return None
+        if end >= self.size or not self._framed(end):
+            return None
+        reason = f"{why}; its length is damaged, read by its fields up to byte {end}"
+        name = getattr(rec, "name", "")
+        self.damage.append(Damage(_name(opcode), offset, 0, 0, reason, name=name))
+        return end, rec
 
     def _bytes(self) -> Any:
         """The whole file as a buffer (memory-mapped when it is a real file)."""
@@ -237,6 +289,25 @@ class Scan:
             return [Attachment.read(stream)], False
         # message indexes, chunk indexes, statistics, summary offsets: not data
         return [], opcode in (Opcode.DATA_END, Opcode.FOOTER)
+
+
+def _self_checked(opcode: int, body: bytes) -> bool:
+    """Whether a metadata or attachment record's own check holds over exactly ``body``
+    (an attachment's CRC, a metadata record's checksum): then its length is right,
+    whatever follows it."""
+    from recorder.typestore import CHECKSUM_KEY, checksum_problem
+
+    try:
+        if opcode == Opcode.ATTACHMENT:
+            (crc,) = struct.unpack_from("<I", body, len(body) - 4)
+            return bool(crc) and zlib.crc32(memoryview(body)[:-4]) == crc
+        stream = ReadDataStream(io.BytesIO(body))
+        rec = Metadata.read(stream)
+        if stream.count != len(body):
+            return False  # its fields end before its length does: the length is wrong
+        return CHECKSUM_KEY in rec.metadata and not checksum_problem(rec.metadata)
+    except _CORRUPT:
+        return False
 
 
 def _chunk_damage(index: int, offset: int, body: bytes, exc: BaseException) -> Damage:

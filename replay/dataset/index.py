@@ -22,7 +22,9 @@ is unknown, a chunk is damaged (its CRC or header), a name says another experime
 the file's session metadata); ``rovlock dataset check`` prints them and exits 1 if there
 is one.  ``index_dataset`` refuses (exit 1, nothing written) a recording whose name says
 another experiment than its session metadata (a copy under a false name would be
-published as that experiment), and marks a damaged one in its ``note`` (DAMAGED ...).
+published as that experiment), and a damaged one (a chunk's CRC or header, the data
+section's CRC, a metadata checksum: its frames, counts and results would be wrong), with
+the damage named and how to salvage the rest (``rovlock recover``).
 """
 
 from __future__ import annotations

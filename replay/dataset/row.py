@@ -190,7 +190,15 @@ def summarize(folder: Path, path: Path) -> dict[str, Any]:
                     "name, or remove it)"
                 )
                 raise ReplayError(msg, status=1)
-            notes.extend(f"DAMAGED {d.describe(rec.start_ns)}" for d in rec.verify())
+            damage = rec.verify()  # every chunk's CRC and header, the data section's CRC
+            if damage:  # a manifest would publish frames, counts and results it cannot hold
+                more = f" (and {len(damage) - 1} more)" if len(damage) > 1 else ""
+                msg = (
+                    f"{rel} is damaged: {damage[0].describe(rec.start_ns)}{more}; index "
+                    f"refuses it (salvage what is intact with: rovlock recover {rel} -o "
+                    "ANOTHER/FOLDER/NAME.mcap, then index that; or remove it)"
+                )
+                raise ReplayError(msg, status=1)
             camera = next((t for t in CAMERA_TOPICS if t in rec.topics), "")
             size = _frame_size(rec, camera) if camera else (640, 480)
             stats = rec.all_metadata.get("rovlock.stats", {})

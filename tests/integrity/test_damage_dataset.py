@@ -1,6 +1,6 @@
 """``rovlock dataset index/check`` on damaged and renamed recordings.
 
-A damaged recording is listed by ``check`` (with or without a manifest) and marked by
+A damaged recording is listed by ``check`` (with or without a manifest) and refused by
 ``index``; a recording copied under another experiment's name
 (``cp no-disturb-s-kcf.mcap with-disturb-l-mil.mcap``) is refused by ``index`` (nothing
 written) and listed by ``check``.
@@ -56,16 +56,17 @@ def test_check_with_a_manifest_lists_damage_done_after_indexing(
     assert f"PROBLEM {bad.name}: sha256 differs" in out
 
 
-def test_index_marks_a_damaged_recording(folder: Path, capsys: pytest.CaptureFixture[str]) -> None:
-    import json
-
+def test_index_refuses_a_damaged_recording_once_and_writes_nothing(
+    folder: Path, capsys: pytest.CaptureFixture[str]
+) -> None:
     bad = folder / "bubble-disturb-l-kcf.mcap"
     flipped(bad, bad, spots(bad)["records"])
-    code, out, _ = _run(capsys, "dataset", "index", str(folder))
-    assert code == 0 and f"warning: {bad.name}: DAMAGED chunk" in out
-    rows = {r["file"]: r for r in json.loads((folder / "manifest.json").read_text())["recordings"]}
-    assert "DAMAGED chunk" in rows[bad.name]["note"]
-    assert "DAMAGED" not in rows["no-disturb-s-kcf.mcap"]["note"]
+    before = sorted(p.name for p in folder.iterdir())
+    code, out, err = _run(capsys, "dataset", "index", str(folder))
+    assert code == 1 and out == "" and len(err.strip().splitlines()) == 1, (out, err)
+    assert f"{bad.name} is damaged: chunk {mid_chunk(bad)} at byte" in err
+    assert "CRC mismatch" in err and "index refuses it" in err and "rovlock recover" in err
+    assert sorted(p.name for p in folder.iterdir()) == before  # no manifest, no card
 
 
 def test_a_recording_renamed_to_another_experiment_is_refused_and_listed(
