@@ -9,6 +9,11 @@ and its decode: H.264 frames are all decoded, in order, by one ``H264Decoder`` (
 decoder's state is the frames before); a JPEG frame only when ``wanted(seq)`` says
 the tracker will need it; the caller decodes any other on demand with ``decode``.
 The queue is bounded (``depth`` frames), so memory stays small on long recordings.
+
+After a damaged part of the recording (a chunk whose CRC failed, left out), the H.264
+frames up to the next keyframe would decode without their reference frames (FFmpeg
+conceals from whatever it holds): they are left out too, as the damaged frames are, with
+one note saying how many (``H264Gate``).  JPEG frames stand alone and are kept.
 """
 
 from __future__ import annotations
@@ -21,7 +26,7 @@ from typing import Any, NamedTuple
 import numpy as np
 
 from recorder import records as R
-from replay.source import SessionLog, iter_frames
+from replay.source import SessionLog, iter_frames_marked
 
 _END = object()
 
@@ -46,6 +51,53 @@ def decode(fr: R.FrameRecord) -> np.ndarray | None:
         return decode_jpeg(fr.data)
     except LockctlError:
         return None
+
+
+def h264_keyframe(data: bytes) -> bool:
+    """Whether an Annex B access unit holds an IDR slice (NAL type 5)."""
+    i = data.find(b"\x00\x00\x01")
+    while 0 <= i < len(data) - 3:
+        if data[i + 3] & 0x1F == 5:
+            return True
+        i = data.find(b"\x00\x00\x01", i + 3)
+    return False
+
+
+class H264Gate:
+    """Decides which H.264 frames decode from their true references: none after a
+    damaged part until the next keyframe (``take`` False: leave it out)."""
+
+    def __init__(self, notes: list[str] | None) -> None:
+        self.notes = notes
+        self.waiting = False
+        self.left_out = 0
+        self._run = 0
+
+    def take(self, fr: R.FrameRecord, after_damage: bool) -> bool:
+        if fr.fmt != "h264":
+            return True
+        if after_damage:
+            self.waiting = True
+        if self.waiting and not h264_keyframe(fr.data):
+            self.left_out += 1
+            self._run += 1
+            return False
+        if self.waiting:
+            self._note(fr.seq)
+        self.waiting = False
+        return True
+
+    def _note(self, seq: int | None) -> None:
+        if self._run and self.notes is not None:
+            upto = f"the keyframe at frame {seq}" if seq is not None else "the end"
+            self.notes.append(
+                f"{self._run} H.264 frames after a damaged part left out up to {upto} "
+                "(they would decode without their reference frames)"
+            )
+        self._run = 0
+
+    def close(self) -> None:
+        self._note(None)
 
 
 def frames_ahead(
@@ -73,11 +125,14 @@ def frames_ahead(
         return False
 
     def produce() -> None:
-        frames = iter_frames(log, notes)
+        frames = iter_frames_marked(log, notes)
+        gate = H264Gate(log.notes if notes is None else notes)
         try:
             h264: Any = None
             prev: tuple[R.FrameRecord, np.ndarray | None, bool] | None = None
-            for fr in frames:
+            for fr, after in frames:
+                if not gate.take(fr, after):
+                    continue
                 img, done = None, False
                 if fr.fmt == "h264":
                     if h264 is None:
@@ -90,6 +145,7 @@ def frames_ahead(
                 if prev is not None and not put(AheadFrame(prev[0], fr.stamp_ns, prev[1], prev[2])):
                     return
                 prev = (fr, img, done)
+            gate.close()
             if prev is not None and not put(AheadFrame(prev[0], None, prev[1], prev[2])):
                 return
             put(_END)
@@ -119,7 +175,10 @@ def _in_line(
     """The same frames without a thread: H.264 decoded in order, JPEG left to the caller."""
     h264: Any = None
     prev: tuple[R.FrameRecord, np.ndarray | None, bool] | None = None
-    for fr in iter_frames(log, notes):
+    gate = H264Gate(log.notes if notes is None else notes)
+    for fr, after in iter_frames_marked(log, notes):
+        if not gate.take(fr, after):
+            continue
         img, done = None, False
         if fr.fmt == "h264":
             if h264 is None:
@@ -130,5 +189,6 @@ def _in_line(
         if prev is not None:
             yield AheadFrame(prev[0], fr.stamp_ns, prev[1], prev[2])
         prev = (fr, img, done)
+    gate.close()
     if prev is not None:
         yield AheadFrame(prev[0], None, prev[1], prev[2])

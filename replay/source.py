@@ -263,12 +263,26 @@ def load_session(path: str | Path) -> SessionLog:
 def iter_frames(log: SessionLog, notes: list[str] | None = None) -> Generator[R.FrameRecord]:
     """The camera frames in recorded order; a read error ends the stream with a note
     (appended to ``notes``, default ``log.notes``)."""
+    for fr, _after in iter_frames_marked(log, notes):
+        yield fr
+
+
+def iter_frames_marked(
+    log: SessionLog, notes: list[str] | None = None
+) -> Generator[tuple[R.FrameRecord, bool]]:
+    """``iter_frames`` with, for each frame, whether frames before it may be missing
+    for damage: the recording is damaged (found so far, or at open by its data-section
+    CRC) and it is the first frame read or its number does not follow the last one's.
+    An H.264 frame then decodes without its reference frames until the next keyframe."""
     out = log.notes if notes is None else notes
     with open_log(log.path) as rec:
         try:
+            last: int | None = None
             for r in rec.records([log.camera_topic], skip_damaged=True):
                 if isinstance(r, R.FrameRecord):
-                    yield r
+                    after = bool(rec.damage) and (last is None or r.seq != last + 1)
+                    last = r.seq
+                    yield r, after
         except Exception as exc:  # noqa: BLE001 - corrupt data: keep what was read, say so
             out.append(f"frames stopped early: {_reason(exc)}")
         finally:  # frames of damaged chunks were left out: the run says which

@@ -27,7 +27,7 @@ def lock(video: str, tmp_path: Path) -> subprocess.CompletedProcess[str]:
         + ["--link-timeout", "1", "--out", str(tmp_path / "out")],
         capture_output=True,
         text=True,
-        timeout=60,
+        timeout=30,  # the /dev/zero case read gigabytes before the fix: bounded
     )
 
 

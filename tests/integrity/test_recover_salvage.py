@@ -109,7 +109,8 @@ def test_the_writer_errors_count_of_kept_messages_is_what_recover_gets(tmp_path:
         preexec_fn=limit,
     )
     text = res.stdout + res.stderr
-    m = re.search(r"(\d+) messages kept, salvage them with: rovlock recover (\S+?\.mcap\.part)", text)
+    kept_re = r"(\d+) messages kept, salvage them with: rovlock recover (\S+?\.mcap\.part)"
+    m = re.search(kept_re, text)
     assert m, text[-3000:]
     kept, part = int(m.group(1)), Path(m.group(2))
     assert part.name.endswith(".mcap.part") and part.exists()
