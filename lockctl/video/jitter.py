@@ -37,6 +37,7 @@ from lockctl.errors import LockctlError
 
 _RECENT = 4096  # numbers remembered as lost, to tell late packets from duplicates
 _PROBATION = 3  # consecutive packets that confirm a sender restart (RFC 3550: 2 after 1)
+_PROBATION_SSRCS = 8  # SSRCs on probation at once (junk of many more: the oldest go)
 
 
 class RtpPacket(NamedTuple):
@@ -117,7 +118,8 @@ class JitterBuffer:
         self._buf: dict[int, RtpPacket] = {}
         self._lost_set: set[int] = set()
         self._lost_order: deque[int] = deque()
-        self._probation: list[RtpPacket] = []  # consecutive packets that may be a restart
+        # per SSRC, the packets that may be a restart (or the first stream), not yet three
+        self._probation: dict[int, list[RtpPacket]] = {}
         self._high_ts = 0  # RTP timestamp of the highest-numbered packet
 
     def push(self, pkt: RtpPacket) -> list[Out]:
@@ -131,8 +133,8 @@ class JitterBuffer:
         delta = ext - self._next
         if self._suspicious(ext, delta, pkt):
             return self._on_probation(pkt)
-        self.stats.stray += len(self._probation)  # what was on probation were strays
-        self._probation = []
+        self.stats.stray += self.on_probation  # what was on probation were strays
+        self._probation = {}
         if delta < 0:
             self._classify_old(ext)
             return []
@@ -145,7 +147,7 @@ class JitterBuffer:
     @property
     def on_probation(self) -> int:
         """Packets held as a possible sender restart, not yet confirmed."""
-        return len(self._probation)
+        return sum(len(held) for held in self._probation.values())
 
     def poll(self, now_ns: int) -> list[Out]:
         """Release what a gap's deadline allows by ``now_ns`` (call when nothing arrives)."""
@@ -181,18 +183,24 @@ class JitterBuffer:
         (within ``max_misorder`` of the first held: a lossy or reordering link still
         confirms its stream, random junk never does) are a restart, or before any stream,
         the stream.  A copy of a held packet is a duplicate."""
-        prob = self._probation
+        if pkt.ssrc not in self._probation and len(self._probation) >= _PROBATION_SSRCS:
+            oldest = next(iter(self._probation))  # junk of many SSRCs: the oldest goes
+            self.stats.stray += len(self._probation.pop(oldest))
+        prob = self._probation.setdefault(pkt.ssrc, [])
         if prob:
             d = ((pkt.seq - prob[0].seq + 0x8000) & 0xFFFF) - 0x8000
-            if pkt.ssrc == prob[0].ssrc and any(p.seq == pkt.seq for p in prob):
+            if any(p.seq == pkt.seq for p in prob):
                 self.stats.duplicate += 1
                 return []
-            if pkt.ssrc != prob[0].ssrc or abs(d) > self.config.max_misorder:
+            if abs(d) > self.config.max_misorder:
                 self.stats.stray += len(prob)  # strays after all
                 prob.clear()
         prob.append(pkt)
         if len(prob) < _PROBATION:
             return []
+        del self._probation[pkt.ssrc]
+        self.stats.stray += self.on_probation  # the other candidates were strays
+        self._probation = {}
         held = list(prob)
         if self._ssrc is None:  # the first stream: no restart to tell
             out: list[Out] = []
@@ -226,7 +234,7 @@ class JitterBuffer:
         self._buf.clear()
         self._lost_set.clear()
         self._lost_order.clear()
-        self._probation = []
+        self._probation = {}
 
     def _restart(self, pkt: RtpPacket) -> list[Out]:
         """Everything held goes out (its gaps lost), then the stream starts over at pkt."""
