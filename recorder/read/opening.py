@@ -34,7 +34,15 @@ from recorder.read.integrity import (
 from recorder.read.scan import Scan
 from recorder.typestore import METADATA_NAME, checksum_problem, metadata_from_mcap
 
-CORRUPT = (ChunkDamaged, McapError, struct.error, UnicodeDecodeError, ValueError)
+CORRUPT = (
+    ChunkDamaged,
+    McapError,
+    struct.error,
+    UnicodeDecodeError,
+    ValueError,
+    OverflowError,
+    IndexError,
+)
 
 
 class AttachmentData(NamedTuple):

@@ -46,7 +46,15 @@ _VALID_OPCODES = {int(op) for op in Opcode} - {0}
 _RECORD = struct.Struct("<BQ")
 _REPAIR_MAX = 64 << 20  # the largest record read by its fields
 _CHUNK_MIN = 8 + 8 + 8 + 4 + 4 + 8  # times, uncompressed size and CRC, two lengths
-_CORRUPT = (McapError, CRCValidationError, struct.error, UnicodeDecodeError, ValueError)
+_CORRUPT = (
+    McapError,
+    CRCValidationError,
+    struct.error,
+    UnicodeDecodeError,
+    ValueError,
+    OverflowError,  # a damaged length too big for an index (found by tests/properties)
+    IndexError,
+)
 
 
 class Scan:
