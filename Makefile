@@ -4,7 +4,7 @@ VENV   ?= .venv
 BIN    := $(VENV)/bin
 STAMP  := $(VENV)/.installed
 
-.PHONY: run test lint perf bench gallery clean
+.PHONY: run test fuzz lint perf bench gallery clean
 
 $(BIN)/python:
 	$(PYTHON) -m venv $(VENV) || python3 -m venv $(VENV)
@@ -19,6 +19,11 @@ run: $(STAMP)
 
 test: $(STAMP)
 	$(BIN)/python -m pytest -n 2 -q
+
+# the property tests (tests/properties) with 10,000 random examples each (make test runs
+# them with a few, derandomized); on demand, about 10 minutes on one core
+fuzz: $(STAMP)
+	HYPOTHESIS_PROFILE=fuzz $(BIN)/python -m pytest -q -p no:cacheprovider tests/properties
 
 lint: $(STAMP)
 	$(BIN)/ruff check lockctl recorder replay tests perf examples

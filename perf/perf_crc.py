@@ -11,7 +11,12 @@ this process, interleaved, best of ``repeats``, with the check on and off
 - ``replay_*``: ``replay.runner.run_job`` with ``--pace every`` (reading, JPEG decoding,
   the tracker, the judging, the tables); ``replay_cost`` likewise (target: at most 0.10),
   ``replay_cpu_cost`` the same from CPU time (steadier when other work loads the machine);
-- ``crc32_gb_s``: zlib.crc32 alone on the recording's bytes.
+- ``crc32_gb_s``: zlib.crc32 alone on the recording's bytes;
+- ``write_*``: writing the recording's messages again through the writer's MCAP side
+  (``recorder.mcap_out.McapOut``: chunks, indexes, the session metadata with its
+  checksum, the summary, to a file, synced) with MCAP's CRCs on (chunks, data section,
+  summary; the default) and off (``recorder.mcap_out.WRITE_CRCS``, which only this
+  benchmark turns off); ``write_ratio`` = time(on) / time(off).
 
 Run: ``.venv/bin/python perf/perf_crc.py`` (about a minute).
 """
@@ -47,6 +52,31 @@ def _replay(path: Path, tracker: str) -> tuple[float, float, dict[str, Any]]:
     t0, c0 = time.perf_counter(), time.process_time()
     res = run_job(Job(str(path), tracker, "every"), read_ahead=0)
     return time.perf_counter() - t0, time.process_time() - c0, res.row
+
+
+def _write(messages: list[tuple[str, str, int, int, bytes]], meta: dict, out: Path) -> float:
+    from recorder import mcap_out
+    from recorder.convert import Converter
+
+    out.unlink(missing_ok=True)
+    t0 = time.perf_counter()
+    with open(out, "wb") as fh:
+        w = mcap_out.McapOut(fh, chunk_bytes=4 << 20, converter=Converter())
+        w.start(library="perf", metadata=meta, config_text="", now=1)
+        for topic, typename, log_time, publish_time, data in messages:
+            w.add([(topic, typename, data, publish_time)], log_time, None)
+        w.finish({"records": len(messages)})
+    return time.perf_counter() - t0
+
+
+def _write_crc(on: bool, *args: Any) -> float:
+    from recorder import mcap_out
+
+    mcap_out.WRITE_CRCS = on
+    try:
+        return _write(*args)
+    finally:
+        mcap_out.WRITE_CRCS = True
 
 
 def _with_crc(on: bool, fn: Any, *args: Any) -> Any:
@@ -90,6 +120,16 @@ def run(frames: int = 90, repeats: int = 5, tracker: str = "mosse") -> dict:
                 if row["damaged"] or row["processed"] < frames - 3:
                     msg = f"replay processed {row['processed']} frames ({row['note']})"
                     raise RuntimeError(msg)
+        from recorder.read.reader import open_recording
+
+        with open_recording(path) as rec:
+            meta = dict(rec.metadata)
+            msgs = [(m.topic, m.typename, m.log_time, m.publish_time, m.data) for m in rec.raw()]
+        writes: dict[bool, list[float]] = {True: [], False: []}
+        out = Path(tmp) / "rewrite.mcap"
+        for _ in range(repeats):
+            for on in (True, False):
+                writes[on].append(_write_crc(on, msgs, meta, out))
         data = path.read_bytes()
         t0 = time.perf_counter()
         for _ in range(repeats):
@@ -112,6 +152,9 @@ def run(frames: int = 90, repeats: int = 5, tracker: str = "mosse") -> dict:
         "replay_cost": round(w_on / w_off - 1, 3),
         "replay_cost_target": 0.10,
         "replay_cpu_cost": round(c_on / c_off - 1, 3),
+        "write_on_ms": round(min(writes[True]) * 1e3, 1),
+        "write_off_ms": round(min(writes[False]) * 1e3, 1),
+        "write_ratio": round(min(writes[True]) / min(writes[False]), 3),
     }
 
 

@@ -19,6 +19,9 @@ STATS_METADATA = "rovlock.stats"
 CONFIG_ATTACHMENT = "config.toml"
 
 _datasync = getattr(os, "fdatasync", os.fsync)
+#: write MCAP's CRCs (chunks, data section, summary); only perf/perf_crc.py turns it off,
+#: to measure what writing them costs
+WRITE_CRCS = True
 
 
 @dataclass(frozen=True)
@@ -72,7 +75,10 @@ def check_name(path: os.PathLike[str], metadata: dict[str, Any]) -> None:
 class McapOut:
     """Writes records' messages to an open binary file ``fh`` as MCAP (see the writer)."""
 
-    def __init__(self, fh: Any, *, chunk_bytes: int, converter: Any, crcs: bool = True) -> None:
+    def __init__(
+        self, fh: Any, *, chunk_bytes: int, converter: Any, crcs: bool | None = None
+    ) -> None:
+        crcs = WRITE_CRCS if crcs is None else crcs
         self.fh = fh
         self.converter = converter
         # MCAP's CRCs: every chunk's, the summary's (mcap's defaults) and the data
