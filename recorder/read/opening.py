@@ -12,6 +12,7 @@ from __future__ import annotations
 
 import io
 import json
+import os
 import struct
 from pathlib import Path
 from typing import Any, NamedTuple
@@ -23,6 +24,7 @@ from mcap.records import Attachment, Channel, ChunkIndex, Header, Message, Metad
 
 from recorder.errors import DamagedError, RecorderError
 from recorder.files import STAGING_SUFFIX
+from recorder.read import integrity
 from recorder.read.integrity import (
     ChunkDamaged,
     Damage,
@@ -33,6 +35,9 @@ from recorder.read.integrity import (
 )
 from recorder.read.scan import Scan
 from recorder.typestore import METADATA_NAME, checksum_problem, metadata_from_mcap
+
+#: data-section CRC results of files opened in this process (see ``Opened._data_crc``)
+_DATA_CRCS: dict[tuple[Any, ...], tuple[int, int, int]] = {}
 
 CORRUPT = (
     ChunkDamaged,
@@ -137,9 +142,23 @@ class Opened:
             self._read_indexed(mi.offset, mi.length, 0x0C, mi.name)
         for ai in summary.attachment_indexes:
             self._read_indexed(ai.offset, ai.length, 0x09, ai.name)
-        at, stored, got = data_section_crc(self._fh, start)
+        at, stored, got = self._data_crc(start)
         if stored != got:
             self.data_crc_mismatch = (at, stored, got)
+
+    def _data_crc(self, start: int) -> tuple[int, int, int]:
+        """``data_section_crc`` of this file, remembered per process for the same file
+        unchanged (path, inode, size, mtime): replay opens one recording several times."""
+        st = os.fstat(self._fh.fileno())
+        key = (str(self.path.resolve()), st.st_ino, st.st_size, st.st_mtime_ns, start)
+        if integrity.CHECK_CRC and key in _DATA_CRCS:
+            return _DATA_CRCS[key]
+        got = data_section_crc(self._fh, start)
+        if integrity.CHECK_CRC:
+            _DATA_CRCS[key] = got
+            while len(_DATA_CRCS) > 64:
+                _DATA_CRCS.pop(next(iter(_DATA_CRCS)))
+        return got
 
     def _read_indexed(self, offset: int, length: int, opcode: int, name: str) -> None:
         """One metadata (0x0C) or attachment (0x09) record from its index, checked."""

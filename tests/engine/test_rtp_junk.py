@@ -120,7 +120,9 @@ def test_lock_with_rtp_like_junk_at_2_per_second_restarts_nothing(tmp_path) -> N
     res, junk = _lock_with_junk(tmp_path, "rtpish", 2)
     v = res["video"]
     assert junk.sent >= 6 and v["restarts"] == 0 and v["stray"] >= 6, (junk.sent, v)
-    assert v["lost"] == 0 and v["damaged_units"] == 0 and v["dropped_units"] <= 1, v
+    # dropped: only the units before the first keyframe (the stream was joined mid-GOP;
+    # the simulator sends an IDR a second, 30 frames); a restart would add a GOP each
+    assert v["lost"] == 0 and v["damaged_units"] == 0 and v["dropped_units"] <= 30, v
     assert not res["fail"], res["fail_reason"]
 
 
@@ -128,5 +130,5 @@ def test_lock_with_random_junk_at_2_per_second_keeps_the_lock(tmp_path) -> None:
     res, junk = _lock_with_junk(tmp_path, "random", 2)
     v = res["video"]
     assert junk.sent >= 6 and v["restarts"] == 0, (junk.sent, v)
-    assert v["lost"] == 0 and v["dropped_units"] <= 1, v
+    assert v["lost"] == 0 and v["damaged_units"] == 0 and v["dropped_units"] <= 30, v
     assert not res["fail"], res["fail_reason"]

@@ -96,7 +96,9 @@ def test_a_changed_byte_never_reads_as_good(changes: list[tuple[str, int, int]])
     good = original()
     data = bytearray(good)
     for kind, at, arg in changes:
-        at %= max(len(data), 1)
+        if not data:
+            break  # cut to nothing: nothing more to change
+        at %= len(data)
         if kind == "flip":
             data[at] ^= 1 << arg
         elif kind == "zero":
