@@ -9,6 +9,11 @@ and its decode: H.264 frames are all decoded, in order, by one ``H264Decoder`` (
 decoder's state is the frames before); a JPEG frame only when ``wanted(seq)`` says
 the tracker will need it; the caller decodes any other on demand with ``decode``.
 The queue is bounded (``depth`` frames), so memory stays small on long recordings.
+
+After a damaged part of the recording (a chunk whose CRC failed, left out), the H.264
+frames up to the next keyframe would decode without their reference frames (FFmpeg
+conceals from whatever it holds): they are left out too, as the damaged frames are, with
+one note saying how many (``KeyframeGate``).  JPEG frames stand alone and are kept.
 """
 
 from __future__ import annotations
@@ -23,7 +28,7 @@ import numpy as np
 from lockctl.video.frames import FrameDecoder, frame_decoder
 from recorder import records as R
 from recorder.formats import FRAME_FORMATS
-from replay.source import SessionLog, iter_frames
+from replay.source import SessionLog, iter_frames_marked
 
 _END = object()
 
@@ -62,6 +67,45 @@ class _InOrder:
         return dec.decode(fr.data), True
 
 
+class KeyframeGate:
+    """Decides which frames of an in-order format (H.264) decode from their true
+    references: none after a damaged part until the next keyframe (``take`` False:
+    leave it out)."""
+
+    def __init__(self, notes: list[str] | None) -> None:
+        self.notes = notes
+        self.waiting = False
+        self.left_out = 0
+        self._run = 0
+
+    def take(self, fr: R.FrameRecord, after_damage: bool) -> bool:
+        fmt = FRAME_FORMATS.get(fr.fmt)
+        if fmt is None or not fmt.in_order:
+            return True  # a frame that stands alone (JPEG) needs no reference
+        if after_damage:
+            self.waiting = True
+        if self.waiting and not fmt.keyframe(fr.data):
+            self.left_out += 1
+            self._run += 1
+            return False
+        if self.waiting:
+            self._note(fr.seq)
+        self.waiting = False
+        return True
+
+    def _note(self, seq: int | None) -> None:
+        if self._run and self.notes is not None:
+            upto = f"the keyframe at frame {seq}" if seq is not None else "the end"
+            self.notes.append(
+                f"{self._run} H.264 frames after a damaged part left out up to {upto} "
+                "(they would decode without their reference frames)"
+            )
+        self._run = 0
+
+    def close(self) -> None:
+        self._note(None)
+
+
 def frames_ahead(
     log: SessionLog,
     wanted: Callable[[int], bool],
@@ -87,17 +131,21 @@ def frames_ahead(
         return False
 
     def produce() -> None:
-        frames = iter_frames(log, notes)
+        frames = iter_frames_marked(log, notes)
+        gate = KeyframeGate(log.notes if notes is None else notes)
         try:
             in_order = _InOrder()
             prev: tuple[R.FrameRecord, np.ndarray | None, bool] | None = None
-            for fr in frames:
+            for fr, after in frames:
+                if not gate.take(fr, after):
+                    continue
                 img, done = in_order.decode(fr)
                 if not done and wanted(fr.seq):
                     img, done = decode(fr), True
                 if prev is not None and not put(AheadFrame(prev[0], fr.stamp_ns, prev[1], prev[2])):
                     return
                 prev = (fr, img, done)
+            gate.close()
             if prev is not None and not put(AheadFrame(prev[0], None, prev[1], prev[2])):
                 return
             put(_END)
@@ -127,10 +175,14 @@ def _in_line(
     """The same frames without a thread: H.264 decoded in order, JPEG left to the caller."""
     in_order = _InOrder()
     prev: tuple[R.FrameRecord, np.ndarray | None, bool] | None = None
-    for fr in iter_frames(log, notes):
+    gate = KeyframeGate(log.notes if notes is None else notes)
+    for fr, after in iter_frames_marked(log, notes):
+        if not gate.take(fr, after):
+            continue
         img, done = in_order.decode(fr)
         if prev is not None:
             yield AheadFrame(prev[0], fr.stamp_ns, prev[1], prev[2])
         prev = (fr, img, done)
+    gate.close()
     if prev is not None:
         yield AheadFrame(prev[0], None, prev[1], prev[2])
