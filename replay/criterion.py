@@ -25,7 +25,7 @@ from __future__ import annotations
 
 import math
 from dataclasses import asdict, dataclass, fields
-from typing import Any
+from typing import Any, NamedTuple
 
 from lockctl.core.geometry import Box
 
@@ -106,22 +106,15 @@ class FailureJudge:
         assert ref is not None, "reset() first"
         return math.hypot(ref.cx - box.cx, ref.cy - box.cy)
 
-    def check(
-        self,
-        stamp_ns: int,
-        tracker_ok: bool,
-        box: Box,
-        position_error: float,
-        truth_iou: float | None = None,
-    ) -> str:
-        """ "" when the frame is fine, else the failure reason."""
-        reason = ""
+    def stop_reason(self, tracker_ok: bool, box: Box) -> str:
+        """ "" or the live detector's reason for this frame (what stops a lock live)."""
         if self._detector is not None:
-            reason = self._detector.check(tracker_ok, box) or ""
-        elif not tracker_ok:
-            reason = "tracker"
-        if reason:
-            return str(reason)
+            return str(self._detector.check(tracker_ok, box) or "")
+        return "" if tracker_ok else "tracker"
+
+    def rule_reason(self, stamp_ns: int, position_error: float, truth_iou: float | None) -> str:
+        """ "" or the criterion's own rule that fired (``error``, ``truth``), on a frame the
+        detector passed."""
         if math.isfinite(position_error) and position_error > self.bound_px:
             if self._over_since is None:
                 self._over_since = stamp_ns
@@ -138,3 +131,55 @@ class FailureJudge:
             else:
                 self._lost_since = None
         return ""
+
+    def check(
+        self,
+        stamp_ns: int,
+        tracker_ok: bool,
+        box: Box,
+        position_error: float,
+        truth_iou: float | None = None,
+    ) -> str:
+        """ "" when the frame is fine, else the failure reason."""
+        return self.stop_reason(tracker_ok, box) or self.rule_reason(
+            stamp_ns, position_error, truth_iou
+        )
+
+
+class JudgedStep(NamedTuple):
+    """One processed frame, judged (``judge_step``)."""
+
+    reason: str  # "" or the failure: the plugin's fault, the detector's stop, or a rule's
+    stop: str  # "" or what stops a lock live: the plugin's fault or the detector's reason
+    position_error: float  # px, against the deviation reference
+    iou_truth: float  # with the true box; NaN without a visible one
+    centre_error_truth: float  # px; NaN without a visible true box
+
+
+def judge_step(
+    judge: FailureJudge,
+    stamp_ns: int,
+    tracker_ok: bool,
+    box: Box,
+    truth: Box | None,
+    *,
+    truth_visible: bool = True,
+    own_failure: str = "",
+    position_error: float | None = None,
+) -> JudgedStep:
+    """The one judgement of a processed frame, for replay, the bench and the dataset index:
+    the tracker's own fault (``own_failure``: exception, malformed) first, then the live
+    detector, then the criterion's rules; and the figures the scores and the verdict are
+    computed from.  ``truth``: the true box, or None; the truth rule counts it only while
+    ``truth_visible`` (the target in view).  ``position_error``: the recorded one when there is one
+    (the dataset index), else measured from the judge's deviation reference."""
+    err = judge.position_error(box) if position_error is None else position_error
+    if truth is not None:
+        iou = truth.iou(box)
+        ce = math.hypot(truth.cx - box.cx, truth.cy - box.cy)
+    else:
+        iou = ce = math.nan
+    stop = own_failure or judge.stop_reason(tracker_ok, box)
+    judged = iou if truth is not None and truth_visible else None
+    reason = stop or judge.rule_reason(stamp_ns, err, judged)
+    return JudgedStep(reason, stop, err, iou, ce)

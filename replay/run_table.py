@@ -16,6 +16,7 @@ import pandas as pd
 
 from replay import metrics as M
 from replay.source import SessionLog, damaged_text
+from replay.summary import FrameFigures, RunIdent, RunSummary
 
 #: per-frame columns as the loop collects them (one tuple a frame, columns at the end)
 ROW_NAMES = (
@@ -96,8 +97,23 @@ def summary_row(
     wall_s: float,
 ) -> dict[str, Any]:
     """The run's summary row (``replay.report.tables.SUMMARY_COLUMNS`` and the timing columns)."""
+    return run_summary(log, ident, cols, failures=failures, notes=notes, reinit=reinit).row() | {
+        **timing(cols),
+        "wall_s": wall_s,
+    }
+
+
+def run_summary(
+    log: SessionLog,
+    ident: dict[str, Any],
+    cols: dict[str, np.ndarray],
+    *,
+    failures: list[tuple[int, str]],
+    notes: list[str],
+    reinit: bool,
+) -> RunSummary:
+    """The run's ``RunSummary`` (replay.summary) from its per-frame columns."""
     counted, proc = cols["counted"], cols["processed"]
-    first = failures[0] if failures else None
     if log.truth:
         reference = "truth"
         ious, errs = cols["iou_truth"][counted], cols["centre_error_truth_px"][counted]
@@ -109,39 +125,40 @@ def summary_row(
         np.stack([cols[k][both] for k in "xywh"], axis=1),
         np.stack([cols["live_" + k][both] for k in "xywh"], axis=1),
     )
-    upd = cols["update_ms"][proc]
-    upd = upd[np.isfinite(upd)]
-    n_proc = int(proc.sum())
     fields = log.acq_fields
-    pos = cols["position_error_px"][counted]
+    return RunSummary(
+        ident=RunIdent(
+            **ident,
+            disturbance=fields["disturbance"],
+            object=fields["object"],
+            repeat=fields["repeat"],
+        ),
+        segments=len(log.segments),
+        frames=int(len(proc)),
+        processed=int(proc.sum()),
+        figures=FrameFigures(
+            position_px=cols["position_error_px"][counted],
+            yaw_rad=cols["yaw_error_rad"][counted],
+            score_ious=ious,
+            score_errors_px=errs,
+        ),
+        failures=tuple(failures),
+        reinit=reinit,
+        reference=reference,
+        fidelity=fid,
+        fidelity_frames=fid_n,
+        truncated=log.truncated,
+        damaged=damaged_text(notes),
+        note="; ".join(dict.fromkeys(notes)),
+    )
+
+
+def timing(cols: dict[str, np.ndarray]) -> dict[str, float]:
+    """The machine-dependent columns (``TIMING_COLUMNS`` but wall_s)."""
+    upd = cols["update_ms"][cols["processed"]]
+    upd = upd[np.isfinite(upd)]
     return {
-        **ident,
-        "disturbance": fields["disturbance"],
-        "object": fields["object"],
-        "repeat": fields["repeat"],
-        "segments": len(log.segments),
-        "frames": int(len(proc)),
-        "processed": n_proc,
-        "median_position_error_px": M.nan_stat(pos, "median"),
-        "mean_position_error_px": M.nan_stat(pos, "mean"),
-        "p95_position_error_px": M.nan_stat(pos, "p95"),
-        "median_yaw_error_rad": M.nan_stat(np.abs(cols["yaw_error_rad"][counted]), "median"),
-        "fail": first is not None,
-        "first_failed_frame": first[0] if first else None,
-        "fail_reason": first[1] if first else "",
-        "failures": len(failures),
-        "failures_per_100": M.failures_per_100(len(failures), n_proc),
-        "reinit": reinit,
-        "reference": reference,
-        "success_auc": M.success_auc(ious),
-        "precision_20px": M.precision_at(errs),
-        "fidelity": fid,
-        "fidelity_frames": fid_n,
-        "truncated": log.truncated,
-        "damaged": damaged_text(notes),
-        "note": "; ".join(dict.fromkeys(notes)),
         "fps": len(upd) / (upd.sum() / 1e3) if upd.size and upd.sum() > 0 else math.nan,
         "update_ms_median": M.nan_stat(upd, "median"),
         "update_ms_mean": M.nan_stat(upd, "mean"),
-        "wall_s": wall_s,
     }

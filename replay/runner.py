@@ -43,7 +43,7 @@ from lockctl.core.newest_frame import NewestFrame
 from lockctl.core.tracking import TrackerRun, start_lock
 from lockctl.errors import LockctlError
 from recorder import records as R
-from replay.criterion import FailCriterion, FailureJudge
+from replay.criterion import FailCriterion, FailureJudge, judge_step
 from replay.errors import ReplayError
 from replay.prefetch import AheadFrame, decode, frames_ahead
 from replay.run_table import columns, frame_table, summary_row
@@ -281,10 +281,8 @@ class Runner:
                 if failure:
                     self.notes.append(f"frame {seq}: {self.name} {failure}: {st.error}")
             assert run.judge is not None and box is not None
-            err = run.judge.position_error(box)
-            failure = failure or run.judge.check(
-                fr.stamp_ns, tracker_ok, box, err, truth.iou(box) if truth is not None else None
-            )
+            step = judge_step(run.judge, fr.stamp_ns, tracker_ok, box, truth, own_failure=failure)
+            failure = step.reason
             ok = failure == ""
             if not ok:
                 self.failures.append((seq, failure))

@@ -41,7 +41,6 @@ and its true yaw error (rad), over every frame after the lock.
 from __future__ import annotations
 
 import itertools
-import math
 import time
 from collections.abc import Callable
 from dataclasses import dataclass, field
@@ -62,7 +61,7 @@ from recorder.naming import AcquisitionName
 from recorder.records import FrameRecord, ImuRecord, TrackRecord
 from replay.bench.closed_loop_record import BENCH_EPOCH_NS, Recorder, VirtualClock, open_recorder
 from replay.bench.rows import frame_row, frame_table, summary_row
-from replay.criterion import FailCriterion, FailureJudge
+from replay.criterion import FailCriterion, FailureJudge, judge_step
 from replay.errors import ReplayError
 
 #: median update ms per tracker at 640x480, ~120 px target (docs/bench.md, measured here)
@@ -317,26 +316,27 @@ class _ClosedLoopRun:
         from lockctl.trackers.protocol import PLUGIN_REASONS
 
         row, raw, tb = item.row, Box(*track.raw_box), item.truth.box
-        err = self.judge.position_error(raw)
+        # a plugin's own fault (exception, malformed) is the reason, as live; the truth
+        # test counts only while the target is visible (criterion.py)
+        own = track.failure if track.failure in PLUGIN_REASONS else ""
+        visible = tb is not None and bool(item.truth.visible)
+        step = judge_step(
+            self.judge,
+            item.stamp,
+            bool(track.tracker_ok),
+            raw,
+            tb,
+            truth_visible=visible,
+            own_failure=own,
+        )
         row.update(dict(zip(("x", "y", "w", "h"), raw, strict=True)))
         row["tracker_ok"] = bool(track.tracker_ok)
-        row["position_error_px"] = err
-        row["iou_truth"] = tb.iou(raw) if tb is not None else math.nan
-        row["centre_error_truth_px"] = (
-            math.hypot(tb.cx - raw.cx, tb.cy - raw.cy) if tb is not None else math.nan
-        )
-        if self.fail is not None:
-            return
-        # the truth test counts only while the target is visible (criterion.py)
-        visible = tb is not None and item.truth.visible
-        # a plugin's own fault (exception, malformed) is the reason, as live
-        own = track.failure if track.failure in PLUGIN_REASONS else ""
-        reason = own or self.judge.check(
-            item.stamp, bool(track.tracker_ok), raw, err, row["iou_truth"] if visible else None
-        )
-        if reason:
-            self.fail = (item.seq, reason)
-            row["failure"] = reason
+        row["position_error_px"] = step.position_error
+        row["iou_truth"] = step.iou_truth
+        row["centre_error_truth_px"] = step.centre_error_truth
+        if self.fail is None and step.reason:
+            self.fail = (item.seq, step.reason)
+            row["failure"] = step.reason
 
     def _complete(self) -> None:
         """The pending update lands: its records, and its command to the autopilot."""

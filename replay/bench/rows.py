@@ -20,6 +20,7 @@ import pandas as pd
 from lockctl.core.deviation import wrap_pi
 from lockctl.core.lock_state import LockState
 from replay import metrics as M
+from replay.summary import FrameFigures, RunIdent, RunSummary
 
 PACE = "closedloop"
 
@@ -83,49 +84,56 @@ def summary_row(
     n_frames: int,
     fps: float,
 ) -> dict[str, Any]:
+    return run_summary(spec, df, fail, lock_k, n_frames, fps).row()
+
+
+def run_summary(
+    spec: Any,
+    df: pd.DataFrame,
+    fail: tuple[int, str] | None,
+    lock_k: int,
+    n_frames: int,
+    fps: float,
+) -> RunSummary:
+    """The run's ``RunSummary`` (replay.summary) from its frame rows."""
     name = spec.name
     proc = df[df["processed"]] if len(df) else df
-    pos = proc["position_error_px"].to_numpy(float)
     locked_s = (n_frames - lock_k - 1) / fps  # the frames after the lock frame
     true_pos = df["true_position_error_m"].to_numpy(float)
     true_yaw = df["true_yaw_error_rad"].to_numpy(float)
     lost = df[df["state"] != LockState.LOCKED]
-    return {
-        "recording": name.filename,
-        "acquisition": name.stem,
-        "experiment": f"{spec.disturbance}-disturb-{spec.object}",
-        "disturbance": spec.disturbance,
-        "object": spec.object,
-        "repeat": spec.repeat,
-        "recorded_tracker": spec.tracker,
-        "tracker": spec.tracker,
-        "pace": PACE,
-        "segments": 1,
-        "frames": int(len(df)),
-        "processed": int(len(proc)),
-        "median_position_error_px": M.nan_stat(pos, "median"),
-        "mean_position_error_px": M.nan_stat(pos, "mean"),
-        "p95_position_error_px": M.nan_stat(pos, "p95"),
-        "median_yaw_error_rad": M.nan_stat(np.abs(proc["yaw_error_rad"].to_numpy(float)), "median"),
-        "fail": fail is not None,
-        "first_failed_frame": fail[0] if fail else None,
-        "fail_reason": fail[1] if fail else "",
-        "failures": int(fail is not None),
-        "failures_per_100": M.failures_per_100(int(fail is not None), int(len(proc))),
-        "reinit": False,
-        "reference": "truth",
-        "success_auc": M.success_auc(proc["iou_truth"].to_numpy(float)),
-        "precision_20px": M.precision_at(proc["centre_error_truth_px"].to_numpy(float)),
-        "fidelity": math.nan,
-        "fidelity_frames": 0,
-        "truncated": False,
-        "note": "",
-        "seed": spec.seed,
-        "duration_s": spec.duration_s,
-        "cost_ms": spec.cost_ms,
-        "processed_fps": len(proc) / locked_s if locked_s > 0 else math.nan,
-        "true_position_error_m": M.nan_stat(true_pos, "median"),
-        "true_position_error_m_max": float(np.nanmax(true_pos)) if true_pos.size else math.nan,
-        "true_yaw_error_rad": M.nan_stat(true_yaw, "median"),
-        "lost_at_s": (int(lost["frame_seq"].iloc[0]) - lock_k) / fps if len(lost) else math.nan,
-    }
+    return RunSummary(
+        ident=RunIdent(
+            recording=name.filename,
+            acquisition=name.stem,
+            experiment=f"{spec.disturbance}-disturb-{spec.object}",
+            disturbance=spec.disturbance,
+            object=spec.object,
+            repeat=spec.repeat,
+            recorded_tracker=spec.tracker,
+            tracker=spec.tracker,
+            pace=PACE,
+        ),
+        segments=1,
+        frames=max(int(len(df)) - 1, 0),  # after the lock frame, as replay counts a segment
+        processed=int(len(proc)),
+        figures=FrameFigures(
+            position_px=proc["position_error_px"].to_numpy(float),
+            yaw_rad=proc["yaw_error_rad"].to_numpy(float),
+            score_ious=proc["iou_truth"].to_numpy(float),
+            score_errors_px=proc["centre_error_truth_px"].to_numpy(float),
+        ),
+        failures=(fail,) if fail is not None else (),
+        reinit=False,
+        reference="truth",
+        extra={
+            "seed": spec.seed,
+            "duration_s": spec.duration_s,
+            "cost_ms": spec.cost_ms,
+            "processed_fps": len(proc) / locked_s if locked_s > 0 else math.nan,
+            "true_position_error_m": M.nan_stat(true_pos, "median"),
+            "true_position_error_m_max": float(np.nanmax(true_pos)) if true_pos.size else math.nan,
+            "true_yaw_error_rad": M.nan_stat(true_yaw, "median"),
+            "lost_at_s": (int(lost["frame_seq"].iloc[0]) - lock_k) / fps if len(lost) else math.nan,
+        },
+    )

@@ -104,7 +104,7 @@ def live_result(log: Any, frame_size: tuple[int, int]) -> dict[str, Any]:
 
     from lockctl.core.geometry import Box
     from replay import metrics as M
-    from replay.criterion import FailCriterion, FailureJudge
+    from replay.criterion import FailCriterion, FailureJudge, judge_step
 
     cfg = log.failure_config
     if cfg is not None:
@@ -138,9 +138,16 @@ def live_result(log: Any, frame_size: tuple[int, int]) -> dict[str, Any]:
             dyaw.append(abs(eyaw))
             truth = log.truth.get(seq)
             tbox = Box(*truth.box) if truth is not None and truth.visible else None
-            iou = tbox.iou(box) if tbox is not None and tbox.is_valid() else None
             err = float(M.position_error([ex], [ey])[0])
-            reason = judge.check(track.stamp_ns, track.tracker_ok, box, err, iou)
+            step = judge_step(
+                judge,
+                track.stamp_ns,
+                track.tracker_ok,
+                box,
+                tbox if tbox is not None and tbox.is_valid() else None,
+                position_error=err,
+            )
+            reason = step.reason
             if reason:
                 first = first or (seq, reason)
                 break  # as live: a failure ends the tracking of its segment

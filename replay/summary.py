@@ -1,0 +1,113 @@
+"""The results model of one run: a typed ``RunSummary``, from which the summary columns
+(``replay.report.tables.SUMMARY_COLUMNS``) are derived, for replay (replay/run_table.py)
+and the closed-loop bench (replay/bench/rows.py) alike.
+
+Each builder fills the same fields from its own per-frame data (replay's numpy columns,
+the bench's frame rows); ``RunSummary.row()`` is the only place the columns are computed,
+so a column means the same in every summary.
+"""
+
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass, field
+from typing import Any
+
+import numpy as np
+
+from replay import metrics as M
+
+
+@dataclass(frozen=True)
+class RunIdent:
+    """What run this is: the recording, its acquisition fields, the tracker, the pace."""
+
+    recording: str
+    acquisition: str
+    experiment: str
+    disturbance: str
+    object: str
+    repeat: int
+    recorded_tracker: str
+    tracker: str
+    pace: str
+
+    def columns(self) -> dict[str, Any]:
+        return {
+            "recording": self.recording,
+            "acquisition": self.acquisition,
+            "experiment": self.experiment,
+            "disturbance": self.disturbance,
+            "object": self.object,
+            "repeat": self.repeat,
+            "recorded_tracker": self.recorded_tracker,
+            "tracker": self.tracker,
+            "pace": self.pace,
+        }
+
+
+@dataclass(frozen=True)
+class FrameFigures:
+    """The per-frame figures the statistics are over (float arrays, NaN: no figure).
+
+    ``position_px`` and ``yaw_rad``: the frames the statistics count (replay: counted;
+    bench: processed); ``score_ious`` and ``score_errors_px``: the frames the scores are
+    over, against the ``reference`` box (truth or live)."""
+
+    position_px: np.ndarray
+    yaw_rad: np.ndarray
+    score_ious: np.ndarray
+    score_errors_px: np.ndarray
+
+
+@dataclass(frozen=True)
+class RunSummary:
+    ident: RunIdent
+    segments: int
+    frames: int
+    processed: int
+    figures: FrameFigures
+    #: every failure (frame, reason), the first one first
+    failures: tuple[tuple[int, str], ...]
+    reinit: bool
+    reference: str  # what the scores compare with: "truth" or "live"
+    fidelity: float = math.nan
+    fidelity_frames: int = 0
+    truncated: bool = False
+    damaged: str = ""
+    note: str = ""
+    #: builder-specific columns after the common ones (bench: seed, true errors, ...)
+    extra: dict[str, Any] = field(default_factory=dict)
+
+    @property
+    def first_failure(self) -> tuple[int, str] | None:
+        return self.failures[0] if self.failures else None
+
+    def row(self) -> dict[str, Any]:
+        """The summary row: the common columns, then ``extra``."""
+        fig, first = self.figures, self.first_failure
+        return {
+            **self.ident.columns(),
+            "segments": self.segments,
+            "frames": self.frames,
+            "processed": self.processed,
+            "median_position_error_px": M.nan_stat(fig.position_px, "median"),
+            "mean_position_error_px": M.nan_stat(fig.position_px, "mean"),
+            "p95_position_error_px": M.nan_stat(fig.position_px, "p95"),
+            "median_yaw_error_rad": M.nan_stat(np.abs(fig.yaw_rad), "median"),
+            "fail": first is not None,
+            "first_failed_frame": first[0] if first else None,
+            "fail_reason": first[1] if first else "",
+            "failures": len(self.failures),
+            "failures_per_100": M.failures_per_100(len(self.failures), self.processed),
+            "reinit": self.reinit,
+            "reference": self.reference,
+            "success_auc": M.success_auc(fig.score_ious),
+            "precision_20px": M.precision_at(fig.score_errors_px),
+            "fidelity": self.fidelity,
+            "fidelity_frames": self.fidelity_frames,
+            "truncated": self.truncated,
+            "damaged": self.damaged,
+            "note": self.note,
+            **self.extra,
+        }
