@@ -16,11 +16,28 @@ Definitions (what rovlock reports, since the paper leaves some open):
 - fidelity: the share of frames, among those that have both a replayed and a live
   box, where the two boxes are exactly equal (bit for bit, as floats), in percent.
 
-Frames without a box (NaN) are left out of every statistic.
+Frames without a box (NaN) are left out of every statistic above.
+
+The field's scores (``field_scores``), as the OTB and GOT-10k toolkits compute them, are
+over every frame of a lock where the target is visible, a frame with no tracker box
+(stopped, lost, coasting) counting as IoU 0 and an infinite centre error:
+
+- ``success_auc``: OTB's success score, the mean over the 21 thresholds 0, 0.05, .., 1
+  of the share of frames with IoU > t (``got10k.experiments.otb``);
+- ``precision_20px``: OTB's precision, the share of frames with a centre error <= 20 px;
+- ``norm_precision``: LaSOT's and TrackingNet's normalised precision: the centre error
+  divided by the true box's size per axis, sqrt((dx/w)^2 + (dy/h)^2); the mean over the
+  51 thresholds 0, 0.01, .., 0.5 of the share of frames at most that far (got10k has
+  none; this is pytracking's ``threshold_set_center_norm`` curve and its mean);
+- ``ao``, ``sr50``, ``sr75``: GOT-10k's average overlap and success rates at 0.5 and
+  0.75, over IoUs of the boxes clipped to the frame first, as got10k's ``rect_iou``
+  with ``bound`` does (``got10k.experiments.got10k``);
+- ``score_frames``: how many frames they are over.
 """
 
 from __future__ import annotations
 
+import math
 from collections.abc import Sequence
 
 import numpy as np
@@ -99,6 +116,75 @@ def precision_at(errors: np.ndarray, threshold_px: float = PRECISION_PX) -> floa
     v = np.asarray(errors, dtype=float)
     v = v[~np.isnan(v)]
     return float(np.mean(v <= threshold_px)) if v.size else float("nan")
+
+
+#: thresholds of the normalised precision curve (LaSOT / TrackingNet: 0 to 0.5 in 51)
+NORM_THRESHOLDS = np.linspace(0.0, 0.5, 51)
+SCORE_COLUMNS = (
+    "success_auc",
+    "precision_20px",
+    "norm_precision",
+    "ao",
+    "sr50",
+    "sr75",
+    "score_frames",
+)
+
+
+def clip_boxes(boxes: np.ndarray, bound: tuple[float, float]) -> np.ndarray:
+    """Boxes clipped to a ``bound`` = (width, height) frame exactly as got10k's
+    ``rect_iou(..., bound=...)`` does (x, y into [0, W] / [0, H], then w, h into what is
+    left of the frame)."""
+    b = as_boxes(boxes).copy()
+    w, h = bound
+    b[:, 0] = np.clip(b[:, 0], 0, w)
+    b[:, 1] = np.clip(b[:, 1], 0, h)
+    b[:, 2] = np.clip(b[:, 2], 0, w - b[:, 0])
+    b[:, 3] = np.clip(b[:, 3], 0, h - b[:, 1])
+    return b
+
+
+def normalised_centre_error(boxes: np.ndarray, truth: np.ndarray) -> np.ndarray:
+    """Centre error scaled by the true box's width and height per axis (LaSOT)."""
+    d = centres(boxes) - centres(truth)
+    t = as_boxes(truth)
+    with np.errstate(invalid="ignore", divide="ignore"):
+        return np.hypot(d[:, 0] / t[:, 2], d[:, 1] / t[:, 3])
+
+
+def field_scores(
+    boxes: np.ndarray,
+    truth: np.ndarray,
+    visible: np.ndarray,
+    bound: tuple[float, float] | None = None,
+) -> dict[str, float]:
+    """The field's scores of a lock (``SCORE_COLUMNS``, see the module doc): ``boxes``
+    the tracker's box at every frame (NaN rows: no box), ``truth`` the true boxes,
+    ``visible`` where the target is visible (the frames scored), ``bound`` the frame
+    size for GOT-10k's clipping (None: no clipping)."""
+    sel = np.asarray(visible, dtype=bool) & np.isfinite(as_boxes(truth)).all(axis=1)
+    b, t = as_boxes(boxes)[sel], as_boxes(truth)[sel]
+    n = len(b)
+    if n == 0:
+        return {c: (0 if c == "score_frames" else math.nan) for c in SCORE_COLUMNS}
+    none = np.isnan(b).any(axis=1)
+    ious = np.where(none, 0.0, np.nan_to_num(iou(b, t), nan=0.0))
+    errs = np.where(none, np.inf, centre_error(b, t))
+    norm = np.where(none, np.inf, normalised_centre_error(b, t))
+    if bound is not None:
+        clipped = np.where(none[:, None], 0.0, clip_boxes(np.nan_to_num(b), bound))
+        ao_ious = np.where(none, 0.0, np.nan_to_num(iou(clipped, clip_boxes(t, bound))))
+    else:
+        ao_ious = ious
+    return {
+        "success_auc": float(np.mean(ious[:, None] > THRESHOLDS[None, :])),
+        "precision_20px": float(np.mean(errs <= PRECISION_PX)),
+        "norm_precision": float(np.mean(norm[:, None] <= NORM_THRESHOLDS[None, :])),
+        "ao": float(np.mean(ao_ious)),
+        "sr50": float(np.mean(ao_ious > 0.5)),
+        "sr75": float(np.mean(ao_ious > 0.75)),
+        "score_frames": n,
+    }
 
 
 def failures_per_100(failures: int, frames: int) -> float:

@@ -95,9 +95,14 @@ def summary_row(
     notes: list[str],
     reinit: bool,
     wall_s: float,
+    bound: tuple[float, float] | None = None,
 ) -> dict[str, Any]:
-    """The run's summary row (``replay.report.tables.SUMMARY_COLUMNS`` and the timing columns)."""
-    return run_summary(log, ident, cols, failures=failures, notes=notes, reinit=reinit).row() | {
+    """The run's summary row (``replay.report.tables.SUMMARY_COLUMNS`` and the timing columns);
+    ``bound``: the frame size (w, h), for GOT-10k's clipping."""
+    summary = run_summary(
+        log, ident, cols, failures=failures, notes=notes, reinit=reinit, bound=bound
+    )
+    return summary.row() | {
         **timing(cols),
         "wall_s": wall_s,
     }
@@ -111,15 +116,19 @@ def run_summary(
     failures: list[tuple[int, str]],
     notes: list[str],
     reinit: bool,
+    bound: tuple[float, float] | None = None,
 ) -> RunSummary:
     """The run's ``RunSummary`` (replay.summary) from its per-frame columns."""
     counted, proc = cols["counted"], cols["processed"]
+    boxes = np.stack([cols[k] for k in "xywh"], axis=1)
     if log.truth:
         reference = "truth"
-        ious, errs = cols["iou_truth"][counted], cols["centre_error_truth_px"][counted]
+        truth = np.stack([cols["truth_" + k] for k in "xywh"], axis=1)
+        visible = ~np.isnan(truth).any(axis=1)  # a true box only while visible (runner)
     else:
-        sel = counted & cols["live_ok"]
-        reference, ious, errs = "live", cols["iou_live"][sel], cols["centre_error_live_px"][sel]
+        reference = "live"
+        truth = np.stack([cols["live_" + k] for k in "xywh"], axis=1)
+        visible = cols["live_ok"] & ~np.isnan(truth).any(axis=1)
     both = proc & ~np.isnan(cols["live_x"])
     fid, fid_n = M.fidelity(
         np.stack([cols[k][both] for k in "xywh"], axis=1),
@@ -139,8 +148,10 @@ def run_summary(
         figures=FrameFigures(
             position_px=cols["position_error_px"][counted],
             yaw_rad=cols["yaw_error_rad"][counted],
-            score_ious=ious,
-            score_errors_px=errs,
+            boxes=boxes,
+            truth=truth,
+            visible=visible,
+            bound=bound,
         ),
         failures=tuple(failures),
         reinit=reinit,

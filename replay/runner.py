@@ -138,6 +138,7 @@ class Runner:
         self.failures: list[tuple[int, str]] = []
         self.notes = list(self.log.notes)
         self._truth_now: Box | None = None
+        self.frame_size: tuple[float, float] | None = None  # (w, h) of the decoded frames
         self.pace = job.pace
         if job.pace == "recorded" and self.log.segments and not self.log.tracks:
             self.pace = "every"
@@ -181,6 +182,7 @@ class Runner:
         if img is None:
             return self._init_failed(run, fr, "no decodable frame to initialise on")
         h, w = img.shape[:2]
+        self.frame_size = (float(w), float(h))
         seg = run.seg
         opts: dict[str, Any] = {
             "work_size": seg.working_size,
@@ -351,6 +353,7 @@ class Runner:
             notes=self.notes,
             reinit=self.job.criterion.reinit,
             wall_s=wall_s,
+            bound=self.frame_size,
         )
 
 

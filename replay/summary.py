@@ -51,13 +51,17 @@ class FrameFigures:
     """The per-frame figures the statistics are over (float arrays, NaN: no figure).
 
     ``position_px`` and ``yaw_rad``: the frames the statistics count (replay: counted;
-    bench: processed); ``score_ious`` and ``score_errors_px``: the frames the scores are
-    over, against the ``reference`` box (truth or live)."""
+    bench: processed).  The scores (``replay.metrics.field_scores``) are over every frame
+    of the lock: ``boxes`` the tracker's box at each (NaN: none, after a stop),
+    ``truth`` the reference box (the true box, or the live one), ``visible`` where the
+    reference is there (the target in view), ``bound`` the frame size (GOT-10k clips)."""
 
     position_px: np.ndarray
     yaw_rad: np.ndarray
-    score_ious: np.ndarray
-    score_errors_px: np.ndarray
+    boxes: np.ndarray
+    truth: np.ndarray
+    visible: np.ndarray
+    bound: tuple[float, float] | None = None
 
 
 @dataclass(frozen=True)
@@ -102,8 +106,7 @@ class RunSummary:
             "failures_per_100": M.failures_per_100(len(self.failures), self.processed),
             "reinit": self.reinit,
             "reference": self.reference,
-            "success_auc": M.success_auc(fig.score_ious),
-            "precision_20px": M.precision_at(fig.score_errors_px),
+            **M.field_scores(fig.boxes, fig.truth, fig.visible, fig.bound),
             "fidelity": self.fidelity,
             "fidelity_frames": self.fidelity_frames,
             "truncated": self.truncated,

@@ -209,7 +209,16 @@ class _ClosedLoopRun:
             self.sim.manual_control(*NEUTRAL)  # every exit path: neutral first, then the file
             self._finish_recording()
         frames = frame_table(self.spec, self.rows)
-        row = summary_row(self.spec, frames, self.fail, self.lock_k, self.n_frames, self.cfg.fps)
+        row = summary_row(
+            self.spec,
+            frames,
+            self.fail,
+            self.lock_k,
+            self.n_frames,
+            self.cfg.fps,
+            self.core.ref_box,
+            (float(self.cfg.width), float(self.cfg.height)),
+        )
         return RunOutcome(row, frames, self._wall(time.perf_counter() - wall0))
 
     # -- the timeline ----------------------------------------------------------------------

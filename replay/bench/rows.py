@@ -1,7 +1,9 @@
 """Per-frame rows and the summary row of one closed-loop bench run (replay/bench/closed_loop.py).
 
 The summary row has replay's summary columns (``replay.report.tables.SUMMARY_COLUMNS``, pace
-``closedloop``, reference ``truth``) and the simulator's own: ``true_position_error_m``
+``closedloop``, reference ``truth``; the field's scores over every frame after the lock
+frame where the target is visible, a lost or stopped lock holding no box) and the
+simulator's own: ``true_position_error_m``
 (median distance of the vehicle from where it was at the lock, over every frame after
 the lock), ``true_position_error_m_max``, ``true_yaw_error_rad`` (median), the
 ``processed_fps`` in virtual time, ``lost_at_s`` (seconds from the lock to a loss),
@@ -83,8 +85,22 @@ def summary_row(
     lock_k: int,
     n_frames: int,
     fps: float,
+    lock_box: Any = None,
+    bound: tuple[float, float] | None = None,
 ) -> dict[str, Any]:
-    return run_summary(spec, df, fail, lock_k, n_frames, fps).row()
+    return run_summary(spec, df, fail, lock_k, n_frames, fps, lock_box, bound).row()
+
+
+def held_boxes(df: pd.DataFrame, lock_box: Any) -> np.ndarray:
+    """The box the lock holds at every frame after the lock frame: the newest processed
+    box (the lock's box before the first update), none (NaN) once the lock is lost or
+    stopped; as replay's frame table shows it at ``--pace recorded``."""
+    after = df.iloc[1:]
+    boxes = after[["x", "y", "w", "h"]].to_numpy(float)
+    start = np.asarray(tuple(lock_box) if lock_box is not None else (math.nan,) * 4, float)
+    held = pd.DataFrame(np.vstack([start[None, :], boxes])).ffill().to_numpy(float)[1:].copy()
+    held[(after["state"] != LockState.LOCKED).to_numpy()] = math.nan
+    return held
 
 
 def run_summary(
@@ -94,6 +110,8 @@ def run_summary(
     lock_k: int,
     n_frames: int,
     fps: float,
+    lock_box: Any = None,
+    bound: tuple[float, float] | None = None,
 ) -> RunSummary:
     """The run's ``RunSummary`` (replay.summary) from its frame rows."""
     name = spec.name
@@ -120,8 +138,10 @@ def run_summary(
         figures=FrameFigures(
             position_px=proc["position_error_px"].to_numpy(float),
             yaw_rad=proc["yaw_error_rad"].to_numpy(float),
-            score_ious=proc["iou_truth"].to_numpy(float),
-            score_errors_px=proc["centre_error_truth_px"].to_numpy(float),
+            boxes=held_boxes(df, lock_box),
+            truth=df.iloc[1:][["truth_x", "truth_y", "truth_w", "truth_h"]].to_numpy(float),
+            visible=df.iloc[1:]["truth_visible"].to_numpy(bool),
+            bound=bound,
         ),
         failures=(fail,) if fail is not None else (),
         reinit=False,
