@@ -17,6 +17,7 @@ import pandas as pd
 from replay import metrics as M
 from replay.source import SessionLog, damaged_text
 from replay.summary import FrameFigures, RunIdent, RunSummary
+from replay.verdict import Stop, truth_verdict
 
 #: per-frame columns as the loop collects them (one tuple a frame, columns at the end)
 ROW_NAMES = (
@@ -135,6 +136,21 @@ def run_summary(
         np.stack([cols["live_" + k][both] for k in "xywh"], axis=1),
     )
     fields = log.acq_fields
+    first = failures[0] if failures else None
+    stop = verdict = None
+    if first is not None:
+        at = np.flatnonzero(cols["frame_seq"] == first[0])
+        i = int(at[0]) if at.size else -1
+        stop = Stop(
+            first[0],
+            first[1],
+            float(cols["iou_truth"][i]) if i >= 0 else math.nan,
+            bool(i >= 0 and np.isfinite(cols["truth_x"][i])),
+        )
+    if log.truth:  # the verdict from the truth (no pose of the lock here: no displacement)
+        verdict = truth_verdict(
+            cols["frame_seq"], cols["stamp_ns"], visible, cols["iou_truth"], stop
+        )
     return RunSummary(
         ident=RunIdent(
             **ident,
@@ -161,6 +177,8 @@ def run_summary(
         truncated=log.truncated,
         damaged=damaged_text(notes),
         note="; ".join(dict.fromkeys(notes)),
+        verdict=verdict,
+        stop=stop,
     )
 
 

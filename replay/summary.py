@@ -16,6 +16,7 @@ from typing import Any
 import numpy as np
 
 from replay import metrics as M
+from replay.verdict import Stop, Verdict, without_truth
 
 
 @dataclass(frozen=True)
@@ -80,6 +81,10 @@ class RunSummary:
     truncated: bool = False
     damaged: str = ""
     note: str = ""
+    #: the verdict from the truth (replay.verdict); None: the stop or the error rule
+    verdict: Verdict | None = None
+    #: the stop (what ended the lock), with its IoU with the truth; None: no stop
+    stop: Stop | None = None
     #: builder-specific columns after the common ones (bench: seed, true errors, ...)
     extra: dict[str, Any] = field(default_factory=dict)
 
@@ -88,8 +93,11 @@ class RunSummary:
         return self.failures[0] if self.failures else None
 
     def row(self) -> dict[str, Any]:
-        """The summary row: the common columns, then ``extra``."""
+        """The summary row: the common columns, then ``extra``.  ``fail`` is the verdict
+        (``system_fail``), ``stopped`` the stop."""
         fig, first = self.figures, self.first_failure
+        verdict = self.verdict or without_truth(first)
+        stop = self.stop
         return {
             **self.ident.columns(),
             "segments": self.segments,
@@ -99,13 +107,21 @@ class RunSummary:
             "mean_position_error_px": M.nan_stat(fig.position_px, "mean"),
             "p95_position_error_px": M.nan_stat(fig.position_px, "p95"),
             "median_yaw_error_rad": M.nan_stat(np.abs(fig.yaw_rad), "median"),
-            "fail": first is not None,
-            "first_failed_frame": first[0] if first else None,
-            "fail_reason": first[1] if first else "",
+            "fail": verdict.system_fail,
+            "first_failed_frame": verdict.system_frame,
+            "fail_reason": verdict.system_reason,
+            "criterion_fail": first is not None,
+            "criterion_fail_reason": first[1] if first else "",
+            "criterion_failed_frame": first[0] if first else None,
             "failures": len(self.failures),
             "failures_per_100": M.failures_per_100(len(self.failures), self.processed),
             "reinit": self.reinit,
             "reference": self.reference,
+            **verdict.columns(),
+            "stopped": stop is not None,
+            "stop_reason": stop.reason if stop else "",
+            "stop_frame": stop.frame if stop else None,
+            "stop_iou": stop.iou if stop else math.nan,
             **M.field_scores(fig.boxes, fig.truth, fig.visible, fig.bound),
             "fidelity": self.fidelity,
             "fidelity_frames": self.fidelity_frames,

@@ -192,6 +192,7 @@ class _ClosedLoopRun:
         self.waiting: _Item | None = None  # taken while busy: started when the tracker is free
         self.cmd = NEUTRAL  # the newest command, sent at every frame
         self.fail: tuple[int, str] | None = None  # the first failed frame and its reason
+        self.stop: tuple[int, str] | None = None  # the frame LockCore stopped on, and why
         self.lock_pose: tuple[float, float, float, float] | None = None
 
     def run(self) -> RunOutcome:
@@ -218,6 +219,7 @@ class _ClosedLoopRun:
             self.cfg.fps,
             self.core.ref_box,
             (float(self.cfg.width), float(self.cfg.height)),
+            self.stop,
         )
         return RunOutcome(row, frames, self._wall(time.perf_counter() - wall0))
 
@@ -316,6 +318,8 @@ class _ClosedLoopRun:
         item.row["processed"] = track is not None
         if track is not None:
             self._judge(item, track)
+        if out.failure and self.stop is None:
+            self.stop = (item.seq, out.failure)
         self.pending = out
         begin = self.newest.took(item.t_ns, self.cost_ns)
         assert begin == self.sim.time_ns, "an update starts when its frame and the tracker are"

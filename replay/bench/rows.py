@@ -23,6 +23,7 @@ from lockctl.core.deviation import wrap_pi
 from lockctl.core.lock_state import LockState
 from replay import metrics as M
 from replay.summary import FrameFigures, RunIdent, RunSummary
+from replay.verdict import Stop, displacement_bound_m, truth_verdict
 
 PACE = "closedloop"
 
@@ -87,8 +88,9 @@ def summary_row(
     fps: float,
     lock_box: Any = None,
     bound: tuple[float, float] | None = None,
+    stop: tuple[int, str] | None = None,
 ) -> dict[str, Any]:
-    return run_summary(spec, df, fail, lock_k, n_frames, fps, lock_box, bound).row()
+    return run_summary(spec, df, fail, lock_k, n_frames, fps, lock_box, bound, stop).row()
 
 
 def held_boxes(df: pd.DataFrame, lock_box: Any) -> np.ndarray:
@@ -112,14 +114,44 @@ def run_summary(
     fps: float,
     lock_box: Any = None,
     bound: tuple[float, float] | None = None,
+    stop: tuple[int, str] | None = None,
 ) -> RunSummary:
-    """The run's ``RunSummary`` (replay.summary) from its frame rows."""
+    """The run's ``RunSummary`` (replay.summary) from its frame rows; ``stop``: the frame
+    the lock was stopped on and why (LockCore's failure), None when it held."""
     name = spec.name
     proc = df[df["processed"]] if len(df) else df
     locked_s = (n_frames - lock_k - 1) / fps  # the frames after the lock frame
     true_pos = df["true_position_error_m"].to_numpy(float)
     true_yaw = df["true_yaw_error_rad"].to_numpy(float)
     lost = df[df["state"] != LockState.LOCKED]
+    after = df.iloc[1:]
+    held = held_boxes(df, lock_box)
+    truth = after[["truth_x", "truth_y", "truth_w", "truth_h"]].to_numpy(float)
+    visible = after["truth_visible"].to_numpy(bool)
+    held_iou = M.iou(held, truth)
+    seqs = after["frame_seq"].to_numpy(np.int64)
+    the_stop = None
+    if stop is not None:
+        at = np.flatnonzero(seqs == stop[0])
+        i = int(at[0]) if at.size else -1
+        raw = after[["x", "y", "w", "h"]].to_numpy(float)
+        the_stop = Stop(
+            stop[0],
+            stop[1],
+            float(np.nan_to_num(M.iou(raw[i : i + 1], truth[i : i + 1]), nan=0.0)[0])
+            if i >= 0
+            else math.nan,
+            bool(visible[i]) if i >= 0 else False,
+        )
+    verdict = truth_verdict(
+        seqs,
+        after["stamp_ns"].to_numpy(np.int64),
+        visible,
+        held_iou,
+        the_stop,
+        after["true_position_error_m"].to_numpy(float),
+        displacement_bound_m(spec.object),
+    )
     return RunSummary(
         ident=RunIdent(
             recording=name.filename,
@@ -138,14 +170,16 @@ def run_summary(
         figures=FrameFigures(
             position_px=proc["position_error_px"].to_numpy(float),
             yaw_rad=proc["yaw_error_rad"].to_numpy(float),
-            boxes=held_boxes(df, lock_box),
-            truth=df.iloc[1:][["truth_x", "truth_y", "truth_w", "truth_h"]].to_numpy(float),
-            visible=df.iloc[1:]["truth_visible"].to_numpy(bool),
+            boxes=held,
+            truth=truth,
+            visible=visible,
             bound=bound,
         ),
         failures=(fail,) if fail is not None else (),
         reinit=False,
         reference="truth",
+        verdict=verdict,
+        stop=the_stop,
         extra={
             "seed": spec.seed,
             "duration_s": spec.duration_s,

@@ -55,7 +55,9 @@ def test_replay_and_bench_agree_at_the_bound(tmp_path: Path) -> None:
     replay = run_job(
         Job(str(spec(tmp_path / "b", near).path), "recorded", "recorded", criterion=near)
     ).row
-    verdict = ("fail", "fail_reason", "first_failed_frame")
+    # the criterion's judgement (replay.criterion), not the verdict: in the bench the error
+    # rule does not stop the vehicle, and the truth verdict does not count it
+    verdict = ("criterion_fail", "criterion_fail_reason", "criterion_failed_frame")
     assert {k: replay[k] for k in verdict} == {k: bench[k] for k in verdict}, (replay, bench)
     assert math.isclose(
         replay["median_position_error_px"], bench["median_position_error_px"], abs_tol=1e-9

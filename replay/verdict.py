@@ -1,0 +1,192 @@
+"""The verdict of a run: did the position lock fail, as the paper judged it (the vehicle
+lost the object)?  Kept apart from the *stop* (what made the engine send neutral and end
+the lock: the live detector, ``lockctl.core.failure``, or a plugin's fault).
+
+With the simulator's truth (``kind`` ``truth``), over the frames after the lock frame:
+
+- ``out_of_view``: the target is not in the camera's view for longer than ``VIEW_S``;
+- ``no_overlap``: the box the lock holds does not overlap the true box at all (IoU 0,
+  VOT's failure) for longer than ``OVERLAP_S``;
+- ``displaced``: the vehicle is truly farther than ``displacement_bound_m`` from where
+  it was at the lock (bench only: replay has the true boxes, not the lock's pose).
+
+``tracker_fail``: the tracker lost the target while the lock held it: one of the above
+before the stop, or a *right* stop (below).  ``system_fail``: the vehicle is no longer
+held: ``tracker_fail``, or any stop (a stop of a good track is a system failure, not a
+tracker failure), or one of the above after the stop.  ``fail`` in the summary is
+``system_fail``.
+
+In replay the criterion's rules (``error``, ``truth``) end the tracking of a segment like
+the detector's reasons, so the first failure of any kind is the run's stop there; in the
+bench the stop is LockCore's (the live detector), and the rules only fill the
+``criterion_fail`` columns (the old FAIL, kept beside the verdict).
+
+Without truth (``kind`` ``stop+error``: a real pool), the verdict is the stop or the
+criterion's error rule (replay.criterion): system and tracker verdicts are the same.
+
+The detector against the truth (detector.csv): a stop is *right* when the tracker had
+truly lost the target: the box that failed the check has an IoU with the true box below
+``LOST_IOU``, or the target was out of view, or some box the lock held in the
+``WINDOW_S`` before the stop was (the loss came first, the check caught it late); it is
+*false* when that box still overlapped the true box well (IoU at least ``GOOD_IOU``);
+else *unclear*.  A *missed loss*: the tracker lost the target (out of view, no overlap,
+displaced) with no stop within ``WINDOW_S`` after.
+
+Why these bounds: 1 s is 30 frames at 30 fps, longer than any push of the paper's
+protocol takes to move the target across a frame edge and back (1.5 s pushes of 30 cm
+or 30 deg, the lock pulling back); a target out of view or untouched by the box for a
+whole second is lost, not jittering at an edge.  The displacement bound is half the
+camera's stand-off from the target at the lock (``STAND_OFF_M``: 1.5 m for the
+structure, 1.7 m for the ladder, lockctl.sim.render.scene.start_camera): that far
+forward the target's image is twice its size (the detector's own ``max_scale``), that
+far back two thirds of it, and that far sideways its centre sits f * 0.5 = 190 px off
+the image centre at 640x480 and 80 deg (60 % of the half-width: a 120 px target is at
+the edge).  The paper's 30 cm pushes stay well inside it.
+"""
+
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass
+
+import numpy as np
+
+VIEW_S = 1.0
+OVERLAP_S = 1.0
+WINDOW_S = 1.0
+LOST_IOU = 0.1
+GOOD_IOU = 0.5
+#: the camera's distance from the target's front at the lock, m (scene.start_camera)
+STAND_OFF_M = {"s": 1.5, "l": 1.7}
+TRUTH, STOP_ERROR = "truth", "stop+error"
+#: replay's criterion rules: verdicts of their own, not the live detector's stops
+RULES = ("error", "truth")
+
+
+def displacement_bound_m(obj: str) -> float:
+    """Half the stand-off from the target (module doc); 0.75 m for an unknown object."""
+    return 0.5 * STAND_OFF_M.get(obj, 1.5)
+
+
+@dataclass(frozen=True)
+class Stop:
+    frame: int
+    reason: str
+    iou: float  # of the box that failed the check with the true box (NaN: no truth)
+    visible: bool  # the target in view at the stop
+
+
+@dataclass(frozen=True)
+class Verdict:
+    kind: str
+    system_fail: bool = False
+    system_reason: str = ""
+    system_frame: int | None = None
+    tracker_fail: bool = False
+    tracker_reason: str = ""
+    tracker_frame: int | None = None
+    stop_class: str = ""  # right | false | unclear | "" (no stop, or no truth)
+    missed_loss: bool = False
+
+    def columns(self) -> dict[str, object]:
+        return {
+            "verdict": self.kind,
+            "system_fail": self.system_fail,
+            "system_fail_reason": self.system_reason,
+            "tracker_fail": self.tracker_fail,
+            "tracker_fail_reason": self.tracker_reason,
+            "tracker_failed_frame": self.tracker_frame,
+            "stop_class": self.stop_class,
+            "missed_loss": self.missed_loss,
+        }
+
+
+def without_truth(first: tuple[int, str] | None) -> Verdict:
+    """The verdict of a recording without truth: the stop or the error rule."""
+    if first is None:
+        return Verdict(STOP_ERROR)
+    return Verdict(STOP_ERROR, True, first[1], first[0], True, first[1], first[0])
+
+
+def _held_for(cond: np.ndarray, stamps: np.ndarray, hold_ns: float) -> int | None:
+    """Index of the first frame where ``cond`` has held for longer than ``hold_ns``."""
+    since: int | None = None
+    for i in range(len(cond)):
+        if cond[i]:
+            since = stamps[i] if since is None else since
+            if stamps[i] - since > hold_ns:
+                return i
+        else:
+            since = None
+    return None
+
+
+def truth_verdict(
+    seqs: np.ndarray,
+    stamps_ns: np.ndarray,
+    visible: np.ndarray,
+    held_iou: np.ndarray,
+    stop: Stop | None,
+    displacement_m: np.ndarray | None = None,
+    bound_m: float = math.inf,
+) -> Verdict:
+    """The verdict from the truth over the frames after the lock frame (module doc):
+    ``held_iou`` the IoU of the held box with the true box (NaN: no box or no truth)."""
+    seqs = np.asarray(seqs, dtype=np.int64)
+    stamps = np.asarray(stamps_ns, dtype=np.int64)
+    vis = np.asarray(visible, dtype=bool)
+    iou = np.asarray(held_iou, dtype=float)
+    if len(seqs) == 0:
+        seqs, stamps = np.zeros(1, np.int64), np.zeros(1, np.int64)
+        vis, iou = np.ones(1, bool), np.full(1, np.nan)
+    events: list[tuple[int, str]] = []  # (index, reason)
+    i = _held_for(~vis, stamps, VIEW_S * 1e9)
+    if i is not None:
+        events.append((i, "out_of_view"))
+    i = _held_for(vis & (iou <= 0.0), stamps, OVERLAP_S * 1e9)
+    if i is not None:
+        events.append((i, "no_overlap"))
+    if displacement_m is not None:
+        far = np.flatnonzero(np.asarray(displacement_m, dtype=float) > bound_m)
+        if far.size:
+            events.append((int(far[0]), "displaced"))
+    events.sort()
+    stop_i = None
+    if stop is not None:
+        at = np.flatnonzero(seqs >= stop.frame)
+        stop_i = int(at[0]) if at.size else len(seqs)
+    loss = next(((i, r) for i, r in events if stop_i is None or i < stop_i), None)
+    stop_class = ""
+    if stop is not None:
+        window = (stamps >= stamps[min(stop_i or 0, len(stamps) - 1)] - WINDOW_S * 1e9) & (
+            np.arange(len(seqs)) <= (stop_i or 0)
+        )
+        lost_before = bool(np.any(window & ((iou < LOST_IOU) | ~vis)))
+        if not stop.visible or stop.iou < LOST_IOU or lost_before:
+            stop_class = "right"
+        elif stop.iou >= GOOD_IOU:
+            stop_class = "false"
+        else:
+            stop_class = "unclear"
+    tracker: tuple[int, str] | None = (seqs[loss[0]], loss[1]) if loss else None
+    if tracker is None and stop_class == "right":
+        tracker = (stop.frame, f"lost ({stop.reason})") if stop is not None else None
+    missed = False
+    if loss is not None:
+        t_loss = stamps[loss[0]]
+        missed = stop_i is None or stamps[min(stop_i, len(stamps) - 1)] - t_loss > WINDOW_S * 1e9
+    firsts = [(int(seqs[i]), r) for i, r in events]
+    if stop is not None:
+        firsts.append((stop.frame, stop.reason))
+    system = min(firsts, default=None)
+    return Verdict(
+        TRUTH,
+        system is not None,
+        system[1] if system else "",
+        system[0] if system else None,
+        tracker is not None,
+        tracker[1] if tracker else "",
+        int(tracker[0]) if tracker else None,
+        stop_class,
+        missed,
+    )
