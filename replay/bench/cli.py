@@ -146,13 +146,7 @@ def _execute(
             line = f"ERROR {error}"
         else:
             results[i] = outcome
-            row = outcome.row
-            line = (
-                f"FAIL ({row['fail_reason']} at frame {row['first_failed_frame']})"
-                if row["fail"]
-                else "ok"
-            )
-            line += f", {row['processed']} frames processed, {outcome.wall['wall_s']:.1f} s"
+            line = verdict_line(outcome.row) + f", {outcome.wall['wall_s']:.1f} s"
         print(
             f"[{n}/{len(specs)} {time.perf_counter() - t0:.0f}s] {spec.name.filename}: {line}",
             file=sys.stderr,
@@ -183,6 +177,28 @@ def _execute(
             except Exception as exc:  # noqa: BLE001 - as above
                 done(futures[fut], error=exc)
     return results, [failed[i] for i in sorted(failed)]
+
+
+def verdict_line(row: dict[str, Any]) -> str:
+    """A run's verdicts for people: the system's and the tracker's with their reasons,
+    the stop and how the truth classes it (replay.verdict)."""
+
+    def said(fail: bool, reason: str, frame: Any) -> str:
+        return f"FAIL ({reason} at frame {frame})" if fail else "ok"
+
+    system = said(row["fail"], row["fail_reason"], row["first_failed_frame"])
+    tracker = said(row["tracker_fail"], row["tracker_fail_reason"], row["tracker_failed_frame"])
+    stop = (
+        f"stopped by {row['stop_reason']} at frame {row['stop_frame']} "
+        f"(IoU {row['stop_iou']:.2f} with the truth: {row['stop_class']} stop)"
+        if row["stopped"]
+        else "not stopped"
+    )
+    missed = ", missed loss" if row["missed_loss"] else ""
+    return (
+        f"system {system}, tracker {tracker}; {stop}{missed}; AUC {row['success_auc']:.3f}, "
+        f"{row['processed']} frames processed"
+    )
 
 
 def run(args: argparse.Namespace) -> int:

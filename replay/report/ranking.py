@@ -165,6 +165,9 @@ def ranking_markdown(summary: pd.DataFrame, stats: pd.DataFrame, comp: pd.DataFr
 def write_ranking(
     out_dir: Path, summary: pd.DataFrame, stats: pd.DataFrame, comp: pd.DataFrame
 ) -> Path:
+    from replay.report.detector import detector_markdown, detector_table
+
     path = out_dir / "ranking.md"
-    path.write_text(ranking_markdown(summary, stats, comp), encoding="utf-8")
+    text = ranking_markdown(summary, stats, comp) + detector_markdown(detector_table(summary))
+    path.write_text(text, encoding="utf-8")
     return path

@@ -234,6 +234,7 @@ def _better(rec: dict[str, Any]) -> str:
 def write_stats(out_dir: Path, summary: pd.DataFrame, *, plots: bool = True) -> list[Path]:
     """stats.csv, comparisons.csv, ranking.md and the interval plots; returns the paths.
     Only seeded figures: the same summary gives the same bytes (the plots aside)."""
+    from replay.report.detector import write_detector
     from replay.report.ranking import write_ranking
     from replay.report.stats_plots import write_interval_plots
 
@@ -244,6 +245,9 @@ def write_stats(out_dir: Path, summary: pd.DataFrame, *, plots: bool = True) -> 
     stats.to_csv(paths[0], index=False)
     comp.to_csv(paths[1], index=False)
     paths.append(write_ranking(out_dir, summary, stats, comp))
+    detector = write_detector(out_dir, summary)
+    if detector is not None:
+        paths.append(detector)
     if plots:
         paths += write_interval_plots(out_dir, stats, metrics_of(summary))
     return paths

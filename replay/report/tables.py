@@ -276,8 +276,8 @@ def to_markdown(table: PaperTable) -> str:
     """The table as GitHub Markdown (``table.md``): "pos / yaw" per cell, **FAIL**."""
     lines = [
         "Median position error (px) / median yaw error (rad) per experiment and tracker;",
-        "FAIL where the tracker lost the target (rovlock's failure criterion, see",
-        "replay/criterion.py). Average: mean over the runs that did not fail.",
+        "FAIL where the position lock failed (the verdict, below the table says which",
+        "kind: replay/verdict.py). Average: mean over the runs that did not fail.",
         *(
             []
             if all(c.runs < 2 for c in table.cells.values())
@@ -364,9 +364,39 @@ def write_tables(summary: pd.DataFrame, out_dir: Path) -> tuple[Path, Path]:
     table = paper_table(summary)
     md = out_dir / "table.md"
     tex = out_dir / "table.tex"
-    md.write_text(to_markdown(table) + damaged_lines(summary), encoding="utf-8")
+    md.write_text(to_markdown(table) + verdict_lines(summary) + damaged_lines(summary), "utf-8")
     tex.write_text(to_latex(table), encoding="utf-8")
     return md, tex
+
+
+def verdict_lines(summary: pd.DataFrame) -> str:
+    """Below the table: which verdict its FAILs are, the tracker failures among them and
+    the stops per reason (how many of them the truth says were right)."""
+    if "verdict" not in summary or summary.empty:
+        return ""
+    kinds = summary["verdict"].fillna("stop+error").astype(str).value_counts()
+    lines = ["", "Verdict: " + ", ".join(f"{k} ({n} runs)" for k, n in sorted(kinds.items()))]
+    lines.append(
+        "(truth: the simulator's; the system FAILs when stopped, or the target out of view or "
+        "not overlapped by the held box for over 1 s, or the vehicle displaced beyond half "
+        "its stand-off; the tracker FAILs when it lost the target while held. stop+error: "
+        "the stop or the error rule, no truth.)"
+    )
+    per = []
+    for trk in sorted(summary["tracker"].astype(str).unique(), key=tracker_sort_key):
+        g = summary[summary["tracker"].astype(str) == trk]
+        tf = int(g["tracker_fail"].fillna(False).astype(bool).sum())
+        sf = int(g["fail"].astype(bool).sum())
+        per.append(f"{trk} {sf}/{len(g)} system, {tf}/{len(g)} tracker")
+    lines.append("FAIL per tracker: " + "; ".join(per) + ".")
+    stopped = summary[summary["stopped"].fillna(False).astype(bool)]
+    if len(stopped):
+        parts = []
+        for reason, g in stopped.groupby(stopped["stop_reason"].astype(str), sort=True):
+            right = int((g["stop_class"].fillna("").astype(str) == "right").sum())
+            parts.append(f"{reason} {len(g)} ({right} right by the truth)")
+        lines.append("Stops by reason: " + "; ".join(parts) + " (detector.csv).")
+    return "\n".join(lines) + "\n"
 
 
 def damaged_lines(summary: pd.DataFrame) -> str:
