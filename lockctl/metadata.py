@@ -129,6 +129,7 @@ def _tracker(core: LockCore) -> dict[str, Any]:
         "params": json_safe(getattr(tracker, "params", {}) or {}),
         "seeds": {k: int(v) for k, v in (getattr(tracker, "seeds", {}) or {}).items()},
         "failure": core.failure_config.to_dict(),
+        "policy": core.policy,
         **_provenance(tracker),
     }
 

@@ -8,7 +8,8 @@ With the simulator's truth (``kind`` ``truth``), over the frames after the lock 
 - ``no_overlap``: the box the lock holds does not overlap the true box at all (IoU 0,
   VOT's failure) for longer than ``OVERLAP_S``;
 - ``displaced``: the vehicle is truly farther than ``displacement_bound_m`` from where
-  it was at the lock (bench only: replay has the true boxes, not the lock's pose).
+  it was at the lock for longer than ``DISPLACED_S`` (bench only: replay has the true
+  boxes, not the lock's pose).
 
 ``tracker_fail``: the tracker lost the target while the lock held it: one of the above
 before the stop, or a *right* stop (below).  ``system_fail``: the vehicle is no longer
@@ -41,7 +42,11 @@ structure, 1.7 m for the ladder, lockctl.sim.render.scene.start_camera): that fa
 forward the target's image is twice its size (the detector's own ``max_scale``), that
 far back two thirds of it, and that far sideways its centre sits f * 0.5 = 190 px off
 the image centre at 640x480 and 80 deg (60 % of the half-width: a 120 px target is at
-the edge).  The paper's 30 cm pushes stay well inside it.
+the edge).  It must hold for ``DISPLACED_S`` = 3 s: the ``with`` series' pushes carry a
+well-held vehicle up to ~0.8 m from the lock point for a fraction of a second, the
+target in view and tracked throughout (measured: 5 of 20 runs of docs/bench.md's small
+sweep crossed 0.75 m for 8-20 frames); a push lasts 1.5 s, and a vehicle still beyond
+the bound 1.5 s after that has drifted away, not been pushed.
 """
 
 from __future__ import annotations
@@ -53,6 +58,7 @@ import numpy as np
 
 VIEW_S = 1.0
 OVERLAP_S = 1.0
+DISPLACED_S = 3.0
 WINDOW_S = 1.0
 LOST_IOU = 0.1
 GOOD_IOU = 0.5
@@ -147,9 +153,10 @@ def truth_verdict(
     if i is not None:
         events.append((i, "no_overlap"))
     if displacement_m is not None:
-        far = np.flatnonzero(np.asarray(displacement_m, dtype=float) > bound_m)
-        if far.size:
-            events.append((int(far[0]), "displaced"))
+        far = np.asarray(displacement_m, dtype=float) > bound_m
+        i = _held_for(far, stamps, DISPLACED_S * 1e9)
+        if i is not None:
+            events.append((i, "displaced"))
     events.sort()
     stop_i = None
     if stop is not None:

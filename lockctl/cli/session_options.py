@@ -64,6 +64,14 @@ def add_session_options(p: argparse.ArgumentParser) -> None:
     )
     p.add_argument("--seed", type=int, default=0, help="simulator and tracker seed (default 0)")
     p.add_argument(
+        "--policy",
+        default="stop",
+        metavar="stop|coast|trust",
+        help="what a failed track check does: stop the lock (default), coast (neutral until "
+        "the tracker is good again, 2 s at most), trust (only the tracker's flag and a box "
+        "leaving the frame stop it, as the paper's system)",
+    )
+    p.add_argument(
         "--out",
         type=Path,
         default=Path("recordings"),
@@ -85,6 +93,7 @@ def session_config(args: argparse.Namespace) -> EngineConfig:
     """The EngineConfig of these options, every one checked (one-line LockctlError for the
     first bad one, before anything connects); the recording folder is created."""
     from lockctl.core.control import DEFAULT_GAINS, Gains
+    from lockctl.core.lost_policy import check_policy
     from lockctl.engine import EngineConfig
     from lockctl.engine.config import validate_config
     from lockctl.link.vehicle import load_signing_key
@@ -109,6 +118,7 @@ def session_config(args: argparse.Namespace) -> EngineConfig:
         work_size=work,
         signing_key=args.signing_key,
         tracker_params=parse_params(args.tracker_param) or None,
+        policy=check_policy(args.policy),
     )
     validate_config(cfg)
     make_folder(cfg.out_dir)

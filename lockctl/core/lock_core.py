@@ -10,6 +10,9 @@ virtual time (``replay.bench.closed_loop``).  The tracker step inside it (init o
 image at scale, update, box back to camera pixels, the MOSSE box probe, the deviation
 reference) is ``lockctl.core.tracking``, which replay calls too, so both step the same way.
 
+What a failed check does is the lost-track policy (``lockctl.core.lost_policy``: ``stop``,
+the default, ``coast``, ``trust``); a coasting lock stays ``locked`` and sends neutral.
+
 States (``lockctl.core.lock_state.LockState``): ``idle`` (no lock: neutral), ``locked``
 (tracking and commanding), ``lost`` (the track, the link, the video or the disk failed:
 neutral, and it stays neutral until the operator locks again), ``stopped`` (e-stop or
@@ -47,6 +50,14 @@ from lockctl.core.failure import FailureConfig, FailureDetector
 from lockctl.core.geometry import Box
 from lockctl.core.lock_records import command_record, deviation_record, event, track_record
 from lockctl.core.lock_state import LockState
+from lockctl.core.lost_policy import (
+    COAST_TIMEOUT_S,
+    DEFAULT_POLICY,
+    RESUME_FRAMES,
+    check_policy,
+    ignored,
+    stops,
+)
 from lockctl.core.tracking import (
     FIRST_UPDATE_PROBE,
     PROBE_STEPS,
@@ -151,7 +162,12 @@ class LockCore:
         perf: Callable[[], int] = time.perf_counter_ns,
         controller: Controller | None = None,
         around_update: tuple[Callable[[], None], Callable[[], None]] | None = None,
+        policy: str = DEFAULT_POLICY,
     ) -> None:
+        #: what a failed check does (lockctl.core.lost_policy): stop, coast or trust
+        self.policy = check_policy(policy)
+        self._coast_since: int | None = None  # coasting: the stamp of the first failed frame
+        self._good = 0  # coasting: consecutive frames that passed every check
         self.tracker_name = tracker_name(tracker)  # a plugin's spec becomes its name
         self.work_size = (int(work_size[0]), int(work_size[1])) if work_size else None
         self.failure_config = failure or FailureConfig()
@@ -180,6 +196,11 @@ class LockCore:
         self.frame_size: tuple[int, int] | None = None
         self.lock_seq = -1
         self._steps = 0  # tracker updates since the lock
+
+    @property
+    def coasting(self) -> bool:
+        """Locked but paused by the ``coast`` policy: neutral, the tracker going on."""
+        return self._coast_since is not None
 
     @property
     def tracker(self) -> Any:
@@ -234,6 +255,7 @@ class LockCore:
         self.deviation, self.command = None, NEUTRAL
         self._last_stamp = frame.stamp_ns
         self.lock_seq, self._steps = frame.seq, 0
+        self._coast_since, self._good = None, 0
         self.state = LockState.LOCKED
         detail = self.lock_detail(box, attitude)
         if box != requested:
@@ -249,6 +271,7 @@ class LockCore:
             "ref_box": list(self.track_ref or box),
             "ref_source": self.ref_source,
             "tracker": self.tracker_name,
+            "policy": self.policy,
             "params": run.params if run is not None else {},
             "seeds": run.seeds if run is not None else {},
             "ref_yaw": self.ref_yaw,
@@ -289,9 +312,16 @@ class LockCore:
             frame.frame_bgr, self._detector.check, perf=self._perf, around=self.around_update
         )
         raw_box, raw_ok, reason, update_ns = st.box, st.tracker_ok, st.failure, st.update_ns
+        if ignored(self.policy, reason):
+            reason = ""  # trust: only the tracker's flag and a box leaving the frame stop
         ok = reason == ""
         used = raw_box if ok else (self.box or raw_box)
         stamp, seq = frame.stamp_ns, frame.seq
+        coasting = self._coast_since is not None
+        if coasting and stamp - (self._coast_since or 0) > COAST_TIMEOUT_S * 1e9:
+            reason, ok, used = "coast_timeout", False, self.box or raw_box
+        elif not ok and not stops(self.policy, reason):
+            return self._coast(frame, raw_ok, reason, raw_box, update_ns, now_ns)
         track = track_record(
             stamp, seq, self.tracker_name, raw_ok, reason, used, raw_box, update_ns
         )
@@ -310,6 +340,49 @@ class LockCore:
             )
             cmd = command_record(stamp, seq, self.state)
             return self._out(seq, reason, update_ns, (track, ev, cmd), (ev,), box=used)
+        if coasting:
+            self._good += 1
+            if self._good < RESUME_FRAMES:  # not yet: neutral, the box not steered on
+                cmd = command_record(stamp, seq, self.state)
+                return self._out(seq, "", update_ns, (track, cmd), (), box=raw_box)
+            self._coast_since, self._good = None, 0
+            self.controller.reset()
+            self._last_stamp = stamp
+            resumed = event(now_ns, "track_resume", seq, box=list(raw_box))
+            out = self._steer(frame, attitude, raw_box, track, update_ns)
+            return out._replace(records=(resumed, *out.records), events=(resumed,))
+        return self._steer(frame, attitude, used, track, update_ns)
+
+    def _coast(
+        self,
+        frame: Frame,
+        raw_ok: bool,
+        reason: str,
+        raw_box: Box,
+        update_ns: int,
+        now_ns: int,
+    ) -> StepOutput:
+        """A failed frame under ``coast``: neutral, the tracker goes on (lost_policy)."""
+        stamp, seq = frame.stamp_ns, frame.seq
+        evs: tuple[EventRecord, ...] = ()
+        if self._coast_since is None:
+            self._coast_since = stamp
+            self.controller.reset()
+            evs = (event(now_ns, "track_coast", seq, reason=reason, box=list(raw_box)),)
+        self._good = 0
+        self.command, self.deviation = NEUTRAL, None
+        held = self.box or raw_box
+        track = track_record(
+            stamp, seq, self.tracker_name, raw_ok, reason, held, raw_box, update_ns
+        )
+        cmd = command_record(stamp, seq, self.state)
+        return self._out(seq, "", update_ns, (track, *evs, cmd), evs, box=held)
+
+    def _steer(
+        self, frame: Frame, attitude: ImuRecord | None, used: Box, track: Record, update_ns: int
+    ) -> StepOutput:
+        """A frame that passed every check: deviation, PI and the command."""
+        stamp, seq = frame.stamp_ns, frame.seq
         yaw = attitude.yaw if attitude is not None else self.ref_yaw
         assert self.track_ref is not None
         dev = compute_deviation(self.track_ref, used, yaw, self.ref_yaw)
@@ -326,6 +399,7 @@ class LockCore:
     # -- helpers ------------------------------------------------------------------------
     def _drop_track(self, state: LockState) -> None:
         self.state = state
+        self._coast_since, self._good = None, 0
         self.run = None
         self.command = NEUTRAL
         self.controller.reset()

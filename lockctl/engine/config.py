@@ -32,6 +32,7 @@ class EngineConfig:
     work_size: tuple[int, int] | None = None  # tracker working size, None = camera size
     signing_key: Path | None = None
     tracker_params: dict[str, Any] | None = None  # --tracker-param KEY=VALUE
+    policy: str = "stop"  # the lost-track policy: stop | coast | trust (lockctl.core.lost_policy)
     # process-wide settings while the engine runs (lockctl/engine/tuning.py): the GIL
     # switch interval held from start to close (None: the interpreter's is left alone),
     # and SCHED_FIFO for the control thread where permitted (ROVLOCK_RT=0 also turns it off)
@@ -96,6 +97,9 @@ def check_experiment(disturbance: str, object: str, tracker: str) -> None:
 
 def validate_config(config: EngineConfig) -> None:
     """One-line LockctlError for bad input, before anything is started."""
+    from lockctl.core.lost_policy import check_policy
+
+    check_policy(config.policy)
     check_tracker(config.tracker, config.vehicle)
     check_experiment(config.disturbance, config.object, config.tracker)
     if config.vehicle != "sim":

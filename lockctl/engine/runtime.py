@@ -58,6 +58,7 @@ class Runtime:
             work_size=config.work_size,
             seed=config.seed,
             truth=self._oracle,
+            policy=config.policy,
         )
         self._core_lock = threading.RLock()
         self._stop = threading.Event()

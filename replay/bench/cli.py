@@ -29,6 +29,7 @@ example:
   rovlock bench --trackers csrt,kcf --repeats 6 --duration 20 --jobs 2 --out rep/
       # stats.csv (intervals), comparisons.csv (paired tests), ranking.md
   rovlock bench --trackers kcf,csrt --disturbances bubble --severities 0.25,0.5,1 --out rob/
+  rovlock bench --trackers mosse,tld --objects s --disturbances no --policies stop,trust
 """
 
 DEFAULT_OUT = "bench-results"
@@ -76,6 +77,12 @@ def register(subparsers: Any) -> None:
         help="run everything at each disturbance severity in (0, 1] (1 = the "
         "paper's protocol) into DIR/severity-S/, and write robustness.csv and "
         "robustness.png [off: severity 1]",
+    )
+    p.add_argument(
+        "--policies",
+        metavar="P,...",
+        help="run everything under each lost-track policy (stop, coast, trust) into "
+        "DIR/policy-P/ and write policies.csv and policies.md side by side [off: stop]",
     )
     add_parallel_options(
         p,
@@ -202,6 +209,10 @@ def verdict_line(row: dict[str, Any]) -> str:
 
 
 def run(args: argparse.Namespace) -> int:
+    if getattr(args, "policies", None):
+        from replay.bench.policies import run_policies
+
+        return run_policies(args, run)  # each policy is this run, in its own folder
     if getattr(args, "severities", None):
         from replay.report.robustness import run_severities
 
@@ -235,6 +246,7 @@ def run(args: argparse.Namespace) -> int:
         "mode": args.mode,
         "costs": costs,
         "severity": float(getattr(args, "severity", 1.0)),
+        "policy": specs[0].policy,
         "gains": specs[0].gains,
         "criterion": json_safe(specs[0].criterion.to_dict()),
         "recordings": [s.name.filename for s, r in zip(specs, results, strict=True) if r],

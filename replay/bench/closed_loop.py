@@ -98,6 +98,8 @@ class RunSpec:
     severity: float = 1.0  # of the bubble, pole and push disturbances (SimConfig.severity)
     #: a plugin's spec when ``tracker`` (its name) alone does not find it (module:attribute)
     tracker_spec: str = ""
+    #: the lost-track policy (lockctl.core.lost_policy): stop, coast or trust
+    policy: str = "stop"
 
     @property
     def name(self) -> AcquisitionName:
@@ -171,6 +173,7 @@ class _ClosedLoopRun:
             failure=FailureConfig(),
             truth=lambda: self.sim.truth().box,
             perf=charged_perf(round(spec.cost_ms * 1e6)),
+            policy=spec.policy,
         )
         self.period = cfg.frame_period_ns
         self.n_frames = max(1, round(spec.duration_s * cfg.fps))

@@ -75,6 +75,7 @@ def run_metadata(spec: RunSpec, core: LockCore, cfg: SimConfig, gains: Gains) ->
                 "cost_ms": spec.cost_ms,
                 "overhead_ms": spec.overhead_ms,
                 "lock_s": spec.lock_s,
+                "policy": spec.policy,
                 "duration_s": spec.duration_s,
                 "cost_model": "fixed virtual time per tracker update (replay/bench/closed_loop.py)",
             },

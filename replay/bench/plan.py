@@ -172,6 +172,7 @@ def plan(args: argparse.Namespace) -> tuple[list[Any], dict[str, Any]]:
                             gains=gains,
                             severity=float(getattr(args, "severity", 1.0)),
                             tracker_spec=spec_of.get(name, ""),
+                            policy=getattr(args, "policy", "stop"),
                         )
                     )
     taken = [s.path for s in specs if s.path.exists() or part_path_for(s.path).exists()]

@@ -61,6 +61,7 @@ def frame_row(
         "true_yaw_error_rad": abs(wrap_pi(truth.yaw - yaw0)),
         "phase": truth.phase,
         "state": LockState(core.state).value,  # a plain string column, as before the enum
+        "coasting": bool(getattr(core, "coasting", False)),  # paused (lost_policy coast)
     }
 
 
@@ -102,6 +103,8 @@ def held_boxes(df: pd.DataFrame, lock_box: Any) -> np.ndarray:
     start = np.asarray(tuple(lock_box) if lock_box is not None else (math.nan,) * 4, float)
     held = pd.DataFrame(np.vstack([start[None, :], boxes])).ffill().to_numpy(float)[1:].copy()
     held[(after["state"] != LockState.LOCKED).to_numpy()] = math.nan
+    if "coasting" in after:  # a coasting lock holds no box (issue 24)
+        held[after["coasting"].to_numpy(bool)] = math.nan
     return held
 
 
@@ -184,6 +187,7 @@ def run_summary(
             "seed": spec.seed,
             "duration_s": spec.duration_s,
             "cost_ms": spec.cost_ms,
+            "policy": getattr(spec, "policy", "stop"),
             "processed_fps": len(proc) / locked_s if locked_s > 0 else math.nan,
             "true_position_error_m": M.nan_stat(true_pos, "median"),
             "true_position_error_m_max": float(np.nanmax(true_pos)) if true_pos.size else math.nan,

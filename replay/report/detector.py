@@ -43,7 +43,7 @@ def _truth_runs(summary: pd.DataFrame) -> pd.DataFrame:
 
 
 def _row(experiment: str, tracker: str, g: pd.DataFrame) -> dict[str, object]:
-    cls = g["stop_class"].fillna("").astype(str)
+    cls = g["stop_class"].astype(str)
     stopped = g["stopped"].astype(bool)
     false = int((cls == "false").sum())
     n = int(stopped.sum())

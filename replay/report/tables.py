@@ -379,7 +379,7 @@ def verdict_lines(summary: pd.DataFrame) -> str:
     lines.append(
         "(truth: the simulator's; the system FAILs when stopped, or the target out of view or "
         "not overlapped by the held box for over 1 s, or the vehicle displaced beyond half "
-        "its stand-off; the tracker FAILs when it lost the target while held. stop+error: "
+        "its stand-off for 3 s; the tracker FAILs when it lost the target while held. stop+error: "
         "the stop or the error rule, no truth.)"
     )
     per = []
@@ -393,7 +393,7 @@ def verdict_lines(summary: pd.DataFrame) -> str:
     if len(stopped):
         parts = []
         for reason, g in stopped.groupby(stopped["stop_reason"].astype(str), sort=True):
-            right = int((g["stop_class"].fillna("").astype(str) == "right").sum())
+            right = int((g["stop_class"].astype(str) == "right").sum())
             parts.append(f"{reason} {len(g)} ({right} right by the truth)")
         lines.append("Stops by reason: " + "; ".join(parts) + " (detector.csv).")
     return "\n".join(lines) + "\n"

@@ -81,7 +81,7 @@ def test_the_bench_row_fails_a_vehicle_that_drifted_beyond_the_bound() -> None:
     the vehicle was truly displaced farther than the bound (Boosting's seed 0, issue 24)."""
     truth = Box(260.0, 180.0, 120.0, 120.0)
     k = np.arange(N + 1)
-    drift = np.minimum(k / FPS * 0.1, 1.2)  # 10 cm/s up to 1.2 m
+    drift = np.minimum(k / FPS * 0.2, 1.2)  # 20 cm/s up to 1.2 m
     df = pd.DataFrame(
         {
             "frame_seq": k,
@@ -116,5 +116,10 @@ def test_the_bench_row_fails_a_vehicle_that_drifted_beyond_the_bound() -> None:
     row = run_summary(spec, df, None, 0, N + 1, FPS, truth, (640.0, 480.0), None).row()
     assert displacement_bound_m("s") == 0.75
     assert row["fail"] and row["fail_reason"] == "displaced" and row["tracker_fail"]
-    assert row["first_failed_frame"] == int(np.flatnonzero(drift > 0.75)[0])
+    first_far = int(np.flatnonzero(drift > 0.75)[0])
+    assert row["first_failed_frame"] == first_far + 3 * FPS + 1  # beyond it for over 3 s
     assert row["success_auc"] == 20 / 21 and not row["stopped"]
+    # a push carries a held vehicle past the bound for a moment: not a failure
+    df["true_position_error_m"] = np.where((k > 100) & (k < 130), 0.8, 0.05)
+    row = run_summary(spec, df, None, 0, N + 1, FPS, truth, (640.0, 480.0), None).row()
+    assert not row["fail"]
