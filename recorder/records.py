@@ -108,10 +108,10 @@ class CommandRecord(NamedTuple):
 
 
 class EventRecord(NamedTuple):
-    """kind: lock_start, lock_stop, track_lost, track_coast, track_resume, link_lost, link_restored, video_stalled,
-    estop, gains_changed, tracker_changed, mark, arm, disarm, mode, drop, disk_error,
-    info.  ``detail`` is a JSON object (as text) with the kind's fields, e.g. the ROI,
-    tracker name, parameters and seeds for lock_start."""
+    """kind: lock_start, lock_stop, track_lost, track_coast, track_resume, link_lost,
+    link_restored, video_stalled, estop, gains_changed, tracker_changed, mark, arm, disarm,
+    mode, drop, disk_error, info.  ``detail`` is a JSON object (as text) with the kind's
+    fields, e.g. the ROI, tracker name, parameters and seeds for lock_start."""
 
     stamp_ns: int
     kind: str
