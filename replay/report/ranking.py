@@ -18,7 +18,7 @@ from pathlib import Path
 import pandas as pd
 
 from replay.report import stats as S
-from replay.report.stats_report import ALL, ALPHA, FAIL, metrics_of
+from replay.report.stats_report import ALL, ALPHA, FAIL, SCORES, metrics_of
 
 POSITION = "median_position_error_px"
 DIGITS = {"median_position_error_px": 1, "median_yaw_error_rad": 3, "true_position_error_m": 3}
@@ -125,7 +125,7 @@ def _nan_last(v: object) -> float:
 def ranking_markdown(summary: pd.DataFrame, stats: pd.DataFrame, comp: pd.DataFrame) -> str:
     if stats.empty:
         return "# Ranking of the trackers\n\n(no runs)\n"
-    metrics = metrics_of(summary)
+    metrics = metrics_of(summary) + metrics_of(summary, SCORES)  # the scores: shown only
     scopes_ = list(dict.fromkeys(stats["experiment"].astype(str)))
     exps = [s for s in scopes_ if s != ALL]
     n_trk = int(stats["tracker"].nunique())

@@ -8,8 +8,9 @@ A *cell* is an experiment x tracker (and ``all``: every experiment of the tracke
   and ``<metric>_n``: the median of the per-run figures with its 95 % percentile
   bootstrap interval (``replay.report.stats``; the ``all`` cell resamples within each
   experiment). The paper's metrics (position and yaw error) are over the runs that did
-  not fail, as the paper's table; the simulator's true displacement over every run (a
-  failed run's drift is what happened to the vehicle).
+  not fail, as the paper's table; the field's scores (success AUC, AO; shown, not
+  compared) and the simulator's true displacement over every run (a failed run's drift
+  is what happened to the vehicle).
 - ``comparisons.csv``, one row per pair of trackers, scope (an experiment or ``all``) and
   metric: paired runs only (the same seed in a bench: the same world; the same recording
   in a replay); the exact Wilcoxon signed-rank test on the per-run figures (pairs where
@@ -38,6 +39,12 @@ METRICS: tuple[tuple[str, str, str], ...] = (
     ("median_yaw_error_rad", "good", "yaw error (rad)"),
     ("true_position_error_m", "all", "true displacement (m)"),
 )
+#: the field's scores (replay.metrics.field_scores), over every run: in stats.csv and
+#: ranking.md's cells, not compared (higher is better; comparisons keep lower-is-better)
+SCORES: tuple[tuple[str, str, str], ...] = (
+    ("success_auc", "all", "success AUC"),
+    ("ao", "all", "AO"),
+)
 FAIL = "fail"
 COMPARISON_COLUMNS = (
     "scope",
@@ -65,10 +72,12 @@ class Scope(NamedTuple):
     rows: pd.DataFrame
 
 
-def metrics_of(summary: pd.DataFrame) -> list[tuple[str, str, str]]:
+def metrics_of(
+    summary: pd.DataFrame, metrics: tuple[tuple[str, str, str], ...] = METRICS
+) -> list[tuple[str, str, str]]:
     """The metrics the summary has figures for (true displacement: simulator runs only)."""
     out = []
-    for col, which, label in METRICS:
+    for col, which, label in metrics:
         if col in summary and pd.to_numeric(summary[col], errors="coerce").notna().any():
             out.append((col, which, label))
     return out
@@ -111,7 +120,7 @@ def _values(rows: pd.DataFrame, col: str, which: str) -> tuple[np.ndarray, list[
 
 def cell_stats(summary: pd.DataFrame) -> pd.DataFrame:
     """stats.csv's rows (module doc), experiments in the paper's order, then ``all``."""
-    metrics = metrics_of(summary)
+    metrics = metrics_of(summary) + metrics_of(summary, SCORES)
     records: list[dict[str, Any]] = []
     for scope in scopes(summary):
         for trk in _trackers(scope.rows):
