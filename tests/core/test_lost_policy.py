@@ -116,3 +116,14 @@ def test_the_policy_is_recorded_and_checked() -> None:
     assert json.loads(out.events[0].detail)["policy"] == "trust"
     with pytest.raises(LockctlError, match="unknown lost-track policy 'drift'"):
         check_policy("drift")
+
+
+def test_lock_refuses_an_unknown_policy_in_one_line(
+    tmp_path, capsys: pytest.CaptureFixture[str]
+) -> None:
+    from lockctl.cli.main import main
+
+    assert main(["lock", "--policy", "drift", "--out", str(tmp_path / "rec")]) == 2
+    err = capsys.readouterr().err.strip().splitlines()
+    assert len(err) == 1 and "unknown lost-track policy 'drift'" in err[0]
+    assert not (tmp_path / "rec").exists()
