@@ -17,7 +17,7 @@ import pandas as pd
 from replay import metrics as M
 from replay.source import SessionLog, damaged_text
 from replay.summary import FrameFigures, RunIdent, RunSummary
-from replay.verdict import Stop, truth_verdict
+from replay.verdict import Stop, classify_stop, truth_verdict
 
 #: per-frame columns as the loop collects them (one tuple a frame, columns at the end)
 ROW_NAMES = (
@@ -136,21 +136,14 @@ def run_summary(
         np.stack([cols["live_" + k][both] for k in "xywh"], axis=1),
     )
     fields = log.acq_fields
-    first = failures[0] if failures else None
-    stop = verdict = None
-    if first is not None:
-        at = np.flatnonzero(cols["frame_seq"] == first[0])
-        i = int(at[0]) if at.size else -1
-        stop = Stop(
-            first[0],
-            first[1],
-            float(cols["iou_truth"][i]) if i >= 0 else math.nan,
-            bool(i >= 0 and np.isfinite(cols["truth_x"][i])),
-        )
+    stops = [_stop(cols, seq, reason) for seq, reason in failures if reason != "init"]
+    stop = stops[0] if stops else None
+    verdict = None
+    classes: tuple[str, ...] = ()
     if log.truth:  # the verdict from the truth (no pose of the lock here: no displacement)
-        verdict = truth_verdict(
-            cols["frame_seq"], cols["stamp_ns"], visible, cols["iou_truth"], stop
-        )
+        args = (cols["frame_seq"], cols["stamp_ns"], visible, cols["iou_truth"])
+        verdict = truth_verdict(*args, stop)
+        classes = tuple(classify_stop(*args, s) for s in stops)  # with --reinit: every stop
     return RunSummary(
         ident=RunIdent(
             **ident,
@@ -179,6 +172,19 @@ def run_summary(
         note="; ".join(dict.fromkeys(notes)),
         verdict=verdict,
         stop=stop,
+        stop_classes=classes,
+    )
+
+
+def _stop(cols: dict[str, np.ndarray], seq: int, reason: str) -> Stop:
+    """A failure of the run as a stop, with the IoU of its box with the true box."""
+    at = np.flatnonzero(cols["frame_seq"] == seq)
+    i = int(at[0]) if at.size else -1
+    return Stop(
+        seq,
+        reason,
+        float(cols["iou_truth"][i]) if i >= 0 else math.nan,
+        bool(i >= 0 and np.isfinite(cols["truth_x"][i])),
     )
 
 

@@ -85,6 +85,8 @@ class RunSummary:
     verdict: Verdict | None = None
     #: the stop (what ended the lock), with its IoU with the truth; None: no stop
     stop: Stop | None = None
+    #: every stop classed by the truth: (right, false, unclear); () without truth
+    stop_classes: tuple[str, ...] = ()
     #: builder-specific columns after the common ones (bench: seed, true errors, ...)
     extra: dict[str, Any] = field(default_factory=dict)
 
@@ -122,6 +124,10 @@ class RunSummary:
             "stop_reason": stop.reason if stop else "",
             "stop_frame": stop.frame if stop else None,
             "stop_iou": stop.iou if stop else math.nan,
+            "stops": len(self.stop_classes) if self.verdict else len(self.failures),
+            "stops_right": self.stop_classes.count("right"),
+            "stops_false": self.stop_classes.count("false"),
+            "stops_unclear": self.stop_classes.count("unclear"),
             **M.field_scores(fig.boxes, fig.truth, fig.visible, fig.bound),
             "fidelity": self.fidelity,
             "fidelity_frames": self.fidelity_frames,

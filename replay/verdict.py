@@ -127,6 +127,27 @@ def _held_for(cond: np.ndarray, stamps: np.ndarray, hold_ns: float) -> int | Non
     return None
 
 
+def classify_stop(
+    seqs: np.ndarray, stamps_ns: np.ndarray, visible: np.ndarray, held_iou: np.ndarray, stop: Stop
+) -> str:
+    """right | false | unclear: a stop judged by the truth (module doc)."""
+    seqs = np.asarray(seqs, dtype=np.int64)
+    if len(seqs) == 0:
+        return "right" if not stop.visible or stop.iou < LOST_IOU else "unclear"
+    stamps = np.asarray(stamps_ns, dtype=np.int64)
+    vis = np.asarray(visible, dtype=bool)
+    iou = np.asarray(held_iou, dtype=float)
+    at = np.flatnonzero(seqs >= stop.frame)
+    i = int(at[0]) if at.size else len(seqs) - 1
+    window = (stamps >= stamps[i] - WINDOW_S * 1e9) & (np.arange(len(seqs)) <= i)
+    lost_before = bool(np.any(window & ((iou < LOST_IOU) | ~vis)))
+    if not stop.visible or stop.iou < LOST_IOU or lost_before:
+        return "right"
+    if stop.iou >= GOOD_IOU:
+        return "false"
+    return "unclear"
+
+
 def truth_verdict(
     seqs: np.ndarray,
     stamps_ns: np.ndarray,
@@ -163,18 +184,7 @@ def truth_verdict(
         at = np.flatnonzero(seqs >= stop.frame)
         stop_i = int(at[0]) if at.size else len(seqs)
     loss = next(((i, r) for i, r in events if stop_i is None or i < stop_i), None)
-    stop_class = ""
-    if stop is not None:
-        window = (stamps >= stamps[min(stop_i or 0, len(stamps) - 1)] - WINDOW_S * 1e9) & (
-            np.arange(len(seqs)) <= (stop_i or 0)
-        )
-        lost_before = bool(np.any(window & ((iou < LOST_IOU) | ~vis)))
-        if not stop.visible or stop.iou < LOST_IOU or lost_before:
-            stop_class = "right"
-        elif stop.iou >= GOOD_IOU:
-            stop_class = "false"
-        else:
-            stop_class = "unclear"
+    stop_class = classify_stop(seqs, stamps, vis, iou, stop) if stop is not None else ""
     tracker: tuple[int, str] | None = (seqs[loss[0]], loss[1]) if loss else None
     if tracker is None and stop_class == "right":
         tracker = (stop.frame, f"lost ({stop.reason})") if stop is not None else None

@@ -183,6 +183,7 @@ def run_summary(
         reference="truth",
         verdict=verdict,
         stop=the_stop,
+        stop_classes=(verdict.stop_class,) if the_stop is not None else (),
         extra={
             "seed": spec.seed,
             "duration_s": spec.duration_s,

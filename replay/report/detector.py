@@ -5,7 +5,8 @@ of the live detector classed by the simulator's truth (replay.verdict: *right*, 
 Only runs judged from the truth (``verdict`` ``truth``) count.  ``false_stop_rate`` is the
 false stops over the stops, with its 95 % Wilson interval (replay.report.stats); the
 default detector's goal is at most 10 % for every tracker in the no-disturbance series
-(issue 24).  ``by_reason``: per stop reason, how many runs it stopped and how many of
+(issue 24).  Every stop counts (a replay with ``--reinit`` stops a run several times);
+``by_reason``: per reason of a run's first stop, how many runs it stopped and how many of
 those stops were right.
 """
 
@@ -37,16 +38,20 @@ GOAL = 0.10
 
 
 def _truth_runs(summary: pd.DataFrame) -> pd.DataFrame:
-    if "verdict" not in summary or "stop_class" not in summary:
+    if "verdict" not in summary or "stops_false" not in summary:
         return summary.iloc[0:0]
     return summary[summary["verdict"].astype(str) == "truth"]
 
 
+def _count(g: pd.DataFrame, col: str) -> int:
+    return int(pd.to_numeric(g[col], errors="coerce").fillna(0).sum())
+
+
 def _row(experiment: str, tracker: str, g: pd.DataFrame) -> dict[str, object]:
-    cls = g["stop_class"].astype(str)
+    """Every stop of the runs (replay with --reinit: several per run); ``by_reason``: the
+    first stop of each run (the one its row names)."""
     stopped = g["stopped"].astype(bool)
-    false = int((cls == "false").sum())
-    n = int(stopped.sum())
+    n, false = _count(g, "stops"), _count(g, "stops_false")
     ci = S.wilson_interval(false, n)
     reasons = []
     for reason, rg in g[stopped].groupby(g[stopped]["stop_reason"].astype(str), sort=True):
@@ -57,9 +62,9 @@ def _row(experiment: str, tracker: str, g: pd.DataFrame) -> dict[str, object]:
         "tracker": tracker,
         "runs": len(g),
         "stops": n,
-        "right": int((cls == "right").sum()),
+        "right": _count(g, "stops_right"),
         "false": false,
-        "unclear": int((cls == "unclear").sum()),
+        "unclear": _count(g, "stops_unclear"),
         "missed_losses": int(g["missed_loss"].astype(bool).sum()),
         "false_stop_rate": ci.estimate,
         "false_stop_rate_ci_low": ci.low,

@@ -93,3 +93,63 @@ def test_no_detector_csv_without_truth_verdicts(tmp_path: Path) -> None:
     row = _row("kcf", 0, None) | {"verdict": "stop+error"}
     write_stats(tmp_path, build_summary([row]), plots=False)
     assert not (tmp_path / "detector.csv").exists()
+
+
+def test_a_replay_with_reinit_counts_every_stop() -> None:
+    """Through replay's own builder (replay/run_table.py): two stops in one run, one on
+    a box at IoU 1 with the truth (false), one at IoU 0 (right)."""
+    from replay.run_table import ROW_NAMES, columns
+    from replay.run_table import run_summary as replay_summary
+
+    rows = []
+    t = tuple(TRUTH)
+    for k in range(1, 91):
+        box = t
+        failure = ""
+        if k == 30:
+            failure = "tracker"  # MOSSE's flag on a good box
+        if k == 60:
+            box, failure = (10.0, 10.0, 20.0, 20.0), "jump"
+        held = 30 < k < 36 or 60 < k < 66  # VOT: 5 frames skipped before re-initialising
+        values = {
+            "segment": 0,
+            "frame_seq": k,
+            "stamp_ns": int(k * 1e9 / FPS),
+            "processed": not held,
+            "counted": not held,
+            "reinit": k in (36, 66),
+            "tracker_ok": failure != "tracker",
+            "ok": failure == "",
+            "failure": failure,
+            **dict(zip("xywh", (math.nan,) * 4 if held else box, strict=True)),
+            **{f"ref_{c}": v for c, v in zip("xywh", t, strict=True)},
+            **{f"live_{c}": math.nan for c in "xywh"},
+            "live_ok": False,
+            **{f"truth_{c}": v for c, v in zip("xywh", t, strict=True)},
+            "yaw_error_rad": 0.0,
+            "update_ms": 1.0,
+        }
+        rows.append(tuple(values[n] for n in ROW_NAMES))
+    log = SimpleNamespace(
+        truth={1: True},
+        segments=[object()],
+        acq_fields={"disturbance": "no", "object": "s", "repeat": 1},
+        truncated=False,
+    )
+    ident = {
+        "recording": "no-disturb-s-truth.mcap",
+        "acquisition": "no-disturb-s-truth",
+        "experiment": "no-disturb-s",
+        "recorded_tracker": "truth",
+        "tracker": "mosse",
+        "pace": "every",
+    }
+    failures = [(30, "tracker"), (60, "jump")]
+    row = replay_summary(log, ident, columns(rows), failures=failures, notes=[], reinit=True).row()
+    assert row["stops"] == 2 and row["stops_false"] == 1 and row["stops_right"] == 1
+    assert row["stop_class"] == "false" and row["fail_reason"] == "tracker"
+    det = pd.DataFrame([row]).pipe(build_summary)
+    from replay.report.detector import detector_table
+
+    table = detector_table(det).set_index("experiment")
+    assert table.loc["no-disturb-s", ["stops", "false", "right"]].tolist() == [2, 1, 1]
