@@ -7,7 +7,7 @@ that very frame, state ``lost``, no thrust until the operator locks again.
 tracker keeps updating, and the lock resumes by itself (PI integrators reset) when the
 tracker reports ok and passes every check on ``RESUME_FRAMES`` consecutive processed
 frames; no thrust is ever sent from a frame that failed a check, nor from one of the
-frames being counted towards the resume.  Still failing after ``COAST_TIMEOUT_S`` of
+frames being counted towards the resume.  Not resumed within ``COAST_TIMEOUT_S`` of
 frame time: the lock stops as under ``stop`` (reason ``coast_timeout``).  A tracker's own
 fault (exception, malformed box: lockctl.trackers.protocol) stops at once.
 
