@@ -31,7 +31,7 @@ truly lost the target: the box that failed the check has an IoU with the true bo
 ``WINDOW_S`` before the stop was (the loss came first, the check caught it late); it is
 *false* when that box still overlapped the true box well (IoU at least ``GOOD_IOU``);
 else *unclear*.  A *missed loss*: the tracker lost the target (out of view, no overlap,
-displaced) with no stop within ``WINDOW_S`` after.
+displaced) with no stop (nor a ``coast`` pause) within ``WINDOW_S`` after.
 
 Why these bounds: 1 s is 30 frames at 30 fps, longer than any push of the paper's
 protocol takes to move the target across a frame edge and back (1.5 s pushes of 30 cm
@@ -127,6 +127,13 @@ def _held_for(cond: np.ndarray, stamps: np.ndarray, hold_ns: float) -> int | Non
     return None
 
 
+def _index(seqs: np.ndarray, frame: int | None) -> int | None:
+    if frame is None:
+        return None
+    at = np.flatnonzero(seqs >= frame)
+    return int(at[0]) if at.size else len(seqs)
+
+
 def classify_stop(
     seqs: np.ndarray, stamps_ns: np.ndarray, visible: np.ndarray, held_iou: np.ndarray, stop: Stop
 ) -> str:
@@ -156,9 +163,12 @@ def truth_verdict(
     stop: Stop | None,
     displacement_m: np.ndarray | None = None,
     bound_m: float = math.inf,
+    paused: int | None = None,
 ) -> Verdict:
     """The verdict from the truth over the frames after the lock frame (module doc):
-    ``held_iou`` the IoU of the held box with the true box (NaN: no box or no truth)."""
+    ``held_iou`` the IoU of the held box with the true box (NaN: no box or no truth);
+    ``paused``: the frame a ``coast`` lock first paused on (the detector caught the loss
+    there: no missed loss if that is within ``WINDOW_S``)."""
     seqs = np.asarray(seqs, dtype=np.int64)
     stamps = np.asarray(stamps_ns, dtype=np.int64)
     vis = np.asarray(visible, dtype=bool)
@@ -190,8 +200,9 @@ def truth_verdict(
         tracker = (stop.frame, f"lost ({stop.reason})") if stop is not None else None
     missed = False
     if loss is not None:
-        t_loss = stamps[loss[0]]
-        missed = stop_i is None or stamps[min(stop_i, len(stamps) - 1)] - t_loss > WINDOW_S * 1e9
+        caught = [i for i in (stop_i, _index(seqs, paused)) if i is not None]
+        t_caught = stamps[min(min(caught), len(stamps) - 1)] if caught else None
+        missed = t_caught is None or t_caught - stamps[loss[0]] > WINDOW_S * 1e9
     firsts = [(int(seqs[i]), r) for i, r in events]
     if stop is not None:
         firsts.append((stop.frame, stop.reason))

@@ -196,6 +196,7 @@ class _ClosedLoopRun:
         self.cmd = NEUTRAL  # the newest command, sent at every frame
         self.fail: tuple[int, str] | None = None  # the first failed frame and its reason
         self.stop: tuple[int, str] | None = None  # the frame LockCore stopped on, and why
+        self.paused: int | None = None  # the frame a coast lock first paused on
         self.lock_pose: tuple[float, float, float, float] | None = None
 
     def run(self) -> RunOutcome:
@@ -223,6 +224,7 @@ class _ClosedLoopRun:
             self.core.ref_box,
             (float(self.cfg.width), float(self.cfg.height)),
             self.stop,
+            self.paused,
         )
         return RunOutcome(row, frames, self._wall(time.perf_counter() - wall0))
 
@@ -323,6 +325,8 @@ class _ClosedLoopRun:
             self._judge(item, track)
         if out.failure and self.stop is None:
             self.stop = (item.seq, out.failure)
+        if self.paused is None and any(e.kind == "track_coast" for e in out.events):
+            self.paused = item.seq
         self.pending = out
         begin = self.newest.took(item.t_ns, self.cost_ns)
         assert begin == self.sim.time_ns, "an update starts when its frame and the tracker are"

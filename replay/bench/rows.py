@@ -90,8 +90,9 @@ def summary_row(
     lock_box: Any = None,
     bound: tuple[float, float] | None = None,
     stop: tuple[int, str] | None = None,
+    paused: int | None = None,
 ) -> dict[str, Any]:
-    return run_summary(spec, df, fail, lock_k, n_frames, fps, lock_box, bound, stop).row()
+    return run_summary(spec, df, fail, lock_k, n_frames, fps, lock_box, bound, stop, paused).row()
 
 
 def held_boxes(df: pd.DataFrame, lock_box: Any) -> np.ndarray:
@@ -118,6 +119,7 @@ def run_summary(
     lock_box: Any = None,
     bound: tuple[float, float] | None = None,
     stop: tuple[int, str] | None = None,
+    paused: int | None = None,
 ) -> RunSummary:
     """The run's ``RunSummary`` (replay.summary) from its frame rows; ``stop``: the frame
     the lock was stopped on and why (LockCore's failure), None when it held."""
@@ -154,6 +156,7 @@ def run_summary(
         the_stop,
         after["true_position_error_m"].to_numpy(float),
         displacement_bound_m(spec.object),
+        paused,
     )
     return RunSummary(
         ident=RunIdent(

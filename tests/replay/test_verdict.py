@@ -29,6 +29,16 @@ def test_a_target_out_of_view_for_2_s_is_a_verdict_fail_and_a_missed_loss() -> N
     assert v.missed_loss and v.stop_class == ""  # nothing stopped the lock
 
 
+def test_a_coast_pause_catches_the_loss() -> None:
+    """A coasting lock paused at the loss and stopped on its timeout later: caught."""
+    vis = np.ones(N, bool)
+    vis[90:] = False
+    iou = np.where(vis, 0.8, np.nan)
+    late = Stop(int(SEQS[170]), "coast_timeout", 0.0, False)
+    assert truth_verdict(SEQS, STAMPS, vis, iou, late).missed_loss
+    assert not truth_verdict(SEQS, STAMPS, vis, iou, late, paused=int(SEQS[95])).missed_loss
+
+
 def test_a_short_excursion_is_not_a_fail() -> None:
     vis = np.ones(N, bool)
     vis[90:105] = False  # 0.5 s
