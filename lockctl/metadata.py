@@ -136,6 +136,7 @@ def _tracker(core: LockCore, tracker: Tracker | None = None) -> dict[str, Any]:
         # an update later than this is the frame's failure "timeout"; where it runs
         "deadline_s": float(core.deadline_s),
         "isolation": core.run.isolation if core.run is not None else None,
+        "policy": core.policy,
         **_provenance(tracker),
     }
 

@@ -16,6 +16,8 @@ import pandas as pd
 
 from replay import metrics as M
 from replay.source import SessionLog, damaged_text
+from replay.summary import FrameFigures, RunIdent, RunSummary
+from replay.verdict import Stop, classify_stop, truth_verdict
 
 #: per-frame columns as the loop collects them (one tuple a frame, columns at the end)
 ROW_NAMES = (
@@ -94,54 +96,104 @@ def summary_row(
     notes: list[str],
     reinit: bool,
     wall_s: float,
+    bound: tuple[float, float] | None = None,
 ) -> dict[str, Any]:
-    """The run's summary row (``replay.report.tables.SUMMARY_COLUMNS`` and the timing columns)."""
+    """The run's summary row (``replay.report.tables.SUMMARY_COLUMNS`` and the timing columns);
+    ``bound``: the frame size (w, h), for GOT-10k's clipping."""
+    summary = run_summary(
+        log, ident, cols, failures=failures, notes=notes, reinit=reinit, bound=bound
+    )
+    return summary.row() | {
+        **timing(cols),
+        "wall_s": wall_s,
+    }
+
+
+def run_summary(
+    log: SessionLog,
+    ident: dict[str, Any],
+    cols: dict[str, np.ndarray],
+    *,
+    failures: list[tuple[int, str]],
+    notes: list[str],
+    reinit: bool,
+    bound: tuple[float, float] | None = None,
+) -> RunSummary:
+    """The run's ``RunSummary`` (replay.summary) from its per-frame columns."""
     counted, proc = cols["counted"], cols["processed"]
-    first = failures[0] if failures else None
+    boxes = np.stack([cols[k] for k in "xywh"], axis=1)
     if log.truth:
         reference = "truth"
-        ious, errs = cols["iou_truth"][counted], cols["centre_error_truth_px"][counted]
+        truth = np.stack([cols["truth_" + k] for k in "xywh"], axis=1)
+        visible = ~np.isnan(truth).any(axis=1)  # a true box only while visible (runner)
     else:
-        sel = counted & cols["live_ok"]
-        reference, ious, errs = "live", cols["iou_live"][sel], cols["centre_error_live_px"][sel]
+        reference = "live"
+        truth = np.stack([cols["live_" + k] for k in "xywh"], axis=1)
+        visible = cols["live_ok"] & ~np.isnan(truth).any(axis=1)
     both = proc & ~np.isnan(cols["live_x"])
     fid, fid_n = M.fidelity(
         np.stack([cols[k][both] for k in "xywh"], axis=1),
         np.stack([cols["live_" + k][both] for k in "xywh"], axis=1),
     )
-    upd = cols["update_ms"][proc]
-    upd = upd[np.isfinite(upd)]
-    n_proc = int(proc.sum())
     fields = log.acq_fields
-    pos = cols["position_error_px"][counted]
+    stops = [_stop(cols, seq, reason) for seq, reason in failures if reason != "init"]
+    stop = stops[0] if stops else None
+    verdict = None
+    classes: tuple[str, ...] = ()
+    if log.truth:  # the verdict from the truth (no pose of the lock here: no displacement)
+        args = (cols["frame_seq"], cols["stamp_ns"], visible, cols["iou_truth"])
+        verdict = truth_verdict(*args, stop)
+        classes = tuple(classify_stop(*args, s) for s in stops)  # with --reinit: every stop
+    return RunSummary(
+        ident=RunIdent(
+            **ident,
+            disturbance=fields["disturbance"],
+            object=fields["object"],
+            repeat=fields["repeat"],
+        ),
+        segments=len(log.segments),
+        frames=int(len(proc)),
+        processed=int(proc.sum()),
+        figures=FrameFigures(
+            position_px=cols["position_error_px"][counted],
+            yaw_rad=cols["yaw_error_rad"][counted],
+            boxes=boxes,
+            truth=truth,
+            visible=visible,
+            bound=bound,
+        ),
+        failures=tuple(failures),
+        reinit=reinit,
+        reference=reference,
+        fidelity=fid,
+        fidelity_frames=fid_n,
+        truncated=log.truncated,
+        damaged=damaged_text(notes),
+        note="; ".join(dict.fromkeys(notes)),
+        verdict=verdict,
+        stop=stop,
+        stop_classes=classes,
+    )
+
+
+def _stop(cols: dict[str, np.ndarray], seq: int, reason: str) -> Stop:
+    """A failure of the run as a stop, with the IoU of its box with the true box."""
+    at = np.flatnonzero(cols["frame_seq"] == seq)
+    i = int(at[0]) if at.size else -1
+    return Stop(
+        seq,
+        reason,
+        float(cols["iou_truth"][i]) if i >= 0 else math.nan,
+        bool(i >= 0 and np.isfinite(cols["truth_x"][i])),
+    )
+
+
+def timing(cols: dict[str, np.ndarray]) -> dict[str, float]:
+    """The machine-dependent columns (``TIMING_COLUMNS`` but wall_s)."""
+    upd = cols["update_ms"][cols["processed"]]
+    upd = upd[np.isfinite(upd)]
     return {
-        **ident,
-        "disturbance": fields["disturbance"],
-        "object": fields["object"],
-        "repeat": fields["repeat"],
-        "segments": len(log.segments),
-        "frames": int(len(proc)),
-        "processed": n_proc,
-        "median_position_error_px": M.nan_stat(pos, "median"),
-        "mean_position_error_px": M.nan_stat(pos, "mean"),
-        "p95_position_error_px": M.nan_stat(pos, "p95"),
-        "median_yaw_error_rad": M.nan_stat(np.abs(cols["yaw_error_rad"][counted]), "median"),
-        "fail": first is not None,
-        "first_failed_frame": first[0] if first else None,
-        "fail_reason": first[1] if first else "",
-        "failures": len(failures),
-        "failures_per_100": M.failures_per_100(len(failures), n_proc),
-        "reinit": reinit,
-        "reference": reference,
-        "success_auc": M.success_auc(ious),
-        "precision_20px": M.precision_at(errs),
-        "fidelity": fid,
-        "fidelity_frames": fid_n,
-        "truncated": log.truncated,
-        "damaged": damaged_text(notes),
-        "note": "; ".join(dict.fromkeys(notes)),
         "fps": len(upd) / (upd.sum() / 1e3) if upd.size and upd.sum() > 0 else math.nan,
         "update_ms_median": M.nan_stat(upd, "median"),
         "update_ms_mean": M.nan_stat(upd, "mean"),
-        "wall_s": wall_s,
     }

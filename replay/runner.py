@@ -43,7 +43,7 @@ from lockctl.core.tracking import TrackerRun, start_lock
 from lockctl.errors import LockctlError
 from lockctl.geometry import Box
 from recorder import records as R
-from replay.criterion import FailCriterion, FailureJudge
+from replay.criterion import FailCriterion, FailureJudge, judge_step
 from replay.errors import ReplayError
 from replay.prefetch import AheadFrame, decode, frames_ahead
 from replay.run_table import columns, frame_table, summary_row
@@ -152,6 +152,7 @@ class Runner:
         self.failures: list[tuple[int, str]] = []
         self.notes = list(self.log.notes)
         self._truth_now: Box | None = None
+        self.frame_size: tuple[float, float] | None = None  # (w, h) of the decoded frames
         self.pace = job.pace
         if job.pace == "recorded" and self.log.segments and not self.log.tracks:
             self.pace = "every"
@@ -195,6 +196,7 @@ class Runner:
         if img is None:
             return self._init_failed(run, fr, "no decodable frame to initialise on")
         h, w = img.shape[:2]
+        self.frame_size = (float(w), float(h))
         seg = run.seg
         opts: dict[str, Any] = {
             "work_size": seg.working_size,
@@ -296,10 +298,8 @@ class Runner:
                 if failure:
                     self.notes.append(f"frame {seq}: {self.name} {failure}: {st.error}")
             assert run.judge is not None and box is not None
-            err = run.judge.position_error(box)
-            failure = failure or run.judge.check(
-                fr.stamp_ns, tracker_ok, box, err, truth.iou(box) if truth is not None else None
-            )
+            step = judge_step(run.judge, fr.stamp_ns, tracker_ok, box, truth, own_failure=failure)
+            failure = step.reason
             ok = failure == ""
             if not ok:
                 self.failures.append((seq, failure))
@@ -368,6 +368,7 @@ class Runner:
             notes=self.notes,
             reinit=self.job.criterion.reinit,
             wall_s=wall_s,
+            bound=self.frame_size,
         )
 
 

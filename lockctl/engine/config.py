@@ -38,6 +38,7 @@ class EngineConfig:
     # every tracker update's deadline (s): a later one is the frame's failure "timeout";
     # a plugin's worker process is killed there (lockctl.trackers.isolation)
     tracker_deadline_s: float = DEADLINE_S
+    policy: str = "stop"  # the lost-track policy: stop | coast | trust (lockctl.core.lost_policy)
     # process-wide settings while the engine runs (lockctl/engine/tuning.py): the GIL
     # switch interval held from start to close (None: the interpreter's is left alone),
     # and SCHED_FIFO for the control thread where permitted (ROVLOCK_RT=0 also turns it off)
@@ -102,6 +103,9 @@ def check_experiment(disturbance: str, object: str, tracker: str) -> None:
 
 def validate_config(config: EngineConfig) -> None:
     """One-line LockctlError for bad input, before anything is started."""
+    from lockctl.core.lost_policy import check_policy
+
+    check_policy(config.policy)
     check_tracker(config.tracker, config.vehicle)
     check_seed(config.seed, "--seed")  # the tracker's seed too: OpenCV takes a C int
     if config.tracker_params:

@@ -67,6 +67,7 @@ class Runtime:
             truth=self._oracle,
             deadline_s=config.tracker_deadline_s,
             cancel=self._cancel,
+            policy=config.policy,
         )
         self._core_lock = threading.RLock()
         self._stop = threading.Event()

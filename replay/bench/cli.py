@@ -34,6 +34,7 @@ example:
   rovlock bench --trackers csrt,kcf --repeats 6 --duration 20 --jobs 2 --out rep/
       # stats.csv (intervals), comparisons.csv (paired tests), ranking.md
   rovlock bench --trackers kcf,csrt --disturbances bubble --severities 0.25,0.5,1 --out rob/
+  rovlock bench --trackers mosse,tld --objects s --disturbances no --policies stop,trust
 """
 
 DEFAULT_OUT = "bench-results"
@@ -81,6 +82,12 @@ def register(subparsers: Any) -> None:
         help="run everything at each disturbance severity in (0, 1] (1 = the "
         "paper's protocol) into DIR/severity-S/, and write robustness.csv and "
         "robustness.png [off: severity 1]",
+    )
+    p.add_argument(
+        "--policies",
+        metavar="P,...",
+        help="run everything under each lost-track policy (stop, coast, trust) into "
+        "DIR/policy-P/ and write policies.csv and policies.md side by side [off: stop]",
     )
     add_parallel_options(
         p,
@@ -150,13 +157,7 @@ def _execute(
             line = f"ERROR {error}"
         else:
             results[i] = outcome
-            row = outcome.row
-            line = (
-                f"FAIL ({row['fail_reason']} at frame {row['first_failed_frame']})"
-                if row["fail"]
-                else "ok"
-            )
-            line += f", {row['processed']} frames processed, {outcome.wall['wall_s']:.1f} s"
+            line = verdict_line(outcome.row) + f", {outcome.wall['wall_s']:.1f} s"
         print(
             f"[{n}/{len(specs)} {time.perf_counter() - t0:.0f}s] {spec.name.filename}: {line}",
             file=sys.stderr,
@@ -239,7 +240,33 @@ def _interrupt_workers(pool: Any) -> None:
                 os.kill(proc.pid, signal.SIGTERM)
 
 
+def verdict_line(row: dict[str, Any]) -> str:
+    """A run's verdicts for people: the system's and the tracker's with their reasons,
+    the stop and how the truth classes it (replay.verdict)."""
+
+    def said(fail: bool, reason: str, frame: Any) -> str:
+        return f"FAIL ({reason} at frame {frame})" if fail else "ok"
+
+    system = said(row["fail"], row["fail_reason"], row["first_failed_frame"])
+    tracker = said(row["tracker_fail"], row["tracker_fail_reason"], row["tracker_failed_frame"])
+    stop = (
+        f"stopped by {row['stop_reason']} at frame {row['stop_frame']} "
+        f"(IoU {row['stop_iou']:.2f} with the truth: {row['stop_class']} stop)"
+        if row["stopped"]
+        else "not stopped"
+    )
+    missed = ", missed loss" if row["missed_loss"] else ""
+    return (
+        f"system {system}, tracker {tracker}; {stop}{missed}; AUC {row['success_auc']:.3f}, "
+        f"{row['processed']} frames processed"
+    )
+
+
 def run(args: argparse.Namespace) -> int:
+    if getattr(args, "policies", None):
+        from replay.bench.policies import run_policies
+
+        return run_policies(args, run)  # each policy is this run, in its own folder
     if getattr(args, "severities", None):
         from replay.report.robustness import run_severities
 
@@ -289,6 +316,7 @@ def _bench(
             "mode": args.mode,
             "costs": costs,
             "severity": float(getattr(args, "severity", 1.0)),
+            "policy": specs[0].policy,
             "gains": specs[0].gains,
             "criterion": json_safe(specs[0].criterion.to_dict()),
             "recordings": [s.name.filename for s, r in zip(specs, results, strict=True) if r],

@@ -41,7 +41,6 @@ and its true yaw error (rad), over every frame after the lock.
 from __future__ import annotations
 
 import itertools
-import math
 import time
 from collections.abc import Callable
 from dataclasses import dataclass, field
@@ -63,7 +62,7 @@ from recorder.naming import AcquisitionName
 from recorder.records import FrameRecord, ImuRecord, TrackRecord
 from replay.bench.closed_loop_record import BENCH_EPOCH_NS, Recorder, VirtualClock, open_recorder
 from replay.bench.rows import frame_row, frame_table, summary_row
-from replay.criterion import FailCriterion, FailureJudge
+from replay.criterion import FailCriterion, FailureJudge, judge_step
 from replay.errors import ReplayError
 
 #: median update ms per tracker at 640x480, ~120 px target (docs/bench.md, measured here)
@@ -100,6 +99,8 @@ class RunSpec:
     severity: float = 1.0  # of the bubble, pole and push disturbances (SimConfig.severity)
     #: a plugin's spec when ``tracker`` (its name) alone does not find it (module:attribute)
     tracker_spec: str = ""
+    #: the lost-track policy (lockctl.core.lost_policy): stop, coast or trust
+    policy: str = "stop"
 
     @property
     def name(self) -> AcquisitionName:
@@ -173,6 +174,7 @@ class _ClosedLoopRun:
             failure=FailureConfig(),
             truth=lambda: self.sim.truth().box,
             perf=charged_perf(round(spec.cost_ms * 1e6)),
+            policy=spec.policy,
         )
         self.period = cfg.frame_period_ns
         self.n_frames = max(1, round(spec.duration_s * cfg.fps))
@@ -194,6 +196,8 @@ class _ClosedLoopRun:
         self.waiting: _Item | None = None  # taken while busy: started when the tracker is free
         self.cmd = NEUTRAL  # the newest command, sent at every frame
         self.fail: tuple[int, str] | None = None  # the first failed frame and its reason
+        self.stop: tuple[int, str] | None = None  # the frame LockCore stopped on, and why
+        self.paused: int | None = None  # the frame a coast lock first paused on
         self.lock_pose: tuple[float, float, float, float] | None = None
 
     def run(self) -> RunOutcome:
@@ -217,7 +221,18 @@ class _ClosedLoopRun:
             if stopped:
                 self._keep_as_part()
         frames = frame_table(self.spec, self.rows)
-        row = summary_row(self.spec, frames, self.fail, self.lock_k, self.n_frames, self.cfg.fps)
+        row = summary_row(
+            self.spec,
+            frames,
+            self.fail,
+            self.lock_k,
+            self.n_frames,
+            self.cfg.fps,
+            self.core.ref_box,
+            (float(self.cfg.width), float(self.cfg.height)),
+            self.stop,
+            self.paused,
+        )
         return RunOutcome(row, frames, self._wall(time.perf_counter() - wall0))
 
     # -- the timeline ----------------------------------------------------------------------
@@ -315,6 +330,10 @@ class _ClosedLoopRun:
         item.row["processed"] = track is not None
         if track is not None:
             self._judge(item, track)
+        if out.failure and self.stop is None:
+            self.stop = (item.seq, out.failure)
+        if self.paused is None and any(e.kind == "track_coast" for e in out.events):
+            self.paused = item.seq
         self.pending = out
         begin = self.newest.took(item.t_ns, self.cost_ns)
         assert begin == self.sim.time_ns, "an update starts when its frame and the tracker are"
@@ -324,26 +343,27 @@ class _ClosedLoopRun:
         from lockctl.trackers.protocol import PLUGIN_REASONS
 
         row, raw, tb = item.row, Box(*track.raw_box), item.truth.box
-        err = self.judge.position_error(raw)
+        # a plugin's own fault (exception, malformed) is the reason, as live; the truth
+        # test counts only while the target is visible (criterion.py)
+        own = track.failure if track.failure in PLUGIN_REASONS else ""
+        visible = tb is not None and bool(item.truth.visible)
+        step = judge_step(
+            self.judge,
+            item.stamp,
+            bool(track.tracker_ok),
+            raw,
+            tb,
+            truth_visible=visible,
+            own_failure=own,
+        )
         row.update(dict(zip(("x", "y", "w", "h"), raw, strict=True)))
         row["tracker_ok"] = bool(track.tracker_ok)
-        row["position_error_px"] = err
-        row["iou_truth"] = tb.iou(raw) if tb is not None else math.nan
-        row["centre_error_truth_px"] = (
-            math.hypot(tb.cx - raw.cx, tb.cy - raw.cy) if tb is not None else math.nan
-        )
-        if self.fail is not None:
-            return
-        # the truth test counts only while the target is visible (criterion.py)
-        visible = tb is not None and item.truth.visible
-        # a plugin's own fault (exception, malformed) is the reason, as live
-        own = track.failure if track.failure in PLUGIN_REASONS else ""
-        reason = own or self.judge.check(
-            item.stamp, bool(track.tracker_ok), raw, err, row["iou_truth"] if visible else None
-        )
-        if reason:
-            self.fail = (item.seq, reason)
-            row["failure"] = reason
+        row["position_error_px"] = step.position_error
+        row["iou_truth"] = step.iou_truth
+        row["centre_error_truth_px"] = step.centre_error_truth
+        if self.fail is None and step.reason:
+            self.fail = (item.seq, step.reason)
+            row["failure"] = step.reason
 
     def _complete(self) -> None:
         """The pending update lands: its records, and its command to the autopilot."""

@@ -173,6 +173,7 @@ def plan(args: argparse.Namespace) -> tuple[list[Any], dict[str, Any]]:
                             gains=gains,
                             severity=float(getattr(args, "severity", 1.0)),
                             tracker_spec=spec_of.get(name, ""),
+                            policy=getattr(args, "policy", "stop"),
                         )
                     )
     parts = [part_path_for(s.path) for s in specs if part_path_for(s.path).exists()]

@@ -1,7 +1,9 @@
 """Per-frame rows and the summary row of one closed-loop bench run (replay/bench/closed_loop.py).
 
 The summary row has replay's summary columns (``replay.report.tables.SUMMARY_COLUMNS``, pace
-``closedloop``, reference ``truth``) and the simulator's own: ``true_position_error_m``
+``closedloop``, reference ``truth``; the field's scores over every frame after the lock
+frame where the target is visible, a lost or stopped lock holding no box) and the
+simulator's own: ``true_position_error_m``
 (median distance of the vehicle from where it was at the lock, over every frame after
 the lock), ``true_position_error_m_max``, ``true_yaw_error_rad`` (median), the
 ``processed_fps`` in virtual time, ``lost_at_s`` (seconds from the lock to a loss),
@@ -20,6 +22,8 @@ import pandas as pd
 from lockctl.core.deviation import wrap_pi
 from lockctl.core.lock_state import LockState
 from replay import metrics as M
+from replay.summary import FrameFigures, RunIdent, RunSummary
+from replay.verdict import Stop, displacement_bound_m, truth_verdict
 
 PACE = "closedloop"
 
@@ -57,6 +61,7 @@ def frame_row(
         "true_yaw_error_rad": abs(wrap_pi(truth.yaw - yaw0)),
         "phase": truth.phase,
         "state": LockState(core.state).value,  # a plain string column, as before the enum
+        "coasting": bool(getattr(core, "coasting", False)),  # paused (lost_policy coast)
     }
 
 
@@ -82,50 +87,115 @@ def summary_row(
     lock_k: int,
     n_frames: int,
     fps: float,
+    lock_box: Any = None,
+    bound: tuple[float, float] | None = None,
+    stop: tuple[int, str] | None = None,
+    paused: int | None = None,
 ) -> dict[str, Any]:
+    return run_summary(spec, df, fail, lock_k, n_frames, fps, lock_box, bound, stop, paused).row()
+
+
+def held_boxes(df: pd.DataFrame, lock_box: Any) -> np.ndarray:
+    """The box the lock holds at every frame after the lock frame: the newest processed
+    box (the lock's box before the first update), none (NaN) once the lock is lost or
+    stopped; as replay's frame table shows it at ``--pace recorded``."""
+    after = df.iloc[1:]
+    boxes = after[["x", "y", "w", "h"]].to_numpy(float)
+    start = np.asarray(tuple(lock_box) if lock_box is not None else (math.nan,) * 4, float)
+    held = pd.DataFrame(np.vstack([start[None, :], boxes])).ffill().to_numpy(float)[1:].copy()
+    held[(after["state"] != LockState.LOCKED).to_numpy()] = math.nan
+    if "coasting" in after:  # a coasting lock holds no box (issue 24)
+        held[after["coasting"].to_numpy(bool)] = math.nan
+    return held
+
+
+def run_summary(
+    spec: Any,
+    df: pd.DataFrame,
+    fail: tuple[int, str] | None,
+    lock_k: int,
+    n_frames: int,
+    fps: float,
+    lock_box: Any = None,
+    bound: tuple[float, float] | None = None,
+    stop: tuple[int, str] | None = None,
+    paused: int | None = None,
+) -> RunSummary:
+    """The run's ``RunSummary`` (replay.summary) from its frame rows; ``stop``: the frame
+    the lock was stopped on and why (LockCore's failure), None when it held."""
     name = spec.name
     proc = df[df["processed"]] if len(df) else df
-    pos = proc["position_error_px"].to_numpy(float)
     locked_s = (n_frames - lock_k - 1) / fps  # the frames after the lock frame
     true_pos = df["true_position_error_m"].to_numpy(float)
     true_yaw = df["true_yaw_error_rad"].to_numpy(float)
     lost = df[df["state"] != LockState.LOCKED]
-    return {
-        "recording": name.filename,
-        "acquisition": name.stem,
-        "experiment": f"{spec.disturbance}-disturb-{spec.object}",
-        "disturbance": spec.disturbance,
-        "object": spec.object,
-        "repeat": spec.repeat,
-        "recorded_tracker": spec.tracker,
-        "tracker": spec.tracker,
-        "pace": PACE,
-        "segments": 1,
-        "frames": int(len(df)),
-        "processed": int(len(proc)),
-        "median_position_error_px": M.nan_stat(pos, "median"),
-        "mean_position_error_px": M.nan_stat(pos, "mean"),
-        "p95_position_error_px": M.nan_stat(pos, "p95"),
-        "median_yaw_error_rad": M.nan_stat(np.abs(proc["yaw_error_rad"].to_numpy(float)), "median"),
-        "fail": fail is not None,
-        "first_failed_frame": fail[0] if fail else None,
-        "fail_reason": fail[1] if fail else "",
-        "failures": int(fail is not None),
-        "failures_per_100": M.failures_per_100(int(fail is not None), int(len(proc))),
-        "reinit": False,
-        "reference": "truth",
-        "success_auc": M.success_auc(proc["iou_truth"].to_numpy(float)),
-        "precision_20px": M.precision_at(proc["centre_error_truth_px"].to_numpy(float)),
-        "fidelity": math.nan,
-        "fidelity_frames": 0,
-        "truncated": False,
-        "note": "",
-        "seed": spec.seed,
-        "duration_s": spec.duration_s,
-        "cost_ms": spec.cost_ms,
-        "processed_fps": len(proc) / locked_s if locked_s > 0 else math.nan,
-        "true_position_error_m": M.nan_stat(true_pos, "median"),
-        "true_position_error_m_max": float(np.nanmax(true_pos)) if true_pos.size else math.nan,
-        "true_yaw_error_rad": M.nan_stat(true_yaw, "median"),
-        "lost_at_s": (int(lost["frame_seq"].iloc[0]) - lock_k) / fps if len(lost) else math.nan,
-    }
+    after = df.iloc[1:]
+    held = held_boxes(df, lock_box)
+    truth = after[["truth_x", "truth_y", "truth_w", "truth_h"]].to_numpy(float)
+    visible = after["truth_visible"].to_numpy(bool)
+    held_iou = M.iou(held, truth)
+    seqs = after["frame_seq"].to_numpy(np.int64)
+    the_stop = None
+    if stop is not None:
+        at = np.flatnonzero(seqs == stop[0])
+        i = int(at[0]) if at.size else -1
+        raw = after[["x", "y", "w", "h"]].to_numpy(float)
+        the_stop = Stop(
+            stop[0],
+            stop[1],
+            float(np.nan_to_num(M.iou(raw[i : i + 1], truth[i : i + 1]), nan=0.0)[0])
+            if i >= 0
+            else math.nan,
+            bool(visible[i]) if i >= 0 else False,
+        )
+    verdict = truth_verdict(
+        seqs,
+        after["stamp_ns"].to_numpy(np.int64),
+        visible,
+        held_iou,
+        the_stop,
+        after["true_position_error_m"].to_numpy(float),
+        displacement_bound_m(spec.object),
+        paused,
+    )
+    return RunSummary(
+        ident=RunIdent(
+            recording=name.filename,
+            acquisition=name.stem,
+            experiment=f"{spec.disturbance}-disturb-{spec.object}",
+            disturbance=spec.disturbance,
+            object=spec.object,
+            repeat=spec.repeat,
+            recorded_tracker=spec.tracker,
+            tracker=spec.tracker,
+            pace=PACE,
+        ),
+        segments=1,
+        frames=max(int(len(df)) - 1, 0),  # after the lock frame, as replay counts a segment
+        processed=int(len(proc)),
+        figures=FrameFigures(
+            position_px=proc["position_error_px"].to_numpy(float),
+            yaw_rad=proc["yaw_error_rad"].to_numpy(float),
+            boxes=held,
+            truth=truth,
+            visible=visible,
+            bound=bound,
+        ),
+        failures=(fail,) if fail is not None else (),
+        reinit=False,
+        reference="truth",
+        verdict=verdict,
+        stop=the_stop,
+        stop_classes=(verdict.stop_class,) if the_stop is not None else (),
+        extra={
+            "seed": spec.seed,
+            "duration_s": spec.duration_s,
+            "cost_ms": spec.cost_ms,
+            "policy": getattr(spec, "policy", "stop"),
+            "processed_fps": len(proc) / locked_s if locked_s > 0 else math.nan,
+            "true_position_error_m": M.nan_stat(true_pos, "median"),
+            "true_position_error_m_max": float(np.nanmax(true_pos)) if true_pos.size else math.nan,
+            "true_yaw_error_rad": M.nan_stat(true_yaw, "median"),
+            "lost_at_s": (int(lost["frame_seq"].iloc[0]) - lock_k) / fps if len(lost) else math.nan,
+        },
+    )

@@ -25,6 +25,7 @@ from typing import Any
 import pandas as pd
 
 from replay.errors import ReplayError
+from replay.report.detector import write_detector
 from replay.report.plots import safe_name, write_plots
 from replay.report.ranking import write_ranking
 from replay.report.stats_plots import write_interval_plots
@@ -124,6 +125,9 @@ def write_stats(out_dir: Path, summary: pd.DataFrame, *, plots: bool = True) -> 
     stats.to_csv(paths[0], index=False)
     comp.to_csv(paths[1], index=False)
     paths.append(write_ranking(out_dir, summary, stats, comp))
+    detector = write_detector(out_dir, summary)
+    if detector is not None:
+        paths.append(detector)
     if plots:
         paths += write_interval_plots(out_dir, stats, metrics_of(summary))
     return paths

@@ -30,7 +30,7 @@ SEQ = "with-disturb-s-csrt-1"
 #: every frame where the truth is visible, no box = IoU 0); the column names may need to
 #: follow that branch.  Until then the reports are checked against rovlock's per-frame
 #: boxes scored with the toolkit's own functions (the tests below).
-SUMMARY_HAS_FIELD_SCORES = False
+SUMMARY_HAS_FIELD_SCORES = True
 SUMMARY_COLUMNS = {"ao": "ao", "sr": "sr50", "success_score": "success_auc",
                    "precision_score": "precision_20px"}  # fmt: skip
 
