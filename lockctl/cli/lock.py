@@ -25,7 +25,7 @@ from lockctl.errors import LockctlError
 
 if TYPE_CHECKING:
     from lockctl.cli.lock_summary import LockSummary
-    from lockctl.engine import EngineConfig
+    from lockctl.engine import Engine, EngineConfig
     from lockctl.geometry import Box
 
 EPILOG = """example:
@@ -103,7 +103,7 @@ def _say(text: str, stream: Any) -> None:
         pass  # the terminal went away (SIGHUP over SSH): keep going, the file matters
 
 
-def _status(engine: Any, t: float) -> str:
+def _status(engine: Engine, t: float) -> str:
     s = engine.snapshot()
     box = ",".join(f"{v:.0f}" for v in s.box) if s.box else "-"
     dev = s.deviation
@@ -230,7 +230,7 @@ def _box(roi: str | None, sim: bool) -> Box | None:
         raise LockctlError(str(exc)) from None
 
 
-def _wait_for_target(engine: Any, box: Box | None, stop: threading.Event) -> bool:
+def _wait_for_target(engine: Engine, box: Box | None, stop: threading.Event) -> bool:
     """Wait (10 s at most) for a camera frame and, without a box, a visible true target;
     False when a signal came first."""
     deadline = time.monotonic() + 10.0
@@ -247,17 +247,18 @@ def _wait_for_target(engine: Any, box: Box | None, stop: threading.Event) -> boo
 
 
 def _lock(
-    engine: Any, args: argparse.Namespace, box: Box | None, summary: LockSummary, out: Any
+    engine: Engine, args: argparse.Namespace, box: Box | None, summary: LockSummary, out: Any
 ) -> None:
     """Lock on the box (or the simulator's true box now), the true pose noted first."""
-    from lockctl.engine.simbridge import SimBridge, truth_pose
+    from lockctl.engine.simbridge import truth_pose
 
     target = box if box is not None else engine.truth_box()
     if target is None:
         msg = "the simulator's target left the view before the lock"
         raise LockctlError(msg)
-    if engine.sim is not None:
-        summary.measure_truth(SimBridge(engine.sim), truth_pose(engine.sim.truth()))
+    bridge = engine.sim_truth
+    if bridge is not None:
+        summary.measure_truth(bridge, truth_pose(bridge.truth_now()))
     engine.start_lock(target)
     rec = engine.recording
     _say(
@@ -267,7 +268,7 @@ def _lock(
     )
 
 
-def _hold(engine: Any, args: argparse.Namespace, stop: threading.Event, out: Any) -> None:
+def _hold(engine: Engine, args: argparse.Namespace, stop: threading.Event, out: Any) -> None:
     """``--duration`` seconds (or until a signal, or the vehicle goes), a status line every
     ``--status-every`` seconds."""
     t0 = time.monotonic()
@@ -281,7 +282,7 @@ def _hold(engine: Any, args: argparse.Namespace, stop: threading.Event, out: Any
             next_status += args.status_every
 
 
-def _vehicle_fault(engine: Any, *, at_end: bool = False) -> str | None:
+def _vehicle_fault(engine: Engine, *, at_end: bool = False) -> str | None:
     """Why the vehicle is gone, or None: the simulator's process ended under us, or (at the
     end of the session) the link has no heartbeat; the engine has sent neutral already."""
     sim = engine.sim
@@ -292,7 +293,8 @@ def _vehicle_fault(engine: Any, *, at_end: bool = False) -> str | None:
             f"the simulator process ended ({how}) during the session: the engine sent "
             "neutral and the lock stopped"
         )
-    if at_end and getattr(engine, "link", None) is not None and engine.link.closed is False:
+    link = engine.link
+    if at_end and link is not None and link.closed is False:
         st = engine.snapshot()
         if not st.link_ok and st.heartbeat_age_s > 0:
             return (
@@ -302,7 +304,7 @@ def _vehicle_fault(engine: Any, *, at_end: bool = False) -> str | None:
     return None
 
 
-def _disarm_at_end(engine: Any, args: argparse.Namespace, out: Any) -> dict[str, Any]:
+def _disarm_at_end(engine: Engine, args: argparse.Namespace, out: Any) -> dict[str, Any]:
     """The session armed the vehicle: at its end (normal, a signal, an error) neutral first,
     then disarm, unless ``--stay-armed``.  What the summary says of it."""
     if args.stay_armed:
@@ -316,7 +318,7 @@ def _disarm_at_end(engine: Any, args: argparse.Namespace, out: Any) -> dict[str,
     return {"disarmed_at_end": True}
 
 
-def _prepare(engine: Any, args: argparse.Namespace, sim: bool, out: Any) -> bool:
+def _prepare(engine: Engine, args: argparse.Namespace, sim: bool, out: Any) -> bool:
     """Mode, the preflight check said (after the mode, so it checks that one), then arm;
     whether it armed."""
     from lockctl.link import preflight

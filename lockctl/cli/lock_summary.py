@@ -27,6 +27,7 @@ from lockctl.link import preflight
 
 if TYPE_CHECKING:
     from lockctl.core.lock_core import StepOutput
+    from lockctl.engine import Engine
     from lockctl.video.frames import VideoFrame
 
 Pose = tuple[float, float, float, float, float, float]
@@ -106,14 +107,15 @@ def p99_ms(values: list[int]) -> float | None:
     return round(v[min(len(v) - 1, int(0.99 * len(v)))] / 1e6, 3)
 
 
-def result(engine: Any, s: LockSummary, sim: bool, caught: list[int]) -> dict[str, Any]:
+def result(engine: Engine, s: LockSummary, sim: bool, caught: list[int]) -> dict[str, Any]:
     """The summary ``rovlock lock`` prints (``--json``: as one object)."""
     rec = engine.recording
-    ws = rec.writer.stats if rec is not None else None
+    ws = rec.stats if rec is not None else None
+    kept = rec.on_disk if rec is not None else None
     dur = ws.duration_s if ws else 0.0
     res: dict[str, Any] = {
         # what is really on disk: the finished file, the .part a writer error left, or None
-        "file": str(kept) if (kept := rec.writer.on_disk if rec is not None else None) else None,
+        "file": str(kept) if kept else None,
         "frames": ws.frames if ws else 0,
         "processed": s.processed,
         "fps": round(s.processed / dur, 2) if dur > 0 else 0.0,
@@ -128,7 +130,7 @@ def result(engine: Any, s: LockSummary, sim: bool, caught: list[int]) -> dict[st
     }
     res["preflight"] = preflight.to_json(preflight.checks_of(engine.preflight))
     if rec is not None and rec.final is None:
-        res["recording_error"] = str(rec.writer.error)
+        res["recording_error"] = str(rec.error)
     if sim:
         res["truth_median_position_error_m"] = median(s.truth_m)
         res["truth_median_yaw_error_rad"] = median(s.truth_yaw)

@@ -36,7 +36,7 @@ from recorder.errors import RecorderError
 from recorder.naming import next_free_path
 from recorder.records import FrameRecord, Record
 from recorder.typestore import get_typestore, session_validator
-from recorder.writer import SessionWriter
+from recorder.writer import SessionWriter, WriterStats
 
 _SEC = 1_000_000_000
 GOP_LIMIT = 600  # frames kept since the last keyframe (20 s at 30 fps)
@@ -66,6 +66,22 @@ class LiveRecording:
 
     def submit(self, record: Record) -> bool:
         return self.writer.submit(record)
+
+    @property
+    def stats(self) -> WriterStats:
+        """What the writer has written (records, frames, bytes, drops, duration)."""
+        return self.writer.stats
+
+    @property
+    def on_disk(self) -> Path | None:
+        """What is really on disk: the finished file, the ``.part`` a writer error left,
+        or None."""
+        return self.writer.on_disk
+
+    @property
+    def error(self) -> BaseException | None:
+        """The writer's error, if it stopped on one."""
+        return self.writer.error
 
     def finish(self, timeout_s: float = 30.0) -> str:
         try:

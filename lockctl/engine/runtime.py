@@ -321,6 +321,12 @@ class Runtime:
             preflight=pairs_of(self.preflight),
         )
 
+    @property
+    def sim_truth(self) -> SimBridge | None:
+        """What only the simulator knows (its truth now and of a frame), None with a real
+        vehicle: ``rovlock lock`` measures the true displacement through it."""
+        return self._bridge
+
     def video_counters(self) -> dict[str, int]:
         """The receive counters since the source opened (RTP: lockctl.video.rtp_source.counters)."""
         return dict(self.source.counters()) if self.source is not None else {}

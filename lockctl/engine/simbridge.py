@@ -193,6 +193,10 @@ class SimBridge:
         t = self.frame_truth(vf)
         return Box(*t.box) if t.box is not None and t.visible else None
 
+    def truth_now(self) -> Truth:
+        """The simulator's truth now (the pose and the true box)."""
+        return self.sim.truth()
+
     def truth_box(self) -> Box | None:
         """The true target box now (None out of view)."""
         box = self.sim.truth().box
