@@ -164,17 +164,13 @@ def test_pick_attitude_takes_the_newest_at_the_frame_time() -> None:
 
 def test_mosse_first_update_failure_is_caught_at_lock_start() -> None:
     """A box size on which MOSSE fails at its first update is adjusted, never locked on."""
-    sizes = []
-    for s in range(40, 140, 2):  # find a failing size on this frame, as measured on real ones
-        t = create_tracker("mosse")
-        b = Box(W / 2 - s / 2, H / 2 - s / 2, s, s)
-        t.init(frame(0).frame_bgr, b)
-        if not t.update(frame(0).frame_bgr)[0]:
-            sizes.append(s)
-    if not sizes:
-        pytest.skip("MOSSE fails on no box size on this synthetic frame")
-    s = sizes[0]
+    # a pinned size: MOSSE fails from its first update on this frame at 40-54, 98-108 and
+    # 136-138 px (OpenCV 5.1 contrib); were it to stop failing, the test says so
+    s = 100
     box = Box(W / 2 - s / 2, H / 2 - s / 2, s, s)
+    t = create_tracker("mosse")
+    t.init(frame(0).frame_bgr, box)
+    assert not t.update(frame(0).frame_bgr)[0], "MOSSE no longer fails at 100 px here"
     core = LockCore(tracker="mosse", gains=DEFAULT_GAINS)
     out = core.lock(frame(0), box, None, 0)
     detail = json.loads(out.events[0].detail)

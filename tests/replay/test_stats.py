@@ -75,7 +75,8 @@ def test_wilson_by_hand() -> None:
 
 
 def test_wilson_matches_statsmodels() -> None:
-    proportion = pytest.importorskip("statsmodels.stats.proportion")
+    from statsmodels.stats import proportion
+
     for n in (1, 2, 5, 12, 40):
         for k in range(n + 1):
             lo, hi = proportion.proportion_confint(k, n, alpha=0.05, method="wilson")
@@ -123,7 +124,8 @@ def test_wilcoxon_with_ties_against_brute_force() -> None:
 
 
 def test_wilcoxon_matches_scipy_exact() -> None:
-    scipy_stats = pytest.importorskip("scipy.stats")
+    from scipy import stats as scipy_stats
+
     rng = np.random.default_rng(3)
     for n in (5, 8, 13, 20):
         a, b = rng.normal(0.4, 1, n), rng.normal(0, 1, n)
@@ -135,7 +137,8 @@ def test_wilcoxon_matches_scipy_exact() -> None:
 
 
 def test_sign_and_mcnemar() -> None:
-    scipy_stats = pytest.importorskip("scipy.stats")
+    from scipy import stats as scipy_stats
+
     assert S.sign_test([1, 2, 3, 4, 5, 6], [0] * 6) == (0.0, 2 / 64, 6)
     a = [3, 1, 4, 1, 5, 9, 2, 6, 5, 3]
     b = [2, 7, 1, 8, 2, 8, 1, 8, 2, 8]
@@ -147,7 +150,8 @@ def test_sign_and_mcnemar() -> None:
     fb = [False] * 6 + [True, False, False]
     assert S.mcnemar_exact(fa, fb) == (0.0, 0.03125, 6)
     assert S.mcnemar_exact(fa, fa) == (0.0, 1.0, 0)
-    contingency = pytest.importorskip("statsmodels.stats.contingency_tables")
+    from statsmodels.stats import contingency_tables as contingency
+
     rng = np.random.default_rng(5)
     x, y = rng.random(30) < 0.5, rng.random(30) < 0.3
     table = [[int((x & y).sum()), int((x & ~y).sum())], [int((~x & y).sum()), int((~x & ~y).sum())]]
@@ -163,7 +167,8 @@ def test_holm_by_hand_and_against_statsmodels() -> None:
     got = S.holm([0.5, math.nan, 0.01])
     assert got[0] == 0.5 and math.isnan(got[1]) and got[2] == 0.02
     assert S.holm([0.6, 0.9]) == [1.0, 1.0]
-    multitest = pytest.importorskip("statsmodels.stats.multitest")
+    from statsmodels.stats import multitest
+
     p = np.random.default_rng(11).random(12) ** 3
     ref = multitest.multipletests(p, method="holm")[1]
     assert S.holm(p.tolist()) == pytest.approx(ref.tolist(), abs=1e-15)

@@ -17,9 +17,7 @@ FRAME_NS = 33_333_333
 
 
 def _kcf():
-    if not hasattr(cv2, "legacy"):
-        pytest.skip("needs opencv-contrib (cv2.legacy)")
-    return cv2.legacy.TrackerKCF_create()
+    return cv2.legacy.TrackerKCF_create()  # opencv-contrib, a declared dependency
 
 
 @pytest.mark.parametrize(("obj", "disturbance"), [("s", "no"), ("l", "no"), ("s", "bubble")])
