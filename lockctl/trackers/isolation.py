@@ -39,6 +39,7 @@ import numpy as np
 
 from lockctl.errors import LockctlError
 from lockctl.geometry import Box
+from lockctl.trackers.opencv import check_seed
 from lockctl.trackers.protocol import EXCEPTION, TIMEOUT, UnrecordableError
 
 #: an update past this many seconds fails as ``timeout`` (``--tracker-deadline``)
@@ -126,9 +127,7 @@ class IsolatedTracker:
     ) -> None:
         from lockctl.trackers.registry import resolve
 
-        if isinstance(seed, bool) or not isinstance(seed, int) or seed < 0:
-            msg = f"tracker seed {seed!r} must be a non-negative integer"
-            raise LockctlError(msg)
+        check_seed(seed, "tracker seed")  # the built-ins' rule: 0..MAX_SEED, whole
         src = resolve(spec)
         self.name, self.spec, self.source = src.name, src.spec, src
         self.deadline_s = check_deadline(deadline_s)
