@@ -38,8 +38,14 @@ from typing import Any, Literal
 
 from recorder.errors import RovlockError
 from recorder.files import part_path_for
-from replay.errors import DamagedError, ReplayError
-from replay.export.output import ExportResult, publish, refuse_existing, tree_bytes
+from replay.errors import ReplayError
+from replay.export.output import (
+    ExportResult,
+    check_exportable,
+    publish,
+    refuse_existing,
+    tree_bytes,
+)
 from replay.source import open_log
 
 #: export targets: name -> (ROS version, rosbag2 storage or "")
@@ -236,13 +242,7 @@ def export_bag(
         raise ReplayError(msg)
     t0 = clock()
     with open_log(source) as recording:
-        if recording.truncated:
-            msg = (
-                f"{source} is truncated (an unfinished recording, no MCAP footer); "
-                f"export refuses it: make it whole first with: rovlock recover {source}"
-            )
-            raise ReplayError(msg)
-        skipped = check_damage(recording, source, salvage=salvage)
+        skipped = check_exportable(recording, source, salvage=salvage)
         version = TARGETS[target][0]
         staging, cleanup = _staging_for(out, version)
         if cleanup.exists():
@@ -280,21 +280,6 @@ def export_bag(
             raise
     seconds = (clock() - t0) / 1e9
     return ExportResult(source, target, out, count, topics, tree_bytes(out), seconds, skipped)
-
-
-def check_damage(recording: Any, source: Path, *, salvage: bool) -> tuple[str, ...]:
-    """Every chunk's CRC checked before anything is written: ``DamagedError`` for a
-    damaged recording, or (``salvage``) the lines saying what will be left out."""
-    damage = recording.verify()
-    lines = tuple(d.describe(recording.start_ns) for d in damage)
-    if damage and not salvage:
-        more = f" (+{len(damage) - 1} more)" if len(damage) > 1 else ""
-        msg = (
-            f"{source} is damaged: {lines[0]}{more}; export refuses it (rovlock info "
-            f"{source} lists the damage; --salvage exports what is intact)"
-        )
-        raise DamagedError(msg)
-    return lines
 
 
 def _remove(path: Path) -> None:

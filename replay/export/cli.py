@@ -155,17 +155,9 @@ def expand(paths: list[Path]) -> list[Path]:
 def preflight(paths: list[Path], *, salvage: bool = False) -> None:
     """Refuse a truncated, unreadable or (without ``salvage``) damaged recording before
     any output is written."""
-    from replay.export.bags import check_damage
+    from replay.export.output import check_exportable
     from replay.source import open_log
 
     for path in paths:
         with open_log(path) as rec:
-            truncated = rec.truncated
-            if not truncated:
-                check_damage(rec, path, salvage=salvage)
-        if truncated:
-            msg = (
-                f"{path} is truncated (an unfinished recording, no MCAP footer); export "
-                f"refuses it: make it whole first with: rovlock recover {path}"
-            )
-            raise ReplayError(msg)
+            check_exportable(rec, path, salvage=salvage)

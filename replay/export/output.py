@@ -6,9 +6,9 @@ from __future__ import annotations
 
 import os
 from pathlib import Path
-from typing import NamedTuple
+from typing import Any, NamedTuple
 
-from replay.errors import ReplayError
+from replay.errors import DamagedError, ReplayError
 
 
 class ExportResult(NamedTuple):
@@ -47,3 +47,30 @@ def publish(staging: Path, output: Path) -> None:
         msg = f"{output} appeared while exporting; it is kept, the export is in {staging}"
         raise ReplayError(msg) from None
     staging.unlink()
+
+
+def check_exportable(recording: Any, source: Path, *, salvage: bool) -> tuple[str, ...]:
+    """A recording every export target takes: ReplayError for a truncated one (an
+    unfinished recording: ``rovlock recover`` first), ``check_damage`` for the rest."""
+    if recording.truncated:
+        msg = (
+            f"{source} is truncated (an unfinished recording, no MCAP footer); "
+            f"export refuses it: make it whole first with: rovlock recover {source}"
+        )
+        raise ReplayError(msg)
+    return check_damage(recording, source, salvage=salvage)
+
+
+def check_damage(recording: Any, source: Path, *, salvage: bool) -> tuple[str, ...]:
+    """Every chunk's CRC checked before anything is written: ``DamagedError`` for a
+    damaged recording, or (``salvage``) the lines saying what will be left out."""
+    damage = recording.verify()
+    lines = tuple(d.describe(recording.start_ns) for d in damage)
+    if damage and not salvage:
+        more = f" (+{len(damage) - 1} more)" if len(damage) > 1 else ""
+        msg = (
+            f"{source} is damaged: {lines[0]}{more}; export refuses it (rovlock info "
+            f"{source} lists the damage; --salvage exports what is intact)"
+        )
+        raise DamagedError(msg)
+    return lines

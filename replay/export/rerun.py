@@ -41,7 +41,7 @@ from recorder.errors import RovlockError
 from recorder.files import part_path_for
 from recorder.formats import frame_format
 from replay.errors import ReplayError
-from replay.export.output import ExportResult, publish, refuse_existing
+from replay.export.output import ExportResult, check_exportable, publish, refuse_existing
 
 RED = (230, 30, 30)
 BLUE = (30, 90, 240)
@@ -193,7 +193,6 @@ def export_rerun(
     (``DamagedError``) unless ``salvage``: then its intact records are written and the
     result's ``skipped`` names what was left out, as for the bags.
     """
-    from replay.export.bags import check_damage
     from replay.source import open_log
 
     source, out = Path(source), Path(output)
@@ -211,13 +210,7 @@ def export_rerun(
         raise ReplayError(msg)
     t0 = clock()
     with open_log(source) as recording:
-        if recording.truncated:
-            msg = (
-                f"{source} is truncated (an unfinished recording, no MCAP footer); "
-                f"export refuses it: make it whole first with: rovlock recover {source}"
-            )
-            raise ReplayError(msg)
-        skipped = check_damage(recording, source, salvage=salvage)
+        skipped = check_exportable(recording, source, salvage=salvage)
         stream = rr.RecordingStream(APPLICATION_ID, recording_id=source.name)
         # the export's own wall clock is not the recording's time: no log_time/log_tick
         stream.set_log_time_enabled(False)
