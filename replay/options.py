@@ -7,8 +7,14 @@ the work, for ``rovlock replay`` and ``rovlock bench`` alike.
 from __future__ import annotations
 
 import argparse
+import copy
+from collections.abc import Callable, Sequence
+from pathlib import Path
+from typing import TypeVar
 
 from replay.errors import ReplayError
+
+T = TypeVar("T")
 
 
 def add_parallel_options(
@@ -41,3 +47,28 @@ def check_parallel(args: argparse.Namespace) -> None:
     if getattr(args, "scheduler", None) and getattr(args, "engine", "local") != "dask":
         msg = "--scheduler needs --engine dask"
         raise ReplayError(msg)
+
+
+def sweep(
+    args: argparse.Namespace,
+    run_one: Callable[[argparse.Namespace], int],
+    *,
+    option: str,
+    attr: str,
+    values: Sequence[T],
+    folder: Callable[[Path, T], Path],
+    say: bool = False,
+) -> int:
+    """``run_one`` (a command's own run) once per value of a sweep option (``--policies``,
+    ``--severities``): ``args`` with the option cleared, ``attr`` set to the value and
+    ``--out`` its folder; the worst exit status of the runs."""
+    status = 0
+    for value in values:
+        one = copy.copy(args)
+        setattr(one, option, None)
+        setattr(one, attr, value)
+        one.out = str(folder(Path(args.out), value))
+        if say:
+            print(f"{attr} {value}: {one.out}/")
+        status = max(status, run_one(one))
+    return status

@@ -61,7 +61,7 @@ from recorder.errors import RecorderError
 from recorder.naming import AcquisitionName
 from recorder.records import FrameRecord, ImuRecord, TrackRecord
 from replay.bench.closed_loop_record import BENCH_EPOCH_NS, Recorder, VirtualClock, open_recorder
-from replay.bench.rows import frame_row, frame_table, summary_row
+from replay.bench.rows import frame_row, frame_table, run_summary
 from replay.criterion import FailCriterion, FailureJudge, judge_step
 from replay.errors import ReplayError
 
@@ -221,7 +221,7 @@ class _ClosedLoopRun:
             if stopped:
                 self._keep_as_part()
         frames = frame_table(self.spec, self.rows)
-        row = summary_row(
+        row = run_summary(
             self.spec,
             frames,
             self.fail,
@@ -232,7 +232,7 @@ class _ClosedLoopRun:
             (float(self.cfg.width), float(self.cfg.height)),
             self.stop,
             self.paused,
-        )
+        ).row()
         return RunOutcome(row, frames, self._wall(time.perf_counter() - wall0))
 
     # -- the timeline ----------------------------------------------------------------------

@@ -9,7 +9,6 @@ displacement.
 from __future__ import annotations
 
 import argparse
-import copy
 from collections.abc import Callable
 from pathlib import Path
 from typing import Any
@@ -17,6 +16,7 @@ from typing import Any
 import pandas as pd
 
 from replay.errors import ReplayError
+from replay.options import sweep
 
 POLICY_COLUMNS = (
     "experiment",
@@ -56,14 +56,9 @@ def run_policies(args: argparse.Namespace, run_one: Callable[[argparse.Namespace
     side-by-side table; the worst exit status of the runs."""
     policies = parse_policies(args.policies)
     out = Path(args.out)
-    status = 0
-    for policy in policies:
-        one = copy.copy(args)
-        one.policies = None
-        one.policy = policy
-        one.out = str(folder(out, policy))
-        print(f"policy {policy}: {one.out}/")
-        status = max(status, run_one(one))
+    status = sweep(
+        args, run_one, option="policies", attr="policy", values=policies, folder=folder, say=True
+    )
     table = policy_table(out, policies)
     out.mkdir(parents=True, exist_ok=True)
     table.to_csv(out / "policies.csv", index=False, float_format="%.6g")

@@ -80,21 +80,6 @@ def frame_table(spec: Any, rows: list[dict[str, Any]]) -> pd.DataFrame:
     return df
 
 
-def summary_row(
-    spec: Any,
-    df: pd.DataFrame,
-    fail: tuple[int, str] | None,
-    lock_k: int,
-    n_frames: int,
-    fps: float,
-    lock_box: Any = None,
-    bound: tuple[float, float] | None = None,
-    stop: tuple[int, str] | None = None,
-    paused: int | None = None,
-) -> dict[str, Any]:
-    return run_summary(spec, df, fail, lock_k, n_frames, fps, lock_box, bound, stop, paused).row()
-
-
 def held_boxes(df: pd.DataFrame, lock_box: Any) -> np.ndarray:
     """The box the lock holds at every frame after the lock frame: the newest processed
     box (the lock's box before the first update), none (NaN) once the lock is lost or

@@ -20,7 +20,6 @@ natural water and sensors do not change with it), which shows the seed-to-seed s
 from __future__ import annotations
 
 import argparse
-import copy
 import math
 from collections.abc import Callable
 from pathlib import Path
@@ -29,6 +28,7 @@ from typing import Any
 import pandas as pd
 
 from replay.errors import ReplayError
+from replay.options import sweep
 
 COLUMNS = (
     "severity",
@@ -81,13 +81,9 @@ def run_severities(args: argparse.Namespace, run_one: Callable[[argparse.Namespa
     write robustness.csv and robustness.png; the worst exit status of the runs."""
     severities = parse_severities(args.severities)
     out = Path(args.out)
-    status = 0
-    for severity in severities:
-        one = copy.copy(args)
-        one.severities = None
-        one.severity = severity
-        one.out = str(folder(out, severity))
-        status = max(status, run_one(one))
+    status = sweep(
+        args, run_one, option="severities", attr="severity", values=severities, folder=folder
+    )
     table = robustness_table(out, severities)
     out.mkdir(parents=True, exist_ok=True)
     table.to_csv(out / "robustness.csv", index=False, float_format="%.6g")

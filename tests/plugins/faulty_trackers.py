@@ -11,7 +11,11 @@ import time
 from typing import Any
 
 
-class _Base:
+class Holding:
+    """Holds the init box for its first ``good`` updates, then ``bad()``: the base of the
+    test plugins here and in hostile_updates.py (a lazy but real tracker: the simulator's
+    target hardly moves in a second)."""
+
     good = 2
 
     def __init__(self, **params: Any) -> None:
@@ -31,7 +35,7 @@ class _Base:
         return True, self.box
 
 
-class Raising(_Base):
+class Raising(Holding):
     name = "raiser"
 
     def bad(self) -> Any:
@@ -39,14 +43,14 @@ class Raising(_Base):
         raise ZeroDivisionError(msg)
 
 
-class NaNBox(_Base):
+class NaNBox(Holding):
     name = "nanbox"
 
     def bad(self) -> Any:
         return True, (math.nan, 1.0, 2.0, 3.0)
 
 
-class NegativeBox(_Base):
+class NegativeBox(Holding):
     name = "negbox"
 
     def bad(self) -> Any:
@@ -54,14 +58,14 @@ class NegativeBox(_Base):
         return True, (x, y, -w, h)
 
 
-class WrongType(_Base):
+class WrongType(Holding):
     name = "wrongtype"
 
     def bad(self) -> Any:
         return "ok", "the box"
 
 
-class InitRaises(_Base):
+class InitRaises(Holding):
     name = "initraises"
 
     def init(self, frame: Any, box: tuple[float, float, float, float]) -> None:
@@ -69,7 +73,7 @@ class InitRaises(_Base):
         raise FileNotFoundError(msg)
 
 
-class Slow(_Base):
+class Slow(Holding):
     """Always right, but 60 ms an update: slower than the 33 ms frame period."""
 
     name = "slow"
@@ -80,7 +84,7 @@ class Slow(_Base):
         return super().update(frame)
 
 
-class Seeded(_Base):
+class Seeded(Holding):
     """Records the seed it was given (the protocol's optional seed(n))."""
 
     name = "seeded"

@@ -14,25 +14,11 @@ import threading
 import time
 from typing import Any
 
+from faulty_trackers import Holding  # tests/plugins is on the plugins' path
 
-class _Base:
+
+class _Base(Holding):
     good = 3
-
-    def __init__(self, **params: Any) -> None:
-        self.params = dict(params)
-        self.n = 0
-        self.box = (0.0, 0.0, 0.0, 0.0)
-
-    def init(self, frame: Any, box: tuple[float, float, float, float]) -> None:
-        self.box = tuple(float(v) for v in box)  # type: ignore[assignment]
-        self.n = 0
-
-    def update(self, frame: Any) -> Any:
-        self.n += 1
-        return (True, self.box) if self.n <= self.good else self.bad()
-
-    def bad(self) -> Any:
-        return True, self.box
 
 
 class Exits(_Base):
