@@ -39,7 +39,7 @@ import numpy as np
 import pandas as pd
 
 from lockctl.core.newest_frame import NewestFrame
-from lockctl.core.tracking import TrackerRun, start_lock
+from lockctl.core.tracking import FIRST_UPDATE_PROBE, TrackerRun, start_lock
 from lockctl.errors import LockctlError
 from lockctl.geometry import Box
 from recorder import records as R
@@ -207,13 +207,25 @@ class Runner:
         }
         try:
             if box is seg.roi:  # the lock (not a VOT re-init): the reference, as live
-                # the ROI recorded is the box the tracker started on (after any MOSSE probe);
-                # the recorded tracker's reference is the recorded one (older files: the ROI)
+                # the ROI recorded is the box the recorded tracker started on (after any
+                # MOSSE probe): it starts there as it is; another tracker is probed on it as
+                # live would have (lockctl.core.tracking.probe_box).  The recorded tracker's
+                # reference is the recorded one (older files: the ROI)
                 started = start_lock(
-                    run.name, img, box, probe_size=False, own_reference=not run.recorded, **opts
+                    run.name,
+                    img,
+                    box,
+                    probe_size=not run.recorded,
+                    own_reference=not run.recorded,
+                    **opts,
                 )
-                run.tracker = started.run
+                run.tracker, box = started.run, started.box
                 run.ref = (seg.ref_box or seg.roi) if run.recorded else started.reference
+            elif run.name in FIRST_UPDATE_PROBE:
+                # a re-init on the true box: probed as a lock would be, else MOSSE fails its
+                # first update for some box sizes, a stop no tracker loss caused (issue 24)
+                started = start_lock(run.name, img, box, probe_size=True, **opts)
+                run.tracker, box = started.run, started.box
             else:
                 run.tracker = TrackerRun.start(run.name, img, box, **opts)
         except LockctlError as exc:
@@ -279,7 +291,7 @@ class Runner:
             ref = truth or (Box(*live.raw_box) if live is not None and live.ok else None)
             if ref is not None:
                 if self._init(run, fr, _image(af), ref):
-                    reinit, box = True, ref
+                    reinit, box = True, run.box  # the box it started on (probed)
                 else:
                     run.wait = -1  # it could not start again: this segment is over
         elif run.tracker is not None and not run.stopped and self._due(run, fr, next_stamp):

@@ -24,7 +24,8 @@ trackers, the box a throwaway instance of the same tracker, seeded the same, rep
 when initialised on the lock frame and updated once on it (``lock_reference``); the
 operator's box for the others.  MOSSE fails from its very first update for some box
 sizes; live, ``start_lock`` grows or shrinks the box a few pixels until it holds
-(``probe_box``), and records that box as the ROI, so replay starts on it as it is.
+(``probe_box``), and records that box as the ROI, so replay starts the recorded tracker
+on it as it is, and probes as live for another tracker and at every re-init.
 ``LockCore`` (live, the bench's closed loop) and ``replay.runner`` (``--pace`` any)
 call these and nothing else to init, update and scale.
 """

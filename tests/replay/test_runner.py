@@ -110,6 +110,36 @@ def test_reinit_counts_failures(recording: Callable[..., Path]) -> None:
     assert row["failures_per_100"] == pytest.approx(100.0 * row["failures"] / row["processed"])
 
 
+def test_mosse_is_probed_at_a_lock_it_was_not_recorded_with_and_at_each_reinit(
+    recording: Callable[..., Path],
+) -> None:
+    """MOSSE fails its very first update on the scene's 64x52 box (a size it cannot hold:
+    lockctl.core.tracking.probe_box).  Live probes sizes near it at the lock; replay
+    probes the same way when MOSSE replays another tracker's recording and when it is
+    re-initialised on the true box, so no stop comes from a box the truth shows held
+    (issue 24: MOSSE's two false stops at IoU 1.00, open loop)."""
+    from lockctl.core.tracking import TrackerRun
+    from tests.support.make_recording import Scene
+
+    scene = Scene(3, 40)
+    unprobed = TrackerRun.start("mosse", scene.render(0), scene.box(0))
+    assert not unprobed.update(scene.render(1)).tracker_ok  # what would have stopped it
+
+    lock = run_job(Job(str(recording("csrt")), "mosse", "every", FailCriterion(reinit=True)))
+    assert lock.row["failures"] == 0 and lock.frames["ok"].all()
+    assert lock.row["stops"] == 0 and lock.row["ao"] > 0.7
+
+    # the cut moves the target away: one right stop, then a re-init on the true box
+    cut = recording("kcf", scenario="fail", disturbance="with")
+    res = run_job(Job(str(cut), "mosse", "every", FailCriterion(reinit=True, reinit_skip=5)))
+    df = res.frames
+    assert res.row["failures"] == 1 and df["reinit"].sum() == 1
+    again = int(df.loc[df["reinit"], "frame_seq"].iloc[0])
+    after = df[df["frame_seq"] > again]
+    assert after["processed"].all() and after["ok"].all()
+    assert (after["iou_truth"] > 0.5).all()
+
+
 def test_truth_oracle_and_h264(recording: Callable[..., Path]) -> None:
     path = recording("csrt")
     truth = run_job(Job(str(path), "truth", "every")).row
