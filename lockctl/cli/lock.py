@@ -110,8 +110,9 @@ def _status(engine: Engine, t: float) -> str:
     d = f"dX={dev.dx:+.1f} dY={dev.dy:+.1f} dS={dev.ds:+.1f} dYaw={dev.dyaw:+.3f}" if dev else "-"
     c = s.command
     alerts = ",".join(s.alerts) or "-"
+    state = "coasting" if s.coasting else str(s.state)  # locked, but neutral (--policy coast)
     return (
-        f"t={t:5.1f}s {s.state:7s} frame={s.frame_seq} fps={s.processed_fps:.0f} "
+        f"t={t:5.1f}s {state:7s} frame={s.frame_seq} fps={s.processed_fps:.0f} "
         f"lat={s.latency_ms:.2f}ms box={box} {d} cmd={c.x},{c.y},{c.z},{c.r} "
         f"rec={s.rec_frames}f/{s.rec_bytes / 1e6:.1f}MB alerts={alerts}"
     )

@@ -6,6 +6,8 @@ Each alert has one owner, the collaborator that raises it and clears it:
 alert              raised by                   cleared by (same owner)
 =================  ==========================  ==========================================
 TRACK LOST         ControlLoop: a failed step  ControlLoop.on_lock: the next lock
+TRACK COASTING     the snapshot, while         (none: it is LockCore.coasting itself,
+                   LockCore.coasting           so it cannot outlive the pause)
 ENGINE ERROR       ControlLoop: a step raised  ControlLoop.on_lock: the next lock
 VIDEO ERROR        VideoPump: read raised      VideoPump: the next frame read
 LINK LOST          Watchdog: no heartbeat      Watchdog: heartbeats again
@@ -26,6 +28,7 @@ class Alert(StrEnum):
     """The value is the banner's heading (the TUI's hints are keyed by it)."""
 
     TRACK_LOST = "TRACK LOST"
+    TRACK_COASTING = "TRACK COASTING"
     ENGINE_ERROR = "ENGINE ERROR"
     VIDEO_ERROR = "VIDEO ERROR"
     LINK_LOST = "LINK LOST"

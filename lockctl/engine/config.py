@@ -77,6 +77,8 @@ class EngineSnapshot:
     # the RTP receive counters (lockctl.video.rtp_source.counters); empty for other sources
     video_counters: dict[str, int] = field(default_factory=dict)
     preflight: tuple[tuple[str, str], ...] = ()  # (item, ok|warn|fail), lockctl.link.preflight
+    #: locked but paused by the ``coast`` policy (LockCore.coasting): neutral, tracker going on
+    coasting: bool = False
 
 
 def trackers_for(vehicle: str) -> tuple[str, ...]:

@@ -20,7 +20,7 @@ import numpy as np
 
 from lockctl.core.lock_core import LockCore, StepOutput, event
 from lockctl.core.lock_state import LockState
-from lockctl.engine.alerts import Alerts
+from lockctl.engine.alerts import Alert, Alerts
 from lockctl.engine.config import EngineConfig, EngineSnapshot, validate_config
 from lockctl.engine.live import ControlLoop, VideoPump
 from lockctl.engine.plumbing import Attitudes, Mailbox, Stats, Thruster, Timing
@@ -288,6 +288,9 @@ class Runtime:
         fps = float(sum(1 for t in list(self._stats.processed) if now - t < _SEC))
         timings = self._stats.timings
         frame = self._mailbox.latest
+        # the coast policy's pause: locked, yet neutral; said as an alert so the operator
+        # does not read "locked" as "holding" (lockctl.core.lost_policy)
+        coasting = core.state == LockState.LOCKED and core.coasting
         return EngineSnapshot(
             state=core.state,
             vehicle="built-in simulator" if cfg.vehicle == "sim" else cfg.vehicle,
@@ -313,12 +316,13 @@ class Runtime:
             rec_bytes=written.bytes if written else 0,
             rec_frames=written.frames if written else 0,
             rec_drops=written.drops if written else 0,
-            alerts=self._alerts.texts(),
+            alerts=self._alerts.texts() + ((Alert.TRACK_COASTING.value,) if coasting else ()),
             object=cfg.object,
             disturbance=cfg.disturbance,
             gains=cfg.gains,
             video_counters=self.video_counters(),
             preflight=pairs_of(self.preflight),
+            coasting=coasting,
         )
 
     @property

@@ -71,6 +71,7 @@ class FakeEngine:
     mode: str = "MANUAL"
     link_ok: bool = True
     alerts: tuple[str, ...] = ()
+    coasting: bool = False  # the coast policy's pause (EngineSnapshot.coasting)
     seq: int = -1
     started: bool = False
     closed: bool = False
@@ -154,6 +155,7 @@ class FakeEngine:
             preflight=tuple((c.name, c.status) for c in self.preflight.checks())
             if self.preflight is not None
             else (),
+            coasting=self.coasting,
         )
 
     def latest_frame(self) -> tuple[int, np.ndarray] | None:

@@ -161,6 +161,24 @@ async def test_alerts_appear_at_once_and_clear(engine: FakeEngine, alert: str) -
         await wait_until_async(pilot, lambda: not bar.has_class("-active"), what="alert cleared")
 
 
+async def test_a_coasting_lock_is_shown_as_coasting_not_locked(engine: FakeEngine) -> None:
+    """Under ``--policy coast`` a paused lock is still LOCKED in the core but sends neutral:
+    the panel says COASTING and the banner says what happens next (lockctl.core.lost_policy)."""
+    app = app_for(engine)
+    async with app.run_test(size=(80, 24)) as pilot:
+        await ready(pilot, engine)
+        await pilot.press("c", "enter")
+        await wait_until_async(pilot, lambda: engine.state == "locked", what="locked")
+        main, bar = app.main, app.main.alert_bar
+        engine.coasting, engine.alerts = True, ("TRACK COASTING",)
+        await wait_until_async(pilot, lambda: bar.has_class("-active"), what="coast shown")
+        assert main.lock_panel.render_snapshot(main.snapshot).plain.startswith(" COASTING ")
+        assert "TRACK COASTING" in str(bar.render()) and "resumes" in str(bar.render())
+        engine.coasting, engine.alerts = False, ()
+        await wait_until_async(pilot, lambda: not bar.has_class("-active"), what="resumed")
+        assert main.lock_panel.render_snapshot(main.snapshot).plain.startswith(" LOCKED ")
+
+
 async def test_engine_that_cannot_start_is_shown_not_a_crash(tmp_path: Path) -> None:
     engine = FakeEngine(FakeConfig(out_dir=tmp_path), start_error="no heartbeat from udpin:...")
     app = app_for(engine)

@@ -15,6 +15,7 @@ from textual.widgets import Static
 #: what to do, per alert prefix, so the banner says more than the fault
 HINTS = {
     "TRACK LOST": "thrust neutral - draw a box and press enter to lock again",
+    "TRACK COASTING": "thrust neutral - the lock resumes once the tracker holds, else stops in 2 s",
     "LINK LOST": "no vehicle heartbeat - thrust neutral until the link is back",
     "VIDEO STALLED": "no camera frames - check the video link",
     "DISK": "recording in danger - free space or stop the lock",

@@ -1,4 +1,4 @@
-"""Lock panel: tracker, state (idle, locked, lost), processed fps, latency."""
+"""Lock panel: tracker, state (idle, locked, coasting, lost), processed fps, latency."""
 
 from __future__ import annotations
 
@@ -15,6 +15,7 @@ STATE_STYLES = {
     LockState.LOST: "bold white on red",
     LockState.STOPPED: "dim",
 }
+COASTING_STYLE = "bold black on yellow"
 
 
 class LockPanel(SnapshotPanel):
@@ -26,7 +27,10 @@ class LockPanel(SnapshotPanel):
     def render_snapshot(snap: EngineSnapshot) -> Text:
         t = Text(no_wrap=True, overflow="ellipsis")
         state = snap.state
-        t.append(f" {state.upper()} ", style=STATE_STYLES.get(state, "bold"))
+        if snap.coasting:  # locked, but neutral: the coast policy's pause
+            t.append(" COASTING ", style=COASTING_STYLE)
+        else:
+            t.append(f" {state.upper()} ", style=STATE_STYLES.get(state, "bold"))
         t.append("  tracker ")
         t.append(snap.tracker, style="bold cyan")
         t.append("\n")
