@@ -17,7 +17,7 @@ import pandas as pd
 from replay import metrics as M
 from replay.source import SessionLog, damaged_text
 from replay.summary import FrameFigures, RunIdent, RunSummary
-from replay.verdict import Stop, classify_stop, truth_verdict
+from replay.verdict import Stop, classify_stop, displacement_bound_m, truth_verdict
 
 #: per-frame columns as the loop collects them (one tuple a frame, columns at the end)
 ROW_NAMES = (
@@ -140,9 +140,11 @@ def run_summary(
     stop = stops[0] if stops else None
     verdict = None
     classes: tuple[str, ...] = ()
-    if log.truth:  # the verdict from the truth (no pose of the lock here: no displacement)
+    if log.truth:  # the verdict from the truth
         args = (cols["frame_seq"], cols["stamp_ns"], visible, cols["iou_truth"])
-        verdict = truth_verdict(*args, stop)
+        moved = _displacement(log, ident, cols)
+        bound_m = displacement_bound_m(fields["object"]) if moved is not None else math.inf
+        verdict = truth_verdict(*args, stop, moved, bound_m)
         classes = tuple(classify_stop(*args, s) for s in stops)  # with --reinit: every stop
     return RunSummary(
         ident=RunIdent(
@@ -174,6 +176,20 @@ def run_summary(
         stop=stop,
         stop_classes=classes,
     )
+
+
+def _displacement(
+    log: SessionLog, ident: dict[str, Any], cols: dict[str, np.ndarray]
+) -> np.ndarray | None:
+    """The vehicle's true displacement from its lock, for the ``displaced`` rule, only where
+    the boxes replayed are those that steered it: the recorded tracker at the recorded pace
+    (the live run, as the bench judged it).  Another tracker, or another pace, replays open
+    loop over the recorded vehicle's motion, which its boxes did not cause: None."""
+    if ident.get("tracker") != ident.get("recorded_tracker") or ident.get("pace") != "recorded":
+        return None
+    starts = {seg.index: seg.start_seq for seg in log.segments}
+    locks = np.array([starts.get(int(i), -1) for i in cols["segment"]], dtype=np.int64)
+    return log.displacement_m(cols["frame_seq"], locks)
 
 
 def _stop(cols: dict[str, np.ndarray], seq: int, reason: str) -> Stop:

@@ -52,6 +52,8 @@ class SessionLog:
     #: the damaged parts of the recording read so far, one line each (left out of the run)
     damage: list[str] = field(default_factory=list)
     has_imu: bool = False
+    #: the /lock/event records in recorded order (lock_start, track_lost, track_coast, ...)
+    events: list[R.EventRecord] = field(default_factory=list)
     _imu: tuple[np.ndarray, np.ndarray] | None = None
 
     @property
@@ -120,6 +122,21 @@ class SessionLog:
             "repeat": int(rep or 1),
             "experiment": f"{dist}-disturb-{obj}",
         }
+
+    def displacement_m(self, seqs: np.ndarray, lock_seqs: np.ndarray) -> np.ndarray:
+        """The vehicle's true displacement (m, the simulator's truth) at each frame of
+        ``seqs`` from where it was at the lock frame of ``lock_seqs`` (the frame each
+        segment locked on): what the bench measures as ``true_position_error_m``
+        (replay.bench.rows.frame_row) and the verdict's ``displaced`` judges.  NaN where
+        either frame has no truth."""
+        out = np.full(len(seqs), np.nan)
+        for i, (seq, lock) in enumerate(zip(seqs, lock_seqs, strict=True)):
+            at, at_lock = self.truth.get(int(seq)), self.truth.get(int(lock))
+            if at is not None and at_lock is not None:
+                out[i] = math.sqrt(
+                    (at.x - at_lock.x) ** 2 + (at.y - at_lock.y) ** 2 + (at.z - at_lock.z) ** 2
+                )
+        return out
 
     def yaw_error(self, seq: int, stamp_ns: int, ref_yaw: float) -> float:
         """The recorded yaw deviation at a frame: the live one where it was computed,
@@ -273,6 +290,7 @@ def load_session(path: str | Path) -> SessionLog:
         truth=truth,
         damage=damage,
         has_imu="/vehicle/imu" in topics,
+        events=events,
         failure_config=failure if isinstance(failure, dict) else None,
         notes=notes,
     )

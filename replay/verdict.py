@@ -8,8 +8,10 @@ With the simulator's truth (``kind`` ``truth``), over the frames after the lock 
 - ``no_overlap``: the box the lock holds does not overlap the true box at all (IoU 0,
   VOT's failure) for longer than ``OVERLAP_S``;
 - ``displaced``: the vehicle is truly farther than ``displacement_bound_m`` from where
-  it was at the lock for longer than ``DISPLACED_S`` (bench only: replay has the true
-  boxes, not the lock's pose).
+  it was at the lock for longer than ``DISPLACED_S`` (the bench; replay of the recorded
+  tracker at the recorded pace and the dataset index, where the boxes judged are those
+  that steered the vehicle: ``SessionLog.displacement_m``; another tracker replayed
+  open loop did not move the vehicle, so it is not judged on the vehicle's motion).
 
 ``tracker_fail``: the tracker lost the target while the lock held it: one of the above
 before the stop, or a *right* stop (below).  ``system_fail``: the vehicle is no longer

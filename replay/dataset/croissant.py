@@ -106,6 +106,8 @@ MANIFEST_TYPES = {
     "lock_segments": "sc:Integer",
     "processed_frames": "sc:Integer",
     "fail": "sc:Boolean",
+    "tracker_fail": "sc:Boolean",
+    "criterion_fail": "sc:Boolean",
     "discarded": "sc:Boolean",
     "first_failed_frame": "sc:Integer",
     "median_position_error_px": "sc:Float",

@@ -3,8 +3,9 @@
 ``summarize(folder, path)`` opens the recording once and fills ``MANIFEST_COLUMNS``: its
 acquisition fields (from the name, which must agree with the session metadata:
 ``name_mismatch``), sha256 and size, duration, frames, lock segments and the live run's
-result (``live_result``: FAIL and the median position and yaw errors, judged from what
-was recorded with replay's own functions; no tracker is re-run).
+result (``live_result``: the verdict, system and tracker, with the old criterion's FAIL
+beside it, and the median position and yaw errors, judged from what was recorded with
+replay's own functions; no tracker is re-run).
 """
 
 from __future__ import annotations
@@ -15,7 +16,9 @@ from typing import Any
 
 from recorder.errors import RecorderError
 from recorder.naming import SUFFIX
+from replay.dataset.live_verdict import live_verdict
 from replay.errors import ReplayError
+from replay.verdict import without_truth
 
 MANIFEST_COLUMNS = (
     "file",
@@ -38,6 +41,12 @@ MANIFEST_COLUMNS = (
     "fail",
     "fail_reason",
     "first_failed_frame",
+    "verdict",
+    "tracker_fail",
+    "tracker_fail_reason",
+    "stop_class",
+    "criterion_fail",
+    "criterion_fail_reason",
     "median_position_error_px",
     "median_yaw_error_rad",
     "drops",
@@ -100,7 +109,8 @@ def _frame_size(rec: Any, camera: str) -> tuple[int, int]:
 
 
 def live_result(log: Any, frame_size: tuple[int, int]) -> dict[str, Any]:
-    """FAIL and median errors of the live run of a ``replay.source.SessionLog``."""
+    """The verdict (``replay.dataset.live_verdict``), the old criterion's FAIL and the
+    median errors of the recorded run of a ``replay.source.SessionLog``."""
     import numpy as np
 
     from lockctl.geometry import Box
@@ -113,6 +123,7 @@ def live_result(log: Any, frame_size: tuple[int, int]) -> dict[str, Any]:
 
         cfg = {k: v for k, v in cfg.items() if k in FailureConfig.__dataclass_fields__}
     first: tuple[int, str] | None = None
+    judged_stop: tuple[int, str] | None = None  # the live detector's, on the recorded boxes
     dx: list[float] = []
     dy: list[float] = []
     dyaw: list[float] = []
@@ -148,16 +159,27 @@ def live_result(log: Any, frame_size: tuple[int, int]) -> dict[str, Any]:
                 tbox if tbox is not None and tbox.is_valid() else None,
                 position_error=err,
             )
+            if step.stop and judged_stop is None:
+                judged_stop = (seq, step.stop)
             reason = step.reason
             if reason:
                 first = first or (seq, reason)
                 break  # as live: a failure ends the tracking of its segment
     pos = M.position_error(np.asarray(dx), np.asarray(dy))
+    # the verdict (replay.verdict), as the bench and replay give it: from the truth when the
+    # recording has it, else the stop or the error rule; the old criterion FAIL beside it
+    verdict = live_verdict(log, log.acq_fields["object"], judged_stop) or without_truth(first)
     return {
         "processed_frames": processed,
-        "fail": first is not None,
-        "fail_reason": first[1] if first else "",
-        "first_failed_frame": first[0] if first else None,
+        "fail": verdict.system_fail,
+        "fail_reason": verdict.system_reason,
+        "first_failed_frame": verdict.system_frame,
+        "verdict": verdict.kind,
+        "tracker_fail": verdict.tracker_fail,
+        "tracker_fail_reason": verdict.tracker_reason,
+        "stop_class": verdict.stop_class,
+        "criterion_fail": first is not None,
+        "criterion_fail_reason": first[1] if first else "",
         "median_position_error_px": M.nan_stat(pos, "median"),
         "median_yaw_error_rad": M.nan_stat(np.asarray(dyaw, dtype=float), "median"),
     }
@@ -228,7 +250,7 @@ def summarize(folder: Path, path: Path) -> dict[str, Any]:
         row.update(live_result(log, size))
         notes.extend(log.notes)
     else:
-        row.update(lock_segments=0, processed_frames=0, fail=False)
+        row.update(lock_segments=0, processed_frames=0, fail=False, criterion_fail=False)
         notes.append("no camera topic")
     from replay.discarded import discarded_in
 
