@@ -33,6 +33,9 @@ from recorder.files import STAGING_SUFFIX, create_exclusive, part_path_for
 TRACKERS = ("boosting", "mil", "medianflow", "mosse", "tld", "kcf", "csrt")
 #: the simulator's oracle tracker
 TRUTH = "truth"
+#: the tracker field of a recording ``rovlock import`` made from a tracking sequence: its
+#: boxes are the sequence's results, no tracker of ours made them
+IMPORTED = "imported"
 DISTURBANCES = ("no", "bubble", "with")
 #: the paper's two objects: s the beam structure, l the ladder
 OBJECTS = ("s", "l")

@@ -14,6 +14,7 @@ from typing import Any
 
 from lockctl.errors import LockctlError
 from recorder.errors import RovlockError
+from recorder.naming import IMPORTED
 from replay.errors import ReplayError
 from replay.options import add_parallel_options, check_parallel
 
@@ -216,6 +217,12 @@ def _plan(args: argparse.Namespace, warn: list[str]) -> tuple[list[Any], list[An
             warn.append(f"{f.name}: {note}")
         for t in trackers:
             name = log.recorded_tracker if t == "recorded" else t
+            if t == "recorded" and name == IMPORTED:
+                warn.append(
+                    f"{f.name}: its boxes were imported (rovlock import), no tracker made "
+                    "them: 'recorded' left out (name trackers: --trackers mosse,kcf or all)"
+                )
+                continue
             if t == "recorded" and name != "truth":  # a plugin travels as its spec
                 name = recorded_spec(log.metadata.get("tracker"), name)
             if name == "truth" and not log.truth:

@@ -43,6 +43,7 @@ from lockctl.core.tracking import FIRST_UPDATE_PROBE, TrackerRun, start_lock
 from lockctl.errors import LockctlError
 from lockctl.geometry import Box
 from recorder import records as R
+from recorder.naming import IMPORTED
 from replay.criterion import FailCriterion, FailureJudge, judge_step
 from replay.errors import ReplayError
 from replay.prefetch import AheadFrame, decode, frames_ahead
@@ -132,6 +133,12 @@ class Runner:
         self.log: SessionLog = load_session_cached(job.path)
         # a plugin is imported here, in the worker, by its spec (lockctl.trackers.registry)
         spec = self.log.recorded_tracker if job.tracker == "recorded" else job.tracker
+        if job.tracker == "recorded" and spec == IMPORTED:
+            msg = (
+                f"{self.log.name}: its boxes were imported (rovlock import), no tracker made "
+                "them: name trackers to run on it (--trackers mosse,kcf or all)"
+            )
+            raise ReplayError(msg)
         try:
             meta_trk = self.log.metadata.get("tracker")
             if spec != "truth" and (job.tracker == "recorded" or spec == recorded_spec(meta_trk)):

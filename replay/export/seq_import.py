@@ -34,14 +34,13 @@ from typing import Any
 
 from recorder import records as R
 from recorder.errors import RecorderError
-from recorder.naming import SUFFIX, AcquisitionName, parse_name
+from recorder.naming import IMPORTED, SUFFIX, AcquisitionName, parse_name
 from replay.errors import ReplayError
 from replay.export.seq_read import Sequence, read_sequence, sequence_folders
 
 #: frame 0's stamp (1 s after the epoch: a stamp of 0 reads as "none" in places)
 START_NS = 1_000_000_000
 #: the tracker field of an imported sequence's name: no tracker made it
-IMPORTED = "imported"
 DEFAULT_FPS = 30.0
 
 

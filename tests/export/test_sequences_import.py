@@ -45,7 +45,9 @@ def _video_sequence(folder: Path, *, suffix: str = ".jpg", layout: str = "otb") 
     return seq
 
 
-def test_foreign_otb_sequence_replays_and_scores(tmp_path: Path) -> None:
+def test_foreign_otb_sequence_replays_and_scores(
+    tmp_path: Path, capsys: pytest.CaptureFixture
+) -> None:
     seq = _video_sequence(tmp_path)
     out = tmp_path / "imported"
     assert rovlock("import", seq, "--fps", "25", "-o", out) == 0
@@ -65,6 +67,12 @@ def test_foreign_otb_sequence_replays_and_scores(tmp_path: Path) -> None:
     assert summary["precision_20px"].notna().all()
     lines = (tmp_path / "replay/results/OTB2015/csrt/Diver_1.txt").read_text().splitlines()
     assert len(lines) == N  # one line a frame of the source sequence
+    # no tracker made its boxes: "recorded" is one line naming that, not "unknown tracker"
+    capsys.readouterr()
+    assert rovlock("replay", rec, "--trackers", "recorded", "--out", tmp_path / "r2") == 2
+    err = capsys.readouterr().err
+    assert err.count("\n") == 1 and "boxes were imported" in err and "--trackers" in err, err
+    assert "unknown tracker" not in err and not (tmp_path / "r2").exists(), err
 
 
 def test_png_sequence_kept_as_png(tmp_path: Path) -> None:
