@@ -25,12 +25,16 @@ POLICY_COLUMNS = (
     "runs",
     "system_fails",
     "tracker_fails",
+    "lost_object",
     "stops",
     "false_stops",
     "success_auc",
     "ao",
     "true_position_error_m",
+    "fail_reasons",
 )
+#: the experiment column of the rows over the whole plan
+ALL = "all"
 
 
 def parse_policies(text: str) -> list[str]:
@@ -69,6 +73,8 @@ def run_policies(args: argparse.Namespace, run_one: Callable[[argparse.Namespace
 
 
 def policy_table(out: Path, policies: list[str]) -> pd.DataFrame:
+    """Per experiment x tracker x policy, then per tracker x policy over every experiment
+    (``experiment`` ``all``)."""
     rows: list[dict[str, Any]] = []
     for policy in policies:
         path = folder(out, policy) / "summary.csv"
@@ -76,40 +82,67 @@ def policy_table(out: Path, policies: list[str]) -> pd.DataFrame:
             continue  # every run of it failed to run: its errors were printed
         summary = pd.read_csv(path)
         for (exp, trk), g in summary.groupby(["experiment", "tracker"], sort=False):
-            rows.append(
-                {
-                    "experiment": exp,
-                    "tracker": trk,
-                    "policy": policy,
-                    "runs": len(g),
-                    "system_fails": int(g["fail"].astype(bool).sum()),
-                    "tracker_fails": int(g["tracker_fail"].fillna(False).astype(bool).sum()),
-                    "stops": int(g["stopped"].fillna(False).astype(bool).sum()),
-                    "false_stops": int((g["stop_class"].astype(str) == "false").sum()),
-                    "success_auc": float(pd.to_numeric(g["success_auc"]).median()),
-                    "ao": float(pd.to_numeric(g["ao"]).median()),
-                    "true_position_error_m": float(
-                        pd.to_numeric(g["true_position_error_m"]).median()
-                    ),
-                }
-            )
-    return pd.DataFrame(rows, columns=list(POLICY_COLUMNS))
+            rows.append(_row(str(exp), str(trk), policy, g))
+        for trk, g in summary.groupby("tracker", sort=False):
+            rows.append(_row(ALL, str(trk), policy, g))
+    table = pd.DataFrame(rows, columns=list(POLICY_COLUMNS))
+    order = {"all": 1}  # the experiments first, then the whole plan
+    key = table["experiment"].map(lambda e: order.get(e, 0))
+    return table.assign(_k=key).sort_values("_k", kind="stable").drop(columns="_k")
+
+
+def _row(exp: str, trk: str, policy: str, g: pd.DataFrame) -> dict[str, Any]:
+    fails = _flag(g, "fail")
+    reasons = g.loc[fails, "fail_reason"].astype(str).value_counts()
+    return {
+        "experiment": exp,
+        "tracker": trk,
+        "policy": policy,
+        "runs": len(g),
+        "system_fails": int(fails.sum()),
+        "tracker_fails": int(_flag(g, "tracker_fail").sum()),
+        "lost_object": int(_flag(g, "lost_object").sum()) if "lost_object" in g else None,
+        "stops": int(_flag(g, "stopped").sum()),
+        "false_stops": int((g["stop_class"].astype(str) == "false").sum()),
+        "success_auc": float(pd.to_numeric(g["success_auc"]).median()),
+        "ao": float(pd.to_numeric(g["ao"]).median()),
+        "true_position_error_m": float(pd.to_numeric(g["true_position_error_m"]).median()),
+        "fail_reasons": ", ".join(f"{r} {n}" for r, n in sorted(reasons.items(), key=_by_count)),
+    }
+
+
+def _by_count(item: tuple[str, int]) -> tuple[int, str]:
+    return (-int(item[1]), item[0])
+
+
+def _flag(g: pd.DataFrame, col: str) -> pd.Series:
+    """A boolean column of a summary (False where absent: a bench made before it)."""
+    if col not in g:
+        return pd.Series(False, index=g.index)
+    return g[col].map(lambda v: str(v).strip().lower() in ("true", "1"))
 
 
 def policy_markdown(table: pd.DataFrame) -> str:
     lines = [
         "Lost-track policies side by side (lockctl/core/lost_policy.py; verdicts from the",
-        "truth, replay/verdict.py): system / tracker FAILs of the runs, stops (false ones),",
-        "median success AUC and GOT-10k AO, median true displacement.",
+        "truth, replay/verdict.py): system / tracker FAILs of the runs; lost: the tracker",
+        "lost the object (the verdict without the displacement rule, the paper's FAIL as near",
+        "as the truth says it); stops (false ones); median success AUC and GOT-10k AO;",
+        "median true displacement; the system FAILs by their first reason. `all`: every",
+        "experiment of the plan.",
         "",
-        "| experiment | tracker | policy | FAIL system | FAIL tracker | stops (false) | AUC | AO "
-        "| displacement (m) |",
-        "|---|---|---|---|---|---|---|---|---|",
+        "| experiment | tracker | policy | FAIL system | FAIL tracker | lost | stops (false) "
+        "| AUC | AO | displacement (m) | FAILs by reason |",
+        "|---|---|---|---|---|---|---|---|---|---|---|",
     ]
     for r in table.itertuples(index=False):
+        n_lost: Any = r.lost_object
+        lost = "-" if pd.isna(n_lost) else f"{int(n_lost)}/{r.runs}"
+        reasons = str(r.fail_reasons or "-")
         lines.append(
             f"| {r.experiment} | {r.tracker} | {r.policy} | {r.system_fails}/{r.runs} | "
-            f"{r.tracker_fails}/{r.runs} | {r.stops} ({r.false_stops}) | {r.success_auc:.3f} "
-            f"| {r.ao:.3f} | {r.true_position_error_m:.3f} |"
+            f"{r.tracker_fails}/{r.runs} | {lost} | {r.stops} ({r.false_stops}) | "
+            f"{r.success_auc:.3f} | {r.ao:.3f} | {r.true_position_error_m:.3f} | "
+            f"{reasons} |"
         )
     return "\n".join(lines) + "\n"

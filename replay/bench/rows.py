@@ -143,6 +143,20 @@ def run_summary(
         displacement_bound_m(spec.object),
         paused,
     )
+    # the verdict without the displacement rule: whether the tracker lost the object (out
+    # of view or not overlapped for over 1 s while held, or a right stop), however far the
+    # vehicle moved; the paper's FAIL was "the tracker lost the object and the vehicle
+    # drifted away", so this is the count to set beside the paper's (README, issue 24)
+    lost_object = truth_verdict(
+        seqs,
+        after["stamp_ns"].to_numpy(np.int64),
+        visible,
+        held_iou,
+        the_stop,
+        None,
+        math.inf,
+        paused,
+    )
     return RunSummary(
         ident=RunIdent(
             recording=name.filename,
@@ -182,5 +196,7 @@ def run_summary(
             "true_position_error_m_max": float(np.nanmax(true_pos)) if true_pos.size else math.nan,
             "true_yaw_error_rad": M.nan_stat(true_yaw, "median"),
             "lost_at_s": (int(lost["frame_seq"].iloc[0]) - lock_k) / fps if len(lost) else math.nan,
+            "lost_object": lost_object.tracker_fail,
+            "lost_object_reason": lost_object.tracker_reason,
         },
     )

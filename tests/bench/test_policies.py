@@ -23,10 +23,19 @@ def test_policies_stop_and_trust_give_both_rows(
     assert main(argv) == 0
     printed = capsys.readouterr()
     assert "| no-disturb-s | tld | stop |" in printed.out
-    table = pd.read_csv(out / "policies.csv").set_index("policy")
+    both = pd.read_csv(out / "policies.csv")
+    table = both[both["experiment"] == "no-disturb-s"].set_index("policy")
     assert list(table.index) == ["stop", "trust"] and (table["runs"] == 1).all()
     # TLD's box collapses within the first second: stop ends the lock on it, trust does not
     assert table.loc["stop", "stops"] == 1 and table.loc["trust", "stops"] == 0
+    assert table.loc["stop", "fail_reasons"] == "shrink 1"
+    # the stop was not a loss of the object (the box sat inside the target): not lost
+    assert table.loc["stop", "lost_object"] == table.loc["stop", "tracker_fails"] == 0
+    # the whole plan, per tracker and policy, last: here the one experiment again
+    whole = both[both["experiment"] == "all"].set_index("policy")
+    assert list(both["experiment"]) == ["no-disturb-s", "no-disturb-s", "all", "all"]
+    cols = ["runs", "system_fails", "tracker_fails", "lost_object", "stops", "fail_reasons"]
+    assert whole[cols].equals(table[cols])
     assert "no-disturb-s-tld.mcap: system FAIL (shrink" in printed.err
     for policy in ("stop", "trust"):
         folder = out / f"policy-{policy}"

@@ -30,16 +30,24 @@ SAME = {
 
 
 @pytest.mark.parametrize(
-    ("tracker", "disturbance", "policy", "duration_s", "reason"),
+    ("tracker", "disturbance", "policy", "duration_s", "reason", "lost"),
     [
-        ("kcf", "with", "stop", 3.0, ""),  # held through the push
-        ("tld", "no", "stop", 3.0, "shrink"),  # stopped by the detector (issue 24)
-        ("tld", "no", "trust", 6.0, "out_of_view"),  # not stopped: the vehicle lost it
-        ("tld", "no", "coast", 4.0, "coast_timeout"),  # paused at the shrink, never resumed
+        ("kcf", "with", "stop", 3.0, "", False),  # held through the push
+        # stopped by the detector on a box collapsed inside the target (issue 24): the
+        # vehicle is no longer held, yet the tracker had not lost the object
+        ("tld", "no", "stop", 3.0, "shrink", False),
+        ("tld", "no", "trust", 6.0, "out_of_view", True),  # not stopped: the vehicle lost it
+        ("tld", "no", "coast", 4.0, "coast_timeout", True),  # paused, never resumed: a loss
     ],
 )
 def test_the_index_gives_a_bench_recording_its_bench_verdict(
-    tmp_path: Path, tracker: str, disturbance: str, policy: str, duration_s: float, reason: str
+    tmp_path: Path,
+    tracker: str,
+    disturbance: str,
+    policy: str,
+    duration_s: float,
+    reason: str,
+    lost: bool,
 ) -> None:
     spec = RunSpec(
         tracker,
@@ -55,6 +63,7 @@ def test_the_index_gives_a_bench_recording_its_bench_verdict(
     run = run_closed_loop(spec)
     bench = run.row
     assert bench["fail_reason"] == reason, bench["fail_reason"]  # the case it is meant to be
+    assert bench["lost_object"] is lost, bench
     index_dataset(tmp_path)
     rows = json.loads((tmp_path / "manifest.json").read_text())["recordings"]
     row = next(r for r in rows if r["file"] == spec.path.name)

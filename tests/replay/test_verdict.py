@@ -129,6 +129,8 @@ def test_the_bench_row_fails_a_vehicle_that_drifted_beyond_the_bound() -> None:
     first_far = int(np.flatnonzero(drift > 0.75)[0])
     assert row["first_failed_frame"] == first_far + 3 * FPS + 1  # beyond it for over 3 s
     assert row["success_auc"] == 20 / 21 and not row["stopped"]
+    # the box held the object all along: the vehicle moved, the tracker did not lose it
+    assert row["lost_object"] is False and row["lost_object_reason"] == ""
     # a push carries a held vehicle past the bound for a moment: not a failure
     df["true_position_error_m"] = np.where((k > 100) & (k < 130), 0.8, 0.05)
     row = run_summary(spec, df, None, 0, N + 1, FPS, truth, (640.0, 480.0), None).row()
