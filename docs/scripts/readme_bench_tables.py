@@ -85,7 +85,11 @@ def load(out: Path, *, check: bool = False) -> dict[str, pd.DataFrame]:
         if "lost_object" in summary:
             have = _flag(summary["lost_object"]).tolist()
             if check and have != computed:
-                bad = [r for r, a, b in zip(summary["recording"], have, computed) if a != b]
+                bad = [
+                    r
+                    for r, a, b in zip(summary["recording"], have, computed, strict=True)
+                    if a != b
+                ]
                 sys.exit(f"lost_object differs for {len(bad)} runs of {policy}: {bad[:3]}")
         else:
             summary["lost_object"] = computed
