@@ -26,8 +26,8 @@ fuzz: $(STAMP)
 	HYPOTHESIS_PROFILE=fuzz $(BIN)/python -m pytest -q -p no:cacheprovider tests/properties
 
 lint: $(STAMP)
-	$(BIN)/ruff check lockctl recorder replay tests perf examples
-	$(BIN)/ruff format --check lockctl recorder replay tests perf examples
+	$(BIN)/ruff check lockctl recorder replay tests perf examples docs/scripts
+	$(BIN)/ruff format --check lockctl recorder replay tests perf examples docs/scripts
 	$(BIN)/mypy lockctl recorder replay
 	$(BIN)/lint-imports
 
