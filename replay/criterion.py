@@ -7,7 +7,9 @@ A processed frame is *failed* when the first of these holds:
    defaults) reports a reason: ``tracker`` (the tracker's own flag),
    ``outside`` (box out of the frame), ``degenerate`` (empty or non-finite box),
    ``shrink`` / ``grow`` (scale collapse or blow-up against the reference),
-   ``jump`` (implausible step);
+   ``jump`` (implausible step); as live under the ``stop`` policy, the tracker's flag
+   on its first update after a (re)start is no failure
+   (``lockctl.core.lost_policy.first_flag_grace``);
 2. ``error``: the position error sqrt(dX^2 + dY^2) stays above
    ``error_bound`` (a fraction of the frame diagonal, default 0.25, i.e. 200 px
    at 640x480) for longer than ``hold_s`` (default 3 s of recorded time), i.e. the
@@ -27,6 +29,7 @@ import math
 from dataclasses import asdict, dataclass, fields
 from typing import Any, NamedTuple
 
+from lockctl.core.lost_policy import first_flag_grace
 from lockctl.geometry import Box
 
 
@@ -86,6 +89,7 @@ class FailureJudge:
         self._over_since: int | None = None
         self._lost_since: int | None = None
         self._reference: Box | None = None
+        self._judged = 0  # frames judged since the (re)start: the first has a grace
 
     def reset(self, ref_box: Box, reference: Box | None = None) -> None:
         """A new start: the detector's scale and jump tests start from ``ref_box`` (the box
@@ -98,6 +102,7 @@ class FailureJudge:
             self._reference = reference if reference is not None else ref_box
         self._over_since = None
         self._lost_since = None
+        self._judged = 0
 
     def position_error(self, box: Box) -> float:
         """The centre distance of ``box`` from the deviation reference, px: what the
@@ -107,10 +112,15 @@ class FailureJudge:
         return math.hypot(ref.cx - box.cx, ref.cy - box.cy)
 
     def stop_reason(self, tracker_ok: bool, box: Box) -> str:
-        """ "" or the live detector's reason for this frame (what stops a lock live)."""
+        """ "" or the live detector's reason for this frame (what stops a lock live, under
+        the ``stop`` policy: the tracker's flag on its first update does not,
+        lockctl.core.lost_policy.first_flag_grace)."""
+        self._judged += 1
         if self._detector is not None:
-            return str(self._detector.check(tracker_ok, box) or "")
-        return "" if tracker_ok else "tracker"
+            reason = str(self._detector.check(tracker_ok, box) or "")
+        else:
+            reason = "" if tracker_ok else "tracker"
+        return "" if first_flag_grace("stop", reason, self._judged == 1) else reason
 
     def rule_reason(self, stamp_ns: int, position_error: float, truth_iou: float | None) -> str:
         """ "" or the criterion's own rule that fired (``error``, ``truth``), on a frame the

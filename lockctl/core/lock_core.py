@@ -55,6 +55,7 @@ from lockctl.core.lost_policy import (
     DEFAULT_POLICY,
     RESUME_FRAMES,
     check_policy,
+    first_flag_grace,
     ignored,
     stops,
 )
@@ -333,6 +334,8 @@ class LockCore:
             reason, ok, used = "coast_timeout", False, self.box or raw_box
         elif not ok and not stops(self.policy, reason):
             return self._coast(frame, raw_ok, reason, raw_box, update_ns, now_ns)
+        elif not ok and first_flag_grace(self.policy, reason, self._steps == 1):
+            return self._first_flag(frame, raw_ok, reason, raw_box, update_ns, now_ns)
         track = track_record(
             stamp, seq, self.tracker_name, raw_ok, reason, used, raw_box, update_ns
         )
@@ -388,6 +391,29 @@ class LockCore:
         )
         cmd = command_record(stamp, seq, self.state)
         return self._out(seq, "", update_ns, (track, *evs, cmd), evs, box=held)
+
+    def _first_flag(
+        self,
+        frame: Frame,
+        raw_ok: bool,
+        reason: str,
+        raw_box: Box,
+        update_ns: int,
+        now_ns: int,
+    ) -> StepOutput:
+        """The tracker's flag on its first update under ``stop`` (lost_policy): neutral on
+        this frame, the lock's box held, the lock going on; the PI loops start afresh."""
+        stamp, seq = frame.stamp_ns, frame.seq
+        ev = event(now_ns, "track_first_flag", seq, reason=reason, box=list(raw_box))
+        self.command, self.deviation = NEUTRAL, None
+        self.controller.reset()
+        self._last_stamp = stamp
+        held = self.box or raw_box
+        track = track_record(
+            stamp, seq, self.tracker_name, raw_ok, reason, held, raw_box, update_ns
+        )
+        cmd = command_record(stamp, seq, self.state)
+        return self._out(seq, "", update_ns, (track, ev, cmd), (ev,), box=held)
 
     def _steer(
         self, frame: Frame, attitude: ImuRecord | None, used: Box, track: Record, update_ns: int

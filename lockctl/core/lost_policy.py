@@ -16,6 +16,18 @@ leaving the frame (``outside``) and a box that cannot steer (``degenerate``: not
 empty), and a tracker's own fault; ``shrink``, ``grow`` and ``jump`` are ignored (the
 paper's FAIL: the vehicle drifted away with the tracker).
 
+Under ``stop``, the tracker's own flag on its *first* update after the lock does not end
+the lock: that frame is neutral (no thrust from it, the box held), and the lock goes on;
+a flag on any later update stops it as before (``first_flag_grace``).  Why: nothing can
+have been lost in the one frame since the operator's box, and MOSSE fails its first
+update for some box sizes even after the lock's probe (lockctl.core.tracking.probe_box:
+the probe updates on the lock frame, the first real update is on the next one).
+Measured (issue 24, `rovlock bench --repeats 5 --policies stop,trust` at bf41a2c): MOSSE's
+only false stops in the no-disturbance series, and 3 of its 14 stops in all, were this
+flag at frame 16 of seed 2 on the ladder (IoU 0.91-1.00 with the truth); MOSSE updated on
+(docs/bench.md) holds the target from the next frame at IoU 0.88.  ``trust`` keeps the
+paper's system literally (its flag stops, the first too); ``coast`` pauses on it anyway.
+
 Why 5 frames and 2 s: 5 consecutive good frames is 1/6 s at 30 fps, long enough that
 MOSSE's single-frame PSR dips (the false stops of issue 24) do not flicker the command,
 short against a 1.5 s push; 2 s is about the longest the paper's pushes keep the target
@@ -53,6 +65,12 @@ def stops(policy: str, reason: str) -> bool:
     if policy == "coast":
         return reason in OWN_FAULTS
     return True
+
+
+def first_flag_grace(policy: str, reason: str, first_update: bool) -> bool:
+    """Whether a failed check is the tracker's own flag on its first update after the
+    lock under ``stop``: a neutral frame, not the end of the lock (module doc)."""
+    return policy == "stop" and reason == "tracker" and first_update
 
 
 def ignored(policy: str, reason: str) -> bool:

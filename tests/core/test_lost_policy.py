@@ -90,6 +90,29 @@ def test_a_shrinking_box_stops_only_under_stop(policy: str, lost: bool) -> None:
         assert tuple(outs[-1].command) == tuple(NEUTRAL)
 
 
+@pytest.mark.parametrize(("policy", "locked"), [("stop", True), ("trust", False), ("coast", True)])
+def test_the_trackers_flag_on_its_first_update_is_a_neutral_frame_under_stop(
+    policy: str, locked: bool
+) -> None:
+    """MOSSE's first-update flag (issue 24: its false stops of the no-disturbance series):
+    under ``stop`` the first update's flag is one neutral frame and the lock goes on;
+    a flag on a later update stops it; ``trust`` stops on it, as the paper's system."""
+    core, outs = _core(policy, [None, *[OFF] * 8])  # the oracle flags when it has no box
+    assert (core.state == LockState.LOCKED) is locked
+    first = outs[0]
+    assert tuple(first.command) == tuple(NEUTRAL) and _track(first).failure == "tracker"
+    if policy == "stop":
+        assert not first.failure and [e.kind for e in first.events] == ["track_first_flag"]
+        assert first.box == REF  # the lock's box held, not steered on
+        assert all(tuple(o.command) != tuple(NEUTRAL) for o in outs[1:])  # then it steers
+        # the same flag on the second update ends the lock, neutral on that very frame
+        core, outs = _core(policy, [OFF, None, OFF])
+        assert core.state == LockState.LOST and outs[1].failure == "tracker"
+        assert tuple(outs[1].command) == tuple(NEUTRAL) == tuple(outs[2].command)
+    elif policy == "trust":
+        assert first.failure == "tracker"
+
+
 def test_trust_still_stops_on_a_box_leaving_the_frame() -> None:
     core, outs = _core("trust", [OFF] * 3 + [GONE])
     assert core.state == LockState.LOST and outs[-1].failure == "outside"

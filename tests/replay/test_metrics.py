@@ -79,6 +79,21 @@ def test_judge_error_bound_needs_hold_time() -> None:
     assert judge.check(4 * s, False, box, 1.0) == "tracker"
 
 
+@pytest.mark.parametrize("use_detector", [True, False])
+def test_judge_gives_the_trackers_first_flag_a_grace_as_live(use_detector: bool) -> None:
+    """As LockCore under ``stop`` (lockctl.core.lost_policy.first_flag_grace): the flag on
+    the first update after a (re)start is no stop; on any later update it is."""
+    judge = FailureJudge(640, 480, FailCriterion(use_detector=use_detector))
+    box = Box(100, 100, 80, 80)
+    judge.reset(box)
+    assert judge.stop_reason(False, box) == ""
+    assert judge.stop_reason(True, box) == ""
+    assert judge.stop_reason(False, box) == "tracker"
+    judge.reset(box)  # a VOT re-init starts the count again
+    assert judge.stop_reason(False, box) == ""
+    assert judge.stop_reason(False, box) == "tracker"
+
+
 def test_judge_truth_overlap() -> None:
     judge = FailureJudge(640, 480, FailCriterion(use_detector=False, truth_hold_s=0.5))
     box = Box(10, 10, 50, 50)
