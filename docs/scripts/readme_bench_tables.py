@@ -80,6 +80,8 @@ def load(out: Path, *, check: bool = False) -> dict[str, pd.DataFrame]:
     got = {}
     for policy in POLICIES:
         folder = out / f"policy-{policy}"
+        if not (folder / "summary.csv").is_file():
+            continue
         summary = pd.read_csv(folder / "summary.csv")
         computed = [lost_object_of(folder, r) for _, r in summary.iterrows()]
         if "lost_object" in summary:
@@ -183,6 +185,10 @@ def main() -> int:
     ap.add_argument("--check", action="store_true")
     args = ap.parse_args()
     runs = load(args.out, check=args.check)
+    if args.check:
+        n = sum(len(r) for r in runs.values())
+        print(f"lost_object: the builder's and the frames' agree on all {n} runs")
+        return 0
     print(per_tracker(runs), per_experiment(runs), detector(args.out), sep="\n\n")
     return 0
 
