@@ -145,7 +145,8 @@ def per_experiment(runs: dict[str, pd.DataFrame]) -> str:
         "| experiment | " + " | ".join(trks) + " |",
         "|---|" + "---|" * len(trks),
     ]
-    for exp in sorted(exps, key=lambda e: (e.split("-")[-1], e)):
+    order = {"no": 0, "bubble": 1, "with": 2}  # the paper's order: s first, then l
+    for exp in sorted(exps, key=lambda e: (e.split("-")[-1] != "s", order.get(e.split("-")[0], 3))):
         cells = []
         for trk in trks:
             a = s[(s["experiment"] == exp) & (s["tracker"] == trk)]
