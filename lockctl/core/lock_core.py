@@ -384,13 +384,7 @@ class LockCore:
             self.controller.reset()
             evs = (event(now_ns, "track_coast", seq, reason=reason, box=list(raw_box)),)
         self._good = 0
-        self.command, self.deviation = NEUTRAL, None
-        held = self.box or raw_box
-        track = track_record(
-            stamp, seq, self.tracker_name, raw_ok, reason, held, raw_box, update_ns
-        )
-        cmd = command_record(stamp, seq, self.state)
-        return self._out(seq, "", update_ns, (track, *evs, cmd), evs, box=held)
+        return self._held_neutral(frame, raw_ok, reason, raw_box, update_ns, evs)
 
     def _first_flag(
         self,
@@ -403,17 +397,30 @@ class LockCore:
     ) -> StepOutput:
         """The tracker's flag on its first update under ``stop`` (lost_policy): neutral on
         this frame, the lock's box held, the lock going on; the PI loops start afresh."""
-        stamp, seq = frame.stamp_ns, frame.seq
-        ev = event(now_ns, "track_first_flag", seq, reason=reason, box=list(raw_box))
-        self.command, self.deviation = NEUTRAL, None
+        ev = event(now_ns, "track_first_flag", frame.seq, reason=reason, box=list(raw_box))
         self.controller.reset()
-        self._last_stamp = stamp
+        self._last_stamp = frame.stamp_ns
+        return self._held_neutral(frame, raw_ok, reason, raw_box, update_ns, (ev,))
+
+    def _held_neutral(
+        self,
+        frame: Frame,
+        raw_ok: bool,
+        reason: str,
+        raw_box: Box,
+        update_ns: int,
+        evs: tuple[EventRecord, ...],
+    ) -> StepOutput:
+        """A failed frame that does not end the lock: neutral, no deviation, the last good
+        box held (the box that failed is recorded as the raw one), ``evs`` with it."""
+        stamp, seq = frame.stamp_ns, frame.seq
+        self.command, self.deviation = NEUTRAL, None
         held = self.box or raw_box
         track = track_record(
             stamp, seq, self.tracker_name, raw_ok, reason, held, raw_box, update_ns
         )
         cmd = command_record(stamp, seq, self.state)
-        return self._out(seq, "", update_ns, (track, ev, cmd), (ev,), box=held)
+        return self._out(seq, "", update_ns, (track, *evs, cmd), evs, box=held)
 
     def _steer(
         self, frame: Frame, attitude: ImuRecord | None, used: Box, track: Record, update_ns: int

@@ -133,30 +133,14 @@ def run_summary(
             else math.nan,
             bool(visible[i]) if i >= 0 else False,
         )
-    verdict = truth_verdict(
-        seqs,
-        after["stamp_ns"].to_numpy(np.int64),
-        visible,
-        held_iou,
-        the_stop,
-        after["true_position_error_m"].to_numpy(float),
-        displacement_bound_m(spec.object),
-        paused,
-    )
+    judged = (seqs, after["stamp_ns"].to_numpy(np.int64), visible, held_iou, the_stop)
+    moved = after["true_position_error_m"].to_numpy(float)
+    verdict = truth_verdict(*judged, moved, displacement_bound_m(spec.object), paused)
     # the verdict without the displacement rule: whether the tracker lost the object (out
     # of view or not overlapped for over 1 s while held, or a right stop), however far the
     # vehicle moved; the paper's FAIL was "the tracker lost the object and the vehicle
     # drifted away", so this is the count to set beside the paper's (README, issue 24)
-    lost_object = truth_verdict(
-        seqs,
-        after["stamp_ns"].to_numpy(np.int64),
-        visible,
-        held_iou,
-        the_stop,
-        None,
-        math.inf,
-        paused,
-    )
+    lost_object = truth_verdict(*judged, None, math.inf, paused)
     return RunSummary(
         ident=RunIdent(
             recording=name.filename,
