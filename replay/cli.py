@@ -174,7 +174,7 @@ def _plan(args: argparse.Namespace, warn: list[str]) -> tuple[list[Any], list[An
     from lockctl.trackers.isolation import check_deadline
     from lockctl.trackers.registry import parse_params, recorded_spec
     from replay.criterion import FailCriterion
-    from replay.runner import Job
+    from replay.runner import NO_RECORDED_TRACKER, Job
     from replay.source import check_utf8_name, find_recordings, load_session_cached
 
     trackers = _trackers(args.trackers)
@@ -218,10 +218,7 @@ def _plan(args: argparse.Namespace, warn: list[str]) -> tuple[list[Any], list[An
         for t in trackers:
             name = log.recorded_tracker if t == "recorded" else t
             if t == "recorded" and name == IMPORTED:
-                warn.append(
-                    f"{f.name}: its boxes were imported (rovlock import), no tracker made "
-                    "them: 'recorded' left out (name trackers: --trackers mosse,kcf or all)"
-                )
+                warn.append(f"{f.name}: {NO_RECORDED_TRACKER}")
                 continue
             if t == "recorded" and name != "truth":  # a plugin travels as its spec
                 name = recorded_spec(log.metadata.get("tracker"), name)

@@ -51,6 +51,11 @@ from replay.run_table import columns, frame_table, summary_row
 from replay.source import Segment, SessionLog, load_session_cached
 
 PACES = ("recorded", "every", "realtime")
+#: why "recorded" cannot replay an imported recording (the CLI leaves it out with this)
+NO_RECORDED_TRACKER = (
+    "its boxes were imported (rovlock import), no tracker made them: 'recorded' cannot "
+    "re-run it; name trackers (--trackers mosse,kcf or all)"
+)
 #: frames read and decoded ahead in a thread (0: in line, no thread); perf/perf_replay.py
 READ_AHEAD = 8
 NAN4 = (math.nan,) * 4
@@ -134,11 +139,7 @@ class Runner:
         # a plugin is imported here, in the worker, by its spec (lockctl.trackers.registry)
         spec = self.log.recorded_tracker if job.tracker == "recorded" else job.tracker
         if job.tracker == "recorded" and spec == IMPORTED:
-            msg = (
-                f"{self.log.name}: its boxes were imported (rovlock import), no tracker made "
-                "them: name trackers to run on it (--trackers mosse,kcf or all)"
-            )
-            raise ReplayError(msg)
+            raise ReplayError(f"{self.log.name}: {NO_RECORDED_TRACKER}")
         try:
             meta_trk = self.log.metadata.get("tracker")
             if spec != "truth" and (job.tracker == "recorded" or spec == recorded_spec(meta_trk)):

@@ -58,6 +58,8 @@ from dataclasses import dataclass
 
 import numpy as np
 
+from replay import metrics as M
+
 VIEW_S = 1.0
 OVERLAP_S = 1.0
 DISPLACED_S = 3.0
@@ -107,6 +109,26 @@ class Verdict:
             "stop_class": self.stop_class,
             "missed_loss": self.missed_loss,
         }
+
+
+def stop_at(
+    frame: int,
+    reason: str,
+    seqs: np.ndarray,
+    raw: np.ndarray,
+    truth: np.ndarray,
+    visible: np.ndarray,
+) -> Stop:
+    """The stop on ``frame`` for ``reason``, from per-frame arrays over ``seqs``: the IoU of
+    the box that failed the check (``raw``, (N, 4)) with the true box (0 where the tracker
+    gave none), and whether the target was in view; NaN and not in view when ``frame`` is
+    not among ``seqs``."""
+    at = np.flatnonzero(np.asarray(seqs) == frame)
+    if not at.size:
+        return Stop(frame, reason, math.nan, False)
+    i = int(at[0])
+    iou = float(np.nan_to_num(M.iou(raw[i : i + 1], truth[i : i + 1]), nan=0.0)[0])
+    return Stop(frame, reason, iou, bool(visible[i]))
 
 
 def without_truth(first: tuple[int, str] | None) -> Verdict:

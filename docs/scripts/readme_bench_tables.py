@@ -19,17 +19,14 @@ recomputes it for a folder that has it and says whether every run agrees.
 from __future__ import annotations
 
 import argparse
-import math
 import sys
 from pathlib import Path
 
 import numpy as np
 import pandas as pd
 
-from replay import metrics as M
-from replay.bench.rows import held_boxes
+from replay.bench.rows import judge_frames
 from replay.report.stats import wilson_interval
-from replay.verdict import Stop, truth_verdict
 
 TRACKERS = ("boosting", "mil", "medianflow", "mosse", "tld", "kcf", "csrt", "truth")
 #: the paper's failed runs of 6 (PAPER-NOTES: 42 pool runs, 5 failures)
@@ -42,38 +39,20 @@ def _flag(series: pd.Series) -> pd.Series:
 
 
 def lost_object_of(folder: Path, row: pd.Series) -> bool:
-    """The run's ``lost_object`` from its frames (module doc)."""
+    """The run's ``lost_object`` from its frames (module doc), by the bench's own
+    ``judge_frames``; the lock box is the true box at the lock frame, where the bench
+    locks (it differs from the ROI only by a MOSSE probe's few pixels, and only until the
+    first update)."""
     stem = str(row["recording"]).removesuffix(".mcap")
     df = pd.read_parquet(folder / "frames" / f"{stem}.{row['tracker']}.closedloop.parquet")
-    after = df.iloc[1:]
     lock_box = tuple(df.iloc[0][["truth_x", "truth_y", "truth_w", "truth_h"]])
-    held = held_boxes(df, lock_box)
-    truth = after[["truth_x", "truth_y", "truth_w", "truth_h"]].to_numpy(float)
-    visible = after["truth_visible"].to_numpy(bool)
-    seqs = after["frame_seq"].to_numpy(np.int64)
-    stop = None
-    if _flag(pd.Series([row["stopped"]])).iloc[0]:
-        frame = int(row["stop_frame"])
-        at = np.flatnonzero(seqs == frame)
-        stop = Stop(
-            frame,
-            str(row["stop_reason"]),
-            float(row["stop_iou"]),
-            bool(visible[int(at[0])]) if at.size else False,
-        )
-    coasting = after["coasting"].to_numpy(bool) if "coasting" in after else np.zeros(0, bool)
+    stopped = _flag(pd.Series([row["stopped"]])).iloc[0]
+    stop = (int(row["stop_frame"]), str(row["stop_reason"])) if stopped else None
+    coasting = df["coasting"].to_numpy(bool)[1:] if "coasting" in df else np.zeros(0, bool)
+    seqs = df["frame_seq"].to_numpy(np.int64)[1:]
     paused = int(seqs[int(np.argmax(coasting))]) - 1 if coasting.any() else None
-    lost = truth_verdict(
-        seqs,
-        after["stamp_ns"].to_numpy(np.int64),
-        visible,
-        M.iou(held, truth),
-        stop,
-        None,
-        math.inf,
-        paused,
-    )
-    return bool(lost.tracker_fail)
+    obj = str(row["object"])
+    return bool(judge_frames(df, lock_box, stop, paused, obj).lost_object.tracker_fail)
 
 
 def load(out: Path, *, check: bool = False) -> dict[str, pd.DataFrame]:

@@ -14,7 +14,7 @@ cost model; wall-clock figures are kept apart.
 from __future__ import annotations
 
 import math
-from typing import Any
+from typing import Any, NamedTuple
 
 import numpy as np
 import pandas as pd
@@ -23,7 +23,7 @@ from lockctl.core.deviation import wrap_pi
 from lockctl.core.lock_state import LockState
 from replay import metrics as M
 from replay.summary import FrameFigures, RunIdent, RunSummary
-from replay.verdict import Stop, displacement_bound_m, truth_verdict
+from replay.verdict import Stop, Verdict, displacement_bound_m, stop_at, truth_verdict
 
 PACE = "closedloop"
 
@@ -94,6 +94,44 @@ def held_boxes(df: pd.DataFrame, lock_box: Any) -> np.ndarray:
     return held
 
 
+class Judged(NamedTuple):
+    """A run's frames after the lock frame, judged (``judge_frames``)."""
+
+    held: np.ndarray  # (N, 4) the box the lock held (held_boxes)
+    truth: np.ndarray  # (N, 4) the true box
+    visible: np.ndarray  # (N,) the target in view
+    stop: Stop | None
+    verdict: Verdict
+    lost_object: Verdict  # the verdict without the displacement rule
+
+
+def judge_frames(
+    df: pd.DataFrame,
+    lock_box: Any,
+    stop: tuple[int, str] | None,
+    paused: int | None,
+    obj: str,
+) -> Judged:
+    """The verdict of a run from its frame rows (the lock frame first), and the verdict
+    without the displacement rule: whether the tracker lost the object (out of view or not
+    overlapped for over 1 s while held, or a right stop), however far the vehicle moved;
+    the paper's FAIL was "the tracker lost the object and the vehicle drifted away", so
+    that is the count to set beside the paper's (README, issue 24).  ``stop``: the frame
+    LockCore stopped on and why; ``paused``: the first frame a ``coast`` lock paused on."""
+    after = df.iloc[1:]
+    held = held_boxes(df, lock_box)
+    truth = after[["truth_x", "truth_y", "truth_w", "truth_h"]].to_numpy(float)
+    visible = after["truth_visible"].to_numpy(bool)
+    seqs = after["frame_seq"].to_numpy(np.int64)
+    raw = after[["x", "y", "w", "h"]].to_numpy(float)
+    the_stop = stop_at(*stop, seqs, raw, truth, visible) if stop is not None else None
+    judged = (seqs, after["stamp_ns"].to_numpy(np.int64), visible, M.iou(held, truth), the_stop)
+    moved = after["true_position_error_m"].to_numpy(float)
+    verdict = truth_verdict(*judged, moved, displacement_bound_m(obj), paused)
+    lost_object = truth_verdict(*judged, None, math.inf, paused)
+    return Judged(held, truth, visible, the_stop, verdict, lost_object)
+
+
 def run_summary(
     spec: Any,
     df: pd.DataFrame,
@@ -114,33 +152,8 @@ def run_summary(
     true_pos = df["true_position_error_m"].to_numpy(float)
     true_yaw = df["true_yaw_error_rad"].to_numpy(float)
     lost = df[df["state"] != LockState.LOCKED]
-    after = df.iloc[1:]
-    held = held_boxes(df, lock_box)
-    truth = after[["truth_x", "truth_y", "truth_w", "truth_h"]].to_numpy(float)
-    visible = after["truth_visible"].to_numpy(bool)
-    held_iou = M.iou(held, truth)
-    seqs = after["frame_seq"].to_numpy(np.int64)
-    the_stop = None
-    if stop is not None:
-        at = np.flatnonzero(seqs == stop[0])
-        i = int(at[0]) if at.size else -1
-        raw = after[["x", "y", "w", "h"]].to_numpy(float)
-        the_stop = Stop(
-            stop[0],
-            stop[1],
-            float(np.nan_to_num(M.iou(raw[i : i + 1], truth[i : i + 1]), nan=0.0)[0])
-            if i >= 0
-            else math.nan,
-            bool(visible[i]) if i >= 0 else False,
-        )
-    judged = (seqs, after["stamp_ns"].to_numpy(np.int64), visible, held_iou, the_stop)
-    moved = after["true_position_error_m"].to_numpy(float)
-    verdict = truth_verdict(*judged, moved, displacement_bound_m(spec.object), paused)
-    # the verdict without the displacement rule: whether the tracker lost the object (out
-    # of view or not overlapped for over 1 s while held, or a right stop), however far the
-    # vehicle moved; the paper's FAIL was "the tracker lost the object and the vehicle
-    # drifted away", so this is the count to set beside the paper's (README, issue 24)
-    lost_object = truth_verdict(*judged, None, math.inf, paused)
+    j = judge_frames(df, lock_box, stop, paused, spec.object)
+    held, truth, visible, the_stop, verdict, lost_object = j
     return RunSummary(
         ident=RunIdent(
             recording=name.filename,

@@ -26,7 +26,7 @@ import numpy as np
 from lockctl.geometry import Box
 from replay import metrics as M
 from replay.source import SessionLog
-from replay.verdict import Stop, Verdict, displacement_bound_m, truth_verdict
+from replay.verdict import Verdict, displacement_bound_m, stop_at, truth_verdict
 
 NAN4 = (math.nan,) * 4
 
@@ -59,7 +59,7 @@ def live_verdict(
     policy = trk.get("policy", "stop") if isinstance(trk, dict) else "stop"
     if not lost and judged_stop is not None and policy == "stop":
         lost = [judged_stop]
-    stop_at = min(lost) if lost else None
+    first_lost = min(lost) if lost else None
     coast = sorted(e.frame_seq for e in log.events if e.kind == "track_coast")
     resume = sorted(e.frame_seq for e in log.events if e.kind == "track_resume")
     seqs: list[int] = []
@@ -74,7 +74,7 @@ def live_verdict(
             tr = log.truth[seq]
             if not seg.contains(seq, tr.stamp_ns):
                 continue
-            after_stop = stop_at is not None and seq > stop_at[0]
+            after_stop = first_lost is not None and seq > first_lost[0]
             paused = any(c < seq <= r for c, r in _pauses(coast, resume))
             seqs.append(seq)
             stamps.append(tr.stamp_ns)
@@ -91,17 +91,10 @@ def live_verdict(
     iou = M.iou(np.asarray(held, float), t)
     seq_arr = np.asarray(seqs, np.int64)
     stop = None
-    if stop_at is not None:
-        at = np.flatnonzero(seq_arr == stop_at[0])
-        track = log.tracks.get(stop_at[0])
-        i = int(at[0]) if at.size else -1
-        raw = np.asarray([_box(track.raw_box)], float) if track is not None else None
-        stop_iou = (
-            float(np.nan_to_num(M.iou(raw, t[i : i + 1]), nan=0.0)[0])
-            if i >= 0 and raw is not None
-            else math.nan
-        )
-        stop = Stop(stop_at[0], stop_at[1], stop_iou, bool(visible[i]) if i >= 0 else False)
+    if first_lost is not None:
+        tracks = [log.tracks.get(q) for q in seqs]
+        raw = np.array([_box(k.raw_box) if k is not None else NAN4 for k in tracks], float)
+        stop = stop_at(*first_lost, seq_arr, raw, t, np.asarray(visible, bool))
     moved = log.displacement_m(seq_arr, np.asarray(locks, np.int64))
     return truth_verdict(
         seq_arr,

@@ -81,6 +81,9 @@ def test_croissant_loads_with_mlcroissant_one_record_per_recording(dataset: Path
             "processed_frames",
             "lock_segments",
             "fail",
+            "verdict",
+            "tracker_fail",
+            "criterion_fail",
             "sha256",
             "bytes",
         ):

@@ -125,6 +125,9 @@ def test_mosse_is_probed_at_a_lock_it_was_not_recorded_with_and_at_each_reinit(
     unprobed = TrackerRun.start("mosse", scene.render(0), scene.box(0))
     assert not unprobed.update(scene.render(1)).tracker_ok  # what would have stopped it
 
+    # the lock on another tracker's recording: probed, it starts and holds (this ROI
+    # happens to hold unprobed too, so the half that fails without the probe is the re-init
+    # below; the lock's own case is docs/bench.md's open-loop measurement, 2 -> 0 stops)
     lock = run_job(Job(str(recording("csrt")), "mosse", "every", FailCriterion(reinit=True)))
     assert lock.row["failures"] == 0 and lock.frames["ok"].all()
     assert lock.row["stops"] == 0 and lock.row["ao"] > 0.7
