@@ -24,6 +24,10 @@ the detector's reasons, so the first failure of any kind is the run's stop there
 bench the stop is LockCore's (the live detector), and the rules only fill the
 ``criterion_fail`` columns (the old FAIL, kept beside the verdict).
 
+``judge_frames`` builds both verdicts of a run from its frame rows (the bench's layout,
+lock frame first): the verdict, and the one without the displacement rule
+(``lost_object``), for the bench, the dataset index and the README's script.
+
 Without truth (``kind`` ``stop+error``: a real pool), the verdict is the stop or the
 criterion's error rule (replay.criterion): system and tracker verdicts are the same.
 
@@ -55,9 +59,12 @@ from __future__ import annotations
 
 import math
 from dataclasses import dataclass
+from typing import Any, NamedTuple
 
 import numpy as np
+import pandas as pd
 
+from lockctl.core.lock_state import LockState
 from replay import metrics as M
 
 VIEW_S = 1.0
@@ -242,3 +249,55 @@ def truth_verdict(
         stop_class,
         missed,
     )
+
+
+def held_boxes(df: pd.DataFrame, lock_box: Any) -> np.ndarray:
+    """The box the lock holds at every frame after the lock frame: the newest processed
+    box (the lock's box before the first update), none (NaN) once the lock is lost or
+    stopped; as replay's frame table shows it at ``--pace recorded``."""
+    after = df.iloc[1:]
+    boxes = after[["x", "y", "w", "h"]].to_numpy(float)
+    start = np.asarray(tuple(lock_box) if lock_box is not None else (math.nan,) * 4, float)
+    held = pd.DataFrame(np.vstack([start[None, :], boxes])).ffill().to_numpy(float)[1:].copy()
+    held[(after["state"] != LockState.LOCKED).to_numpy()] = math.nan
+    if "coasting" in after:  # a coasting lock holds no box (issue 24)
+        held[after["coasting"].to_numpy(bool)] = math.nan
+    return held
+
+
+class Judged(NamedTuple):
+    """A run's frames after the lock frame, judged (``judge_frames``)."""
+
+    held: np.ndarray  # (N, 4) the box the lock held (held_boxes)
+    truth: np.ndarray  # (N, 4) the true box
+    visible: np.ndarray  # (N,) the target in view
+    stop: Stop | None
+    verdict: Verdict
+    lost_object: Verdict  # the verdict without the displacement rule
+
+
+def judge_frames(
+    df: pd.DataFrame,
+    lock_box: Any,
+    stop: tuple[int, str] | None,
+    paused: int | None,
+    obj: str,
+) -> Judged:
+    """The verdict of a run from its frame rows (the lock frame first), and the verdict
+    without the displacement rule: whether the tracker lost the object (out of view or not
+    overlapped for over 1 s while held, or a right stop), however far the vehicle moved;
+    the paper's FAIL was "the tracker lost the object and the vehicle drifted away", so
+    that is the count to set beside the paper's (README, issue 24).  ``stop``: the frame
+    LockCore stopped on and why; ``paused``: the first frame a ``coast`` lock paused on."""
+    after = df.iloc[1:]
+    held = held_boxes(df, lock_box)
+    truth = after[["truth_x", "truth_y", "truth_w", "truth_h"]].to_numpy(float)
+    visible = after["truth_visible"].to_numpy(bool)
+    seqs = after["frame_seq"].to_numpy(np.int64)
+    raw = after[["x", "y", "w", "h"]].to_numpy(float)
+    the_stop = stop_at(*stop, seqs, raw, truth, visible) if stop is not None else None
+    judged = (seqs, after["stamp_ns"].to_numpy(np.int64), visible, M.iou(held, truth), the_stop)
+    moved = after["true_position_error_m"].to_numpy(float)
+    verdict = truth_verdict(*judged, moved, displacement_bound_m(obj), paused)
+    lost_object = truth_verdict(*judged, None, math.inf, paused)
+    return Judged(held, truth, visible, the_stop, verdict, lost_object)

@@ -25,8 +25,8 @@ from pathlib import Path
 import numpy as np
 import pandas as pd
 
-from replay.bench.rows import judge_frames
 from replay.report.stats import wilson_interval
+from replay.verdict import judge_frames
 
 TRACKERS = ("boosting", "mil", "medianflow", "mosse", "tld", "kcf", "csrt", "truth")
 #: the paper's failed runs of 6 (PAPER-NOTES: 42 pool runs, 5 failures)

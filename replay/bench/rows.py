@@ -14,7 +14,7 @@ cost model; wall-clock figures are kept apart.
 from __future__ import annotations
 
 import math
-from typing import Any, NamedTuple
+from typing import Any
 
 import numpy as np
 import pandas as pd
@@ -23,7 +23,7 @@ from lockctl.core.deviation import wrap_pi
 from lockctl.core.lock_state import LockState
 from replay import metrics as M
 from replay.summary import FrameFigures, RunIdent, RunSummary
-from replay.verdict import Stop, Verdict, displacement_bound_m, stop_at, truth_verdict
+from replay.verdict import judge_frames
 
 PACE = "closedloop"
 
@@ -78,58 +78,6 @@ def frame_table(spec: Any, rows: list[dict[str, Any]]) -> pd.DataFrame:
     for k, v in reversed(ident.items()):
         df.insert(0, k, v)
     return df
-
-
-def held_boxes(df: pd.DataFrame, lock_box: Any) -> np.ndarray:
-    """The box the lock holds at every frame after the lock frame: the newest processed
-    box (the lock's box before the first update), none (NaN) once the lock is lost or
-    stopped; as replay's frame table shows it at ``--pace recorded``."""
-    after = df.iloc[1:]
-    boxes = after[["x", "y", "w", "h"]].to_numpy(float)
-    start = np.asarray(tuple(lock_box) if lock_box is not None else (math.nan,) * 4, float)
-    held = pd.DataFrame(np.vstack([start[None, :], boxes])).ffill().to_numpy(float)[1:].copy()
-    held[(after["state"] != LockState.LOCKED).to_numpy()] = math.nan
-    if "coasting" in after:  # a coasting lock holds no box (issue 24)
-        held[after["coasting"].to_numpy(bool)] = math.nan
-    return held
-
-
-class Judged(NamedTuple):
-    """A run's frames after the lock frame, judged (``judge_frames``)."""
-
-    held: np.ndarray  # (N, 4) the box the lock held (held_boxes)
-    truth: np.ndarray  # (N, 4) the true box
-    visible: np.ndarray  # (N,) the target in view
-    stop: Stop | None
-    verdict: Verdict
-    lost_object: Verdict  # the verdict without the displacement rule
-
-
-def judge_frames(
-    df: pd.DataFrame,
-    lock_box: Any,
-    stop: tuple[int, str] | None,
-    paused: int | None,
-    obj: str,
-) -> Judged:
-    """The verdict of a run from its frame rows (the lock frame first), and the verdict
-    without the displacement rule: whether the tracker lost the object (out of view or not
-    overlapped for over 1 s while held, or a right stop), however far the vehicle moved;
-    the paper's FAIL was "the tracker lost the object and the vehicle drifted away", so
-    that is the count to set beside the paper's (README, issue 24).  ``stop``: the frame
-    LockCore stopped on and why; ``paused``: the first frame a ``coast`` lock paused on."""
-    after = df.iloc[1:]
-    held = held_boxes(df, lock_box)
-    truth = after[["truth_x", "truth_y", "truth_w", "truth_h"]].to_numpy(float)
-    visible = after["truth_visible"].to_numpy(bool)
-    seqs = after["frame_seq"].to_numpy(np.int64)
-    raw = after[["x", "y", "w", "h"]].to_numpy(float)
-    the_stop = stop_at(*stop, seqs, raw, truth, visible) if stop is not None else None
-    judged = (seqs, after["stamp_ns"].to_numpy(np.int64), visible, M.iou(held, truth), the_stop)
-    moved = after["true_position_error_m"].to_numpy(float)
-    verdict = truth_verdict(*judged, moved, displacement_bound_m(obj), paused)
-    lost_object = truth_verdict(*judged, None, math.inf, paused)
-    return Judged(held, truth, visible, the_stop, verdict, lost_object)
 
 
 def run_summary(

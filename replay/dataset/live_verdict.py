@@ -3,16 +3,12 @@
 The dataset index judges the run that was recorded, not a replay of it: the boxes are the
 recorded ``/lock/track`` ones, the stop is the recorded ``track_lost`` (what really ended
 the lock, under whichever lost-track policy it ran), a ``coast`` pause is the recorded
-``track_coast`` .. ``track_resume``, and with the simulator's ``/sim/truth`` the verdict
-is ``replay.verdict.truth_verdict`` over the frames after each lock frame, the vehicle's
-true displacement from its lock pose included: the same rule, on the same quantities, as
-the bench's ``replay.bench.rows.run_summary``, so a bench recording indexed gets the
-verdict its bench row has (tests/dataset/test_live_verdict.py).
-
-The held box at a frame is the newest recorded box (the lock's ROI before the first
-update), none once the lock was stopped or while it coasts, as the bench holds it
-(``held_boxes``): a frame's own step happens after it is judged, so the stop frame and
-the resume frame are judged on the box held when they arrived.
+``track_coast`` .. ``track_resume``, and with the simulator's ``/sim/truth`` each lock
+segment is laid out as the bench's frame rows and judged by the bench's own
+``replay.verdict.judge_frames`` (the held box, the truth rules, the true displacement from
+the lock pose), so a bench recording indexed gets the verdict its bench row has
+(tests/dataset/test_live_verdict.py).  A frame's own step happens after it is judged, so
+the stop frame and the resume frame are judged on the box held when they arrived.
 """
 
 from __future__ import annotations
@@ -22,11 +18,13 @@ import math
 from typing import Any
 
 import numpy as np
+import pandas as pd
 
+from lockctl.core.lock_state import LockState
 from lockctl.geometry import Box
-from replay import metrics as M
+from replay.segments import Segment
 from replay.source import SessionLog
-from replay.verdict import Verdict, displacement_bound_m, stop_at, truth_verdict
+from replay.verdict import Verdict, judge_frames
 
 NAN4 = (math.nan,) * 4
 
@@ -51,7 +49,9 @@ def live_verdict(
     ``judged_stop``: the first stop the live detector gives on the recorded boxes, taken
     as the stop of a recording that has no ``track_lost`` event under the ``stop`` policy
     (one written by other software than rovlock's engine); under ``coast`` and ``trust``
-    the detector's reasons do not all stop, so only the recorded event is the stop."""
+    the detector's reasons do not all stop, so only the recorded event is the stop.  Each
+    lock segment is judged by the bench's ``judge_frames``; of several, the first to fail
+    gives the verdict."""
     if not log.truth or not log.segments:
         return None
     lost = [(e.frame_seq, _reason(e.detail)) for e in log.events if e.kind == "track_lost"]
@@ -59,53 +59,64 @@ def live_verdict(
     policy = trk.get("policy", "stop") if isinstance(trk, dict) else "stop"
     if not lost and judged_stop is not None and policy == "stop":
         lost = [judged_stop]
-    first_lost = min(lost) if lost else None
     coast = sorted(e.frame_seq for e in log.events if e.kind == "track_coast")
     resume = sorted(e.frame_seq for e in log.events if e.kind == "track_resume")
-    seqs: list[int] = []
-    stamps: list[int] = []
-    visible: list[bool] = []
-    held: list[tuple[float, float, float, float]] = []
-    truth: list[tuple[float, float, float, float]] = []
-    locks: list[int] = []
+    verdicts = []
     for seg in log.segments:
-        box = _box(seg.roi)
-        for seq in sorted(log.truth):
-            tr = log.truth[seq]
-            if not seg.contains(seq, tr.stamp_ns):
-                continue
-            after_stop = first_lost is not None and seq > first_lost[0]
-            paused = any(c < seq <= r for c, r in _pauses(coast, resume))
-            seqs.append(seq)
-            stamps.append(tr.stamp_ns)
-            visible.append(bool(tr.visible))
-            truth.append(_box(tr.box))
-            locks.append(seg.start_seq)
-            track = log.tracks.get(seq)
-            if track is not None:
-                box = _box(track.raw_box)
-            held.append(NAN4 if after_stop or paused else box)
-    if not seqs:
+        frames = _segment_frames(log, seg, coast, resume)
+        if frames is None:
+            continue
+        seqs = set(frames["frame_seq"].iloc[1:])
+        stop = min((s for s in lost if s[0] in seqs), default=None)
+        paused = next((c for c in coast if c in seqs), None)
+        verdicts.append(judge_frames(frames, tuple(seg.roi), stop, paused, obj).verdict)
+    if not verdicts:
         return None
-    t = np.asarray(truth, float)
-    iou = M.iou(np.asarray(held, float), t)
-    seq_arr = np.asarray(seqs, np.int64)
-    stop = None
-    if first_lost is not None:
-        tracks = [log.tracks.get(q) for q in seqs]
-        raw = np.array([_box(k.raw_box) if k is not None else NAN4 for k in tracks], float)
-        stop = stop_at(*first_lost, seq_arr, raw, t, np.asarray(visible, bool))
-    moved = log.displacement_m(seq_arr, np.asarray(locks, np.int64))
-    return truth_verdict(
-        seq_arr,
-        np.asarray(stamps, np.int64),
-        np.asarray(visible, bool),
-        iou,
-        stop,
-        moved,
-        displacement_bound_m(obj),
-        coast[0] if coast else None,
+    return next((v for v in verdicts if v.system_fail), verdicts[0])
+
+
+def _segment_frames(
+    log: SessionLog, seg: Segment, coast: list[int], resume: list[int]
+) -> pd.DataFrame | None:
+    """The segment's frames in the bench's frame-row layout (replay.bench.rows.frame_row):
+    the lock frame first, the recorded box on the frames the tracker processed, the state
+    LOCKED up to its ``track_lost`` frame (a frame is judged before its own step), the
+    ``coast`` pauses, the truth and the true displacement from the lock."""
+    lock_truth = log.truth.get(seg.start_seq)
+    if lock_truth is None:
+        return None
+    seqs = [seg.start_seq] + [
+        q for q in sorted(log.truth) if seg.contains(q, log.truth[q].stamp_ns)
+    ]
+    if len(seqs) < 2:
+        return None
+    lost_at = min(
+        (e.frame_seq for e in log.events if e.kind == "track_lost" and e.frame_seq in seqs),
+        default=None,
     )
+    pauses = _pauses(coast, resume)
+    rows = []
+    for q in seqs:
+        tr, track = log.truth[q], log.tracks.get(q)
+        box = _box(track.raw_box) if track is not None and q != seg.start_seq else NAN4
+        rows.append(
+            {
+                "frame_seq": q,
+                "stamp_ns": tr.stamp_ns,
+                **dict(zip(("x", "y", "w", "h"), box, strict=True)),
+                **dict(
+                    zip(("truth_x", "truth_y", "truth_w", "truth_h"), _box(tr.box), strict=True)
+                ),
+                "truth_visible": bool(tr.visible),
+                "state": LockState.LOCKED if lost_at is None or q <= lost_at else LockState.LOST,
+                "coasting": any(c < q <= r for c, r in pauses),
+            }
+        )
+    frames = pd.DataFrame(rows)
+    frames["true_position_error_m"] = log.displacement_m(
+        frames["frame_seq"].to_numpy(np.int64), np.full(len(frames), seg.start_seq, np.int64)
+    )
+    return frames
 
 
 def _pauses(coast: list[int], resume: list[int]) -> list[tuple[int, float]]:
