@@ -11,8 +11,8 @@ the no-disturbance series (the goal of issue 24: at most 10 %).
 
 ``lost_object`` is a column of the bench's summary since c1c712d.  For a folder made
 before it (the README's 5-repeat bench, at bf41a2c), it is computed here from each run's
-``frames/*.parquet`` with the bench's own builder pieces (``held_boxes``,
-``truth_verdict``), as ``replay.bench.rows.run_summary`` computes it; ``--check``
+``frames/*.parquet`` with the bench's own ``replay.verdict.judge_frames``, which
+``replay.bench.rows.run_summary`` computes it with; ``--check``
 recomputes it for a folder that has it and says whether every run agrees.
 """
 
